@@ -31,7 +31,7 @@ find_package(nlohmann_json 3.11 REQUIRED)
 # One library, three layers: models -> solvers -> engine (tests/test_layering checks the direction).
 file(GLOB BOMHE_SOURCES CONFIGURE_DEPENDS
      ${CMAKE_CURRENT_SOURCE_DIR}/models/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/solvers/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/solvers/*/*.cpp
      ${CMAKE_CURRENT_SOURCE_DIR}/engine/*.cpp)
 add_library(bomhe ${BOMHE_SOURCES})
 add_library(bomhe::bomhe ALIAS bomhe)

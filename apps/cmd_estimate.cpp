@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "bomhe/engine/moving_horizon_estimator.hpp"
-#include "bomhe/solvers/kalman.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
 #include "commands.hpp"
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"

@@ -32,11 +32,11 @@
 #include "bomhe/engine/reference_study.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
-#include "bomhe/solvers/acquisition.hpp"
-#include "bomhe/solvers/acquisition_optimizer.hpp"
-#include "bomhe/solvers/bayesian_optimizer.hpp"
-#include "bomhe/solvers/gaussian_process.hpp"
-#include "bomhe/solvers/test_functions.hpp"
+#include "bomhe/solvers/bo/acquisition.hpp"
+#include "bomhe/solvers/bo/acquisition_optimizer.hpp"
+#include "bomhe/solvers/bo/bayesian_optimizer.hpp"
+#include "bomhe/solvers/bo/gaussian_process.hpp"
+#include "bomhe/solvers/bo/test_functions.hpp"
 
 namespace {
 

@@ -37,9 +37,9 @@
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
-#include "bomhe/solvers/cholmod_window_solver.hpp"
-#include "bomhe/solvers/ipopt_window_solver.hpp"
-#include "bomhe/solvers/kalman.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
+#include "bomhe/solvers/window/cholmod_window_solver.hpp"
+#include "bomhe/solvers/window/ipopt_window_solver.hpp"
 
 // ---------------------------------------------------------------------------------------------
 // Heap accounting.

@@ -15,7 +15,7 @@
 
 #include <memory>
 
-#include "bomhe/solvers/window_problem.hpp"
+#include "bomhe/solvers/window/window_problem.hpp"
 
 namespace bomhe::bench {
 

@@ -12,7 +12,7 @@
 
 #include "bomhe/engine/checkpoint.hpp"
 #include "bomhe/engine/linear_mhe_pass.hpp"
-#include "bomhe/solvers/bayesian_optimizer.hpp"
+#include "bomhe/solvers/bo/bayesian_optimizer.hpp"
 
 namespace bomhe {
 

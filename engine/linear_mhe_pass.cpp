@@ -6,8 +6,8 @@
 #include <limits>
 
 #include "bomhe/models/validation.hpp"
-#include "bomhe/solvers/cholmod_window_solver.hpp"
-#include "bomhe/solvers/kalman.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
+#include "bomhe/solvers/window/cholmod_window_solver.hpp"
 
 namespace bomhe {
 

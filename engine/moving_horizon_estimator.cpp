@@ -10,8 +10,8 @@
 
 #include "bomhe/models/linearized_model.hpp"
 #include "bomhe/models/validation.hpp"
-#include "bomhe/solvers/cholmod_window_solver.hpp"
-#include "bomhe/solvers/kalman.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
+#include "bomhe/solvers/window/cholmod_window_solver.hpp"
 
 namespace bomhe {
 

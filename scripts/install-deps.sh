@@ -8,6 +8,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev gnuplot-nox
   clang libclang-rt-14-dev clang-format
+  libslicot-dev gfortran libmatio-dev
+  python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
 )
 missing=()
 for p in "${packages[@]}"; do

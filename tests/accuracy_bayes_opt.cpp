@@ -7,9 +7,9 @@
 #include <cmath>
 #include <cstdio>
 
-#include "bomhe/solvers/bayesian_optimizer.hpp"
-#include "bomhe/solvers/initial_design.hpp"
-#include "bomhe/solvers/test_functions.hpp"
+#include "bomhe/solvers/bo/bayesian_optimizer.hpp"
+#include "bomhe/solvers/bo/initial_design.hpp"
+#include "bomhe/solvers/bo/test_functions.hpp"
 
 namespace bomhe {
 namespace {

@@ -8,7 +8,7 @@
 #include "bomhe/engine/reference_study.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
-#include "bomhe/solvers/kalman.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
 
 using namespace bomhe;
 

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "bomhe/models/random.hpp"
-#include "bomhe/solvers/acquisition.hpp"
+#include "bomhe/solvers/bo/acquisition.hpp"
 #include "support/finite_difference.hpp"
 
 namespace bomhe {

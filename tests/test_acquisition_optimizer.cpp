@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "bomhe/solvers/acquisition_optimizer.hpp"
-#include "bomhe/solvers/initial_design.hpp"
+#include "bomhe/solvers/bo/acquisition_optimizer.hpp"
+#include "bomhe/solvers/bo/initial_design.hpp"
 
 namespace bomhe {
 namespace {

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "bomhe/solvers/bayesian_optimizer.hpp"
-#include "bomhe/solvers/test_functions.hpp"
+#include "bomhe/solvers/bo/bayesian_optimizer.hpp"
+#include "bomhe/solvers/bo/test_functions.hpp"
 
 namespace bomhe {
 namespace {

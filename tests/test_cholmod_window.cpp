@@ -5,9 +5,9 @@
 #include <cstring>
 #include <thread>
 
-#include "bomhe/solvers/cholmod_window_solver.hpp"
-#include "bomhe/solvers/full_information.hpp"
-#include "bomhe/solvers/kalman.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
+#include "bomhe/solvers/window/cholmod_window_solver.hpp"
+#include "bomhe/solvers/window/full_information.hpp"
 #include "test_cholmod_window_systems.hpp"
 
 namespace {

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "bomhe/models/random.hpp"
-#include "bomhe/solvers/gaussian_process.hpp"
+#include "bomhe/solvers/bo/gaussian_process.hpp"
 #include "support/finite_difference.hpp"
 
 namespace bomhe {

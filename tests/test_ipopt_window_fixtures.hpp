@@ -10,7 +10,7 @@
 
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/random.hpp"
-#include "bomhe/solvers/window_problem.hpp"
+#include "bomhe/solvers/window/window_problem.hpp"
 
 namespace bomhe::testing {
 

@@ -6,7 +6,7 @@
 #include <set>
 #include <utility>
 
-#include "solvers/window_nlp.hpp"
+#include "solvers/window/window_nlp.hpp"
 #include "support/finite_difference.hpp"
 #include "test_ipopt_window_fixtures.hpp"
 

@@ -7,7 +7,7 @@
 
 #include <thread>
 
-#include "bomhe/solvers/ipopt_window_solver.hpp"
+#include "bomhe/solvers/window/ipopt_window_solver.hpp"
 #include "support/finite_difference.hpp"
 #include "test_ipopt_window_fixtures.hpp"
 

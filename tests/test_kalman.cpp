@@ -3,7 +3,7 @@
 #include <Eigen/LU>
 #include <cmath>
 
-#include "bomhe/solvers/kalman.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
 #include "support/finite_difference.hpp"
 #include "test_cholmod_window_systems.hpp"
 

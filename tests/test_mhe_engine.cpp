@@ -13,7 +13,7 @@
 #include "bomhe/models/random.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
-#include "bomhe/solvers/kalman.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
 #include "support/random_systems.hpp"
 
 using namespace bomhe;

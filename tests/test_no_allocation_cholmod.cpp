@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "bomhe/engine/linear_mhe_pass.hpp"
-#include "bomhe/solvers/cholmod_window_solver.hpp"
-#include "bomhe/solvers/full_information.hpp"
+#include "bomhe/solvers/window/cholmod_window_solver.hpp"
+#include "bomhe/solvers/window/full_information.hpp"
 #include "test_cholmod_window_systems.hpp"
 
 namespace {

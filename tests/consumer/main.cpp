@@ -1,7 +1,7 @@
 // Estimates a scalar random walk with the installed library and checks the Kalman identity.
 #include <bomhe/engine/moving_horizon_estimator.hpp>
 #include <bomhe/models/linear_model.hpp>
-#include <bomhe/solvers/kalman.hpp>
+#include <bomhe/solvers/filter/kalman.hpp>
 #include <cmath>
 #include <cstdio>
 #include <memory>

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "bomhe/solvers/bayesian_optimizer.hpp"
+#include "bomhe/solvers/bo/bayesian_optimizer.hpp"
 
 namespace bomhe {
 

@@ -12,8 +12,8 @@
 
 #include "bomhe/models/model.hpp"
 #include "bomhe/models/types.hpp"
-#include "bomhe/solvers/ipopt_window_solver.hpp"
-#include "bomhe/solvers/window_problem.hpp"
+#include "bomhe/solvers/window/ipopt_window_solver.hpp"
+#include "bomhe/solvers/window/window_problem.hpp"
 
 namespace bomhe {
 

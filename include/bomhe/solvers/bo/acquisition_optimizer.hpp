@@ -5,7 +5,7 @@
 
 #include "bomhe/models/random.hpp"
 #include "bomhe/models/types.hpp"
-#include "bomhe/solvers/acquisition.hpp"
+#include "bomhe/solvers/bo/acquisition.hpp"
 
 namespace bomhe {
 

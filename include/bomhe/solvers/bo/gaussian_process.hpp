@@ -17,7 +17,7 @@
 
 #include "bomhe/models/random.hpp"
 #include "bomhe/models/types.hpp"
-#include "bomhe/solvers/kernel.hpp"
+#include "bomhe/solvers/bo/kernel.hpp"
 
 namespace bomhe {
 

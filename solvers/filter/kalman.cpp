@@ -1,4 +1,4 @@
-#include "bomhe/solvers/kalman.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
 
 #include <Eigen/Cholesky>
 #include <cmath>

@@ -7,7 +7,7 @@
 // underflows; that is what the maximiser works on.
 
 #include "bomhe/models/types.hpp"
-#include "bomhe/solvers/gaussian_process.hpp"
+#include "bomhe/solvers/bo/gaussian_process.hpp"
 
 namespace bomhe {
 

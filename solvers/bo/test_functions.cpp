@@ -1,4 +1,4 @@
-#include "bomhe/solvers/test_functions.hpp"
+#include "bomhe/solvers/bo/test_functions.hpp"
 
 #include <cmath>
 

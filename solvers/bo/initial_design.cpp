@@ -1,4 +1,4 @@
-#include "bomhe/solvers/initial_design.hpp"
+#include "bomhe/solvers/bo/initial_design.hpp"
 
 #include <numeric>
 #include <string>

@@ -1,4 +1,4 @@
-#include "bomhe/solvers/acquisition_optimizer.hpp"
+#include "bomhe/solvers/bo/acquisition_optimizer.hpp"
 
 #include <algorithm>
 #include <cmath>

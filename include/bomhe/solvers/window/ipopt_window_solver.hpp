@@ -12,7 +12,7 @@
 #include <memory>
 #include <string>
 
-#include "bomhe/solvers/window_problem.hpp"
+#include "bomhe/solvers/window/window_problem.hpp"
 
 namespace bomhe {
 

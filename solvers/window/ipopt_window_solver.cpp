@@ -1,4 +1,4 @@
-#include "bomhe/solvers/ipopt_window_solver.hpp"
+#include "bomhe/solvers/window/ipopt_window_solver.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 #include "coin/IpIpoptApplication.hpp"
 #include "coin/IpSolveStatistics.hpp"
-#include "solvers/window_nlp.hpp"
+#include "solvers/window/window_nlp.hpp"
 
 namespace bomhe {
 

@@ -13,7 +13,7 @@
 
 #include <vector>
 
-#include "bomhe/solvers/window_problem.hpp"
+#include "bomhe/solvers/window/window_problem.hpp"
 #include "coin/IpTNLP.hpp"
 
 namespace bomhe::detail {

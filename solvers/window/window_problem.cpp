@@ -1,4 +1,4 @@
-#include "bomhe/solvers/window_problem.hpp"
+#include "bomhe/solvers/window/window_problem.hpp"
 
 #include <Eigen/Cholesky>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "bomhe/solvers/kernel.hpp"
+#include "bomhe/solvers/bo/kernel.hpp"
 
 #include <cmath>
 #include <string>

@@ -14,7 +14,7 @@
 #include <cstddef>
 #include <memory>
 
-#include "bomhe/solvers/window_problem.hpp"
+#include "bomhe/solvers/window/window_problem.hpp"
 
 namespace bomhe {
 

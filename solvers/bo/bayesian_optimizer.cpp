@@ -1,4 +1,4 @@
-#include "bomhe/solvers/bayesian_optimizer.hpp"
+#include "bomhe/solvers/bo/bayesian_optimizer.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -11,7 +11,7 @@
 #include <sstream>
 #include <thread>
 
-#include "bomhe/solvers/initial_design.hpp"
+#include "bomhe/solvers/bo/initial_design.hpp"
 
 namespace bomhe {
 

@@ -1,4 +1,4 @@
-#include "bomhe/solvers/cholmod_window_solver.hpp"
+#include "bomhe/solvers/window/cholmod_window_solver.hpp"
 
 #include <suitesparse/cholmod.h>
 
@@ -14,7 +14,7 @@
 
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/validation.hpp"
-#include "bomhe/solvers/full_information.hpp"
+#include "bomhe/solvers/window/full_information.hpp"
 
 namespace bomhe {
 

@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "bomhe/models/types.hpp"
-#include "bomhe/solvers/acquisition_optimizer.hpp"
-#include "bomhe/solvers/gaussian_process.hpp"
+#include "bomhe/solvers/bo/acquisition_optimizer.hpp"
+#include "bomhe/solvers/bo/gaussian_process.hpp"
 
 namespace bomhe {
 

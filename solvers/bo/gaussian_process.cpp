@@ -1,4 +1,4 @@
-#include "bomhe/solvers/gaussian_process.hpp"
+#include "bomhe/solvers/bo/gaussian_process.hpp"
 
 #include <Eigen/Cholesky>
 #include <algorithm>

@@ -1,4 +1,4 @@
-#include "solvers/window_nlp.hpp"
+#include "solvers/window/window_nlp.hpp"
 
 #include <algorithm>
 #include <cmath>

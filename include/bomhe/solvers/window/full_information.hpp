@@ -4,7 +4,7 @@
 // solution is the Rauch–Tung–Striebel smoother over 0..t, and its last state the Kalman filter's
 // x̂_{t|t}. It is one long window for CholmodWindowSolver.
 
-#include "bomhe/solvers/cholmod_window_solver.hpp"
+#include "bomhe/solvers/window/cholmod_window_solver.hpp"
 
 namespace bomhe {
 

@@ -1,4 +1,4 @@
-#include "bomhe/solvers/acquisition.hpp"
+#include "bomhe/solvers/bo/acquisition.hpp"
 
 #include <cmath>
 #include <limits>
