@@ -3,12 +3,16 @@
 #include <iostream>
 #include <memory>
 
+#include "bomhe/engine/initial_state.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
+#include "bomhe/solvers/window/full_information.hpp"
 #include "commands.hpp"
+#include "initial_condition.hpp"
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
+#include "io/table_csv.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
@@ -17,6 +21,8 @@ namespace {
 struct EstimateArgs {
   std::string record, model, output, method = "mhe", bounds, mae_states;
   int horizon = 0;
+  bool smooth = false;
+  InitialOptions initial;
 };
 }  // namespace
 
@@ -34,7 +40,13 @@ Command add_estimate(CLI::App& parent) {
                   "State bounds for MHE: lo,hi for every state, or lo1,hi1,lo2,hi2,... (inf allowed)");
   app->add_option("--mae-states", a->mae_states,
                   "States (1-based, e.g. 3,5) of the reported MAE/RMSE (default all)");
-  app->add_option("-o,--output", a->output, "Estimate file to write (t,xhat1..[,window_cost])")->required();
+  add_initial_options(app, a->initial);
+  app->add_flag("--smooth", a->smooth,
+                "Also write the fixed-interval smoother x̂_{t|T} (xsmooth1..): the full-information batch "
+                "for mhe, RTS for kf/ekf");
+  app->add_option("-o,--output", a->output,
+                  "Estimate file to write (t,xhat1..,yhat1..,ypred1..,var_x1..[,xsmooth1..][,window_cost])")
+      ->required();
 
   return {app, [a]() {
             const Record record = io::read_record_csv(a->record);
@@ -49,15 +61,28 @@ Command add_estimate(CLI::App& parent) {
             }
             std::vector<int> states;
             if (!a->mae_states.empty()) states = parse_states(a->mae_states, model.nx(), "--mae-states");
+            if (a->smooth && a->method == "mhe" && m.mhe.bounds.any())
+              throw InvalidInput("--smooth: the full-information smoother of --method mhe takes no bounds");
+            const InitialCondition ic = resolve_initial_condition(a->initial, m, record, a->model);
+            m.mhe.P0 = ic.P0;
+            m.mhe.x0 =
+                ic.x0.size() ? ic.x0 : smoothed_initial_state(model, record.u, record.y, m.mhe.Q, m.mhe.R);
             io::check_writable(a->output);
+            std::cout << ic.describe() << "\n";
 
-            Mat x_hat;
+            Mat x_hat, y_pred, var_x, x_smooth;
             Vec extra;
             if (a->method == "mhe") {
               MovingHorizonEstimator mhe(m.model, m.mhe);
               const MheResult r = mhe.run(record);
               x_hat = r.x_hat;
+              y_pred = r.y_predicted;
+              var_x = r.P_filtered_diagonal;
               extra = r.window_cost;
+              if (a->smooth)
+                x_smooth = solve_full_information(model, MeasurementData::build(record.y, m.mhe.R), record.u,
+                                                  m.mhe.x0, m.mhe.P0, m.mhe.Q)
+                               .x;
               std::cout << "MHE, N = " << m.mhe.horizon << ", " << record.samples()
                         << " samples: J = " << r.total_cost << "\n"
                         << r.summary.brief_report() << "\n";
@@ -65,12 +90,24 @@ Command add_estimate(CLI::App& parent) {
               KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};
               const KalmanResult r = kalman_filter(model, record.u, record.y, k);
               x_hat = r.x_filtered;
+              y_pred = model.C() * r.x_predicted;
+              var_x.resize(model.nx(), record.samples());
+              for (int k = 0; k < record.samples(); ++k)
+                var_x.col(k) = r.P_filtered[static_cast<std::size_t>(k)].diagonal();
+              if (a->smooth) x_smooth = rts_smoother(model, record.u, record.y, k).x_smoothed;
               std::cout << (a->method == "kf" ? "Kalman filter" : "EKF") << ", " << record.samples()
                         << " samples: innovation negative log-likelihood = " << r.neg_log_likelihood << "\n";
             }
             const Vec t =
                 record.t.size() ? record.t : Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1));
-            io::write_file_atomically(a->output, io::format_estimate_csv(t, x_hat, extra));
+            std::vector<io::CsvBlock> table = {{"t", t.transpose(), false},
+                                               {"xhat", x_hat},
+                                               {"yhat", model.C() * x_hat},
+                                               {"ypred", y_pred},
+                                               {"var_x", var_x}};
+            if (a->smooth) table.push_back({"xsmooth", x_smooth});
+            if (extra.size()) table.push_back({"window_cost", extra.transpose(), false});
+            io::write_file_atomically(a->output, io::format_table_csv(table));
 
             if (record.has_truth()) {
               if (record.x.rows() != model.nx()) {

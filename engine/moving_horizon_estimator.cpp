@@ -76,6 +76,8 @@ void MovingHorizonEstimator::reset() {
   previous_s_ = 0;
   x_hat_.resize(nx, 0);
   window_cost_.resize(0);
+  y_pred_hist_.resize(model_->ny(), 0);
+  var_hist_.resize(nx, 0);
   total_cost_ = 0.0;
   nll_ = 0.0;
   stats_.clear();
@@ -111,6 +113,8 @@ Vec MovingHorizonEstimator::step(const Vec& y, const Vec& u) {
     const Eigen::Index cap = std::max<Eigen::Index>(16, 2 * x_hat_.cols());
     x_hat_.conservativeResize(model_->nx(), cap);
     window_cost_.conservativeResize(cap);
+    y_pred_hist_.conservativeResize(model_->ny(), cap);
+    var_hist_.conservativeResize(model_->nx(), cap);
   }
   solve_window();
   advance_riccati(x_hat_.col(t_));
@@ -247,6 +251,8 @@ void MovingHorizonEstimator::advance_riccati(const Vec& x_filtered) {
       innovation_nll(y_last_raw_, model_->h(x_prior), model_->h_jacobian(x_prior), P_prior, options_.R, obs);
   // Riccati recursion at the estimator's own filtered estimate (SPEC §2).
   const Mat P_filtered = covariance_update(P_prior, model_->h_jacobian(x_filtered), options_.R, obs);
+  y_pred_hist_.col(t_) = model_->h(x_prior);
+  var_hist_.col(t_) = P_filtered.diagonal();
   const Vec u = model_->nu() > 0 ? Vec(u_.col(j)) : Vec();
   P_pred_.push_back(covariance_predict(P_filtered, model_->f_jacobian(x_filtered, u), options_.Q));
   x_pred_.conservativeResize(Eigen::NoChange, x_pred_.cols() + 1);
@@ -279,6 +285,8 @@ MheResult MovingHorizonEstimator::run(const Record& record) {
   const int n = record.samples();
   x_hat_.resize(model_->nx(), n);
   window_cost_.resize(n);
+  y_pred_hist_.resize(model_->ny(), n);
+  var_hist_.resize(model_->nx(), n);
   stats_.reserve(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) step(record.y.col(k), model_->nu() > 0 ? Vec(record.u.col(k)) : Vec());
   return result();
@@ -288,6 +296,8 @@ MheResult MovingHorizonEstimator::result() const {
   MheResult r;
   r.x_hat = x_hat_.leftCols(t_);
   r.window_cost = window_cost_.head(t_);
+  r.y_predicted = y_pred_hist_.leftCols(t_);
+  r.P_filtered_diagonal = var_hist_.leftCols(t_);
   r.total_cost = total_cost_;
   r.neg_log_likelihood = nll_;
   r.windows = stats_;

@@ -129,10 +129,10 @@ TEST_F(Cli, EstimateMheEqualsKalmanFilterForALinearModel) {
   ASSERT_EQ(r.status, 0) << r.err;
   const Eigen::MatrixXd mhe = read_table(work_dir() / "mhe.csv"), kf = read_table(work_dir() / "kf.csv");
   ASSERT_EQ(mhe.rows(), 91);
-  ASSERT_EQ(mhe.cols(), 1 + 5 + 1);  // t, xhat1..5, window_cost
-  ASSERT_EQ(kf.cols(), 1 + 5);
+  ASSERT_EQ(mhe.cols(), 1 + 4 * 5 + 1);  // t, xhat1..5, yhat1..5, ypred1..5, var_x1..5, window_cost
+  ASSERT_EQ(kf.cols(), 1 + 4 * 5);
   // SPEC §2: without bounds the MHE estimate is the Kalman filter's.
-  EXPECT_LT((mhe.middleCols(1, 5) - kf.middleCols(1, 5)).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((mhe.middleCols(1, 20) - kf.middleCols(1, 20)).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_EQ(bomhe("estimate --record rec.csv --model leak.json --bounds 0,inf -o b.csv").status, 0);
   EXPECT_EQ(bomhe("estimate --record rec.csv --model leak.json --bounds 1,0 -o b2.csv").status, 2);
   EXPECT_EQ(bomhe("estimate --record rec.csv --model leak.json --method kf --bounds 0,1 -o b2.csv").status,

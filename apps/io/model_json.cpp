@@ -71,7 +71,15 @@ ModelFile model_from_json(const json& j, const std::string& file, const std::str
   };
   weight("Q", nx, out.mhe.Q);
   weight("R", ny, out.mhe.R);
-  weight("P0", nx, out.mhe.P0);
+  if (const json* jp = in.member(j, "P0", path); jp && jp->is_string()) {
+    // "diffuse": the large-κ prior of engine/initial_state.hpp, sized from the record it meets.
+    if (jp->get<std::string>() != "diffuse")
+      in.fail(join_path(path, "P0"),
+              "expected a covariance or \"diffuse\", got \"" + jp->get<std::string>() + "\"");
+    out.P0_diffuse = true;
+  } else {
+    weight("P0", nx, out.mhe.P0);
+  }
   if (const json* jx = in.member(j, "x0", path))
     out.mhe.x0 = in.vector(*jx, join_path(path, "x0"), nx);
   else if (weights_required)

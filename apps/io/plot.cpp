@@ -226,7 +226,7 @@ std::vector<std::string> plot_trajectories(const TrajectoryFigure& fig, const st
     << "set lmargin at screen 0.08\nset rmargin at screen 0.78\n";  // aligned panels whatever the key width
   for (int i : states) {
     const int base = 2 + i * per_state;  // truth column
-    b << "set ylabel " << gp_string("x" + std::to_string(i + 1)) << "\nplot ";
+    b << "set ylabel " << gp_string(fig.variable + std::to_string(i + 1)) << "\nplot ";
     std::string sep;
     if (fig.x_true.size()) {
       b << "$D using 1:" << base << " with lines lw 2 lc rgb 'black' title 'truth'";

@@ -32,7 +32,8 @@ struct TrajectoryFigure {
   Mat y, C;    // measurements (NaN = missing) and the output matrix: y_j is drawn
                // on state i's panel when row j of C is the unit vector e_i
   std::vector<EstimateSeries> estimates;
-  std::vector<int> states;  // 0-based states to draw; empty = all
+  std::vector<int> states;     // 0-based states to draw; empty = all
+  std::string variable = "x";  // panel label prefix ("y" when the rows are outputs)
 };
 
 // Each returns the files written; throws PlotError (gnuplot) or InvalidInput (inconsistent data).

@@ -62,6 +62,8 @@ struct MheSummary {
 struct MheResult {
   Mat x_hat;                        // nx x (T+1): x̂_{t|t}
   Vec window_cost;                  // J'_t (NaN for a failed window)
+  Mat y_predicted;                  // ny x (T+1): one-step prediction h(x̂_{t|t−1}) (column 0: h(x0))
+  Mat P_filtered_diagonal;          // nx x (T+1): diagonal of the Riccati P⁺_t at x̂_{t|t}
   double total_cost = 0.0;          // J = Σ_t J'_t (NaN when a window failed)
   double neg_log_likelihood = 0.0;  // Σ_k ½(eᵀS⁻¹e + log det S), e = y_k − h(x̂_{k|k−1})
   std::vector<WindowStats> windows;
@@ -121,6 +123,7 @@ class MovingHorizonEstimator {
   // History of the run (grows geometrically).
   Mat x_hat_;
   Vec window_cost_;
+  Mat y_pred_hist_, var_hist_;  // y_predicted and P_filtered_diagonal
   double total_cost_ = 0.0, nll_ = 0.0;
   std::vector<WindowStats> stats_;
   MheSummary summary_;

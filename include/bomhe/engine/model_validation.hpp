@@ -1,0 +1,67 @@
+#pragma once
+// Validation of a linear model on a record (SPEC §8), the way system-identification users judge a
+// model without a true state (MATLAB compare / resid, statsmodels' llf):
+// - fit % of the free-run simulation: 100 (1 − ‖y − ŷ‖₂ / ‖y − mean(y)‖₂) per output, ŷ the noise-free
+//   simulation from the free-run x0 (initial_state.hpp, or the given one);
+// - simulation RMS of y − ŷ (free run) and one-step RMS of the innovations e_k = y_k − C x̂_{k|k−1}
+//   of the Kalman predictor (from the smoothed x0, or the given one, with prior covariance P0);
+// - whiteness: the normalised autocorrelation r(τ)/r(0) of each output's innovations (mean removed)
+//   at lags 1..max_lag; the fraction of lags inside the 99 % band ±2.58/√T (T: the number of
+//   innovations used);
+// - input–innovation cross-correlation: the normalised cross-correlation of u_j,k and e_i,k+τ
+//   (means removed) at lags τ = 0..max_lag, same band; per output, the fraction inside over all
+//   inputs and lags (empty when the model has no input);
+// - log-likelihood: −½ Σ_k (n_y,k log 2π + log det S_k + e_kᵀ S_k⁻¹ e_k), S_k = C P⁻_k Cᵀ + R, over the
+//   observed components (a sample with no observed y adds nothing). With a diffuse P0 the samples
+//   whose S_k still carries the prior's κ (largest eigenvalue of S_k above 1e-4 κ max_i ‖C_i‖²) are
+//   the diffuse part: they are left out of the log-likelihood and of the innovation statistics, and
+//   counted in `diffuse_samples` (the usual diffuse log-likelihood, as statsmodels reports it with
+//   its exact diffuse initialisation, up to the constant of those terms).
+
+#include <string>
+
+#include "bomhe/models/linear_model.hpp"
+#include "bomhe/models/types.hpp"
+
+namespace bomhe {
+
+// 100 (1 − ‖y − ŷ‖₂/‖y − mean(y)‖₂) over the entries where y is finite; NaN when y is constant.
+double fit_percent(const Vec& y, const Vec& y_hat);
+// sqrt(mean (y − ŷ)²) over the entries where both are finite.
+double rms_difference(const Vec& y, const Vec& y_hat);
+// r(τ)/r(0) for τ = 1..max_lag, r(τ) = Σ_k (e_k − ē)(e_{k+τ} − ē) over the pairs where both are finite.
+Vec normalized_autocorrelation(const Vec& e, int max_lag);
+// Σ_k (u_k − ū)(e_{k+τ} − ē) / sqrt(Σ(u − ū)² Σ(e − ē)²) for τ = 0..max_lag (finite pairs only).
+Vec normalized_cross_correlation(const Vec& u, const Vec& e, int max_lag);
+// The fraction of the entries of r with |r| ≤ band (NaN entries count as outside).
+double fraction_inside(const Vec& r, double band);
+
+struct ValidationOptions {
+  Mat Q, R;                 // the model's covariances (SPD)
+  Mat P0;                   // the Kalman predictor's prior covariance (SPD), e.g. diffuse_covariance()
+  bool P0_diffuse = false;  // P0 is the large-κ diffuse prior (see the header comment)
+  Vec x0;                   // given initial state for both the free run and the predictor; empty = estimated
+  int max_lag = 25;         // lags of the whiteness and cross-correlation tests
+};
+
+struct ValidationResult {
+  Vec fit_percent, simulation_rms, one_step_rms;  // one entry per output
+  Vec whiteness_fraction_inside;                  // per output
+  Vec cross_correlation_fraction_inside;          // per output (size 0 without input)
+  double log_likelihood = 0.0;                    // full Gaussian, diffuse part left out
+  int diffuse_samples = 0;                        // samples left out as the diffuse part
+  int innovation_samples = 0;                     // T used in the band ±2.58/√T
+  double band = 0.0;                              // 2.58/√T
+  Mat autocorrelation;                            // ny x max_lag (lags 1..max_lag)
+  Mat cross_correlation;                          // (ny·nu) x (max_lag+1), row i·nu + j: u_j vs e_i
+  Vec x0_simulation, x0_predictor;                // the initial states used
+  Mat y_simulated, y_one_step, innovations;       // ny x (T+1); innovations NaN where y is missing
+  std::string report() const;                     // a per-output table
+};
+
+// Throws InvalidInput on sizes that do not fit, a non-SPD Q/R/P0, a record with u missing, or
+// max_lag < 1 or too large for the record.
+ValidationResult validate_model(const LinearModel& model, const Record& record,
+                                const ValidationOptions& options);
+
+}  // namespace bomhe
