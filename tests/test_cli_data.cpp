@@ -144,6 +144,7 @@ class CliData : public ::testing::Test {
 };
 
 TEST_F(CliData, SimulateAModelFileOnInputsIsSeededAndNoiseFreeWithoutNoise) {
+  EXPECT_EQ(bomhe("validate --help").status, 0);
   ASSERT_EQ(bomhe("simulate --model m.json --record inputs.csv -o clean.csv").status, 0);
   const Record inputs = io::read_record_csv((work_dir() / "inputs.csv").string());
   const Record clean = io::read_record_csv((work_dir() / "clean.csv").string());
