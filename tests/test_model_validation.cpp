@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <vector>
 
 #include "bomhe/engine/initial_state.hpp"
@@ -206,6 +207,18 @@ TEST(ModelValidation, DiffusePriorMatchesTheExactDiffuseFilterOnTheNileLocalLeve
       KalmanOptions{s_eta * Mat::Identity(1, 1), s_eps * Mat::Identity(1, 1), P0, Vec::Zero(1)});
   for (int k = 0; k < 100; ++k)
     EXPECT_NEAR(kf.x_filtered(0, k), filtered[static_cast<std::size_t>(k)], 1e-6 * 1000.0) << k;
+
+  // The MHE with the diffuse prior (CHOLMOD windows, P0⁻¹ = 1/κ) gives the same filtered states.
+  MheOptions mo;
+  mo.horizon = 5;
+  mo.Q = s_eta * Mat::Identity(1, 1);
+  mo.R = s_eps * Mat::Identity(1, 1);
+  mo.P0 = P0;
+  mo.x0 = Vec::Zero(1);
+  MovingHorizonEstimator mhe(std::make_shared<LinearModel>(m), mo);
+  const MheResult mr = mhe.run(rec);
+  for (int k = 0; k < 100; ++k)
+    EXPECT_NEAR(mr.x_hat(0, k), filtered[static_cast<std::size_t>(k)], 1e-6 * 1000.0) << k;
 
   ValidationOptions opt = options(s_eta * Mat::Identity(1, 1), s_eps * Mat::Identity(1, 1), P0, true);
   const ValidationResult v = validate_model(m, rec, opt);
