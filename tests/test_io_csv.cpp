@@ -9,6 +9,7 @@
 
 #include "io/file_error.hpp"
 #include "io/record_csv.hpp"
+#include "io/table_csv.hpp"
 
 namespace bomhe::io {
 namespace {
@@ -207,6 +208,17 @@ TEST(EstimateCsv, Layout) {
             "t,xhat1,xhat2,window_cost\n0,1,3,0.25\n1,2,4.5,0.25\n");
   EXPECT_EQ(format_estimate_csv(Vec::LinSpaced(2, 0, 1), x), "t,xhat1,xhat2\n0,1,3\n1,2,4.5\n");
   EXPECT_THROW(format_estimate_csv(Vec::LinSpaced(3, 0, 1), x), InvalidInput);
+}
+
+TEST(TableCsv, NumberedBlocksAndSingleColumns) {
+  Mat x(2, 2);
+  x << 1, 2, 3, 4.5;
+  const Mat t = Vec::LinSpaced(2, 0, 1).transpose();
+  Mat y(1, 2);
+  y << std::numeric_limits<double>::quiet_NaN(), 0.1;
+  EXPECT_EQ(format_table_csv({{"t", t, false}, {"xhat", x}, {"ypred", y}}),
+            "t,xhat1,xhat2,ypred1\n0,1,3,nan\n1,2,4.5,0.1\n");
+  EXPECT_THROW(format_table_csv({{"t", t, false}, {"xhat", Mat::Zero(2, 3)}}), InvalidInput);
 }
 
 }  // namespace
