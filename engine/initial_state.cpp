@@ -88,8 +88,20 @@ Vec free_run_initial_state(const LinearModel& model, const Mat& u, const Mat& y,
 
 Vec smoothed_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& Q, const Mat& R) {
   check_sizes(model, u, y, "smoothed initial state");
+  require_spd(Q, "smoothed initial state: Q", model.nx());
+  require_spd(R, "smoothed initial state: R", model.ny());
   const KalmanOptions prior{Q, R, diffuse_covariance(model.nx(), y), Vec::Zero(model.nx())};
-  return rts_smoother(model, model.nu() > 0 ? u : Mat(0, y.cols()), y, prior).x_smoothed.col(0);
+  const Mat uu = model.nu() > 0 ? u : Mat(0, y.cols());
+  Vec x0;
+  try {
+    x0 = rts_smoother(model, uu, y, prior).x_smoothed.col(0);
+  } catch (const InvalidInput&) {
+    // The inputs were checked above: a failure here is a covariance that overflowed (an unstable,
+    // undetectable model). Fall back as documented.
+  }
+  if (x0.size() == model.nx() && x0.allFinite()) return x0;
+  x0 = free_run_initial_state(model, uu, y, R);
+  return x0.allFinite() ? x0 : Vec(Vec::Zero(model.nx()));
 }
 
 }  // namespace bomhe

@@ -237,6 +237,17 @@ TEST(ModelValidation, SmoothedInitialStateIsTheRtsSmoothedStateUnderTheDiffusePr
   EXPECT_LT((x0 - c.record.x.col(0)).norm(), 3.0 * std::sqrt(c.options.R.trace()) + 3.0);
 }
 
+TEST(ModelValidation, SmoothedInitialStateSurvivesAnUnstableModeTheOutputDoesNotSee) {
+  // x₁ grows as 2^k and is not measured: the filter covariance overflows on 1200 samples.
+  const LinearModel m((Mat(2, 2) << 2.0, 0.0, 0.0, 0.5).finished(), Mat(2, 0),
+                      (Mat(1, 2) << 0.0, 1.0).finished());
+  Rng rng(4);
+  Mat y(1, 1200);
+  for (int k = 0; k < 1200; ++k) y(0, k) = rng.normal();
+  const Vec x0 = smoothed_initial_state(m, Mat(0, 1200), y, Mat::Identity(2, 2), Mat::Identity(1, 1));
+  EXPECT_TRUE(x0.allFinite());
+}
+
 TEST(ModelValidation, BadInputIsInvalidInput) {
   const LinearModel m = two_state();
   const Mat u = input_signal(30, 1);

@@ -31,7 +31,9 @@ Mat free_run_outputs(const LinearModel& model, const Mat& u, const Vec& x0, Eige
 // when no measurement is observed or the sizes do not fit.
 Vec free_run_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& R);
 
-// The smoothed x̂_{0|T} under the diffuse prior (Q, R the model's covariances).
+// The smoothed x̂_{0|T} under the diffuse prior (Q, R the model's covariances). When the smoother
+// cannot run to the end (a covariance overflows: an unstable mode the outputs do not see), the
+// free-run least-squares x0, and 0 if that is not finite either: an estimate never aborts a run.
 Vec smoothed_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& Q, const Mat& R);
 
 }  // namespace bomhe
