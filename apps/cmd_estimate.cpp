@@ -92,8 +92,8 @@ Command add_estimate(CLI::App& parent) {
               x_hat = r.x_filtered;
               y_pred = model.C() * r.x_predicted;
               var_x.resize(model.nx(), record.samples());
-              for (int k = 0; k < record.samples(); ++k)
-                var_x.col(k) = r.P_filtered[static_cast<std::size_t>(k)].diagonal();
+              for (int j = 0; j < record.samples(); ++j)
+                var_x.col(j) = r.P_filtered[static_cast<std::size_t>(j)].diagonal();
               if (a->smooth) x_smooth = rts_smoother(model, record.u, record.y, k).x_smoothed;
               std::cout << (a->method == "kf" ? "Kalman filter" : "EKF") << ", " << record.samples()
                         << " samples: innovation negative log-likelihood = " << r.neg_log_likelihood << "\n";
