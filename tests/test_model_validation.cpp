@@ -3,8 +3,12 @@
 // computation: hand-written loops, closed forms, a scalar Kalman filter, the exact diffuse filter.
 #include <gtest/gtest.h>
 
+#include <Eigen/QR>
 #include <cmath>
+#include <fstream>
 #include <memory>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "bomhe/engine/initial_state.hpp"
@@ -246,6 +250,53 @@ TEST(ModelValidation, SmoothedInitialStateSurvivesAnUnstableModeTheOutputDoesNot
   for (int k = 0; k < 1200; ++k) y(0, k) = rng.normal();
   const Vec x0 = smoothed_initial_state(m, Mat(0, 1200), y, Mat::Identity(2, 2), Mat::Identity(1, 1));
   EXPECT_TRUE(x0.allFinite());
+}
+
+// Real data (SPEC §8, issue 9): the DaISy dryer, an ARX(2,2) model by least squares on the first
+// half, validated on the second. The x0 estimated for the record beats the model file's x0 = 0.
+TEST(ModelValidationRealData, DryerX0EstimatedForTheRecordBeatsACarriedOverX0) {
+  std::ifstream in(BOMHE_SOURCE_DIR "/../shared/data/real/daisy_dryer.csv");
+  if (!in) GTEST_SKIP() << "shared/data/real is absent";
+  std::string line;
+  std::getline(in, line);  // k,t_s,u,y
+  std::vector<double> u, y;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string k, t, uk, yk;
+    std::getline(ss, k, ',');
+    std::getline(ss, t, ',');
+    std::getline(ss, uk, ',');
+    std::getline(ss, yk, ',');
+    u.push_back(std::stod(uk));
+    y.push_back(std::stod(yk));
+  }
+  ASSERT_EQ(y.size(), 1000u);
+  const int h = 500;
+  // y_{k+1} = a1 y_k + a2 y_{k−1} + b1 u_k + b2 u_{k−1} + d
+  Mat X(h - 2, 5);
+  Vec Y(h - 2);
+  for (int k = 1; k < h - 1; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    X.row(k - 1) << y[i], y[i - 1], u[i], u[i - 1], 1.0;
+    Y[k - 1] = y[i + 1];
+  }
+  const Vec th = X.colPivHouseholderQr().solve(Y);
+  const double s2 = (Y - X * th).squaredNorm() / (h - 2);
+  const LinearModel m((Mat(2, 2) << th[0], 1.0, th[1], 0.0).finished(),
+                      (Mat(2, 1) << th[2], th[3]).finished(), (Mat(1, 2) << 1.0, 0.0).finished(),
+                      (Vec(2) << th[4], 0.0).finished());
+  Record val;
+  val.y = Eigen::Map<const Eigen::RowVectorXd>(y.data() + h, h);
+  val.u = Eigen::Map<const Eigen::RowVectorXd>(u.data() + h, h);
+  ValidationOptions opt = options((Vec(2) << 0.9 * s2, 0.01 * s2).finished().asDiagonal(),
+                                  0.1 * s2 * Mat::Identity(1, 1), Mat::Identity(2, 2));
+  const ValidationResult estimated = validate_model(m, val, opt);
+  opt.x0 = Vec::Zero(2);
+  const ValidationResult carried = validate_model(m, val, opt);
+  EXPECT_GT(estimated.fit_percent[0], 60.0);
+  EXPECT_LT(estimated.one_step_rms[0], 1.2 * std::sqrt(s2));  // the ARX residual level
+  EXPECT_LT(estimated.one_step_rms[0], 0.5 * carried.one_step_rms[0]);
+  EXPECT_LT(estimated.simulation_rms[0], carried.simulation_rms[0]);
 }
 
 TEST(ModelValidation, BadInputIsInvalidInput) {
