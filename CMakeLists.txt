@@ -42,7 +42,7 @@ target_include_directories(bomhe
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(bomhe
   PUBLIC  Eigen3::Eigen
-  PRIVATE bomhe_ipopt bomhe_cholmod NLopt::nlopt_cxx nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE bomhe_ipopt bomhe_cholmod bomhe_slicot NLopt::nlopt_cxx nlohmann_json::nlohmann_json Threads::Threads)
 
 if(BOMHE_BUILD_APPS)
   add_subdirectory(apps)

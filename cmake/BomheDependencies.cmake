@@ -24,3 +24,11 @@ find_package(NLopt REQUIRED CONFIG NAMES NLopt
 if(NOT TARGET NLopt::nlopt_cxx)
   message(FATAL_ERROR "NLopt's C++ build (libnlopt-cxx-dev) is required: target NLopt::nlopt_cxx not found")
 endif()
+
+# SLICOT (Fortran, no header, no CMake config or .pc file): subspace identification. Linked with
+# the reference LAPACK/BLAS it was built against. Full library paths (not imported targets) so the
+# installed export needs nothing beyond these find_library calls.
+find_library(SLICOT_LIBRARY slicot REQUIRED)
+find_package(LAPACK REQUIRED)
+add_library(bomhe_slicot INTERFACE)
+target_link_libraries(bomhe_slicot INTERFACE ${SLICOT_LIBRARY} ${LAPACK_LIBRARIES})

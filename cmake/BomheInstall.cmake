@@ -2,7 +2,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 # The private helper targets carry no usage requirements users need beyond the link line.
-install(TARGETS bomhe bomhe_ipopt bomhe_cholmod EXPORT bomheTargets
+install(TARGETS bomhe bomhe_ipopt bomhe_cholmod bomhe_slicot EXPORT bomheTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
