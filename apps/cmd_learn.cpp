@@ -16,7 +16,7 @@ namespace bomhe::cli {
 
 namespace {
 struct LearnArgs {
-  std::string record, spec, output, checkpoint;
+  std::string record, spec, output, checkpoint, columns;
   bool resume = false, quiet = false;
   int threads = 0, budget = 0;
   long long seed = -1;
@@ -27,6 +27,8 @@ Command add_learn(CLI::App& parent) {
   auto a = std::make_shared<LearnArgs>();
   CLI::App* app = parent.add_subcommand("learn", "Learn the model by Bayesian optimisation (BOMHE)");
   app->add_option("--record", a->record, "CSV record (t,u1..,y1..[,x1..])")->required();
+  app->add_option("--columns", a->columns,
+                  "Record columns by role, e.g. t=t_s,u=u_V,y=y_V (repeat u=, y=, x=; overrides the spec's)");
   app->add_option("--spec", a->spec, "Learn specification (JSON)")->required();
   app->add_option("-o,--output", a->output, "Result file to write (JSON)")->required();
   app->add_option("--checkpoint", a->checkpoint, "Append every evaluation to this JSONL file");
@@ -39,8 +41,8 @@ Command add_learn(CLI::App& parent) {
   app->add_flag("-q,--quiet", a->quiet, "No progress output");
 
   return {app, [a]() {
-            const Record record = io::read_record_csv(a->record);
             io::LearnSpec spec = io::read_learn_spec(a->spec);
+            const Record record = read_record(a->record, a->columns, spec.columns);
             check_record_fits(record, a->record, *spec.base, a->spec + " (base)");
             if (a->resume && a->checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
             LearnerOptions options = spec.options;

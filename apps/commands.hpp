@@ -18,5 +18,6 @@ Command add_estimate(CLI::App& parent);
 Command add_learn(CLI::App& parent);
 Command add_demo(CLI::App& parent);
 Command add_report(CLI::App& parent);
+Command add_identify(CLI::App& parent);
 
 }  // namespace bomhe::cli

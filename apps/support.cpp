@@ -105,4 +105,12 @@ void make_directory(const std::string& dir) {
   if (ec) throw io::FileError(dir, 0, "", "cannot create the directory: " + ec.message());
 }
 
+Record read_record(const std::string& path, const std::string& columns, const io::ColumnMap& fallback) {
+  const io::ColumnMap map = columns.empty() ? fallback : io::parse_column_map(columns, "--columns");
+  Record r = io::read_record_csv(path, map);
+  const std::string warning = io::irregular_time_warning(r, path);
+  if (!warning.empty()) std::cerr << warning << "\n";
+  return r;
+}
+
 }  // namespace bomhe::cli

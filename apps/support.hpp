@@ -9,6 +9,7 @@
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "io/plot.hpp"
+#include "io/record_csv.hpp"
 
 namespace bomhe::cli {
 
@@ -30,6 +31,12 @@ void parse_state_bounds(const std::string& text, int nx, const std::string& opti
 // (figures are a by-product; the run's numbers and files stand without them) unless `required`.
 bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajectory,
                    const std::vector<double>& values, const std::vector<bool>& refinement, bool required);
+
+// Reads a CSV record through the column map `columns` (`--columns` syntax, see io/record_csv.hpp;
+// empty: the canonical names, or `fallback` when that is not empty, e.g. a learn spec's map) and
+// prints a warning on stderr when its time stamps are irregular.
+Record read_record(const std::string& path, const std::string& columns,
+                   const io::ColumnMap& fallback = io::ColumnMap());
 
 // Creates `dir` (and parents) or throws FileError.
 void make_directory(const std::string& dir);

@@ -309,7 +309,7 @@ TEST_F(BadInput, ConstantOrRedundantInput) {
   Mat u2(2, 1000);
   u2.row(0) = d.u.row(0);
   u2.row(1) = 2.0 * d.u.row(0);
-  expect_invalid(u2, d.y, {}, "not persistently exciting");
+  expect_invalid(u2, d.y, {}, "the inputs are linearly dependent");
   expect_invalid(d.u, Mat::Constant(1, 1000, 1.0), {}, "output y1 is constant");
 }
 

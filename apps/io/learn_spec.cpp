@@ -38,6 +38,7 @@ const std::vector<std::string> kSpecKeys = {"base",
                                             "xi",
                                             "log_transform",
                                             "mae_states",
+                                            "columns",
                                             "description"};
 
 std::string directory_of(const std::string& path) {
@@ -201,6 +202,32 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
       in.fail("mae_states", "expected a non-empty list of 1-based state numbers");
     for (std::size_t i = 0; i < v->size(); ++i)
       spec.mae_states.push_back(bounded_int(in, (*v)[i], index_path("mae_states", i), 1, nx) - 1);
+  }
+  if (const json* v = in.member(j, "columns", "")) {
+    if (!v->is_object())
+      in.fail("columns", "expected an object {\"t\": name, \"u\": [names], \"y\": [names]}");
+    in.only_keys(*v, {"t", "u", "y", "x"}, "columns");
+    std::string text;
+    for (const char* role : {"t", "u", "y", "x"}) {
+      const json* r = in.member(*v, role, "columns");
+      if (!r) continue;
+      const std::string path = join_path("columns", role);
+      std::vector<std::string> names;
+      if (r->is_string() || std::string(role) == "t") {
+        names.push_back(in.string(*r, path));
+      } else {
+        if (!r->is_array() || r->empty())
+          in.fail(path, "expected a column name or a non-empty list of names");
+        for (std::size_t i = 0; i < r->size(); ++i) names.push_back(in.string((*r)[i], index_path(path, i)));
+      }
+      for (const auto& n : names) {
+        if (n.empty() || n.find_first_of(",=") != std::string::npos)
+          in.fail(path, "column names must be non-empty and contain no ',' or '='");
+        text += (text.empty() ? "" : ",") + std::string(role) + "=" + n;
+      }
+    }
+    if (text.empty()) in.fail("columns", "maps no column");
+    spec.columns = parse_column_map(text, file + ": field 'columns'");  // InvalidInput naming the field
   }
   return spec;
 }

@@ -11,7 +11,9 @@
 //     "budget": 200, "seed": 1, "objective": "mhe-cost" | "likelihood", "refine": true,
 //     "refine_starts": 5, "refine_evaluations": 0 (auto: 100 d^2), "threads": 1, "initial_points": -1,
 //     "initial_theta": [[..], ..], "xi": 0.01, "log_transform": true,
-//     "mae_states": [3, 5]        (1-based states for the reported MAE; default all) }
+//     "mae_states": [3, 5]        (1-based states for the reported MAE; default all),
+//     "columns": {"t": "t_s", "u": ["u_V"], "y": ["y_V"], "x": [..]}  (the record's column names for
+//                 each role, as `--columns`; a single name may be a string; --columns overrides) }
 //
 // Rows and columns of listed entries are 1-based, as in ModelParametrization::describe ("A(1,2)").
 
@@ -21,6 +23,7 @@
 
 #include "bomhe/engine/bomhe_learner.hpp"
 #include "bomhe/engine/model_parametrization.hpp"
+#include "io/record_csv.hpp"
 
 namespace bomhe::io {
 
@@ -36,6 +39,7 @@ struct LearnSpec {
   double offset_lo = -10.0, offset_hi = 10.0;
   LearnerOptions options;       // options.mhe holds Q, R, P0, x0, horizon
   std::vector<int> mae_states;  // 0-based; empty = all
+  ColumnMap columns;            // empty: the record's canonical names
 };
 
 LearnSpec parse_learn_spec(const std::string& text, const std::string& file);

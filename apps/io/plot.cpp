@@ -302,4 +302,26 @@ std::vector<std::string> plot_cost_history(const std::vector<double>& values,
   return render(d.str(), b.str(), 900, 500, stem);
 }
 
+std::vector<std::string> plot_singular_values(const Vec& singular_values, int order, const std::string& title,
+                                              const std::string& stem) {
+  if (singular_values.size() == 0) throw InvalidInput("plot: no singular values to draw");
+  std::ostringstream d;
+  d << "$D << EOD\n";
+  for (Eigen::Index i = 0; i < singular_values.size(); ++i) {
+    const double v = singular_values[i];
+    d << i + 1 << ' ' << (v > 0 ? gp_number(v) : "NaN") << ' '
+      << (i + 1 <= order && v > 0 ? gp_number(v) : "NaN") << '\n';
+  }
+  d << "EOD\n";
+  std::ostringstream b;
+  b << "set title " << gp_string(title) << "\nset grid\nset key top right\nset logscale y\n"
+    << "set xlabel 'index'\nset ylabel 'singular value'\nset xrange [0.5:" << singular_values.size() + 0.5
+    << "]\n"
+    << "plot $D using 1:2 with linespoints pt 7 ps 0.8 lc rgb '" << kColors[0]
+    << "' title 'singular values', "
+    << "$D using 1:3 with points pt 7 ps 1.4 lc rgb '" << kColors[1] << "' title 'order n = " << order
+    << "'\n";
+  return render(d.str(), b.str(), 900, 500, stem);
+}
+
 }  // namespace bomhe::io

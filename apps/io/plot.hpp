@@ -43,4 +43,8 @@ std::vector<std::string> plot_cost_history(const std::vector<double>& values,
                                            const std::vector<bool>& refinement, const std::string& title,
                                            const std::string& stem);
 
+// Singular values of a subspace identification (log scale) with the chosen order marked.
+std::vector<std::string> plot_singular_values(const Vec& singular_values, int order, const std::string& title,
+                                              const std::string& stem);
+
 }  // namespace bomhe::io

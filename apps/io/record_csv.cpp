@@ -1,5 +1,6 @@
 #include "io/record_csv.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -214,6 +215,115 @@ std::string format_estimate_csv(const Vec& t, const Mat& x_hat, const Vec& extra
     s += '\n';
   }
   return s;
+}
+
+// ---- column maps
+
+ColumnMap parse_column_map(const std::string& text, const std::string& option) {
+  ColumnMap map;
+  map.option = option;
+  std::vector<std::string> seen;
+  const auto fail = [&](const std::string& problem) -> void {
+    throw InvalidInput(option + ": " + problem + " (expected role=name pairs, e.g. t=t_s,u=u_V,y=y_V)");
+  };
+  for (std::string_view item : split_fields(text)) {
+    const auto eq = item.find('=');
+    if (eq == std::string_view::npos) fail("\"" + std::string(item) + "\" is not role=name");
+    const std::string role(trim(item.substr(0, eq))), name(trim(item.substr(eq + 1)));
+    if (name.empty()) fail("empty column name for " + role);
+    if (std::find(seen.begin(), seen.end(), name) != seen.end()) fail("column \"" + name + "\" mapped twice");
+    seen.push_back(name);
+    if (role == "t") {
+      if (!map.t.empty()) fail("t mapped twice");
+      map.t = name;
+    } else if (role == "u") {
+      map.u.push_back(name);
+    } else if (role == "y") {
+      map.y.push_back(name);
+    } else if (role == "x") {
+      map.x.push_back(name);
+    } else {
+      fail("unknown role \"" + role + "\" (roles are t, u, y, x)");
+    }
+  }
+  if (map.y.empty()) fail("no output column (y=name)");
+  return map;
+}
+
+// The mapped columns are copied, in role order, into a table with canonical names (t, u1.., y1..,
+// x1..) that the plain parser reads; blank lines are kept so line numbers stay those of the file.
+// Errors from the plain parser are given back with the file's own column names.
+Record parse_record_csv(const std::string& text, const std::string& file, const ColumnMap& map) {
+  if (map.empty()) return parse_record_csv(text, file);
+  std::vector<std::pair<std::string, std::string>> roles;  // (canonical, file name)
+  if (!map.t.empty()) roles.emplace_back("t", map.t);
+  for (std::size_t i = 0; i < map.u.size(); ++i) roles.emplace_back("u" + std::to_string(i + 1), map.u[i]);
+  for (std::size_t i = 0; i < map.y.size(); ++i) roles.emplace_back("y" + std::to_string(i + 1), map.y[i]);
+  for (std::size_t i = 0; i < map.x.size(); ++i) roles.emplace_back("x" + std::to_string(i + 1), map.x[i]);
+
+  std::string out;
+  std::vector<std::size_t> pick;
+  bool header_done = false;
+  int line_no = 0, row = 0;
+  std::string_view rest(text);
+  while (!rest.empty()) {
+    const auto nl = rest.find('\n');
+    std::string_view line = rest.substr(0, nl);
+    rest = nl == std::string_view::npos ? std::string_view() : rest.substr(nl + 1);
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (trim(line).empty()) {
+      out += '\n';
+      continue;
+    }
+    const auto cells = split_fields(line);
+    if (!header_done) {
+      header_done = true;
+      for (const auto& [canonical, name] : roles) {
+        const auto it = std::find(cells.begin(), cells.end(), name);
+        if (it == cells.end())
+          throw FileError(file, line_no, name,
+                          "no such column (named by " + map.option + " for " + canonical.substr(0, 1) + ")");
+        pick.push_back(static_cast<std::size_t>(it - cells.begin()));
+      }
+      if (map.t.empty()) out += "t";
+      for (std::size_t j = 0; j < roles.size(); ++j) out += (j || map.t.empty() ? "," : "") + roles[j].first;
+      out += '\n';
+      continue;
+    }
+    const std::size_t width = pick.empty() ? 0 : *std::max_element(pick.begin(), pick.end()) + 1;
+    if (cells.size() < width)
+      throw FileError(file, line_no, "", "ragged row: " + std::to_string(cells.size()) + " fields");
+    if (map.t.empty()) out += std::to_string(row);
+    for (std::size_t j = 0; j < pick.size(); ++j) {
+      if (j || map.t.empty()) out += ',';
+      out += cells[pick[j]];
+    }
+    out += '\n';
+    ++row;
+  }
+  try {
+    return parse_record_csv(out, file);
+  } catch (const FileError& e) {
+    for (const auto& [canonical, name] : roles)
+      if (e.field() == canonical) throw FileError(e.file(), e.line(), name, e.problem());
+    throw;
+  }
+}
+
+Record read_record_csv(const std::string& path, const ColumnMap& map) {
+  return parse_record_csv(read_text_file(path), path, map);
+}
+
+std::string irregular_time_warning(const Record& r, const std::string& file) {
+  if (r.t.size() < 3) return "";
+  const Vec dt = r.t.tail(r.t.size() - 1) - r.t.head(r.t.size() - 1);
+  const double lo = dt.minCoeff(), hi = dt.maxCoeff(), mean = dt.mean();
+  if (!(hi - lo > 1e-6 * std::abs(mean))) return "";
+  std::ostringstream os;
+  os << file << ": warning: irregular time stamps (steps from " << format_number(lo) << " to "
+     << format_number(hi) << "); the model is discrete-time, one step per sample";
+  return os.str();
 }
 
 }  // namespace bomhe::io

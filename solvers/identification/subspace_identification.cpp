@@ -90,9 +90,10 @@ void check_finite(const Mat& m, const char* name) {
       }
 }
 
-// A constant input, two proportional inputs, or an input that is not persistently exciting of
-// order 2s makes the input block-Hankel matrix rank deficient: B cannot be identified.
-void check_inputs_exciting(const Mat& u, int s) {
+// A constant input or two proportional (linearly dependent) inputs make B unidentifiable: an
+// error. An input that is only weakly exciting over 2s lags (a band-limited multisine, as in the
+// Cascaded Tanks benchmark) is legitimate data: a warning.
+void check_inputs_exciting(const Mat& u, int s, std::vector<std::string>& warnings) {
   const int m = static_cast<int>(u.rows());
   const int T = static_cast<int>(u.cols());
   for (int i = 0; i < m; ++i) {
@@ -105,23 +106,41 @@ void check_inputs_exciting(const Mat& u, int s) {
       throw InvalidInput(os.str());
     }
   }
+  const Mat centred = u.colwise() - u.rowwise().mean();
+  const auto condition_of = [](const Mat& G) {
+    Eigen::SelfAdjointEigenSolver<Mat> eig(G, Eigen::EigenvaluesOnly);
+    const double lo = eig.eigenvalues()(0), hi = eig.eigenvalues()(G.rows() - 1);
+    return lo > 0 ? hi / lo : INFINITY;
+  };
+  if (m > 1) {
+    // Correlation matrix of the inputs (scale free).
+    const Vec scale = centred.rowwise().norm().cwiseInverse();
+    const Mat N = scale.asDiagonal() * centred;
+    const double cond = condition_of(N * N.transpose());
+    if (!(cond < 1e10)) {
+      std::ostringstream os;
+      os << "subspace identification: the inputs are linearly dependent (correlation matrix condition "
+         << cond << "): B is not identifiable; drop a redundant input";
+      throw InvalidInput(os.str());
+    }
+  }
   // Gram matrix of the 2s-block-row Hankel matrix of the mean-removed input.
-  const int rows = 2 * s * m;
-  const int cols = T - 2 * s + 1;
-  Mat centred = u.colwise() - u.rowwise().mean();
-  Mat G = Mat::Zero(rows, rows);
+  const int rows = 2 * s * m, cols = T - 2 * s + 1;
   Mat H(rows, cols);
   for (int b = 0; b < 2 * s; ++b) H.middleRows(b * m, m) = centred.middleCols(b, cols);
+  Mat G = Mat::Zero(rows, rows);
   G.selfadjointView<Eigen::Lower>().rankUpdate(H);
   G = G.selfadjointView<Eigen::Lower>();
-  Eigen::SelfAdjointEigenSolver<Mat> eig(G, Eigen::EigenvaluesOnly);
-  const double lo = eig.eigenvalues()(0), hi = eig.eigenvalues()(rows - 1);
-  if (!(lo > 1e-10 * hi)) {
+  const double cond = condition_of(G);
+  if (!(cond < 1e12)) {
     std::ostringstream os;
-    os << "subspace identification: the input is not persistently exciting of order 2s = " << 2 * s
-       << " (its block-Hankel matrix is rank deficient, condition " << (lo > 0 ? hi / lo : INFINITY)
-       << "): use a richer input, fewer block rows, or drop a redundant input";
-    throw InvalidInput(os.str());
+    os << "the input is weakly exciting over 2s = " << 2 * s << " lags (block-Hankel condition ";
+    if (std::isfinite(cond))
+      os << cond;
+    else
+      os << "beyond rounding";
+    os << ", e.g. band-limited): B and the order may be poorly determined; fewer block rows may help";
+    warnings.push_back(os.str());
   }
 }
 
@@ -183,7 +202,6 @@ SubspaceResult identify_subspace(const Mat& u, const Mat& y, const SubspaceOptio
        << " block rows (the order must be < s; use more block rows)";
     throw InvalidInput(os.str());
   }
-  if (m > 0) check_inputs_exciting(u, s);
   for (int i = 0; i < l; ++i) {
     const double mean = y.row(i).mean();
     if (!((y.row(i).array() - mean).abs().maxCoeff() > 1e-12 * std::max(1.0, std::abs(mean)))) {
@@ -196,6 +214,7 @@ SubspaceResult identify_subspace(const Mat& u, const Mat& y, const SubspaceOptio
 
   SubspaceResult res;
   res.block_rows = s;
+  if (m > 0) check_inputs_exciting(u, s, res.warnings);
   const char meth_a = options.method == SubspaceMethod::n4sid ? 'N' : 'M';
   const char jobd = options.method == SubspaceMethod::moesp ? 'M' : 'N';
   const char meth_b =
