@@ -95,6 +95,9 @@ Command add_identify(CLI::App& parent) {
           r = identify_subspace(u, y, opt);
         } catch (const InvalidInput& e) {
           throw InvalidInput(a->record + ": " + e.what());
+        } catch (const std::runtime_error& e) {  // a SLICOT routine failed on these data
+          throw InvalidInput(a->record + ": " + e.what() +
+                             " (try another --order, --method or --block-rows)");
         }
         const int n = r.order;
 

@@ -294,7 +294,8 @@ SubspaceResult identify_subspace(const Mat& u, const Mat& y, const SubspaceOptio
       D = Mat::Zero(l, std::max(m, 1));
   Mat Q = Mat::Zero(n, n), Ry = Mat::Zero(l, l), S = Mat::Zero(n, l), K = Mat::Zero(n, l);
   {
-    const char job = m > 0 ? 'A' : 'C', jobck = 'K';
+    const char job = m > 0 ? 'A' : 'C';
+    char jobck = 'K';
     const long L1 = l * (s - 1);
     // The documented LDW1, LDW2, LDW3 bounds (IB01BD example program), taken for all methods.
     const long ldw1 =
@@ -312,32 +313,49 @@ SubspaceResult identify_subspace(const Mat& u, const Mat& y, const SubspaceOptio
     const double tol = 0.0;
     int iwarn = 0, info = 0;
     const Mat R0 = Rf;  // IB01BD overwrites R: keep the original for a retry
-    for (int attempt = 0; attempt < 2; ++attempt) {
+    static const char* sb02rd[] = {"the Hamiltonian or symplectic matrix could not be reduced to Schur form",
+                                   "the Schur form could not be reordered",
+                                   "the Schur form has fewer than n stable eigenvalues",
+                                   "the Riccati solution's linear system is singular",
+                                   "the symplectic matrix is singular (A - S Ry^-1 C singular)",
+                                   "the Riccati solution could not be computed accurately"};
+    for (int attempt = 0; attempt < 4; ++attempt) {
       Rf = R0;
       const int ldwork = w.ldwork();
       ib01bd_(&meth_b, &job, &jobck, &s, &n, &m, &l, &T, Rf.data(), &ldr, A.data(), &lda, C.data(), &ldc,
               B.data(), &ldb, D.data(), &ldd, Q.data(), &ldq, Ry.data(), &ldry, S.data(), &lds, K.data(),
               &ldk, &tol, w.iwork.data(), w.dwork.data(), &ldwork, w.bwork.data(), &iwarn, &info, 1, 1, 1);
-      if (!w.grow_if_asked(info, 30)) break;
+      if (w.grow_if_asked(info, 30)) continue;
+      if (info >= 4 && info <= 9 && jobck == 'K') {
+        // SLICOT's Riccati solver (SB02RD) failed: keep the covariances, K from the Riccati
+        // recursion below.
+        res.warnings.push_back(std::string("IB01BD: the Kalman gain's Riccati equation could not be solved "
+                                           "by SB02RD (INFO = ") +
+                               std::to_string(info - 3) + ": " + sb02rd[info - 4] +
+                               "); K from the Riccati recursion instead");
+        jobck = 'C';
+        continue;
+      }
+      break;
     }
     if (info < 0) fail("IB01BD", info, illegal_argument(info));
     if (info == 2) fail("IB01BD", info, "the SVD did not converge");
     if (info == 3)
       fail("IB01BD", info,
            "a singular upper triangular matrix was found (the data do not determine the model: try another "
-           "order or "
-           "fewer block rows)");
-    if (info >= 4 && info <= 9) {
-      static const char* sb02rd[] = {
-          "the Hamiltonian or symplectic matrix could not be reduced to Schur form",
-          "the Schur form could not be reordered",
-          "the Schur form has fewer than n stable eigenvalues",
-          "the Riccati solution's linear system is singular",
-          "the symplectic matrix is singular (A - S Ry^-1 C singular)",
-          "the Riccati solution could not be computed accurately"};
+           "order or fewer block rows)");
+    if (info >= 4 && info <= 9)
       fail("IB01BD", info,
            std::string("the Kalman gain's Riccati equation could not be solved (SB02RD INFO = ") +
                std::to_string(info - 3) + ": " + sb02rd[info - 4] + ")");
+    if (info == 0 && jobck == 'C') {
+      try {
+        const Mat X = steady_state_prediction_covariance(A, C, Q, Ry, S);
+        K = (A * X * C.transpose() + S) * (C * X * C.transpose() + Ry).inverse();
+      } catch (const InvalidInput& e) {
+        K.setZero();
+        res.warnings.push_back(std::string("the Kalman gain is set to zero: ") + e.what());
+      }
     }
     if (info == 10) fail("IB01BD", info, "the QR algorithm for the eigenvalues did not converge");
     if (info != 0) fail("IB01BD", info, "unexpected error");
@@ -365,6 +383,10 @@ SubspaceResult identify_subspace(const Mat& u, const Mat& y, const SubspaceOptio
       res.warnings.push_back(os.str());
     }
   }
+
+  if (!A.allFinite() || !C.allFinite())
+    fail("IB01BD", 0,
+         "returned non-finite A or C (the data do not determine a model of order " + std::to_string(n) + ")");
 
   // ---- IB01CD: B with D = 0 and the record's initial state, for the final A and C.
   Vec x0 = Vec::Zero(std::max(n, 1));
