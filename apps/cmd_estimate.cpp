@@ -9,13 +9,14 @@
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
+#include "io/record_mat.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
 
 namespace {
 struct EstimateArgs {
-  std::string record, model, output, method = "mhe", bounds, mae_states;
+  std::string record, columns, model, output, method = "mhe", bounds, mae_states;
   int horizon = 0;
 };
 }  // namespace
@@ -23,7 +24,8 @@ struct EstimateArgs {
 Command add_estimate(CLI::App& parent) {
   auto a = std::make_shared<EstimateArgs>();
   CLI::App* app = parent.add_subcommand("estimate", "Estimate the state over a record (MHE, KF or EKF)");
-  app->add_option("--record", a->record, "CSV record (t,u1..,y1..[,x1..])")->required();
+  app->add_option("--record", a->record, "CSV record (t,u1..,y1..[,x1..]) or MATLAB .mat file")->required();
+  app->add_option("--columns", a->columns, "For a .mat record: variables by role, e.g. u=uEst,y=yEst");
   app->add_option("--model", a->model, "Model file (JSON), or a `bomhe learn` result")->required();
   app->add_option("--horizon", a->horizon, "MHE horizon N (default: the model file's)")
       ->check(CLI::Range(1, 1000000));
@@ -37,7 +39,7 @@ Command add_estimate(CLI::App& parent) {
   app->add_option("-o,--output", a->output, "Estimate file to write (t,xhat1..[,window_cost])")->required();
 
   return {app, [a]() {
-            const Record record = io::read_record_csv(a->record);
+            const Record record = io::read_record_file(a->record, a->columns);
             io::ModelFile m = io::read_model_json(a->model);
             const LinearModel& model = *m.model;
             check_record_fits(record, a->record, model, a->model);

@@ -8,6 +8,7 @@
 #include "io/atomic_file.hpp"
 #include "io/learn_spec.hpp"
 #include "io/record_csv.hpp"
+#include "io/record_mat.hpp"
 #include "io/result_json.hpp"
 #include "progress.hpp"
 #include "support.hpp"
@@ -16,7 +17,7 @@ namespace bomhe::cli {
 
 namespace {
 struct LearnArgs {
-  std::string record, spec, output, checkpoint;
+  std::string record, columns, spec, output, checkpoint;
   bool resume = false, quiet = false;
   int threads = 0, budget = 0;
   long long seed = -1;
@@ -26,7 +27,8 @@ struct LearnArgs {
 Command add_learn(CLI::App& parent) {
   auto a = std::make_shared<LearnArgs>();
   CLI::App* app = parent.add_subcommand("learn", "Learn the model by Bayesian optimisation (BOMHE)");
-  app->add_option("--record", a->record, "CSV record (t,u1..,y1..[,x1..])")->required();
+  app->add_option("--record", a->record, "CSV record (t,u1..,y1..[,x1..]) or MATLAB .mat file")->required();
+  app->add_option("--columns", a->columns, "For a .mat record: variables by role, e.g. u=uEst,y=yEst");
   app->add_option("--spec", a->spec, "Learn specification (JSON)")->required();
   app->add_option("-o,--output", a->output, "Result file to write (JSON)")->required();
   app->add_option("--checkpoint", a->checkpoint, "Append every evaluation to this JSONL file");
@@ -39,7 +41,7 @@ Command add_learn(CLI::App& parent) {
   app->add_flag("-q,--quiet", a->quiet, "No progress output");
 
   return {app, [a]() {
-            const Record record = io::read_record_csv(a->record);
+            const Record record = io::read_record_file(a->record, a->columns);
             io::LearnSpec spec = io::read_learn_spec(a->spec);
             check_record_fits(record, a->record, *spec.base, a->spec + " (base)");
             if (a->resume && a->checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");

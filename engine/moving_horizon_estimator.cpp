@@ -75,6 +75,7 @@ void MovingHorizonEstimator::reset() {
   previous_valid_ = false;
   previous_s_ = 0;
   x_hat_.resize(nx, 0);
+  x_variance_.resize(nx, 0);
   window_cost_.resize(0);
   total_cost_ = 0.0;
   nll_ = 0.0;
@@ -110,6 +111,7 @@ Vec MovingHorizonEstimator::step(const Vec& y, const Vec& u) {
   if (x_hat_.cols() <= t_) {  // geometric growth of the history
     const Eigen::Index cap = std::max<Eigen::Index>(16, 2 * x_hat_.cols());
     x_hat_.conservativeResize(model_->nx(), cap);
+    x_variance_.conservativeResize(model_->nx(), cap);
     window_cost_.conservativeResize(cap);
   }
   solve_window();
@@ -247,6 +249,7 @@ void MovingHorizonEstimator::advance_riccati(const Vec& x_filtered) {
       innovation_nll(y_last_raw_, model_->h(x_prior), model_->h_jacobian(x_prior), P_prior, options_.R, obs);
   // Riccati recursion at the estimator's own filtered estimate (SPEC §2).
   const Mat P_filtered = covariance_update(P_prior, model_->h_jacobian(x_filtered), options_.R, obs);
+  x_variance_.col(t_) = P_filtered.diagonal();
   const Vec u = model_->nu() > 0 ? Vec(u_.col(j)) : Vec();
   P_pred_.push_back(covariance_predict(P_filtered, model_->f_jacobian(x_filtered, u), options_.Q));
   x_pred_.conservativeResize(Eigen::NoChange, x_pred_.cols() + 1);
@@ -278,6 +281,7 @@ MheResult MovingHorizonEstimator::run(const Record& record) {
   reset();
   const int n = record.samples();
   x_hat_.resize(model_->nx(), n);
+  x_variance_.resize(model_->nx(), n);
   window_cost_.resize(n);
   stats_.reserve(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) step(record.y.col(k), model_->nu() > 0 ? Vec(record.u.col(k)) : Vec());
@@ -287,6 +291,7 @@ MheResult MovingHorizonEstimator::run(const Record& record) {
 MheResult MovingHorizonEstimator::result() const {
   MheResult r;
   r.x_hat = x_hat_.leftCols(t_);
+  r.x_variance = x_variance_.leftCols(t_);
   r.window_cost = window_cost_.head(t_);
   r.total_cost = total_cost_;
   r.neg_log_likelihood = nll_;

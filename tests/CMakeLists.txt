@@ -47,3 +47,9 @@ foreach(src ${BOMHE_IO_TESTS})
     target_compile_definitions(${name} PRIVATE BOMHE_CLI_PATH="$<TARGET_FILE:bomhe_cli>")
   endif()
 endforeach()
+# MATLAB records: the test writes v5 / v7.3 files with libmatio itself.
+if(TARGET test_io_mat AND TARGET PkgConfig::MATIO)
+  target_link_libraries(test_io_mat PRIVATE PkgConfig::MATIO)
+  target_compile_definitions(test_io_mat PRIVATE BOMHE_TEST_HAVE_MATIO)
+endif()
+

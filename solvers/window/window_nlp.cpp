@@ -33,6 +33,16 @@ bool guarded(F&& f, const Number* out, Index count) {
   return true;
 }
 
+// For g and ∇f, which Ipopt 3.11 reads through Nrm2 before it looks at the return value: a false
+// return leaves its vector unallocated and Nrm2 dereferences null (a crash when a model throws or
+// returns NaN in a line-search trial point). A failure is written as NaN instead, which Ipopt
+// reports as its own evaluation error (the step is cut, or the solve fails cleanly).
+template <class F>
+bool guarded_vector(F&& f, Number* out, Index count) {
+  if (!guarded(std::forward<F>(f), out, count)) std::fill(out, out + count, std::nan(""));
+  return true;
+}
+
 double ipopt_bound(double v) {
   if (std::isinf(v)) return v > 0 ? kIpoptInfinity : -kIpoptInfinity;
   return v;
@@ -267,7 +277,7 @@ bool WindowNlp::eval_f(Index n, const Number* x, bool, Number& obj_value) {
 // symmetric M, and exact even when a weight is not symmetric to the last bit).
 bool WindowNlp::eval_grad_f(Index n, const Number* x, bool, Number* grad_f) {
   if (!bound_ok(n, s_ ? s_->m : 0)) return false;
-  return guarded(
+  return guarded_vector(
       [&] {
         const Model& model = *p_->model;
         const MeasurementData& d = *p_->meas;
@@ -291,7 +301,7 @@ bool WindowNlp::eval_grad_f(Index n, const Number* x, bool, Number* grad_f) {
 
 bool WindowNlp::eval_g(Index n, const Number* x, bool, Index m, Number* g) {
   if (!bound_ok(n, m)) return false;
-  return guarded(
+  return guarded_vector(
       [&] {
         const Model& model = *p_->model;
         const int nx = s_->nx;

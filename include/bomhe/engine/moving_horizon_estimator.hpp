@@ -61,6 +61,7 @@ struct MheSummary {
 
 struct MheResult {
   Mat x_hat;                        // nx x (T+1): x̂_{t|t}
+  Mat x_variance;                   // nx x (T+1): diagonal of the Riccati covariance P⁺_t at x̂_{t|t}
   Vec window_cost;                  // J'_t (NaN for a failed window)
   double total_cost = 0.0;          // J = Σ_t J'_t (NaN when a window failed)
   double neg_log_likelihood = 0.0;  // Σ_k ½(eᵀS⁻¹e + log det S), e = y_k − h(x̂_{k|k−1})
@@ -119,7 +120,7 @@ class MovingHorizonEstimator {
   int previous_s_ = 0;
 
   // History of the run (grows geometrically).
-  Mat x_hat_;
+  Mat x_hat_, x_variance_;
   Vec window_cost_;
   double total_cost_ = 0.0, nll_ = 0.0;
   std::vector<WindowStats> stats_;

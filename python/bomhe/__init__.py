@@ -1,0 +1,207 @@
+"""bomhe: data-driven moving horizon estimation learned by Bayesian optimisation.
+
+A thin layer over the C++ extension ``bomhe._bomhe``: argument normalisation, tqdm progress and
+docstrings. Every computation is the C++ library's (the same code the ``bomhe`` command runs).
+Arrays are (samples x channels), float64; bad input raises ValueError with the CLI's message.
+See docs/python.md.
+"""
+
+import json as _json
+import os as _os
+
+from . import _bomhe
+from ._bomhe import (  # noqa: F401  (re-exported)
+    EstimateResult,
+    LearnResult,
+    LinearModel,
+    MheSummary,
+    Model,
+    ModelBase,
+    MovingHorizonEstimator as _MovingHorizonEstimator,
+    Record,
+    WindowStats,
+    read_model,
+    read_record,
+    reference_system,
+    reference_system_names,
+    write_record,
+)
+
+__version__ = _bomhe.__version__
+
+__all__ = [
+    "LinearModel", "Model", "Record", "MovingHorizonEstimator", "EstimateResult", "LearnResult",
+    "simulate", "estimate", "learn", "read_model", "write_model", "read_record", "write_record",
+    "reference_system", "reference_system_names", "__version__",
+]
+
+
+def _bounds_kwargs(bounds):
+    """bounds: None, (x_lo, x_hi) for the states, or a dict with x_lo, x_hi, w_lo, w_hi."""
+    if bounds is None:
+        return {}
+    if isinstance(bounds, dict):
+        unknown = set(bounds) - {"x_lo", "x_hi", "w_lo", "w_hi"}
+        if unknown:
+            raise ValueError("bounds: unknown key(s) %s (expected x_lo, x_hi, w_lo, w_hi)" % sorted(unknown))
+        return dict(bounds)
+    try:
+        lo, hi = bounds
+    except (TypeError, ValueError):
+        raise ValueError("bounds: expected (x_lo, x_hi) or a dict with x_lo, x_hi, w_lo, w_hi") from None
+    return {"x_lo": lo, "x_hi": hi}
+
+
+def _from_mat(path, columns=""):
+    """A record from a MATLAB file (v5 or v7.3), e.g. ``Record.from_mat("d.mat", "u=uEst,y=yEst")``.
+
+    ``columns`` names the variables as the CLI's ``--columns`` does (role=variable, roles t, u, y,
+    x; u, y, x may repeat); a dict ``{"u": "uEst", "y": ["y1", "y2"]}`` is accepted too. Without
+    it, the variables named t, u, y, x are read.
+    """
+    if isinstance(columns, dict):
+        parts = []
+        for role, names in columns.items():
+            for name in [names] if isinstance(names, str) else names:
+                parts.append("%s=%s" % (role, name))
+        columns = ",".join(parts)
+    if not str(path).endswith(".mat"):
+        raise ValueError("%s: not a .mat file" % path)
+    return read_record(str(path), columns)
+
+
+Record.from_mat = staticmethod(_from_mat)
+Record.from_csv = staticmethod(lambda path: read_record(str(path)))
+
+
+def simulate(system, seed=1, steps=None, u=None, x0=None, Q=None, R=None, dt=1.0):
+    """Seeded simulation (the CLI's ``bomhe simulate`` for a reference system).
+
+    ``system`` is a reference system's name ("leak", "heat", "reactor"; its own noise, inputs and
+    initial state) or a model (LinearModel or Model) simulated with inputs ``u`` (samples x nu),
+    or ``steps`` when it has no input, from ``x0`` with process noise covariance ``Q`` and
+    measurement noise covariance ``R`` (zero when None). Returns a Record with the true state x.
+    """
+    if isinstance(system, str):
+        if u is not None or x0 is not None or Q is not None or R is not None:
+            raise ValueError("simulate: a reference system uses its own u, x0, Q and R")
+        return _bomhe.simulate_system(system, seed, -1 if steps is None else steps)
+    return _bomhe.simulate_model(system, u=u, steps=-1 if steps is None else steps, x0=x0, Q=Q, R=R,
+                                 seed=seed, dt=dt)
+
+
+def estimate(record, model, method="mhe", horizon=10, Q=None, R=None, P0=None, x0=None, bounds=None,
+             arrival="filtering", solver="automatic"):
+    """State estimates over a record: MHE (``method="mhe"``), Kalman filter ("kf") or EKF ("ekf").
+
+    Q, R, P0 are covariances (a number, a diagonal or a matrix; SPD), x0 the prior mean (zeros when
+    None). ``bounds``: (x_lo, x_hi) on the states or a dict with x_lo, x_hi, w_lo, w_hi (MHE only).
+    ``bomhe.estimate(record, **bomhe.read_model(path))`` uses a model file's settings.
+    Returns an EstimateResult: x_hat, y_hat, x_variance (samples x channels), window_cost,
+    total_cost, neg_log_likelihood, windows (per-window statistics) and summary.
+    """
+    return _bomhe.estimate(record, model, method=method, horizon=horizon, Q=Q, R=R, P0=P0, x0=x0,
+                           arrival=arrival, solver=solver, **_bounds_kwargs(bounds))
+
+
+class MovingHorizonEstimator(_MovingHorizonEstimator):
+    """Online MHE: ``step(y, u=None)`` takes one sample and returns the estimate x_hat_{t|t}."""
+
+    def __init__(self, model, horizon=10, Q=None, R=None, P0=None, x0=None, bounds=None,
+                 arrival="filtering", solver="automatic"):
+        super().__init__(model, horizon=horizon, Q=Q, R=R, P0=P0, x0=x0, arrival=arrival, solver=solver,
+                         **_bounds_kwargs(bounds))
+
+
+def write_model(path, model, Q, R, P0, x0=None, horizon=10, bounds=None):
+    """A model file in the CLI's JSON (``bomhe estimate --model`` reads it), written atomically."""
+    _bomhe.write_model(str(path), model, Q, R, P0, x0=x0, horizon=horizon, **_bounds_kwargs(bounds))
+
+
+def _model_dict(m):
+    d = {"A": m.A.tolist(), "C": m.C.tolist()}
+    if m.nu > 0:
+        d["B"] = m.B.tolist()
+    if any(m.c):
+        d["c"] = m.c.tolist()
+    return d
+
+
+def _spec_text(spec):
+    if isinstance(spec, str):
+        return spec
+    if isinstance(spec, _os.PathLike):
+        return _os.fspath(spec)
+    if not isinstance(spec, dict):
+        raise ValueError("spec: expected a dict (the JSON learn specification) or its JSON text")
+    spec = dict(spec)
+    if isinstance(spec.get("base"), LinearModel):
+        spec["base"] = _model_dict(spec["base"])
+
+    def plain(v):
+        if hasattr(v, "tolist"):
+            return v.tolist()
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        return v
+
+    try:
+        return _json.dumps(plain(spec), allow_nan=False)
+    except (TypeError, ValueError) as e:
+        raise ValueError("spec: not representable as JSON: %s" % e) from None
+
+
+class _TqdmProgress:
+    def __init__(self, budget):
+        import tqdm  # noqa: F401
+
+        self._bar = tqdm.tqdm(total=budget, unit="eval", desc="BOMHE")
+
+    def __call__(self, e):
+        if e["refinement"]:
+            self._bar.set_description("refining")
+        else:
+            self._bar.update(1)
+        self._bar.set_postfix(best=e["best"], refresh=False)
+
+    def close(self):
+        self._bar.close()
+
+
+def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=None, budget=None, seed=None):
+    """BOMHE (the paper's Algorithm 1): learn the free entries of a linear model from a record.
+
+    ``spec`` is a dict in the JSON schema of ``bomhe learn --spec`` (its "base" may be a
+    LinearModel), or its JSON text. ``progress``: None shows a tqdm bar when tqdm is installed,
+    False shows nothing, a callable is called after every evaluation with a dict (iteration,
+    budget, theta, value, finite, best, refinement, seconds). ``checkpoint`` (a path) appends every
+    evaluation; ``resume=True`` continues from it. Ctrl-C (KeyboardInterrupt) stops the run at the
+    next evaluation and leaves the checkpoint resumable; an exception raised by the callback stops
+    it the same way and propagates. threads, budget, seed override the spec's, as the CLI's options do.
+    """
+    text = _spec_text(spec)
+    path = ""
+    if not text.lstrip().startswith("{"):  # a spec file, read as `bomhe learn --spec` reads it
+        path, text = text, ""
+    bar = None
+    callback = None
+    if progress is None:
+        try:
+            total = budget or (_json.loads(text).get("budget", 200) if text else 200)
+            bar = _TqdmProgress(total)
+            callback = bar
+        except ImportError:
+            callback = None
+    elif progress is not False:
+        if not callable(progress):
+            raise ValueError("progress: expected None, False or a callable")
+        callback = progress
+    try:
+        return _bomhe.learn(record, text, path, progress=callback, checkpoint="" if checkpoint is None else str(checkpoint),
+                            resume=resume, threads=threads or 0, budget=budget or 0,
+                            seed=-1 if seed is None else seed)
+    finally:
+        if bar is not None:
+            bar.close()

@@ -1,0 +1,137 @@
+// MATLAB records (apps/io/record_mat): v5 and v7.3 files written with libmatio read back exactly;
+// the column map, orientation rules and errors.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include "io/file_error.hpp"
+#include "io/record_mat.hpp"
+
+#ifdef BOMHE_TEST_HAVE_MATIO
+#include <matio.h>
+#endif
+
+namespace fs = std::filesystem;
+using bomhe::Mat;
+using bomhe::io::read_record_file;
+using bomhe::io::read_record_mat;
+
+namespace {
+
+fs::path temp_file(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("bomhe_test_io_mat_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  return dir / name;
+}
+
+#ifdef BOMHE_TEST_HAVE_MATIO
+void write_mat(const fs::path& path, mat_ft version, const std::vector<std::pair<std::string, Mat>>& vars) {
+  mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, version);
+  ASSERT_NE(mat, nullptr) << path;
+  for (const auto& [name, m] : vars) {
+    size_t dims[2] = {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())};
+    Mat copy = m;  // column-major, as MATLAB
+    matvar_t* v = Mat_VarCreate(name.c_str(), MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, copy.data(), 0);
+    ASSERT_NE(v, nullptr);
+    ASSERT_EQ(Mat_VarWrite(mat, v, MAT_COMPRESSION_NONE), 0);
+    Mat_VarFree(v);
+  }
+  Mat_Close(mat);
+}
+#endif
+
+}  // namespace
+
+TEST(RecordMat, SupportMatchesTheBuild) {
+#ifdef BOMHE_TEST_HAVE_MATIO
+  EXPECT_TRUE(bomhe::io::mat_files_supported());
+#else
+  EXPECT_FALSE(bomhe::io::mat_files_supported());
+  EXPECT_THROW(read_record_mat("x.mat", "y=y"), bomhe::io::FileError);
+#endif
+}
+
+#ifdef BOMHE_TEST_HAVE_MATIO
+class RecordMatVersions : public ::testing::TestWithParam<mat_ft> {};
+
+TEST_P(RecordMatVersions, ReadsBackExactly) {
+  const int T = 7;
+  Mat u(T, 2), y(1, T), x(T, 3), t(T, 1);  // u, x: samples x channels; y: a row vector
+  for (int k = 0; k < T; ++k) {
+    t(k, 0) = 0.5 * k;
+    u(k, 0) = std::sin(k) / 3.0;
+    u(k, 1) = 1e-300 * k;
+    y(0, k) = k == 3 ? std::numeric_limits<double>::quiet_NaN() : std::exp(k) / 7.0;
+    for (int i = 0; i < 3; ++i) x(k, i) = k * 10.0 + i + 0.1;
+  }
+  const fs::path path = temp_file(GetParam() == MAT_FT_MAT73 ? "v73.mat" : "v5.mat");
+  write_mat(path, GetParam(), {{"time", t}, {"uu", u}, {"yy", y}, {"xx", x}});
+  const bomhe::Record r = read_record_file(path.string(), "t=time,u=uu,y=yy,x=xx");
+  ASSERT_EQ(r.samples(), T);
+  ASSERT_EQ(r.nu(), 2);
+  ASSERT_EQ(r.ny(), 1);
+  ASSERT_EQ(r.x.rows(), 3);
+  for (int k = 0; k < T; ++k) {
+    EXPECT_EQ(r.t[k], t(k, 0));
+    EXPECT_EQ(r.u(0, k), u(k, 0));
+    EXPECT_EQ(r.u(1, k), u(k, 1));
+    if (k == 3)
+      EXPECT_TRUE(std::isnan(r.y(0, k)));
+    else
+      EXPECT_EQ(r.y(0, k), y(0, k));
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(r.x(i, k), x(k, i));
+  }
+  // Repeated roles stack channels in order; without t the time is 0..T.
+  const bomhe::Record r2 = read_record_mat(path.string(), "y=yy,y=time");
+  EXPECT_EQ(r2.ny(), 2);
+  EXPECT_EQ(r2.y(1, 4), 2.0);
+  EXPECT_EQ(r2.t[6], 6.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(V5AndV73, RecordMatVersions, ::testing::Values(MAT_FT_MAT5, MAT_FT_MAT73));
+
+TEST(RecordMat, ErrorsNameFileAndVariable) {
+  const fs::path path = temp_file("bad.mat");
+  Mat y(5, 1), u(4, 1), un(5, 1), t(5, 1);
+  y.setOnes();
+  u.setOnes();
+  un.setOnes();
+  un(2, 0) = std::numeric_limits<double>::quiet_NaN();
+  t << 0, 1, 1, 2, 3;
+  write_mat(path, MAT_FT_MAT5, {{"y", y}, {"short", u}, {"unan", un}, {"tbad", t}});
+  auto message = [&](const std::string& columns) {
+    try {
+      read_record_mat(path.string(), columns);
+    } catch (const bomhe::io::FileError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message("y=y,u=short"), path.string() + ": field 'short': has 4 samples, y has 5");
+  EXPECT_EQ(message("y=y,u=unan"),
+            path.string() +
+                ": field 'unan': contains a NaN or infinite value (missing values are allowed only in y)");
+  EXPECT_EQ(message("y=y,u=gone"), path.string() + ": field 'gone': no such variable in the file");
+  EXPECT_NE(message("y=y,t=tbad").find("field 'tbad': not increasing at sample 2"), std::string::npos);
+  EXPECT_NE(message("u=short").find("no y variable"), std::string::npos);
+  EXPECT_NE(message("y").find("expected role=variable"), std::string::npos);
+  EXPECT_EQ(read_record_mat(path.string()).samples(), 5);  // default names: y
+  EXPECT_THROW(read_record_mat(temp_file("none.mat").string(), "y=y"), bomhe::io::FileError);
+  EXPECT_THROW(read_record_file("x.csv", "y=y"), bomhe::io::FileError);  // maps are for .mat
+}
+
+TEST(RecordMat, CascadedTanksOriginalHasTheBenchmarkSize) {
+  const char* name = "cascaded_tanks_dataBenchmark_ORIGINAL.mat";
+  fs::path mat = fs::path(BOMHE_SOURCE_DIR) / ".." / "shared" / "data" / "real" / name;
+  if (!fs::exists(mat)) mat = fs::path(BOMHE_SOURCE_DIR) / ".." / ".." / "shared" / "data" / "real" / name;
+  if (!fs::exists(mat)) GTEST_SKIP() << "shared/data/real is absent";
+  const bomhe::Record r = read_record_mat(mat.string(), "u=uEst,y=yEst");
+  EXPECT_EQ(r.samples(), 1024);
+  // The first row of the full-precision CSV conversion (python/tests/test_mat.py: every row).
+  EXPECT_EQ(r.u(0, 0), 3.2567230505556095);
+  EXPECT_EQ(r.y(0, 0), 5.2050049591821166);
+}
+#endif
