@@ -2,12 +2,14 @@
 
     PYTHONPATH=build/release/python /usr/bin/python3 python/bench/bench_step.py [--repeat 7]
 
-The leak system (SPEC §6, N = 10, CHOLMOD path), one record of 91 samples. "C++" is
-bomhe.estimate(), whose MovingHorizonEstimator::run() calls step() in a C++ loop (one Python call
-for the whole record); "Python" calls step(y) once per sample from a Python loop. Both reset the
-estimator per record. The best of --repeat timings of --number records each is reported.
+The leak system (SPEC §6, N = 10, CHOLMOD path), one record of 91 samples, one estimator object.
+"C++" is MovingHorizonEstimator.run(record): the C++ run() resets and calls step() per sample in a
+C++ loop (one Python call per record; its result conversion, y_hat = h(x_hat) included, is charged to
+C++). "Python" calls step(y) once per sample from a Python loop after reset(). The best of
+--repeat timings of --number records each is reported.
 """
 import argparse
+import time
 import timeit
 
 import bomhe
@@ -18,6 +20,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--number", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--wall", action="store_true", help="wall-clock instead of process CPU time")
     args = ap.parse_args()
 
     s = bomhe.reference_system("leak")
@@ -33,14 +36,17 @@ def main():
             mhe.step(y)
 
     def cpp_loop():
-        bomhe.estimate(rec, s["model"], **kw)
+        mhe.run(rec)  # MovingHorizonEstimator::run: reset, then step() per sample in C++
 
+    # CPU time of this process (the machine may be shared); --wall for wall-clock time.
+    clock = time.perf_counter if args.wall else time.process_time
     python_loop()
     cpp_loop()
-    t_py = min(timeit.repeat(python_loop, repeat=args.repeat, number=args.number)) / args.number / n
-    t_cpp = min(timeit.repeat(cpp_loop, repeat=args.repeat, number=args.number)) / args.number / n
-    print("leak, N = %d, %d samples per record, best of %d x %d records" % (s["horizon"], n, args.repeat, args.number))
-    print("step() from C++    (bomhe.estimate): %8.2f us per step" % (t_cpp * 1e6))
+    t_py = min(timeit.repeat(python_loop, timer=clock, repeat=args.repeat, number=args.number)) / args.number / n
+    t_cpp = min(timeit.repeat(cpp_loop, timer=clock, repeat=args.repeat, number=args.number)) / args.number / n
+    print("leak, N = %d, %d samples per record, best of %d x %d records, %s time"
+          % (s["horizon"], n, args.repeat, args.number, "wall-clock" if args.wall else "CPU"))
+    print("step() from C++    (mhe.run)       : %8.2f us per step" % (t_cpp * 1e6))
     print("step() from Python (loop of step)  : %8.2f us per step" % (t_py * 1e6))
     print("ratio Python / C++                 : %8.2f" % (t_py / t_cpp))
 

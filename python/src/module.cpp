@@ -606,6 +606,13 @@ PYBIND11_MODULE(_bomhe, mod) {
             return vector_array(run_model(m, [&] { return mhe.step(yv, uv); }));
           },
           "y"_a, "u"_a = py::none(), "One sample: y_t (NaN = missing) and u_t; returns x̂_{t|t}")
+      .def(
+          "run",
+          [](MovingHorizonEstimator& mhe, const Record& record) {
+            const Model& m = mhe.model();
+            return std::make_shared<Estimate>(run_model(m, [&] { return from_mhe(m, mhe.run(record)); }));
+          },
+          "record"_a, "The whole record from a fresh start (C++ loop of step); an EstimateResult")
       .def("reset", &MovingHorizonEstimator::reset)
       .def_property_readonly("time", &MovingHorizonEstimator::time)
       .def("result", [](const MovingHorizonEstimator& mhe) {

@@ -209,3 +209,31 @@ def test_progress_callback_error_propagates(leak_files):
 
     with pytest.raises(Boom, match="from the callback"):
         bomhe.learn(rec, spec_for(leak_files[1]), progress=boom)
+
+
+def test_tqdm_progress_when_installed(leak_files, monkeypatch):
+    import sys
+    import types
+
+    updates = []
+
+    class FakeBar:
+        def __init__(self, total, **kw):
+            updates.append(("total", total))
+
+        def update(self, n):
+            updates.append(("update", n))
+
+        def set_description(self, d):
+            pass
+
+        def set_postfix(self, **kw):
+            pass
+
+        def close(self):
+            updates.append(("close",))
+
+    monkeypatch.setitem(sys.modules, "tqdm", types.SimpleNamespace(tqdm=FakeBar))
+    rec = bomhe.read_record(str(leak_files[0]))
+    bomhe.learn(rec, dict(spec_for(leak_files[1]), refine=False))
+    assert updates[0] == ("total", 14) and updates.count(("update", 1)) == 14 and updates[-1] == ("close",)

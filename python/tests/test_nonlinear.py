@@ -98,3 +98,15 @@ def test_wrong_return_shape_is_a_value_error(record):
         bomhe.estimate(record, model, method="ekf", Q=Q, R=R, P0=1)
     with pytest.raises(ValueError, match="^f: must be callable"):
         bomhe.Model(1, h, 2, 0, 1)
+
+
+def test_a_model_returning_nan_fails_windows_without_a_crash(record):
+    calls = {"n": 0}
+
+    def nan_f(x, u):
+        calls["n"] += 1
+        return np.full(2, np.nan) if calls["n"] > 40 else f(x, u)
+
+    r = bomhe.estimate(record, bomhe.Model(nan_f, h, 2, 0, 1, jacobian_f=jf, jacobian_h=jh), **SETTINGS)
+    assert r.summary.failed_windows > 0  # Ipopt 3.11 used to crash on such a trial point
+    assert r.x_hat.shape == (81, 2)
