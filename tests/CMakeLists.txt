@@ -48,8 +48,10 @@ foreach(src ${BOMHE_IO_TESTS})
   endif()
 endforeach()
 # MATLAB records: the test writes v5 / v7.3 files with libmatio itself.
-if(TARGET test_io_mat AND TARGET PkgConfig::MATIO)
-  target_link_libraries(test_io_mat PRIVATE PkgConfig::MATIO)
-  target_compile_definitions(test_io_mat PRIVATE BOMHE_TEST_HAVE_MATIO)
+if(TARGET PkgConfig::MATIO)
+  foreach(name test_io_mat test_cli_mat)
+    target_link_libraries(${name} PRIVATE PkgConfig::MATIO)
+    target_compile_definitions(${name} PRIVATE BOMHE_TEST_HAVE_MATIO)
+  endforeach()
 endif()
 
