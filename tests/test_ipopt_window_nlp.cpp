@@ -252,7 +252,10 @@ TEST(WindowNlp, ModelExceptionsBecomeEvaluationErrors) {
   nlp->bind(p, st);
   const Vec z = Vec::Zero(st.n);
   Vec g(st.m);
-  EXPECT_FALSE(nlp->eval_g(st.n, z.data(), true, st.m, g.data()));
+  // g (and ∇f) report a failure as NaN with a true return: Ipopt 3.11 takes Nrm2 of the unwritten
+  // vector after a false return and crashes (python/tests/test_nonlinear.py runs that case in Ipopt).
+  EXPECT_TRUE(nlp->eval_g(st.n, z.data(), true, st.m, g.data()));
+  EXPECT_TRUE(g.array().isNaN().all());
   std::vector<double> v(st.jac_row.size());
   EXPECT_FALSE(nlp->eval_jac_g(st.n, z.data(), true, st.m, static_cast<Ipopt::Index>(v.size()), nullptr,
                                nullptr, v.data()));

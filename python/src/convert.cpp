@@ -105,16 +105,25 @@ Mat signal(const py::handle& obj, const std::string& name, int channels, int sam
   return Eigen::Map<const Mat>(a.data(), T, k).transpose();  // Fortran order: one transpose copy
 }
 
+// Views are read-only: the C++ objects behind them are immutable (and may be read by C++ code
+// running without the GIL); copy() gives a writable array.
+py::array read_only(py::array a) {
+  py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  return a;
+}
+
 py::array signal_view(const Mat& m, py::handle owner) {
-  return py::array(py::dtype::of<double>(), {m.cols(), m.rows()}, {kD * m.rows(), kD}, m.data(), owner);
+  return read_only(
+      py::array(py::dtype::of<double>(), {m.cols(), m.rows()}, {kD * m.rows(), kD}, m.data(), owner));
 }
 
 py::array matrix_view(const Mat& m, py::handle owner) {
-  return py::array(py::dtype::of<double>(), {m.rows(), m.cols()}, {kD, kD * m.rows()}, m.data(), owner);
+  return read_only(
+      py::array(py::dtype::of<double>(), {m.rows(), m.cols()}, {kD, kD * m.rows()}, m.data(), owner));
 }
 
 py::array vector_view(const Vec& v, py::handle owner) {
-  return py::array(py::dtype::of<double>(), {v.size()}, {kD}, v.data(), owner);
+  return read_only(py::array(py::dtype::of<double>(), {v.size()}, {kD}, v.data(), owner));
 }
 
 py::array signal_array(Mat m) {

@@ -33,7 +33,7 @@ Mat covariance(const py::handle& obj, const std::string& name, int n);
 // channels / samples: -1 for any.
 Mat signal(const py::handle& obj, const std::string& name, int channels = -1, int samples = -1);
 
-// Views for Python. `owner` keeps the memory alive (the Python object holding the Eigen data).
+// Read-only views for Python. `owner` keeps the memory alive (the Python object holding the Eigen data).
 py::array signal_view(const Mat& m, py::handle owner);  // (cols x rows), C-contiguous
 py::array matrix_view(const Mat& m, py::handle owner);  // (rows x cols), Fortran-contiguous
 py::array vector_view(const Vec& v, py::handle owner);

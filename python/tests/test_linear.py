@@ -32,6 +32,7 @@ def test_record_layout_and_views():
     rec = bomhe.Record(t, None, y)
     np.testing.assert_array_equal(rec.y, y)
     assert rec.y.flags.c_contiguous and not rec.y.flags.owndata  # a view of the C++ record
+    assert not rec.y.flags.writeable  # ... which is immutable
     assert rec.x is None and rec.nu == 0 and rec.ny == 2
     # Fortran-ordered input is accepted (copied with a transpose).
     rec2 = bomhe.Record(t, None, np.asfortranarray(y))
