@@ -55,7 +55,8 @@ if(BOMHE_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-# The Python module (python/): on by default when the interpreter, NumPy and pybind11 are found.
+# The Python module (python/): on by default when the interpreter, NumPy and pybind11 are found
+# (off in the sanitizer build: an ASan-instrumented extension cannot load into a plain python3).
 if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python_EXECUTABLE /usr/bin/python3)  # Debian's, which has NumPy; PATH may hold another one
 endif()
@@ -63,7 +64,7 @@ find_package(Python 3.8 COMPONENTS Interpreter Development.Module NumPy)
 if(Python_FOUND)
   find_package(pybind11 CONFIG)
 endif()
-if(Python_FOUND AND pybind11_FOUND)
+if(Python_FOUND AND pybind11_FOUND AND NOT BOMHE_SANITIZE)
   option(BOMHE_BUILD_PYTHON "Build the Python module bomhe (pybind11)" ON)
 else()
   option(BOMHE_BUILD_PYTHON "Build the Python module bomhe (pybind11)" OFF)
