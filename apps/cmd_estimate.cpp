@@ -29,9 +29,10 @@ struct EstimateArgs {
 Command add_estimate(CLI::App& parent) {
   auto a = std::make_shared<EstimateArgs>();
   CLI::App* app = parent.add_subcommand("estimate", "Estimate the state over a record (MHE, KF or EKF)");
-  app->add_option("--record", a->record, "CSV record (t,u1..,y1..[,x1..])")->required();
-  app->add_option("--columns", a->columns,
-                  "Record columns by role, e.g. t=t_s,u=u_V,y=y_V (repeat u=, y=, x=)");
+  app->add_option("--record", a->record, "CSV record (t,u1..,y1..[,x1..]) or MATLAB .mat file")->required();
+  app->add_option(
+      "--columns", a->columns,
+      "Record columns (CSV) or variables (.mat) by role, e.g. t=t_s,u=u_V,y=y_V (repeat u=, y=, x=)");
   app->add_option("--model", a->model, "Model file (JSON), or a `bomhe learn` result")->required();
   app->add_option("--horizon", a->horizon, "MHE horizon N (default: the model file's)")
       ->check(CLI::Range(1, 1000000));

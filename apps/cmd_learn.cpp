@@ -26,9 +26,10 @@ struct LearnArgs {
 Command add_learn(CLI::App& parent) {
   auto a = std::make_shared<LearnArgs>();
   CLI::App* app = parent.add_subcommand("learn", "Learn the model by Bayesian optimisation (BOMHE)");
-  app->add_option("--record", a->record, "CSV record (t,u1..,y1..[,x1..])")->required();
+  app->add_option("--record", a->record, "CSV record (t,u1..,y1..[,x1..]) or MATLAB .mat file")->required();
   app->add_option("--columns", a->columns,
-                  "Record columns by role, e.g. t=t_s,u=u_V,y=y_V (repeat u=, y=, x=; overrides the spec's)");
+                  "Record columns (CSV) or variables (.mat) by role, e.g. t=t_s,u=u_V,y=y_V (repeat u=, y=, "
+                  "x=; overrides the spec's)");
   app->add_option("--spec", a->spec, "Learn specification (JSON)")->required();
   app->add_option("-o,--output", a->output, "Result file to write (JSON)")->required();
   app->add_option("--checkpoint", a->checkpoint, "Append every evaluation to this JSONL file");

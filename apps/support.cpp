@@ -8,6 +8,7 @@
 
 #include "io/file_error.hpp"
 #include "io/number_format.hpp"
+#include "io/record_mat.hpp"
 
 namespace bomhe::cli {
 
@@ -107,7 +108,7 @@ void make_directory(const std::string& dir) {
 
 Record read_record(const std::string& path, const std::string& columns, const io::ColumnMap& fallback) {
   const io::ColumnMap map = columns.empty() ? fallback : io::parse_column_map(columns, "--columns");
-  Record r = io::read_record_csv(path, map);
+  Record r = io::read_record_file(path, map);
   const std::string warning = io::irregular_time_warning(r, path);
   if (!warning.empty()) std::cerr << warning << "\n";
   return r;

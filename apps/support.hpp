@@ -32,9 +32,9 @@ void parse_state_bounds(const std::string& text, int nx, const std::string& opti
 bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajectory,
                    const std::vector<double>& values, const std::vector<bool>& refinement, bool required);
 
-// Reads a CSV record through the column map `columns` (`--columns` syntax, see io/record_csv.hpp;
-// empty: the canonical names, or `fallback` when that is not empty, e.g. a learn spec's map) and
-// prints a warning on stderr when its time stamps are irregular.
+// Reads a record (CSV, or MATLAB .mat by its extension) through the column map `columns` (`--columns` syntax,
+// see io/record_csv.hpp; empty: the canonical names, or `fallback` when that is not empty, e.g. a learn
+// spec's map) and prints a warning on stderr when its time stamps are irregular.
 Record read_record(const std::string& path, const std::string& columns,
                    const io::ColumnMap& fallback = io::ColumnMap());
 

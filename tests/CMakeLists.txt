@@ -47,3 +47,11 @@ foreach(src ${BOMHE_IO_TESTS})
     target_compile_definitions(${name} PRIVATE BOMHE_CLI_PATH="$<TARGET_FILE:bomhe_cli>")
   endif()
 endforeach()
+# MATLAB records: the test writes v5 / v7.3 files with libmatio itself.
+if(TARGET PkgConfig::MATIO)
+  foreach(name test_io_mat test_cli_mat)
+    target_link_libraries(${name} PRIVATE PkgConfig::MATIO)
+    target_compile_definitions(${name} PRIVATE BOMHE_TEST_HAVE_MATIO)
+  endforeach()
+endif()
+
