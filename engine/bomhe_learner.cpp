@@ -1,5 +1,6 @@
 #include "bomhe/engine/bomhe_learner.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,6 +12,7 @@
 #include <sstream>
 
 #include "bomhe/engine/checkpoint.hpp"
+#include "bomhe/engine/kalman_objective.hpp"
 #include "bomhe/engine/linear_mhe_pass.hpp"
 #include "bomhe/solvers/bo/bayesian_optimizer.hpp"
 
@@ -19,6 +21,10 @@ namespace bomhe {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// The automatic refinement budget is min(100·d², this): 4.41 M evaluations for d = 210 were
+// never useful, the local runs stop on convergence long before.
+constexpr long long kAutomaticRefineCap = 20000;
 
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
@@ -55,26 +61,35 @@ class Fingerprint {
 };
 
 // Each thread evaluating J(θ) needs its own pass workspace; a small pool hands them out.
-class PassPool {
+template <class Pass>
+class Pool {
  public:
-  PassPool(const Record& record, const MheOptions& options, int size) {
-    for (int i = 0; i < size; ++i) free_.push_back(std::make_unique<LinearMhePass>(record, options));
+  template <class... Args>
+  Pool(int size, const Args&... args) {
+    for (int i = 0; i < size; ++i) free_.push_back(std::make_unique<Pass>(args...));
   }
-  std::unique_ptr<LinearMhePass> take() {
+  std::unique_ptr<Pass> take() {
     std::lock_guard<std::mutex> lock(mutex_);
     auto p = std::move(free_.back());
     free_.pop_back();
     return p;
   }
-  void give(std::unique_ptr<LinearMhePass> p) {
+  void give(std::unique_ptr<Pass> p) {
     std::lock_guard<std::mutex> lock(mutex_);
     free_.push_back(std::move(p));
   }
 
  private:
   std::mutex mutex_;
-  std::vector<std::unique_ptr<LinearMhePass>> free_;
+  std::vector<std::unique_ptr<Pass>> free_;
 };
+
+double spectral_radius(const Mat& A) {
+  if (A.size() == 0) return 0.0;
+  Eigen::EigenSolver<Mat> es(A, false);
+  if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  return es.eigenvalues().cwiseAbs().maxCoeff();
+}
 
 const char* objective_name(LearnObjective o) {
   return o == LearnObjective::mhe_cost ? "mhe-cost" : "likelihood";
@@ -91,6 +106,12 @@ BomheLearner::BomheLearner(ModelParametrization parametrization, LearnerOptions 
     throw InvalidInput("learner: refine_evaluations must be >= 0 (0: automatic)");
   if (options_.resume && options_.checkpoint.empty())
     throw InvalidInput("learner: resume needs a checkpoint file");
+  if (!(options_.stability_margin >= 0.0 && options_.stability_margin < 1.0))
+    throw InvalidInput("learner: stability_margin must be in [0, 1)");
+  if (param_.has_noise() && options_.objective != LearnObjective::likelihood)
+    throw InvalidInput(
+        "learner: noise log-variances in θ need the likelihood objective (J(θ) only decreases as the "
+        "variances grow)");
 }
 
 void BomheLearner::on_progress(std::function<void(const LearnEvaluation&, double)> callback) {
@@ -105,11 +126,34 @@ LearnResult BomheLearner::learn(const Record& record) {
                        std::to_string(record.ny()) + " outputs, the model " + std::to_string(base.nu()) +
                        " and " + std::to_string(base.ny()));
   const int threads = options_.threads;
-  PassPool pool(record, options_.mhe, threads);  // validates Q, R, P0, x0, N
+  Pool<LinearMhePass> pool(threads, record, options_.mhe);  // validates Q, R, P0, x0, N
+  Pool<KalmanObjective> kf_pool(threads, record, options_.mhe, param_);
   const LearnObjective objective = options_.objective;
+  const bool noise = param_.has_noise();
+  const double inf = std::numeric_limits<double>::infinity();
+  auto feasible = [&](const Vec& theta) {
+    return options_.allow_unstable ||
+           spectral_radius(param_.model(theta).A()) < 1.0 - options_.stability_margin;
+  };
 
-  // J(θ): one full MHE pass on the CHOLMOD path (the paper's Algorithm 1, lines 6–11).
+  // J(θ): one full MHE pass on the CHOLMOD path (the paper's Algorithm 1, lines 6–11). With noise
+  // entries in θ the Kalman form of the same objective (equal to the pass, KalmanObjective). An
+  // infeasible θ (stability constraint) is not evaluated: +inf.
   auto evaluate = [&](const Vec& theta) -> double {
+    if (!feasible(theta)) return inf;
+    if (noise) {
+      auto kf = kf_pool.take();
+      double v;
+      try {
+        const KalmanObjectiveOutput& out = kf->evaluate(theta, false);
+        v = out.success ? out.nll : std::numeric_limits<double>::quiet_NaN();
+      } catch (...) {
+        kf_pool.give(std::move(kf));
+        throw;
+      }
+      kf_pool.give(std::move(kf));
+      return v;
+    }
     auto pass = pool.take();
     double v;
     try {
@@ -132,12 +176,13 @@ LearnResult BomheLearner::learn(const Record& record) {
     if (e.finite) best = std::min(best, e.value);
     if (progress_) progress_(e, best);
   };
-  auto to_learn = [](const BayesOptEvaluation& b) {
+  auto to_learn = [&](const BayesOptEvaluation& b) {
     LearnEvaluation e;
     e.iteration = b.iteration;
     e.theta = b.x;
     e.value = b.value;
     e.finite = b.finite;
+    e.feasible = feasible(b.x);
     e.fit_seconds = b.fit_seconds;
     e.acquisition_seconds = b.acquisition_seconds;
     e.evaluation_seconds = b.evaluation_seconds;
@@ -154,6 +199,13 @@ LearnResult BomheLearner::learn(const Record& record) {
   bo.seed = options_.seed;
   bo.batch_size = threads;
   bo.threads = threads;
+  // The GP sees an infeasible θ at the worst feasible value plus its excess spectral radius times
+  // the spread of the feasible values: the surrogate slopes toward the stable set (most of a box
+  // can be unstable: 99.995 % of the leak study's [0, 5]^9).
+  if (!options_.allow_unstable)
+    bo.violation = [&](const Vec& theta) {
+      return std::max(0.0, spectral_radius(param_.model(theta).A()) - (1.0 - options_.stability_margin));
+    };
 
   Fingerprint fp;
   fp.add(record.y);
@@ -181,6 +233,8 @@ LearnResult BomheLearner::learn(const Record& record) {
   fp.add_value(options_.log_transform);
   fp.add_value(options_.seed);
   fp.add_value(threads);
+  fp.add_value(options_.stability_margin);
+  fp.add_value(options_.allow_unstable);
 
   std::vector<BayesOptEvaluation> resumed;
   std::unique_ptr<CheckpointWriter> checkpoint;
@@ -200,19 +254,39 @@ LearnResult BomheLearner::learn(const Record& record) {
       resumed);
   result.bo_seconds = seconds_since(bo_start);
   for (const BayesOptEvaluation& b : bo_result.history) result.history.push_back(to_learn(b));
-  if (bo_result.best_x.size() == 0)
-    throw InvalidInput("learner: no θ in the search box gave a finite " +
-                       std::string(objective_name(objective)) + " (all " +
-                       std::to_string(bo_result.history.size()) + " evaluations failed)");
+  if (bo_result.best_x.size() == 0) {
+    int infeasible = 0;
+    for (const LearnEvaluation& e : result.history) infeasible += !e.feasible;
+    throw InvalidInput(
+        "learner: no θ in the search box gave a finite " + std::string(objective_name(objective)) + " (" +
+        std::to_string(result.history.size()) + " evaluations, " + std::to_string(infeasible) +
+        " of them infeasible: spectral radius of A >= 1 - stability_margin); give an initial θ, "
+        "a box with stable models, a larger budget, or allow_unstable");
+  }
   result.bo_theta = bo_result.best_x;
   result.bo_value = bo_result.best_value;
   result.theta = result.bo_theta;
   result.value = result.bo_value;
+  for (const LearnEvaluation& e : result.history) result.bo_infeasible += !e.feasible;
 
-  // Local refinement from the best distinct BO points (SPEC §5): BOBYQA inside the box, each start
-  // with an equal share of the budget. Its evaluations are reported separately.
+  // Local refinement from the best distinct BO points (SPEC §5) inside the box: L-BFGS with the
+  // analytic gradient (default) or BOBYQA. Its evaluations are reported separately.
+  const Vec lo = param_.lower(), hi = param_.upper();
+  const int d = param_.dimension();
+  KalmanObjective kf(record, options_.mhe, param_);
+  // f and ∇f at θ from the Kalman form (equal to the pass); +inf (∇f = 0) when infeasible.
+  auto value_and_gradient = [&](const Vec& x, Vec& g) -> double {
+    g = Vec::Zero(d);
+    if (!feasible(x)) return inf;
+    const KalmanObjectiveOutput& out = kf.evaluate(x, true);
+    if (!out.success) return std::numeric_limits<double>::quiet_NaN();
+    g = objective == LearnObjective::mhe_cost ? out.dJ : out.dnll;
+    return objective == LearnObjective::mhe_cost ? out.J : out.nll;
+  };
   if (options_.refine) {
     const auto refine_start = Clock::now();
+    result.refine_method =
+        options_.refine_method == RefineMethod::lbfgs ? "L-BFGS (analytic gradient)" : "BOBYQA";
     std::vector<int> order(bo_result.history.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
     auto value_of = [&](int i) {
@@ -220,7 +294,6 @@ LearnResult BomheLearner::learn(const Record& record) {
       return h.finite ? h.value : std::numeric_limits<double>::infinity();
     };
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return value_of(a) < value_of(b); });
-    const Vec lo = param_.lower(), hi = param_.upper();
     const Vec width = hi - lo;
     std::vector<Vec> starts;
     for (int i : order) {
@@ -230,43 +303,58 @@ LearnResult BomheLearner::learn(const Record& record) {
       for (const Vec& s : starts) distinct &= ((x - s).cwiseQuotient(width)).norm() > 0.05;
       if (distinct) starts.push_back(x);
     }
-    const int d = param_.dimension();
     int iteration = static_cast<int>(result.history.size());
-    // One bounded BOBYQA run; every evaluation is recorded and the best point kept.
+    auto record_evaluation = [&](const Vec& x, double v, double secs) {
+      LearnEvaluation e;
+      e.iteration = iteration++;
+      e.theta = x;
+      e.value = v;
+      e.finite = std::isfinite(v);
+      e.feasible = v != inf || feasible(x);
+      e.evaluation_seconds = secs;
+      e.refinement = true;
+      result.history.push_back(e);
+      result.refine_infeasible += !e.feasible;
+      report(e);
+      if (e.finite && v < result.value) {
+        result.value = v;
+        result.theta = x;
+      }
+    };
+    // One bounded local run; every evaluation is recorded and the best point kept.
     auto local_search = [&](const Vec& start, int budget, double step_fraction) {
-      nlopt::opt local(nlopt::LN_BOBYQA, static_cast<unsigned>(d));
+      const bool lbfgs = options_.refine_method == RefineMethod::lbfgs;
+      nlopt::opt local(lbfgs ? nlopt::LD_LBFGS : nlopt::LN_BOBYQA, static_cast<unsigned>(d));
       local.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + d));
       local.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + d));
       local.set_maxeval(budget);
-      local.set_xtol_rel(1e-8);
+      local.set_xtol_rel(lbfgs ? 1e-10 : 1e-8);
       local.set_ftol_rel(1e-12);
-      std::vector<double> step(static_cast<std::size_t>(d));
-      for (int i = 0; i < d; ++i) step[static_cast<std::size_t>(i)] = step_fraction * width[i];
-      local.set_initial_step(step);
+      if (!lbfgs) {
+        std::vector<double> step(static_cast<std::size_t>(d));
+        for (int i = 0; i < d; ++i) step[static_cast<std::size_t>(i)] = step_fraction * width[i];
+        local.set_initial_step(step);
+      }
       struct Context {
-        std::function<double(const std::vector<double>&)> f;
-      } ctx{[&](const std::vector<double>& xv) {
+        std::function<double(const std::vector<double>&, std::vector<double>&)> f;
+      } ctx{[&](const std::vector<double>& xv, std::vector<double>& grad) {
         const Vec x = Eigen::Map<const Vec>(xv.data(), d);
         const auto t0 = Clock::now();
-        const double v = evaluate(x);
-        LearnEvaluation e;
-        e.iteration = iteration++;
-        e.theta = x;
-        e.value = v;
-        e.finite = std::isfinite(v);
-        e.evaluation_seconds = seconds_since(t0);
-        e.refinement = true;
-        result.history.push_back(e);
-        report(e);
-        if (e.finite && v < result.value) {
-          result.value = v;
-          result.theta = x;
+        double v;
+        if (lbfgs) {
+          Vec g;
+          v = value_and_gradient(x, g);
+          if (!grad.empty()) Eigen::Map<Vec>(grad.data(), d) = std::isfinite(v) ? g : Vec::Zero(d);
+        } else {
+          v = evaluate(x);
         }
-        // BOBYQA needs finite values; an unstable θ is pushed away by a large one.
-        return e.finite ? v : 1e300;
+        record_evaluation(x, v, seconds_since(t0));
+        // The local solvers need finite values; an infeasible or diverging θ is pushed away by a
+        // large one.
+        return std::isfinite(v) ? v : 1e300;
       }};
-      local.set_min_objective([](const std::vector<double>& x, std::vector<double>&,
-                                 void* data) { return static_cast<Context*>(data)->f(x); },
+      local.set_min_objective([](const std::vector<double>& x, std::vector<double>& grad,
+                                 void* data) { return static_cast<Context*>(data)->f(x, grad); },
                               &ctx);
       std::vector<double> x(start.data(), start.data() + d);
       double fx = 0.0;
@@ -278,8 +366,10 @@ LearnResult BomheLearner::learn(const Record& record) {
       }
     };
     // Three quarters of the budget for the multi-start, the rest for up to three restarts from
-    // the best point with a smaller trust region (BOBYQA can stall on a long narrow valley).
-    const int budget = options_.refine_evaluations > 0 ? options_.refine_evaluations : 100 * d * d;
+    // the best point (BOBYQA with a smaller trust region: it can stall on a long narrow valley).
+    const int budget = options_.refine_evaluations > 0
+                           ? options_.refine_evaluations
+                           : static_cast<int>(std::min<long long>(100LL * d * d, kAutomaticRefineCap));
     const int per_start = std::max(2 * d + 2, 3 * budget / 4 / static_cast<int>(starts.size()));
     for (const Vec& start : starts) local_search(start, per_start, 0.05);
     const int per_polish = std::max(2 * d + 2, budget / 4 / 3);
@@ -290,15 +380,33 @@ LearnResult BomheLearner::learn(const Record& record) {
     }
     result.refine_seconds = seconds_since(refine_start);
   }
+  // The local-minimum check at the final θ: the projected gradient on the box.
+  {
+    Vec g;
+    const double v = value_and_gradient(result.theta, g);
+    const Vec step = (result.theta - g).cwiseMax(lo).cwiseMin(hi);
+    result.projected_gradient = std::isfinite(v) ? (result.theta - step).cwiseAbs().maxCoeff()
+                                                 : std::numeric_limits<double>::quiet_NaN();
+  }
 
   // The estimator the learned model gives (the data-driven MHE), and the paper-faithful BO one.
   result.model = std::make_shared<LinearModel>(param_.model(result.theta));
+  result.spectral_radius = spectral_radius(result.model->A());
+  result.similarity_freedom = param_.has_similarity_freedom();
+  result.Q = param_.noise_Q(result.theta, options_.mhe.Q);
+  result.R = param_.noise_R(result.theta, options_.mhe.R);
   MheOptions mhe = options_.mhe;
+  mhe.Q = result.Q;
+  mhe.R = result.R;
   mhe.bounds = Bounds();
   mhe.arrival = ArrivalUpdate::filtering;
   result.estimates = MovingHorizonEstimator(result.model, mhe).run(record);
+  MheOptions mhe_bo = mhe;
+  mhe_bo.Q = param_.noise_Q(result.bo_theta, options_.mhe.Q);
+  mhe_bo.R = param_.noise_R(result.bo_theta, options_.mhe.R);
   result.bo_estimates =
-      MovingHorizonEstimator(std::make_shared<LinearModel>(param_.model(result.bo_theta)), mhe).run(record);
+      MovingHorizonEstimator(std::make_shared<LinearModel>(param_.model(result.bo_theta)), mhe_bo)
+          .run(record);
   return result;
 }
 
@@ -310,6 +418,10 @@ std::string LearnResult::brief_report() const {
      << " after " << bo_evals << " evaluations (" << std::setprecision(3) << bo_seconds << " s); refined "
      << std::setprecision(6) << value << " (" << (history.size() - static_cast<std::size_t>(bo_evals))
      << " evaluations, " << std::setprecision(3) << refine_seconds << " s)";
+  if (bo_infeasible + refine_infeasible > 0)
+    os << "; " << bo_infeasible << " BO proposals and " << refine_infeasible
+       << " refinement points infeasible (unstable A)";
+  if (similarity_freedom) os << "; states defined only up to a change of coordinates";
   return os.str();
 }
 
@@ -329,11 +441,21 @@ std::string LearnResult::full_report() const {
      << "  final value             " << value
      << (value < bo_value ? " (refined)" : " (refinement found no better)") << "\n"
      << "  evaluations             " << history.size() << " (" << non_finite << " non-finite)\n"
+     << "  infeasible (unstable A) " << bo_infeasible << " BO proposals, " << refine_infeasible
+     << " refinement evaluations (not evaluated)\n"
+     << "  final spectral radius   " << spectral_radius << "\n"
+     << "  refinement              " << (refine_method.empty() ? std::string("off") : refine_method)
+     << ", projected gradient " << projected_gradient << "\n"
      << std::setprecision(4) << "  time: GP fit            " << fit << " s\n"
      << "        acquisition       " << acq << " s\n"
      << "        J(θ) evaluations  " << eval << " s\n"
      << "        BO phase / refine " << bo_seconds << " / " << refine_seconds << " s\n"
      << "  final estimator         " << estimates.summary.brief_report() << "\n";
+  if (similarity_freedom)
+    os << "  note: this parametrization leaves a change of state coordinates free: the learned states\n"
+          "        are defined only up to x -> T x (the input-output behaviour is what was learned);\n"
+          "        physical states need a structured (grey-box) parametrization, unique ones\n"
+          "        \"free\": \"observable-canonical\".\n";
   return os.str();
 }
 

@@ -33,12 +33,17 @@ ModelParametrization::ModelParametrization(LinearModel base, std::vector<FreeEnt
         cols = base_.nx();
         break;
       case 'c':
+      case 'Q':
         rows = base_.nx();
         cols = 1;
         break;
+      case 'R':
+        rows = base_.ny();
+        cols = 1;
+        break;
       default:
-        throw InvalidInput(name + ": matrix must be 'A', 'B', 'C' or 'c', got '" + std::string(1, e.matrix) +
-                           "'");
+        throw InvalidInput(name + ": matrix must be 'A', 'B', 'C', 'c', 'Q' or 'R', got '" +
+                           std::string(1, e.matrix) + "'");
     }
     if (e.row < 0 || e.row >= rows || e.col < 0 || e.col >= cols)
       throw InvalidInput(name + " (" + describe(static_cast<int>(i)) + "): index out of range for a " +
@@ -100,18 +105,29 @@ LinearModel ModelParametrization::model(const Vec& theta) const {
     const FreeEntry& e = free_[static_cast<std::size_t>(i)];
     if (e.matrix == 'c')
       c[e.row] = theta[i];
+    else if (e.matrix == 'Q' || e.matrix == 'R')
+      continue;
     else
       matrix_of(e.matrix, A, B, C)(e.row, e.col) = theta[i];
   }
   return LinearModel(std::move(A), std::move(B), std::move(C), std::move(c));
 }
 
-Vec ModelParametrization::theta(const LinearModel& m) const {
+Vec ModelParametrization::theta(const LinearModel& m, const Mat* Q, const Mat* R) const {
   if (m.nx() != base_.nx() || m.nu() != base_.nu() || m.ny() != base_.ny())
     throw InvalidInput("model parametrization: the model's shape differs from the base model's");
   Vec th(dimension());
   for (int i = 0; i < dimension(); ++i) {
     const FreeEntry& e = free_[static_cast<std::size_t>(i)];
+    if (e.matrix == 'Q' || e.matrix == 'R') {
+      const Mat* M = e.matrix == 'Q' ? Q : R;
+      const int n = e.matrix == 'Q' ? base_.nx() : base_.ny();
+      if (!M || M->rows() != n || M->cols() != n || !((*M)(e.row, e.row) > 0.0))
+        throw InvalidInput("model parametrization: " + describe(i) + " needs a " + std::to_string(n) + "x" +
+                           std::to_string(n) + " covariance with a positive diagonal");
+      th[i] = std::log((*M)(e.row, e.row));
+      continue;
+    }
     th[i] = e.matrix == 'A'   ? m.A()(e.row, e.col)
             : e.matrix == 'B' ? m.B()(e.row, e.col)
             : e.matrix == 'C' ? m.C()(e.row, e.col)
@@ -120,8 +136,49 @@ Vec ModelParametrization::theta(const LinearModel& m) const {
   return th;
 }
 
+bool ModelParametrization::has_similarity_freedom() const {
+  int a = 0, c = 0;
+  for (const FreeEntry& e : free_) {
+    a += e.matrix == 'A';
+    c += e.matrix == 'C';
+  }
+  return a == base_.nx() * base_.nx() && base_.nx() > 1 && (c > 0 || base_.nx() > base_.ny());
+}
+
+bool ModelParametrization::has_noise() const {
+  for (const FreeEntry& e : free_)
+    if (e.matrix == 'Q' || e.matrix == 'R') return true;
+  return false;
+}
+
+namespace {
+
+Mat with_log_diagonal(const std::vector<FreeEntry>& free, const Vec& theta, Mat M, char which) {
+  for (std::size_t i = 0; i < free.size(); ++i)
+    if (free[i].matrix == which) M(free[i].row, free[i].row) = std::exp(theta[static_cast<Eigen::Index>(i)]);
+  return M;
+}
+
+}  // namespace
+
+Mat ModelParametrization::noise_Q(const Vec& theta, const Mat& Q) const {
+  if (theta.size() != dimension() || Q.rows() != base_.nx() || Q.cols() != base_.nx())
+    throw InvalidInput(
+        "model parametrization: noise_Q needs a θ of the parametrization's size and an nx x nx Q");
+  return with_log_diagonal(free_, theta, Q, 'Q');
+}
+
+Mat ModelParametrization::noise_R(const Vec& theta, const Mat& R) const {
+  if (theta.size() != dimension() || R.rows() != base_.ny() || R.cols() != base_.ny())
+    throw InvalidInput(
+        "model parametrization: noise_R needs a θ of the parametrization's size and an ny x ny R");
+  return with_log_diagonal(free_, theta, R, 'R');
+}
+
 std::string ModelParametrization::describe(int i) const {
   const FreeEntry& e = free_[static_cast<std::size_t>(i)];
+  if (e.matrix == 'Q' || e.matrix == 'R')
+    return "log" + std::string(1, e.matrix) + "(" + std::to_string(e.row + 1) + ")";
   if (e.matrix == 'c') return "c(" + std::to_string(e.row + 1) + ")";
   return std::string(1, e.matrix) + "(" + std::to_string(e.row + 1) + "," + std::to_string(e.col + 1) + ")";
 }

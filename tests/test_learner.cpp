@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <Eigen/Eigenvalues>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -138,7 +139,8 @@ TEST(BomheLearner, NonFiniteJDoesNotStopTheRun) {
 TEST(BomheLearner, LikelihoodObjectiveAndRefinementImproveOnBo) {
   const ReferenceSystem sys = leak_system();
   const Record rec = simulate(sys, 7);
-  const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, 0.0, 5.0);
+  // A box where stable A are common ([0, 5] is 99.995 % unstable: see StabilityConstraint below).
+  const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, 0.0, 1.2);
   LearnerOptions o = leak_options(sys, 20);
   o.objective = LearnObjective::likelihood;
   o.refine = true;
@@ -148,6 +150,53 @@ TEST(BomheLearner, LikelihoodObjectiveAndRefinementImproveOnBo) {
   EXPECT_NEAR(r.estimates.neg_log_likelihood, r.value, 1e-9 * std::abs(r.value));
   EXPECT_NEAR(r.bo_estimates.neg_log_likelihood, r.bo_value, 1e-9 * std::abs(r.bo_value));
   EXPECT_NE(r.full_report().find("likelihood"), std::string::npos);
+}
+
+double spectral_radius_of(const Mat& A) {
+  return Eigen::EigenSolver<Mat>(A, false).eigenvalues().cwiseAbs().maxCoeff();
+}
+
+// The leak box [0, 5]^9 is 99.995 % unstable (Monte Carlo, 20000 draws): the learner must still
+// return a stable model, count the infeasible proposals, never evaluate them, and keep them as +inf
+// in the checkpoint.
+TEST(BomheLearner, StabilityConstraintOnAMostlyUnstableBox) {
+  const ReferenceSystem sys = leak_system();
+  const Record rec = simulate(sys, 2);
+  const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, 0.0, 5.0);
+  const std::string path = temp_path("stability.jsonl");
+  LearnerOptions o = leak_options(sys, 40);
+  o.refine = true;
+  o.refine_evaluations = 200;
+  o.checkpoint = path;
+  const LearnResult r = BomheLearner(p, o).learn(rec);
+  EXPECT_LT(spectral_radius_of(r.model->A()), 1.0 - o.stability_margin);
+  EXPECT_LT(spectral_radius_of(p.model(r.bo_theta).A()), 1.0 - o.stability_margin);
+  EXPECT_NEAR(r.spectral_radius, spectral_radius_of(r.model->A()), 1e-12);
+  EXPECT_GT(r.bo_infeasible, 20);
+  int counted = 0, in_checkpoint = 0;
+  for (const LearnEvaluation& e : r.history) {
+    const bool stable = spectral_radius_of(p.model(e.theta).A()) < 1.0 - o.stability_margin;
+    EXPECT_EQ(e.feasible, stable);
+    if (!e.feasible) {
+      EXPECT_EQ(e.value, std::numeric_limits<double>::infinity());
+    }
+    counted += !e.feasible && !e.refinement;
+  }
+  EXPECT_EQ(counted, r.bo_infeasible);
+  EXPECT_NE(r.full_report().find(std::to_string(r.bo_infeasible) + " BO proposals"), std::string::npos);
+  {
+    std::ifstream in(path);
+    for (std::string l; std::getline(in, l);) in_checkpoint += l.find("\"inf\"") != std::string::npos;
+  }
+  EXPECT_EQ(in_checkpoint, r.bo_infeasible);
+  std::remove(path.c_str());
+  // Allowed: the same run may return any θ, and infeasibility is not counted.
+  o.allow_unstable = true;
+  o.checkpoint.clear();
+  o.refine = false;
+  EXPECT_EQ(BomheLearner(p, o).learn(rec).bo_infeasible, 0);
+  o.stability_margin = 1.0;
+  EXPECT_THROW(BomheLearner(p, o), InvalidInput);
 }
 
 TEST(BomheLearner, BadInputIsRejected) {

@@ -66,9 +66,9 @@ std::vector<Outcome> evaluate_all(const std::function<double(const Vec&)>& objec
 }
 
 // GP targets from the recorded values: non-finite values capped at the worst finite one (SPEC §4),
-// then the optional log transform.
-Vec fit_targets(const std::vector<BayesOptEvaluation>& h, std::size_t n,
-                BayesOptOptions::Transform transform) {
+// plus the scaled violation when the options give one, then the optional log transform.
+Vec fit_targets(const std::vector<BayesOptEvaluation>& h, std::size_t n, BayesOptOptions::Transform transform,
+                const std::function<double(const Vec&)>& violation) {
   Vec y(static_cast<Eigen::Index>(n));
   double worst = -std::numeric_limits<double>::infinity(), best = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n; ++i)
@@ -77,8 +77,10 @@ Vec fit_targets(const std::vector<BayesOptEvaluation>& h, std::size_t n,
       best = std::min(best, h[i].value);
     }
   const bool any = std::isfinite(worst);
+  const double span = any && worst > best ? worst - best : 1.0;
   for (std::size_t i = 0; i < n; ++i)
-    y[static_cast<Eigen::Index>(i)] = h[i].finite ? h[i].value : (any ? worst : 0.0);
+    y[static_cast<Eigen::Index>(i)] =
+        h[i].finite ? h[i].value : (any ? worst : 0.0) + (violation ? span * violation(h[i].x) : 0.0);
   if (transform == BayesOptOptions::Transform::log && any) {
     if (best > 0.0) {
       y = y.array().log();
@@ -87,6 +89,8 @@ Vec fit_targets(const std::vector<BayesOptEvaluation>& h, std::size_t n,
       const double eps = range > 0.0 ? 1e-3 * range : 1.0;
       y = (y.array() - best + eps).log();
     }
+  } else if (transform == BayesOptOptions::Transform::log && violation) {
+    y = (y.array() + 1.0).log();  // violations only (>= 0)
   }
   return y;
 }
@@ -223,7 +227,7 @@ BayesOptResult BayesianOptimizer::minimize(
     const auto t_fit = Clock::now();
     Mat X(d, b);
     for (int i = 0; i < b; ++i) X.col(i) = to_unit(result.history[static_cast<std::size_t>(i)].x);
-    const Vec y = fit_targets(result.history, static_cast<std::size_t>(b), o.transform);
+    const Vec y = fit_targets(result.history, static_cast<std::size_t>(b), o.transform, o.violation);
     GaussianProcess gp(d);
     const bool partial = b < resumed;  // a batch interrupted half-way: its fitted parameters are recorded
     const Vec& stored_h = partial ? result.history[static_cast<std::size_t>(b)].hyperparameters : last_h;

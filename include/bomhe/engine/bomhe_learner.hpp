@@ -18,6 +18,11 @@ enum class LearnObjective {
   likelihood,  // Σ_k ½(e_kᵀS_k⁻¹e_k + log det S_k) of the same pass's innovations
 };
 
+enum class RefineMethod {
+  lbfgs,   // NLopt LD_LBFGS with the analytic gradient (KalmanObjective), inside the box (default)
+  bobyqa,  // NLopt LN_BOBYQA, derivative-free
+};
+
 struct LearnerOptions {
   MheOptions mhe;  // Q, R, P0, x0, horizon (bounds ignored: J uses the fast path)
   LearnObjective objective = LearnObjective::mhe_cost;
@@ -30,9 +35,18 @@ struct LearnerOptions {
   int threads = 1;     // 2: batches of 2 proposals evaluated on two threads
   bool refine = true;  // local refinement from the best BO points after the budget
   int refine_starts = 5;
-  int refine_evaluations = 0;  // refinement budget; 0: 100·d² (BOBYQA usually stops earlier)
-  std::string checkpoint;      // JSONL file appended after every evaluation ("" = none)
-  bool resume = false;         // continue from `checkpoint`
+  // Refinement budget (objective evaluations, shared by the starts); 0: automatic,
+  // min(100·d², 20000). Every local run also stops on convergence (relative change of the
+  // objective below 1e-12 or of θ below 1e-10), which is what usually ends it.
+  int refine_evaluations = 0;
+  RefineMethod refine_method = RefineMethod::lbfgs;
+  // Stability as a constraint (SPEC §8): θ whose A has spectral radius >= 1 − stability_margin is
+  // infeasible: it is not passed to the MHE, its value is +inf in the history and the checkpoint,
+  // and the GP sees it at the worst feasible value (the BO's rule for non-finite values, SPEC §4).
+  double stability_margin = 1e-3;
+  bool allow_unstable = false;
+  std::string checkpoint;  // JSONL file appended after every evaluation ("" = none)
+  bool resume = false;     // continue from `checkpoint`
 };
 
 struct LearnEvaluation {
@@ -42,6 +56,7 @@ struct LearnEvaluation {
   bool finite = true;
   double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;
   bool refinement = false;  // true for the refinement's evaluations
+  bool feasible = true;     // false: A had spectral radius >= 1 − margin, not evaluated
 };
 
 struct LearnResult {
@@ -55,6 +70,14 @@ struct LearnResult {
   MheResult bo_estimates;                    // the MHE pass with bo_theta
   std::vector<LearnEvaluation> history;
   double bo_seconds = 0.0, refine_seconds = 0.0;
+  int bo_infeasible = 0, refine_infeasible = 0;  // proposals rejected by the stability constraint
+  double spectral_radius = 0.0;                  // of the final model's A
+  // ‖x − Π(x − ∇f(x))‖∞ at the final θ (Π: projection on the box), the local-minimum check;
+  // NaN when the objective is not finite there (computed with or without the refinement).
+  double projected_gradient = 0.0;
+  std::string refine_method;        // "L-BFGS (analytic gradient)", "BOBYQA" or "" (no refinement)
+  bool similarity_freedom = false;  // the parametrization leaves a change of state coordinates free
+  Mat Q, R;                         // the noise covariances of the final model (learned when in θ)
   std::string brief_report() const;
   std::string full_report() const;
 };

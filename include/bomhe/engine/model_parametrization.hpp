@@ -9,7 +9,9 @@
 namespace bomhe {
 
 struct FreeEntry {
-  char matrix = 'A';  // 'A', 'B', 'C' or 'c' (offset)
+  // 'A', 'B', 'C', 'c' (offset), or 'Q' / 'R': the log-variance log Q_ii / log R_ii of a diagonal
+  // entry of the noise covariances (row = i, col = 0; likelihood objective only, SPEC §5).
+  char matrix = 'A';
   int row = 0, col = 0;
   double lo = 0.0, hi = 1.0;
 };
@@ -32,9 +34,20 @@ class ModelParametrization {
   Vec lower() const;
   Vec upper() const;
   LinearModel model(const Vec& theta) const;  // throws InvalidInput on a wrong-sized θ
-  Vec theta(const LinearModel& model) const;  // the free entries of a model of the same shape
+  // The free entries of a model of the same shape; the noise entries ('Q', 'R') are read from Q and
+  // R (log of the diagonal), which must then be given (InvalidInput otherwise).
+  Vec theta(const LinearModel& model, const Mat* Q = nullptr, const Mat* R = nullptr) const;
+  bool has_noise() const;  // any 'Q' or 'R' entry
+  // Q (R) with the diagonal entries that θ holds replaced by exp(θ_i).
+  Mat noise_Q(const Vec& theta, const Mat& Q) const;
+  Mat noise_R(const Vec& theta, const Mat& R) const;
   const LinearModel& base() const { return base_; }
-  std::string describe(int i) const;  // e.g. "A(2,3)" (1-based)
+  // True when a change of state coordinates x → T x can keep the free structure and the
+  // input–output behaviour: A fully free and C free somewhere or nx > ny. The states of such a
+  // parametrization are defined only up to that change; physical states need a structured
+  // (grey-box) parametrization, unique ones the observable canonical form.
+  bool has_similarity_freedom() const;
+  std::string describe(int i) const;  // e.g. "A(2,3)", "logQ(1)" (1-based)
 
  private:
   LinearModel base_;

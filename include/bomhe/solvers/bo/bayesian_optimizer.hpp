@@ -38,6 +38,10 @@ struct BayesOptOptions {
   int threads = 1;               // objective evaluations run concurrently (objective must be thread-safe)
   GpFitOptions gp_fit;           // hyperparameter bounds and evaluations per start (random_starts unused)
   AcquisitionOptimizerOptions acquisition;
+  // Optional constraint violation (>= 0) of a point whose value is not finite (e.g. the learner's
+  // unstable θ): the GP then sees it at worst + violation · (worst − best) (span 1 when there is no
+  // finite spread) instead of at the worst finite value, so the surrogate slopes toward the feasible set.
+  std::function<double(const Vec&)> violation;
 };
 
 struct BayesOptEvaluation {
