@@ -51,6 +51,7 @@ Command add_learn(CLI::App& parent) {
             options.checkpoint = a->checkpoint;
             options.resume = a->resume;
             const ModelParametrization param = io::make_parametrization(spec);
+            io::add_initial_design(spec, param, options);
             io::check_writable(a->output);
 
             BomheLearner learner(param, options);

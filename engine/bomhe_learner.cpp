@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <iomanip>
 #include <limits>
@@ -89,6 +90,25 @@ double spectral_radius(const Mat& A) {
   Eigen::EigenSolver<Mat> es(A, false);
   if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
   return es.eigenvalues().cwiseAbs().maxCoeff();
+}
+
+// ρ(A) and dρ/dA (real, nx x nx) from the dominant eigenvalue λ = w A v (w v = 1):
+// dρ/dA_ij = Re(conj(λ) w_i v_j) / |λ|. Zero when A has no usable eigen-decomposition.
+double spectral_radius_gradient(const Mat& A, Mat& grad) {
+  const int n = static_cast<int>(A.rows());
+  grad = Mat::Zero(n, n);
+  Eigen::EigenSolver<Mat> es(A, true);
+  if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  Eigen::Index k = 0;
+  const double rho = es.eigenvalues().cwiseAbs().maxCoeff(&k);
+  const Eigen::MatrixXcd V = es.eigenvectors();
+  const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(V);
+  const Eigen::MatrixXcd W = lu.inverse();
+  if (!W.allFinite() || !(rho > 0.0)) return rho;
+  const std::complex<double> lambda = es.eigenvalues()[k];
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) grad(i, j) = (std::conj(lambda) * W(k, i) * V(j, k)).real() / rho;
+  return rho;
 }
 
 const char* objective_name(LearnObjective o) {
@@ -322,9 +342,18 @@ LearnResult BomheLearner::learn(const Record& record) {
       }
     };
     // One bounded local run; every evaluation is recorded and the best point kept.
+    // The gradient method: L-BFGS when unstable models are allowed, else SLSQP with the stability
+    // constraint ρ(A) <= 1 − margin and its gradient (SLSQP may evaluate the Kalman-form objective
+    // at an infeasible θ on its way; such points are recorded as infeasible and never kept).
+    const bool gradient_method = options_.refine_method == RefineMethod::lbfgs;
+    const bool constrained = gradient_method && !options_.allow_unstable;
+    if (constrained) result.refine_method = "SLSQP with the stability constraint (analytic gradients)";
     auto local_search = [&](const Vec& start, int budget, double step_fraction) {
-      const bool lbfgs = options_.refine_method == RefineMethod::lbfgs;
-      nlopt::opt local(lbfgs ? nlopt::LD_LBFGS : nlopt::LN_BOBYQA, static_cast<unsigned>(d));
+      const bool lbfgs = gradient_method;
+      nlopt::opt local(!lbfgs        ? nlopt::LN_BOBYQA
+                       : constrained ? nlopt::LD_SLSQP
+                                     : nlopt::LD_LBFGS,
+                       static_cast<unsigned>(d));
       local.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + d));
       local.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + d));
       local.set_maxeval(budget);
@@ -341,7 +370,20 @@ LearnResult BomheLearner::learn(const Record& record) {
         const Vec x = Eigen::Map<const Vec>(xv.data(), d);
         const auto t0 = Clock::now();
         double v;
-        if (lbfgs) {
+        if (constrained) {
+          // The objective without the feasibility wall; the constraint keeps SLSQP feasible.
+          const KalmanObjectiveOutput& out = kf.evaluate(x, !grad.empty());
+          v = !out.success                            ? std::numeric_limits<double>::quiet_NaN()
+              : objective == LearnObjective::mhe_cost ? out.J
+                                                      : out.nll;
+          if (!grad.empty())
+            Eigen::Map<Vec>(grad.data(), d) =
+                out.success ? (objective == LearnObjective::mhe_cost ? out.dJ : out.dnll) : Vec::Zero(d);
+          if (!feasible(x)) {
+            record_evaluation(x, inf, seconds_since(t0));
+            return std::isfinite(v) ? v : 1e300;
+          }
+        } else if (lbfgs) {
           Vec g;
           v = value_and_gradient(x, g);
           if (!grad.empty()) Eigen::Map<Vec>(grad.data(), d) = std::isfinite(v) ? g : Vec::Zero(d);
@@ -356,6 +398,27 @@ LearnResult BomheLearner::learn(const Record& record) {
       local.set_min_objective([](const std::vector<double>& x, std::vector<double>& grad,
                                  void* data) { return static_cast<Context*>(data)->f(x, grad); },
                               &ctx);
+      struct Stability {
+        std::function<double(const std::vector<double>&, std::vector<double>&)> c;
+      } stab{[&](const std::vector<double>& xv, std::vector<double>& grad) {
+        const Vec x = Eigen::Map<const Vec>(xv.data(), d);
+        Mat gA;
+        const double rho = spectral_radius_gradient(param_.model(x).A(), gA);
+        if (!grad.empty()) {
+          const auto& fe = param_.free_entries();
+          for (int i = 0; i < d; ++i)
+            grad[static_cast<std::size_t>(i)] =
+                fe[static_cast<std::size_t>(i)].matrix == 'A'
+                    ? gA(fe[static_cast<std::size_t>(i)].row, fe[static_cast<std::size_t>(i)].col)
+                    : 0.0;
+        }
+        // A small safety margin inside the feasible set: SLSQP's iterates may overshoot slightly.
+        return std::isfinite(rho) ? rho - (1.0 - options_.stability_margin) + 1e-9 : 1.0;
+      }};
+      if (constrained)
+        local.add_inequality_constraint([](const std::vector<double>& x, std::vector<double>& grad,
+                                           void* data) { return static_cast<Stability*>(data)->c(x, grad); },
+                                        &stab, 1e-12);
       std::vector<double> x(start.data(), start.data() + d);
       double fx = 0.0;
       try {

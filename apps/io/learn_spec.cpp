@@ -38,6 +38,14 @@ const std::vector<std::string> kSpecKeys = {"base",
                                             "xi",
                                             "log_transform",
                                             "mae_states",
+                                            "refine_method",
+                                            "stability_margin",
+                                            "allow_unstable",
+                                            "learn_noise",
+                                            "noise_bounds",
+                                            "initial",
+                                            "box",
+                                            "box_width",
                                             "description"};
 
 std::string directory_of(const std::string& path) {
@@ -114,9 +122,28 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
       spec.free_set = FreeSet::nonzeros_of_A;
     else if (s == "all")
       spec.free_set = FreeSet::all;
+    else if (s == "observable-canonical")
+      spec.free_set = FreeSet::observable_canonical;
     else
-      in.fail("free", "expected \"nonzeros_of_A\", \"all\" or a list of entries, got \"" + s + "\"");
-    if (!have_bounds) in.fail("bounds", "missing (required with \"free\": \"" + s + "\")");
+      in.fail("free",
+              "expected \"nonzeros_of_A\", \"all\", \"observable-canonical\" or a list of entries, got \"" +
+                  s + "\"");
+    if (spec.free_set == FreeSet::observable_canonical) {
+      try {
+        const ObservableCanonical oc = observable_canonical(*spec.base);
+        spec.base = std::make_shared<const LinearModel>(oc.model);
+        spec.canonical_free_A = oc.free_A();
+        spec.canonical_indices = oc.indices;
+        mhe.Q = oc.T * mhe.Q * oc.T.transpose();
+        mhe.P0 = oc.T * mhe.P0 * oc.T.transpose();
+        mhe.x0 = oc.T * mhe.x0;
+      } catch (const InvalidInput& e) {
+        in.fail("free", e.what());
+      }
+      if (!have_bounds) spec.box_around_initial = true;
+    } else if (!have_bounds) {
+      in.fail("bounds", "missing (required with \"free\": \"" + s + "\")");
+    }
     if (spec.free_C && spec.free_set != FreeSet::all)
       in.fail("free_C", "only meaningful with \"free\": \"all\"");
   } else if (jf.is_array()) {
@@ -151,7 +178,30 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
       spec.free.push_back(e);
     }
   } else {
-    in.fail("free", "expected \"nonzeros_of_A\", \"all\" or a list of entries");
+    in.fail("free", "expected \"nonzeros_of_A\", \"all\", \"observable-canonical\" or a list of entries");
+  }
+  if (const json* v = in.member(j, "box", "")) {
+    const std::string s = in.string(*v, "box");
+    if (s == "around-initial")
+      spec.box_around_initial = true;
+    else if (s != "given")
+      in.fail("box", "expected \"given\" or \"around-initial\", got \"" + s + "\"");
+  }
+  if (const json* v = in.member(j, "box_width", "")) {
+    spec.box_width = in.number(*v, "box_width");
+    if (!(spec.box_width > 0.0)) in.fail("box_width", "must be positive");
+  }
+  if (const json* v = in.member(j, "initial", "")) {
+    const std::string s = in.string(*v, "initial");
+    if (s == "base")
+      spec.initial_base = true;
+    else if (s != "none")
+      in.fail("initial", "expected \"none\" or \"base\", got \"" + s + "\"");
+  }
+  if (const json* v = in.member(j, "learn_noise", "")) spec.learn_noise = in.boolean(*v, "learn_noise");
+  if (const json* v = in.member(j, "noise_bounds", "")) {
+    std::tie(spec.noise_lo, spec.noise_hi) = interval(in, *v, "noise_bounds");
+    spec.noise_bounds_given = true;
   }
 
   LearnerOptions& o = spec.options;
@@ -184,13 +234,37 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
     if (o.xi < 0) in.fail("xi", "must be non-negative");
   }
   if (const json* v = in.member(j, "log_transform", "")) o.log_transform = in.boolean(*v, "log_transform");
+  if (const json* v = in.member(j, "refine_method", "")) {
+    const std::string s = in.string(*v, "refine_method");
+    if (s == "lbfgs")
+      o.refine_method = RefineMethod::lbfgs;
+    else if (s == "bobyqa")
+      o.refine_method = RefineMethod::bobyqa;
+    else
+      in.fail("refine_method", "expected \"lbfgs\" or \"bobyqa\", got \"" + s + "\"");
+  }
+  if (const json* v = in.member(j, "stability_margin", "")) {
+    o.stability_margin = in.number(*v, "stability_margin");
+    if (!(o.stability_margin >= 0.0 && o.stability_margin < 1.0))
+      in.fail("stability_margin", "must be in [0, 1)");
+  }
+  if (const json* v = in.member(j, "allow_unstable", "")) o.allow_unstable = in.boolean(*v, "allow_unstable");
+  if (spec.learn_noise && o.objective != LearnObjective::likelihood)
+    in.fail("learn_noise", "needs \"objective\": \"likelihood\" (J(θ) only decreases as the variances grow)");
   if (const json* v = in.member(j, "initial_theta", "")) {
     const Mat T = in.matrix(*v, "initial_theta");
     int d = static_cast<int>(spec.free.size());
     if (spec.free_set == FreeSet::nonzeros_of_A)
       d = static_cast<int>((spec.base->A().array() != 0.0).count());
     if (spec.free_set == FreeSet::all) d = nx * nx + nx * nu + (spec.free_C ? ny * nx : 0);
+    if (spec.free_set == FreeSet::observable_canonical) {
+      d = static_cast<int>(spec.canonical_free_A.size()) + nx * nu;
+      for (int i = 0; i < ny; ++i)
+        if (spec.canonical_indices[static_cast<std::size_t>(i)] == 0)
+          d += static_cast<int>((spec.base->C().row(i).array() != 0.0).count());
+    }
     if (spec.offset) d += nx;
+    if (spec.learn_noise) d += nx + ny;
     if (T.cols() != d)
       in.fail("initial_theta", "each point needs " + std::to_string(d) +
                                    " numbers (one per free entry), got " + std::to_string(T.cols()));

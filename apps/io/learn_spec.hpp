@@ -11,20 +11,34 @@
 //     "budget": 200, "seed": 1, "objective": "mhe-cost" | "likelihood", "refine": true,
 //     "refine_starts": 5, "refine_evaluations": 0 (auto: 100 d^2), "threads": 1, "initial_points": -1,
 //     "initial_theta": [[..], ..], "xi": 0.01, "log_transform": true,
-//     "mae_states": [3, 5]        (1-based states for the reported MAE; default all) }
+//     "mae_states": [3, 5]        (1-based states for the reported MAE; default all),
+//     "refine_method": "lbfgs" | "bobyqa", "stability_margin": 1e-3, "allow_unstable": false,
+//     "learn_noise": false, "noise_bounds": [lo, hi] (log-variances; default log v ± ln 1e4 per entry),
+//     "initial": "none" | "base" (θ of the base model first in the design),
+//     "box": "given" | "around-initial", "box_width": 0.5 }
+//
+// "free": "observable-canonical" converts the base to the observable canonical form (SPEC §8,
+// models/observable_canonical.hpp); its α entries, all of B (and c with "offset") are free. Q, P0
+// and x0 (spec or base) are read in the base's coordinates and transformed with it (z = T x). Its
+// box is "bounds" when given, else around the base ("box": "around-initial" is then implied).
+// "around-initial": every entry's box is θ0 ± box_width · max(|θ0_i|, 0.1 · mean |θ0| of its
+// matrix, 1e-2), θ0 the base model's θ.
 //
 // Rows and columns of listed entries are 1-based, as in ModelParametrization::describe ("A(1,2)").
 
+#include <algorithm>
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "bomhe/engine/bomhe_learner.hpp"
 #include "bomhe/engine/model_parametrization.hpp"
+#include "bomhe/models/observable_canonical.hpp"
 
 namespace bomhe::io {
 
-enum class FreeSet { listed, nonzeros_of_A, all };
+enum class FreeSet { listed, nonzeros_of_A, all, observable_canonical };
 
 struct LearnSpec {
   std::shared_ptr<const LinearModel> base;
@@ -34,8 +48,16 @@ struct LearnSpec {
   bool free_C = false;
   bool offset = false;
   double offset_lo = -10.0, offset_hi = 10.0;
-  LearnerOptions options;       // options.mhe holds Q, R, P0, x0, horizon
-  std::vector<int> mae_states;  // 0-based; empty = all
+  LearnerOptions options;                             // options.mhe holds Q, R, P0, x0, horizon
+  std::vector<int> mae_states;                        // 0-based; empty = all
+  std::vector<std::pair<int, int>> canonical_free_A;  // observable_canonical: the α entries of A
+  std::vector<int> canonical_indices;                 // and the observability indices
+  bool learn_noise = false;
+  bool noise_bounds_given = false;
+  double noise_lo = 0.0, noise_hi = 0.0;
+  bool initial_base = false;
+  bool box_around_initial = false;
+  double box_width = 0.5;
 };
 
 LearnSpec parse_learn_spec(const std::string& text, const std::string& file);
@@ -57,10 +79,65 @@ inline ModelParametrization make_parametrization(const LearnSpec& spec) {
     case FreeSet::listed:
       free = spec.free;
       break;
+    case FreeSet::observable_canonical:
+      for (const auto& rc : spec.canonical_free_A)
+        free.push_back({'A', rc.first, rc.second, spec.lo, spec.hi});
+      for (int i = 0; i < base.nx(); ++i)
+        for (int j = 0; j < base.nu(); ++j) free.push_back({'B', i, j, spec.lo, spec.hi});
+      for (int i = 0; i < base.ny(); ++i)  // an output without a block of its own
+        if (spec.canonical_indices[static_cast<std::size_t>(i)] == 0)
+          for (int j = 0; j < base.nx(); ++j)
+            if (base.C()(i, j) != 0.0) free.push_back({'C', i, j, spec.lo, spec.hi});
+      break;
   }
   if (spec.offset)
     for (int i = 0; i < base.nx(); ++i) free.push_back(FreeEntry{'c', i, 0, spec.offset_lo, spec.offset_hi});
+  const MheOptions& mhe = spec.options.mhe;
+  if (spec.learn_noise) {
+    const double spread = std::log(1e4);
+    for (int i = 0; i < base.nx(); ++i) {
+      const double v = std::log(mhe.Q(i, i));
+      free.push_back({'Q', i, 0, spec.noise_bounds_given ? spec.noise_lo : v - spread,
+                      spec.noise_bounds_given ? spec.noise_hi : v + spread});
+    }
+    for (int i = 0; i < base.ny(); ++i) {
+      const double v = std::log(mhe.R(i, i));
+      free.push_back({'R', i, 0, spec.noise_bounds_given ? spec.noise_lo : v - spread,
+                      spec.noise_bounds_given ? spec.noise_hi : v + spread});
+    }
+  }
+  if (spec.box_around_initial) {
+    const Vec theta0 = ModelParametrization(base, free).theta(base, &mhe.Q, &mhe.R);
+    for (std::size_t i = 0; i < free.size(); ++i) {
+      FreeEntry& e = free[i];
+      if (e.matrix == 'Q' || e.matrix == 'R') continue;  // noise entries keep their own bounds
+      double mean = 0.0;
+      int count = 0;
+      for (std::size_t j = 0; j < free.size(); ++j)
+        if (free[j].matrix == e.matrix) {
+          mean += std::abs(theta0[static_cast<Eigen::Index>(j)]);
+          ++count;
+        }
+      const double t = theta0[static_cast<Eigen::Index>(i)];
+      const double half = spec.box_width * std::max({std::abs(t), 0.1 * mean / count, 1e-2});
+      e.lo = t - half;
+      e.hi = t + half;
+    }
+  }
   return ModelParametrization(base, std::move(free));
+}
+
+// The spec's initial design: θ of the base model first when "initial": "base", then the listed points.
+inline void add_initial_design(const LearnSpec& spec, const ModelParametrization& param,
+                               LearnerOptions& options) {
+  if (!spec.initial_base) return;
+  const Vec theta0 = param.theta(*spec.base, &options.mhe.Q, &options.mhe.R);
+  for (int i = 0; i < param.dimension(); ++i)
+    if (!(theta0[i] >= param.lower()[i] && theta0[i] <= param.upper()[i]))
+      throw InvalidInput("learn spec: \"initial\": \"base\": the base model's " + param.describe(i) + " = " +
+                         std::to_string(theta0[i]) +
+                         " lies outside its bounds (use \"box\": \"around-initial\")");
+  options.initial_theta.insert(options.initial_theta.begin(), theta0);
 }
 
 }  // namespace bomhe::io

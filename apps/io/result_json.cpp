@@ -40,6 +40,8 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
   j["objective"] = result.objective == LearnObjective::likelihood ? "likelihood" : "mhe-cost";
   MheOptions mhe = options.mhe;
   mhe.bounds = Bounds();  // the learner ignores bounds; the learned model is stated without them
+  if (result.Q.size()) mhe.Q = result.Q;  // learned when θ holds noise log-variances
+  if (result.R.size()) mhe.R = result.R;
   j["model"] = model_to_json(*result.model, mhe);
   j["theta_names"] = theta_names;
   j["bo"] = {{"theta", to_json(result.bo_theta)},
@@ -48,7 +50,12 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
   j["final"] = {{"theta", to_json(result.theta)},
                 {"value", finite_or_null(result.value)},
                 {"refined", result.theta.size() == result.bo_theta.size() && result.theta != result.bo_theta},
-                {"seconds", result.refine_seconds}};
+                {"seconds", result.refine_seconds},
+                {"method", result.refine_method},
+                {"projected_gradient", finite_or_null(result.projected_gradient)},
+                {"spectral_radius", finite_or_null(result.spectral_radius)}};
+  j["infeasible"] = {{"bo", result.bo_infeasible}, {"refinement", result.refine_infeasible}};
+  j["states_up_to_similarity"] = result.similarity_freedom;
   j["settings"] = {{"budget", options.budget},
                    {"seed", options.seed},
                    {"refine", options.refine},
@@ -65,7 +72,8 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
     h.push_back({{"iteration", e.iteration},
                  {"theta", to_json(e.theta)},
                  {"value", e.finite ? finite_or_null(e.value) : json(nullptr)},
-                 {"refinement", e.refinement}});
+                 {"refinement", e.refinement},
+                 {"feasible", e.feasible}});
   j["history"] = std::move(h);
   json tr;
   tr["t"] = record.t.size() ? to_json(record.t)
