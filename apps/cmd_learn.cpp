@@ -1,9 +1,12 @@
 // bomhe learn: BOMHE (the paper's Algorithm 1) over a record, with progress, checkpoint and resume.
+#include <Eigen/QR>
 #include <cstdio>
 #include <iostream>
 #include <memory>
 
 #include "bomhe/engine/bomhe_learner.hpp"
+#include "bomhe/models/observable_canonical.hpp"
+#include "bomhe/solvers/identification/subspace_identification.hpp"
 #include "commands.hpp"
 #include "io/atomic_file.hpp"
 #include "io/learn_spec.hpp"
@@ -21,6 +24,62 @@ struct LearnArgs {
   int threads = 0, budget = 0;
   long long seed = -1;
 };
+// "initial": "subspace": a model of the base's order identified from the record (SLICOT, combined
+// method) replaces the base, in observable canonical form (z = T x), with the identification's Q, R,
+// x0 (IB01CD: estimated for this record, not carried over) and the steady-state prediction
+// covariance as P0. With "offset" the data are centred first and c puts the steady state at the
+// record's mean: c = (I − A) x̄ − B ū with C x̄ = ȳ (least norm).
+void start_from_subspace(io::LearnSpec& spec, const Record& record) {
+  const int nx = spec.base->nx();
+  SubspaceOptions so;
+  so.order = nx;
+  Mat u = record.u, y = record.y;
+  Vec u_mean = Vec::Zero(u.rows()), y_mean = Vec::Zero(y.rows());
+  if (spec.offset) {
+    u_mean = u.rowwise().mean();
+    y_mean = y.rowwise().mean();
+    u.colwise() -= u_mean;
+    y.colwise() -= y_mean;
+  }
+  // The automatic block rows first; an input that is not exciting enough for them (e.g. a
+  // band-limited multisine) is retried with fewer, down to nx + 1.
+  SubspaceResult id;
+  for (int s : {0, 10, 2 * nx + 1, nx + 1}) {
+    if (s != 0 && s <= nx) continue;
+    so.block_rows = s;
+    try {
+      id = identify_subspace(u, y, so);
+      break;
+    } catch (const InvalidInput& e) {
+      if (s == nx + 1 || std::string(e.what()).find("persistently exciting") == std::string::npos) throw;
+      std::fprintf(stderr, "identify: %s; retrying with fewer block rows\n", e.what());
+    }
+  }
+  Vec x_bar = Vec::Zero(nx), c = Vec::Zero(nx);
+  if (spec.offset) {
+    x_bar = id.C.completeOrthogonalDecomposition().solve(y_mean);
+    c = (Mat::Identity(nx, nx) - id.A) * x_bar - id.B * u_mean;
+  }
+  const ObservableCanonical oc = observable_canonical(LinearModel(id.A, id.B, id.C, c));
+  spec.base = std::make_shared<const LinearModel>(oc.model);
+  spec.canonical_free_A = oc.free_A();
+  spec.canonical_indices = oc.indices;
+  MheOptions& mhe = spec.options.mhe;
+  mhe.Q = oc.T * id.Q * oc.T.transpose();
+  mhe.R = id.R;
+  Mat P0 = id.Q;
+  try {
+    P0 = steady_state_prediction_covariance(id.A, id.C, id.Q, id.R, id.S);
+  } catch (const InvalidInput&) {
+  }
+  mhe.P0 = oc.T * P0 * oc.T.transpose();
+  mhe.x0 = oc.T * (id.x0 + x_bar);
+  // Symmetrise what the transformations left slightly asymmetric.
+  mhe.Q = 0.5 * (mhe.Q + mhe.Q.transpose()).eval();
+  mhe.P0 = 0.5 * (mhe.P0 + mhe.P0.transpose()).eval();
+  for (const std::string& w : id.warnings) std::fprintf(stderr, "identify: %s\n", w.c_str());
+}
+
 }  // namespace
 
 Command add_learn(CLI::App& parent) {
@@ -50,6 +109,7 @@ Command add_learn(CLI::App& parent) {
             if (a->seed >= 0) options.seed = static_cast<std::uint64_t>(a->seed);
             options.checkpoint = a->checkpoint;
             options.resume = a->resume;
+            if (spec.initial_subspace) start_from_subspace(spec, record);
             const ModelParametrization param = io::make_parametrization(spec);
             io::add_initial_design(spec, param, options);
             io::check_writable(a->output);

@@ -347,12 +347,14 @@ LearnResult BomheLearner::learn(const Record& record) {
     // at an infeasible θ on its way; such points are recorded as infeasible and never kept).
     const bool gradient_method = options_.refine_method == RefineMethod::lbfgs;
     const bool constrained = gradient_method && !options_.allow_unstable;
-    if (constrained) result.refine_method = "SLSQP with the stability constraint (analytic gradients)";
+    if (constrained)
+      result.refine_method = "SLSQP with the stability constraint, L-BFGS polish (analytic gradients)";
+    bool constrained_now = constrained;  // SLSQP with the constraint, or L-BFGS with the wall
     auto local_search = [&](const Vec& start, int budget, double step_fraction) {
       const bool lbfgs = gradient_method;
-      nlopt::opt local(!lbfgs        ? nlopt::LN_BOBYQA
-                       : constrained ? nlopt::LD_SLSQP
-                                     : nlopt::LD_LBFGS,
+      nlopt::opt local(!lbfgs            ? nlopt::LN_BOBYQA
+                       : constrained_now ? nlopt::LD_SLSQP
+                                         : nlopt::LD_LBFGS,
                        static_cast<unsigned>(d));
       local.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + d));
       local.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + d));
@@ -370,7 +372,7 @@ LearnResult BomheLearner::learn(const Record& record) {
         const Vec x = Eigen::Map<const Vec>(xv.data(), d);
         const auto t0 = Clock::now();
         double v;
-        if (constrained) {
+        if (constrained_now) {
           // The objective without the feasibility wall; the constraint keeps SLSQP feasible.
           const KalmanObjectiveOutput& out = kf.evaluate(x, !grad.empty());
           v = !out.success                            ? std::numeric_limits<double>::quiet_NaN()
@@ -415,7 +417,7 @@ LearnResult BomheLearner::learn(const Record& record) {
         // A small safety margin inside the feasible set: SLSQP's iterates may overshoot slightly.
         return std::isfinite(rho) ? rho - (1.0 - options_.stability_margin) + 1e-9 : 1.0;
       }};
-      if (constrained)
+      if (constrained_now)
         local.add_inequality_constraint([](const std::vector<double>& x, std::vector<double>& grad,
                                            void* data) { return static_cast<Stability*>(data)->c(x, grad); },
                                         &stab, 1e-12);
@@ -438,6 +440,11 @@ LearnResult BomheLearner::learn(const Record& record) {
     const int per_polish = std::max(2 * d + 2, budget / 4 / 3);
     for (int restart = 0; restart < 3; ++restart) {
       const double before = result.value;
+      // SLSQP stops with a loose stationarity when its quadratic model is poor; from an interior
+      // point (constraint inactive) L-BFGS polishes to a tight local minimum.
+      Mat unused;
+      constrained_now = constrained && spectral_radius_gradient(param_.model(result.theta).A(), unused) >
+                                           1.0 - options_.stability_margin - 1e-3;
       local_search(result.theta, per_polish, 0.01);
       if (!(result.value < before - 1e-9 * std::abs(before))) break;
     }

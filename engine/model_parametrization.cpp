@@ -153,7 +153,12 @@ bool ModelParametrization::has_noise() const {
 
 namespace {
 
+// Any noise entry of a covariance makes it diagonal (off-diagonal entries dropped: a diagonal with
+// free variances stays positive definite everywhere in the box).
 Mat with_log_diagonal(const std::vector<FreeEntry>& free, const Vec& theta, Mat M, char which) {
+  bool any = false;
+  for (const FreeEntry& e : free) any |= e.matrix == which;
+  if (any) M = Mat(M.diagonal().asDiagonal());
   for (std::size_t i = 0; i < free.size(); ++i)
     if (free[i].matrix == which) M(free[i].row, free[i].row) = std::exp(theta[static_cast<Eigen::Index>(i)]);
   return M;

@@ -110,7 +110,10 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
         mae / mae_true, r.value, j_true, ref.value, mae_at_min / mae_true, r.bo_seconds, r.refine_seconds);
     ratio_bo.push_back(mae_bo / mae_true);
     ratio_refined.push_back(mae / mae_true);
-    EXPECT_LE(r.value, 1.02 * ref.value) << "seed " << seed;
+    // Issue 13: within 0.5 % of the long multi-start minimum (the refinement is SLSQP with analytic
+    // gradients and the stability constraint; the minimum found by the unconstrained search is stable).
+    EXPECT_LE(r.value, 1.005 * ref.value) << "seed " << seed;
+    EXPECT_LT(r.spectral_radius, 1.0 - o.stability_margin) << "seed " << seed;
     EXPECT_LE(mae / mae_true, std::max(1.15, 1.01 * mae_at_min / mae_true)) << "seed " << seed;
   }
   std::printf("leak, paper's J: median MAE ratio BO only %.3f, refined %.3f; worst refined %.3f\n",
@@ -151,7 +154,7 @@ TEST(AccuracyLearnerLeak, LikelihoodObjectiveEstimatesLikeTheTrueModelOnEverySee
 }
 
 struct HeatRun {
-  double mae, mae_bo, value;
+  double mae, mae_bo, value, projected_gradient;
 };
 
 HeatRun learn_heat(const ReferenceSystem& sys, const Record& rec, LearnObjective objective, bool offset,
@@ -166,7 +169,7 @@ HeatRun learn_heat(const ReferenceSystem& sys, const Record& rec, LearnObjective
   o.refine_starts = 4;
   const LearnResult r = BomheLearner(p, o).learn(rec);
   return {mean_absolute_error(rec.x, r.estimates.x_hat, sys.mae_states),
-          mean_absolute_error(rec.x, r.bo_estimates.x_hat, sys.mae_states), r.value};
+          mean_absolute_error(rec.x, r.bo_estimates.x_hat, sys.mae_states), r.value, r.projected_gradient};
 }
 
 struct HeatCase {
@@ -185,7 +188,9 @@ HeatCase heat_case(const ReferenceSystem& sys, std::uint64_t seed) {
 }
 
 // Heat (the Table 2 analogue), A, B and the offset c free (15 entries): the likelihood objective
-// estimates within 1.2x of exact-model MHE.
+// estimates within 1.05x of exact-model MHE, and the refined point is a local minimum: the projected
+// gradient on the box, ‖θ − Π(θ − ∇NLL)‖∞, is below kLocalMinimumTolerance · max(1, |NLL|).
+constexpr double kLocalMinimumTolerance = 1e-5;
 TEST(AccuracyLearnerHeat, LikelihoodWithOffsetEstimatesLikeTheExactModel) {
   const ReferenceSystem sys = heat_system();
   int ok = 0;
@@ -194,10 +199,12 @@ TEST(AccuracyLearnerHeat, LikelihoodWithOffsetEstimatesLikeTheExactModel) {
     const HeatRun r = learn_heat(sys, c.rec, LearnObjective::likelihood, true, seed);
     std::printf(
         "heat seed %llu, offset+likelihood: exact-model MHE %.3f, raw %.3f | BO %.3f (x%.2f), refined %.3f "
-        "(x%.2f)\n",
+        "(x%.2f), NLL %.4f, projected gradient %.2e\n",
         static_cast<unsigned long long>(seed), c.mae_exact, c.mae_raw, r.mae_bo, r.mae_bo / c.mae_exact,
-        r.mae, r.mae / c.mae_exact);
-    ok += r.mae <= 1.2 * c.mae_exact;
+        r.mae, r.mae / c.mae_exact, r.value, r.projected_gradient);
+    ok += r.mae <= 1.05 * c.mae_exact;
+    EXPECT_LE(r.projected_gradient, kLocalMinimumTolerance * std::max(1.0, std::abs(r.value)))
+        << "seed " << seed;
   }
   EXPECT_GE(ok, 3);
 }

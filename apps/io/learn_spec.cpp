@@ -193,10 +193,17 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
   }
   if (const json* v = in.member(j, "initial", "")) {
     const std::string s = in.string(*v, "initial");
-    if (s == "base")
+    if (s == "base") {
       spec.initial_base = true;
-    else if (s != "none")
-      in.fail("initial", "expected \"none\" or \"base\", got \"" + s + "\"");
+    } else if (s == "subspace") {
+      spec.initial_base = spec.initial_subspace = true;
+      if (spec.free_set != FreeSet::observable_canonical)
+        in.fail("initial",
+                "\"subspace\" needs \"free\": \"observable-canonical\" (the identified model's states "
+                "have coordinates of their own; the canonical form makes them comparable)");
+    } else if (s != "none") {
+      in.fail("initial", "expected \"none\", \"base\" or \"subspace\", got \"" + s + "\"");
+    }
   }
   if (const json* v = in.member(j, "learn_noise", "")) spec.learn_noise = in.boolean(*v, "learn_noise");
   if (const json* v = in.member(j, "noise_bounds", "")) {

@@ -14,7 +14,9 @@
 //     "mae_states": [3, 5]        (1-based states for the reported MAE; default all),
 //     "refine_method": "lbfgs" | "bobyqa", "stability_margin": 1e-3, "allow_unstable": false,
 //     "learn_noise": false, "noise_bounds": [lo, hi] (log-variances; default log v ± ln 1e4 per entry),
-//     "initial": "none" | "base" (θ of the base model first in the design),
+//     "initial": "none" | "base" (θ of the base model first in the design) | "subspace" (with
+//                "observable-canonical": a model identified from the record by subspace identification,
+//                in canonical form, replaces the base, with its Q, R, x0 and steady-state P0),
 //     "box": "given" | "around-initial", "box_width": 0.5 }
 //
 // "free": "observable-canonical" converts the base to the observable canonical form (SPEC §8,
@@ -56,6 +58,7 @@ struct LearnSpec {
   bool noise_bounds_given = false;
   double noise_lo = 0.0, noise_hi = 0.0;
   bool initial_base = false;
+  bool initial_subspace = false;  // "initial": "subspace" (done by the caller: see cmd_learn.cpp)
   bool box_around_initial = false;
   double box_width = 0.5;
 };

@@ -38,7 +38,8 @@ class ModelParametrization {
   // R (log of the diagonal), which must then be given (InvalidInput otherwise).
   Vec theta(const LinearModel& model, const Mat* Q = nullptr, const Mat* R = nullptr) const;
   bool has_noise() const;  // any 'Q' or 'R' entry
-  // Q (R) with the diagonal entries that θ holds replaced by exp(θ_i).
+  // Q (R) with the diagonal entries that θ holds replaced by exp(θ_i); a covariance with any entry
+  // in θ is diagonal (its off-diagonal entries are dropped), so it is SPD everywhere in the box.
   Mat noise_Q(const Vec& theta, const Mat& Q) const;
   Mat noise_R(const Vec& theta, const Mat& R) const;
   const LinearModel& base() const { return base_; }
