@@ -2,7 +2,9 @@
 // CHOLMOD pass), and their analytic gradients against central finite differences.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "bomhe/engine/kalman_objective.hpp"
@@ -149,6 +151,49 @@ TEST(KalmanObjective, GradientsMatchCentralFiniteDifferences) {
       EXPECT_NEAR(out.dJ[i], fdJ, 1e-6 * sJ) << c.name << " dJ/d" << c.param.describe(i);
       EXPECT_NEAR(out.dnll[i], fdL, 1e-6 * sL) << c.name << " dNLL/d" << c.param.describe(i);
     }
+  }
+}
+
+// d = 50 (5 states, 2 inputs, 2 outputs, A, B, C, c free), T = 1000: the cost of the gradient
+// against the value alone (printed; docs/learning-from-data.md quotes it), spot-checked by FD.
+TEST(KalmanObjective, FiftyParametersCost) {
+  Rng rng(7);
+  const int nx = 5, nu = 2, ny = 2, T = 1000;
+  Mat A(nx, nx), B(nx, nu), C(ny, nx);
+  for (int i = 0; i < A.size(); ++i) A.data()[i] = 0.2 * rng.normal();
+  for (int i = 0; i < B.size(); ++i) B.data()[i] = rng.normal();
+  for (int i = 0; i < C.size(); ++i) C.data()[i] = rng.normal();
+  const LinearModel m(A, B, C, Vec::Constant(nx, 0.1));
+  Mat inputs(nu, T);
+  for (int i = 0; i < inputs.size(); ++i) inputs.data()[i] = rng.normal();
+  const Record rec =
+      simulate(m, inputs, Vec::Zero(nx), 0.01 * Mat::Identity(nx, nx), 0.04 * Mat::Identity(ny, ny), 3);
+  MheOptions mhe;
+  mhe.horizon = 10;
+  mhe.Q = 0.01 * Mat::Identity(nx, nx);
+  mhe.R = 0.04 * Mat::Identity(ny, ny);
+  mhe.P0 = Mat::Identity(nx, nx);
+  mhe.x0 = Vec::Zero(nx);
+  const ModelParametrization p(m, ModelParametrization::general(nx, nu, C, -3, 3, true, true).free_entries());
+  ASSERT_EQ(p.dimension(), 50);
+  KalmanObjective kf(rec, mhe, p);
+  const Vec th = p.theta(m);
+  auto seconds = [&](bool gradient) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int r = 0; r < 3; ++r) kf.evaluate(th, gradient);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 3;
+  };
+  const double t_value = seconds(false), t_grad = seconds(true);
+  std::printf("KalmanObjective d = 50, T = 1000: value %.2f ms, value + gradient %.2f ms (%.1fx)\n",
+              1e3 * t_value, 1e3 * t_grad, t_grad / t_value);
+  const KalmanObjectiveOutput out = kf.evaluate(th, true);
+  for (int i : {0, 24, 30, 44, 49}) {
+    const double h = 1e-5;
+    Vec tp = th, tm = th;
+    tp[i] += h;
+    tm[i] -= h;
+    const double fd = (kf.evaluate(tp, false).nll - kf.evaluate(tm, false).nll) / (2 * h);
+    EXPECT_NEAR(out.dnll[i], fd, 1e-6 * std::max(std::abs(fd), 1e-3 * out.dnll.norm())) << p.describe(i);
   }
 }
 
