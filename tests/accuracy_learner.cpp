@@ -217,9 +217,10 @@ TEST(AccuracyLearnerHeat, PaperCostWithOffsetBeatsRawMeasurements) {
     const HeatCase c = heat_case(sys, seed);
     const HeatRun r = learn_heat(sys, c.rec, LearnObjective::mhe_cost, true, seed);
     std::printf(
-        "heat seed %llu, offset+J: exact-model MHE %.3f, raw %.3f | BO %.3f (x%.2f), refined %.3f (x%.2f)\n",
+        "heat seed %llu, offset+J: exact-model MHE %.3f, raw %.3f | BO %.3f (x%.2f), refined %.3f (x%.2f), J "
+        "%.2f\n",
         static_cast<unsigned long long>(seed), c.mae_exact, c.mae_raw, r.mae_bo, r.mae_bo / c.mae_exact,
-        r.mae, r.mae / c.mae_exact);
+        r.mae, r.mae / c.mae_exact, r.value);
     EXPECT_LT(r.mae, c.mae_raw) << "seed " << seed;
   }
 }
