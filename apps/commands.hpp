@@ -19,5 +19,6 @@ Command add_learn(CLI::App& parent);
 Command add_demo(CLI::App& parent);
 Command add_report(CLI::App& parent);
 Command add_identify(CLI::App& parent);
+Command add_validate(CLI::App& parent);
 
 }  // namespace bomhe::cli
