@@ -1,5 +1,6 @@
 // bomhe simulate: a seeded run of a reference system (SPEC §6) to a CSV record, or of a model file on
 // the inputs of a given record (--model --record).
+#include <algorithm>
 #include <iostream>
 #include <memory>
 
@@ -20,14 +21,77 @@ struct SimulateArgs {
   int steps = -1;
   std::string output, model_output;
   std::string model, record;  // a model file on a record's inputs
+  std::string columns;        // --columns for --record
   bool noise = false;
 };
+
+// The inputs of a record for --model: the record may have no output column at all (only t and u),
+// in which case it is read as a record with one column of missing measurements appended, so that
+// the reader's checks, messages and line numbers stay those of the file. With --columns the map
+// may likewise name no y.
+Record read_inputs(const std::string& path, const std::string& columns) {
+  constexpr const char* kNoOutput = "bomhe-no-output";
+  std::string map = columns;
+  bool add_output = false;
+  std::string text = io::read_text_file(path);
+  std::size_t first = 0;  // the header: the first non-blank line
+  while (first < text.size()) {
+    const std::size_t end = text.find('\n', first);
+    const std::string line = text.substr(first, end == std::string::npos ? std::string::npos : end - first);
+    if (line.find_first_not_of(" \t\r") != std::string::npos) break;
+    first = end == std::string::npos ? text.size() : end + 1;
+  }
+  if (columns.empty()) {
+    const std::size_t end = text.find('\n', first);
+    std::string header = text.substr(first, end == std::string::npos ? std::string::npos : end - first);
+    if (!header.empty() && header.back() == '\r') header.pop_back();
+    std::string padded = "," + header + ",";
+    padded.erase(std::remove_if(padded.begin(), padded.end(),
+                                [](char c) { return c == ' ' || c == '\t' || c == '"'; }),
+                 padded.end());
+    add_output = first < text.size() && padded.find(",y1,") == std::string::npos;
+  } else {
+    const std::string padded = "," + columns;
+    std::string compact;
+    for (char c : padded)
+      if (c != ' ' && c != '\t') compact += c;
+    if (compact.find(",y=") == std::string::npos) {
+      add_output = true;
+      map += std::string(",y=") + kNoOutput;
+    }
+  }
+  if (add_output) {
+    std::string out;
+    bool header = true;
+    std::size_t pos = 0;
+    while (pos < text.size()) {
+      std::size_t end = text.find('\n', pos);
+      const bool last = end == std::string::npos;
+      std::string line = text.substr(pos, last ? std::string::npos : end - pos);
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      if (line.find_first_not_of(" \t") != std::string::npos) {
+        line += header ? (columns.empty() ? std::string(",y1") : std::string(",") + kNoOutput)
+                       : std::string(",nan");
+        header = false;
+      }
+      out += line + "\n";
+      pos = last ? text.size() : end + 1;
+    }
+    text = out;
+  }
+  Record r = map.empty() ? io::parse_record_csv(text, path)
+                         : io::parse_record_csv(text, path, io::parse_column_map(map, "--columns"));
+  if (add_output) r.y = Mat(0, r.samples());
+  const std::string warning = io::irregular_time_warning(r, path);
+  if (!warning.empty()) std::cerr << warning << "\n";
+  return r;
+}
 
 // The model file on the record's inputs from the model file's x0: noise-free, or with w ~ N(0, Q) and
 // v ~ N(0, R) drawn from Rng(seed) in simulate()'s documented order.
 int simulate_model_file(const SimulateArgs& a) {
   const io::ModelFile m = io::read_model_json(a.model);
-  const Record inputs = io::read_record_csv(a.record);
+  const Record inputs = read_inputs(a.record, a.columns);
   if (inputs.nu() != m.model->nu())
     throw InvalidInput(a.record + " has " + std::to_string(inputs.nu()) + " input columns (u1..), but " +
                        a.model + " has " + std::to_string(m.model->nu()) + " inputs (columns of B)");
@@ -55,6 +119,9 @@ Command add_simulate(CLI::App& parent) {
   CLI::Option* model =
       app->add_option("--model", a->model, "Model file to simulate on the inputs of --record");
   CLI::Option* record = app->add_option("--record", a->record, "Record whose t and u columns drive --model");
+  CLI::Option* columns = app->add_option(
+      "--columns", a->columns, "With --record: its columns by role, e.g. t=t_s,u=u_V (y not needed)");
+  columns->needs(record);
   CLI::Option* noise = app->add_flag("--noise", a->noise, "With --model: add noise drawn from its Q and R");
   model->needs(record)->excludes(system);
   record->needs(model);

@@ -17,7 +17,7 @@ namespace bomhe::cli {
 
 namespace {
 struct ValidateArgs {
-  std::string record, model, json, figures;
+  std::string record, model, json, figures, columns;
   InitialOptions initial;
   int lags = 25;
 };
@@ -54,6 +54,8 @@ Command add_validate(CLI::App& parent) {
       "Validate a model on a record: fit %, one-step and simulation RMS, whiteness, log-likelihood");
   app->add_option("--record", a->record, "CSV record (t,u1..,y1..)")->required();
   app->add_option("--model", a->model, "Model file (JSON), or a `bomhe learn` result")->required();
+  app->add_option("--columns", a->columns,
+                  "Record columns by role, e.g. t=t_s,u=u_V,y=y_V (repeat u=, y=, x=)");
   add_initial_options(app, a->initial);
   app->add_option("--lags", a->lags, "Lags of the whiteness and cross-correlation tests")
       ->check(CLI::Range(1, 100000))
@@ -63,7 +65,7 @@ Command add_validate(CLI::App& parent) {
 
   return {
       app, [a]() {
-        const Record record = io::read_record_csv(a->record);
+        const Record record = read_record(a->record, a->columns);
         const io::ModelFile m = io::read_model_json(a->model);
         check_record_fits(record, a->record, *m.model, a->model);
         if (a->lags >= record.samples())

@@ -54,8 +54,6 @@ struct LearnSpec {
   LearnerOptions options;                             // options.mhe holds Q, R, P0, x0, horizon
   std::vector<int> mae_states;                        // 0-based; empty = all
   ColumnMap columns;                                  // empty: the record's canonical names
-  LearnerOptions options;                             // options.mhe holds Q, R, P0, x0, horizon
-  std::vector<int> mae_states;                        // 0-based; empty = all
   std::vector<std::pair<int, int>> canonical_free_A;  // observable_canonical: the α entries of A
   std::vector<int> canonical_indices;                 // and the observability indices
   bool learn_noise = false;
