@@ -47,3 +47,10 @@ foreach(src ${BOMHE_IO_TESTS})
     target_compile_definitions(${name} PRIVATE BOMHE_CLI_PATH="$<TARGET_FILE:bomhe_cli>")
   endif()
 endforeach()
+
+# The real-data acceptance test drives the bomhe command (identify → learn → validate).
+if(TARGET bomhe_cli AND TARGET accuracy_real_data)
+  target_link_libraries(accuracy_real_data PRIVATE nlohmann_json::nlohmann_json)
+  target_compile_definitions(accuracy_real_data PRIVATE BOMHE_CLI_PATH="$<TARGET_FILE:bomhe_cli>")
+  add_dependencies(accuracy_real_data bomhe_cli)
+endif()
