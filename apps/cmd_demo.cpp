@@ -73,6 +73,9 @@ Command add_demo(CLI::App& parent) {
         options.budget = a->budget;
         options.seed = a->seed;
         options.threads = a->threads;
+        // The paper's study has no stability constraint, and 99.995 % of its box [0, 5]^9 is
+        // unstable: a short demo budget would find no stable θ at all.
+        options.allow_unstable = true;
         BomheLearner learner(param, options);
         const LearnResult result = learn_with_progress(learner, record, options.budget, a->quiet);
         const double mae_bomhe = mean_absolute_error(record.x, result.estimates.x_hat, sys.mae_states);

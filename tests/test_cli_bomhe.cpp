@@ -167,7 +167,7 @@ TEST_F(Cli, BadInputExitsTwoWithOneMessageAndKeepsTheOutput) {
 TEST_F(Cli, LearnReportAndEstimateWithTheLearnedModel) {
   ASSERT_EQ(bomhe("simulate --system leak --seed 2 -o rec.csv --model-out leak.json").status, 0);
   write("learn.json", R"({"base": "leak.json", "free": "nonzeros_of_A", "bounds": [0, 5], "budget": 14,
-    "initial_points": 10, "refine": false, "seed": 9, "mae_states": [3, 5]})");
+    "initial_points": 10, "refine": false, "seed": 9, "mae_states": [3, 5], "allow_unstable": true})");
   Outcome r = bomhe("learn --record rec.csv --spec learn.json -o result.json --checkpoint run.jsonl");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.err.find("iteration 14/14"), std::string::npos) << r.err;  // not a TTY: plain lines
@@ -250,7 +250,7 @@ TEST_F(Cli, EveryBadInputCaseIsNamedAndLeavesNoOutput) {
 
   // A checkpoint from a different spec.
   write("learn.json", R"({"base": "leak.json", "free": "nonzeros_of_A", "bounds": [0, 5], "budget": 12,
-    "refine": false, "seed": 1})");
+    "refine": false, "seed": 1, "allow_unstable": true})");
   ASSERT_EQ(
       bomhe("learn --quiet --record rec.csv --spec learn.json -o r1.json --checkpoint run.jsonl").status, 0);
   expect_bad_input(
