@@ -246,9 +246,9 @@ TEST(LearnSpec, BadInput) {
   const std::string b = std::string("{") + kLeakLikeBase + ", ";
   EXPECT_EQ(spec_error(b + R"("free": "nonzeros_of_A"})"),
             "learn.json: field 'bounds': missing (required with \"free\": \"nonzeros_of_A\")");
-  EXPECT_EQ(
-      spec_error(b + R"("free": "some", "bounds": [0, 1]})"),
-      "learn.json: field 'free': expected \"nonzeros_of_A\", \"all\" or a list of entries, got \"some\"");
+  EXPECT_EQ(spec_error(b + R"("free": "some", "bounds": [0, 1]})"),
+            "learn.json: field 'free': expected \"nonzeros_of_A\", \"all\", \"observable-canonical\" or a "
+            "list of entries, got \"some\"");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [2, 1]})"),
             "learn.json: field 'bounds': lo > hi (2 > 1)");
   EXPECT_EQ(spec_error(b + R"("free": [{"matrix": "A", "row": 4, "col": 1}], "bounds": [0, 1]})"),
