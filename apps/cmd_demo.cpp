@@ -13,6 +13,7 @@
 #include "io/atomic_file.hpp"
 #include "io/record_csv.hpp"
 #include "io/result_json.hpp"
+#include "io/run_files.hpp"
 #include "progress.hpp"
 #include "support.hpp"
 
@@ -20,6 +21,7 @@ namespace bomhe::cli {
 
 namespace {
 struct DemoArgs {
+  std::string seed_text = "1";
   std::uint64_t seed = 1;
   std::string out = "bomhe-demo";
   int budget = 200, threads = 1;
@@ -34,14 +36,16 @@ Command add_demo(CLI::App& parent) {
   auto a = std::make_shared<DemoArgs>();
   CLI::App* app = parent.add_subcommand(
       "demo", "The leak-detection study: MHE with the true model vs BOMHE (paper Table 1), with figures");
-  app->add_option("--seed", a->seed, "Seed of the simulation and of the learner")->capture_default_str();
+  app->add_option("--seed", a->seed_text, "Seed of the simulation and of the learner, 0..2^64-1")
+      ->type_name(kSeedType)
+      ->capture_default_str();
   app->add_option("--out", a->out, "Directory for the record, the result and the figures")
       ->capture_default_str();
   app->add_option("--budget", a->budget, "BO evaluations")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   app->add_option("--threads", a->threads, "Evaluation threads")
-      ->check(CLI::Range(1, 64))
+      ->check(CLI::Range(1, kMaxThreads))
       ->capture_default_str();
   app->add_flag("--no-figures", a->no_figures, "Skip the figures");
   app->add_flag("-q,--quiet", a->quiet, "No progress output");
@@ -50,9 +54,11 @@ Command add_demo(CLI::App& parent) {
       app, [a]() {
         using clock = std::chrono::steady_clock;
         const auto start = clock::now();
+        a->seed = parse_seed(a->seed_text, "--seed");
         make_directory(a->out);
         const std::string record_file = a->out + "/record.csv", result_file = a->out + "/result.json";
-        io::check_writable(record_file);
+        io::claim_output(record_file, "--out");
+        io::claim_output(result_file, "--out");
 
         const ReferenceSystem sys = leak_system();
         if (!sys.linear) throw std::logic_error("the leak system has no linear model");

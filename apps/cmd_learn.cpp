@@ -9,6 +9,7 @@
 #include "io/learn_spec.hpp"
 #include "io/record_csv.hpp"
 #include "io/result_json.hpp"
+#include "io/run_files.hpp"
 #include "progress.hpp"
 #include "support.hpp"
 
@@ -19,7 +20,7 @@ struct LearnArgs {
   std::string record, spec, output, checkpoint;
   bool resume = false, quiet = false;
   int threads = 0, budget = 0;
-  long long seed = -1;
+  std::string seed;
 };
 }  // namespace
 
@@ -32,29 +33,51 @@ Command add_learn(CLI::App& parent) {
   app->add_option("--checkpoint", a->checkpoint, "Append every evaluation to this JSONL file");
   app->add_flag("--resume", a->resume, "Continue from --checkpoint");
   app->add_option("--threads", a->threads, "Evaluation threads (default: the spec's)")
-      ->check(CLI::Range(1, 64));
+      ->check(CLI::Range(1, kMaxThreads));
   app->add_option("--budget", a->budget, "BO evaluations (default: the spec's)")
       ->check(CLI::Range(1, 100000));
-  app->add_option("--seed", a->seed, "Seed (default: the spec's)")->check(CLI::NonNegativeNumber);
+  app->add_option("--seed", a->seed, "Seed, 0..2^64-1 (default: the spec's)")->type_name(kSeedType);
   app->add_flag("-q,--quiet", a->quiet, "No progress output");
 
   return {app, [a]() {
             const Record record = io::read_record_csv(a->record);
             io::LearnSpec spec = io::read_learn_spec(a->spec);
             check_record_fits(record, a->record, *spec.base, a->spec + " (base)");
+            if (!record.y.array().isFinite().any())
+              throw InvalidInput(a->record +
+                                 ": no observed output (every y is missing); learn needs measurements");
             if (a->resume && a->checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
             LearnerOptions options = spec.options;
             check_horizon(options.mhe.horizon, record, a->spec);
             if (a->threads > 0) options.threads = a->threads;
             if (a->budget > 0) options.budget = a->budget;
-            if (a->seed >= 0) options.seed = static_cast<std::uint64_t>(a->seed);
+            if (!a->seed.empty()) options.seed = parse_seed(a->seed, "--seed");
             options.checkpoint = a->checkpoint;
             options.resume = a->resume;
             const ModelParametrization param = io::make_parametrization(spec);
-            io::check_writable(a->output);
+            if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint");
+            io::claim_output(a->output, "-o");
 
-            BomheLearner learner(param, options);
-            const LearnResult result = learn_with_progress(learner, record, options.budget, a->quiet);
+            warn_extreme_values(record, a->record);
+            // Library messages about the settings ("learner: ...") concern the spec and the options.
+            auto with_spec = [&](const InvalidInput& e) {
+              const std::string what = e.what();
+              return what.rfind("learner:", 0) == 0
+                         ? InvalidInput(a->spec + " (or --threads/--budget/--seed): " + what)
+                         : e;
+            };
+            std::unique_ptr<BomheLearner> learner;
+            try {
+              learner = std::make_unique<BomheLearner>(param, options);
+            } catch (const InvalidInput& e) {
+              throw with_spec(e);
+            }
+            LearnResult result;
+            try {
+              result = learn_with_progress(*learner, record, options.budget, a->quiet);
+            } catch (const InvalidInput& e) {
+              throw with_spec(e);
+            }
 
             std::vector<std::string> names;
             for (int i = 0; i < param.dimension(); ++i) names.push_back(param.describe(i));

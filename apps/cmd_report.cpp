@@ -1,9 +1,12 @@
 // bomhe report: figures (and a short summary) from a `bomhe learn` result.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
 
 #include "commands.hpp"
+#include "io/file_error.hpp"
 #include "io/result_json.hpp"
 #include "support.hpp"
 
@@ -29,6 +32,13 @@ Command add_report(CLI::App& parent) {
 
   return {app, [a]() {
             const io::LearnResultFile r = io::read_learn_result(a->result);
+            // Every figure needs something to draw; check before anything is written (no partial set).
+            if (std::none_of(r.values.begin(), r.values.end(), [](double v) { return std::isfinite(v); }))
+              throw io::FileError(
+                  a->result, 0, "history",
+                  "nothing to draw: no finite J value (every evaluation failed or the history is empty)");
+            if (r.x_hat.size() == 0 || !r.x_hat.array().isFinite().any())
+              throw io::FileError(a->result, 0, "trajectory.x_hat", "nothing to draw: no finite estimate");
             const std::string dir = a->out.empty() ? directory_of(a->result) : a->out;
             make_directory(dir);
             std::printf("objective %s, %zu evaluations; J: BO %.6g, final %.6g\n", r.objective.c_str(),

@@ -8,6 +8,7 @@
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
+#include "io/run_files.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
@@ -15,7 +16,7 @@ namespace bomhe::cli {
 namespace {
 struct SimulateArgs {
   std::string system = "leak";
-  std::uint64_t seed = 1;
+  std::string seed = "1";
   int steps = -1;
   std::string output, model_output;
 };
@@ -28,7 +29,9 @@ Command add_simulate(CLI::App& parent) {
   app->add_option("--system", a->system, "Reference system")
       ->check(CLI::IsMember(reference_system_names()))
       ->capture_default_str();
-  app->add_option("--seed", a->seed, "Seed of the noise (same seed, same record)")->capture_default_str();
+  app->add_option("--seed", a->seed, "Seed of the noise, 0..2^64-1 (same seed, same record)")
+      ->type_name(kSeedType)
+      ->capture_default_str();
   app->add_option("--steps", a->steps, "Number of steps T (default: the system's)")
       ->check(CLI::Range(1, 10000000));
   app->add_option("-o,--output", a->output, "Record file to write")->required();
@@ -41,16 +44,17 @@ Command add_simulate(CLI::App& parent) {
             if (!a->model_output.empty() && !sys.linear)
               throw InvalidInput("--model-out: the " + sys.name +
                                  " system is not linear, so it has no model file");
-            io::check_writable(a->output);
-            if (!a->model_output.empty()) io::check_writable(a->model_output);
-            const Record record = simulate(sys, a->seed, a->steps);
+            io::claim_output(a->output, "-o");
+            if (!a->model_output.empty()) io::claim_output(a->model_output, "--model-out");
+            const std::uint64_t seed = parse_seed(a->seed, "--seed");
+            const Record record = simulate(sys, seed, a->steps);
             const std::string csv = io::format_record_csv(record);
             std::string model_json;
             if (!a->model_output.empty())
               model_json = io::model_to_json(*sys.linear, estimator_options(sys)).dump(2) + "\n";
-            io::write_file_atomically(a->output, csv);
-            if (!model_json.empty()) io::write_file_atomically(a->model_output, model_json);
-            std::cout << "simulated " << sys.name << " (seed " << a->seed << "): " << record.samples()
+            io::write_output(a->output, csv);
+            if (!model_json.empty()) io::write_output(a->model_output, model_json);
+            std::cout << "simulated " << sys.name << " (seed " << seed << "): " << record.samples()
                       << " samples -> " << a->output
                       << (model_json.empty() ? "" : ", model -> " + a->model_output) << "\n";
             return 0;

@@ -7,6 +7,7 @@
 
 #include "bomhe/models/types.hpp"
 #include "commands.hpp"
+#include "io/file_error.hpp"
 
 int main(int argc, char** argv) {
   using namespace bomhe::cli;
@@ -29,6 +30,9 @@ int main(int argc, char** argv) {
     } catch (const bomhe::InvalidInput& e) {
       std::cerr << "bomhe " << c.app->get_name() << ": " << e.what() << "\n";
       return 2;
+    } catch (const bomhe::io::MachineError& e) {
+      std::cerr << "bomhe " << c.app->get_name() << ": " << e.what() << "\n";
+      return 1;
     } catch (const std::exception& e) {
       std::cerr << "bomhe " << c.app->get_name() << ": internal error: " << e.what() << "\n";
       return 1;

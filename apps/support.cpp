@@ -1,8 +1,10 @@
 #include "support.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <sstream>
 #include <system_error>
 
@@ -73,6 +75,12 @@ void parse_state_bounds(const std::string& text, int nx, const std::string& opti
     if (lo[i] > hi[i])
       throw InvalidInput(option + ": state " + std::to_string(i + 1) + ": lower bound " +
                          io::format_number(lo[i]) + " exceeds upper bound " + io::format_number(hi[i]));
+    if (std::isinf(lo[i]) && lo[i] > 0)
+      throw InvalidInput(option + ": state " + std::to_string(i + 1) +
+                         ": a lower bound of inf leaves no feasible value");
+    if (std::isinf(hi[i]) && hi[i] < 0)
+      throw InvalidInput(option + ": state " + std::to_string(i + 1) +
+                         ": an upper bound of -inf leaves no feasible value");
   }
 }
 
@@ -97,6 +105,33 @@ bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajector
     std::cerr << "bomhe: warning: no figures: " << e.what() << "\n";
     return false;
   }
+}
+
+std::uint64_t parse_seed(const std::string& text, const std::string& option) {
+  std::uint64_t v = 0;
+  const char* end = text.data() + text.size();
+  const auto r = std::from_chars(text.data(), end, v);
+  if (text.empty() || text.front() == '-' || text.front() == '+' || r.ec != std::errc() || r.ptr != end)
+    throw InvalidInput(option + ": \"" + text + "\" is not a seed (an integer in 0.." +
+                       std::to_string(std::numeric_limits<std::uint64_t>::max()) + ")");
+  return v;
+}
+
+void warn_extreme_values(const Record& record, const std::string& file) {
+  // sqrt(DBL_MAX) ~ 1.34e154: beyond it a squared residual is inf.
+  const double limit = 1e154;
+  auto check = [&](const Mat& m, const char* kind) {
+    for (Eigen::Index k = 0; k < m.cols(); ++k)
+      for (Eigen::Index i = 0; i < m.rows(); ++i)
+        if (std::isfinite(m(i, k)) && std::abs(m(i, k)) > limit) {
+          std::cerr << "bomhe: warning: " << file << ": sample " << k + 1 << ", column " << kind << i + 1
+                    << ": " << io::format_number(m(i, k))
+                    << " is so large that the costs overflow; the windows that see it fail\n";
+          return;
+        }
+  };
+  check(record.u, "u");
+  check(record.y, "y");
 }
 
 void make_directory(const std::string& dir) {

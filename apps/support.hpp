@@ -1,6 +1,7 @@
 #pragma once
 // Helpers shared by the subcommands: option parsing, record/model consistency, figure sets.
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,17 @@ void parse_state_bounds(const std::string& text, int nx, const std::string& opti
 // (figures are a by-product; the run's numbers and files stand without them) unless `required`.
 bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajectory,
                    const std::vector<double>& values, const std::vector<bool>& refinement, bool required);
+
+// A seed: a decimal integer in 0..2^64-1, nothing else (no sign, no clamping); InvalidInput naming
+// `option` otherwise.
+std::uint64_t parse_seed(const std::string& text, const std::string& option);
+
+// Options that take a seed use this type name in --help.
+inline constexpr const char* kSeedType = "UINT64";
+
+// Warns on stderr when values in the record are so large that squared residuals overflow (the
+// windows then fail, and the run says so).
+void warn_extreme_values(const Record& record, const std::string& file);
 
 // Creates `dir` (and parents) or throws FileError.
 void make_directory(const std::string& dir);

@@ -85,7 +85,8 @@ const char* objective_name(LearnObjective o) {
 BomheLearner::BomheLearner(ModelParametrization parametrization, LearnerOptions options)
     : param_(std::move(parametrization)), options_(std::move(options)) {
   if (options_.budget < 1) throw InvalidInput("learner: budget must be >= 1");
-  if (options_.threads < 1 || options_.threads > 64) throw InvalidInput("learner: threads must be in 1..64");
+  if (options_.threads < 1 || options_.threads > kMaxThreads)
+    throw InvalidInput("learner: threads must be in 1.." + std::to_string(kMaxThreads));
   if (options_.refine_starts < 1) throw InvalidInput("learner: refine_starts must be >= 1");
   if (options_.refine_evaluations < 0)
     throw InvalidInput("learner: refine_evaluations must be >= 0 (0: automatic)");
@@ -104,6 +105,8 @@ LearnResult BomheLearner::learn(const Record& record) {
     throw InvalidInput("learner: the record has " + std::to_string(record.nu()) + " inputs and " +
                        std::to_string(record.ny()) + " outputs, the model " + std::to_string(base.nu()) +
                        " and " + std::to_string(base.ny()));
+  if (!record.y.array().isFinite().any())
+    throw InvalidInput("learner: the record has no observed output (every y is missing)");
   const int threads = options_.threads;
   PassPool pool(record, options_.mhe, threads);  // validates Q, R, P0, x0, N
   const LearnObjective objective = options_.objective;
@@ -182,11 +185,37 @@ LearnResult BomheLearner::learn(const Record& record) {
   fp.add_value(options_.seed);
   fp.add_value(threads);
 
+  // Everything that can be bad input is checked before the checkpoint is touched (issue 10): a run
+  // that fails with exit 2 leaves an existing checkpoint as it was.
+  const Vec box_lo = param_.lower(), box_hi = param_.upper();
+  for (Eigen::Index i = 0; i < box_lo.size(); ++i)
+    if (!std::isfinite(box_lo[i]) || !std::isfinite(box_hi[i]) || !(box_lo[i] < box_hi[i]) ||
+        !std::isfinite(box_hi[i] - box_lo[i]))
+      throw InvalidInput("learner: the bounds of " + param_.describe(static_cast<int>(i)) +
+                         " must be finite with lo < hi and a finite width hi - lo");
+  if (static_cast<int>(options_.initial_theta.size()) > options_.budget)
+    throw InvalidInput("learner: initial_theta holds " + std::to_string(options_.initial_theta.size()) +
+                       " points, more than the budget " + std::to_string(options_.budget));
+  if (options_.initial_points > 0 &&
+      options_.initial_points < static_cast<int>(options_.initial_theta.size()))
+    throw InvalidInput("learner: initial_points is smaller than the number of initial_theta points");
+  for (const Vec& t : options_.initial_theta)
+    if (t.size() != box_lo.size() || !t.allFinite())
+      throw InvalidInput("learner: every initial_theta point needs " + std::to_string(box_lo.size()) +
+                         " finite numbers");
+  if (!std::isfinite(options_.xi) || options_.xi < 0)
+    throw InvalidInput("learner: xi must be finite and >= 0");
+
   std::vector<BayesOptEvaluation> resumed;
-  std::unique_ptr<CheckpointWriter> checkpoint;
+  std::unique_ptr<Checkpoint> checkpoint;
   if (!options_.checkpoint.empty()) {
-    if (options_.resume) resumed = read_checkpoint(options_.checkpoint, fp.hex());
-    checkpoint = std::make_unique<CheckpointWriter>(options_.checkpoint, fp.hex(), options_.resume);
+    checkpoint = std::make_unique<Checkpoint>(options_.checkpoint, options_.resume);  // locked from here
+    if (options_.resume) resumed = checkpoint->read(fp.hex(), CheckpointBox{box_lo, box_hi});
+    if (static_cast<int>(resumed.size()) > options_.budget)
+      throw InvalidInput("checkpoint " + options_.checkpoint + ": holds " + std::to_string(resumed.size()) +
+                         " evaluations, more than the budget " + std::to_string(options_.budget) +
+                         " (--budget)");
+    checkpoint->start(fp.hex(), options_.resume);
   }
   for (const BayesOptEvaluation& b : resumed) report(to_learn(b));
 

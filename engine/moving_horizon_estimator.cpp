@@ -51,6 +51,10 @@ MovingHorizonEstimator::MovingHorizonEstimator(std::shared_ptr<const Model> mode
   require_finite(options_.x0, "prior mean x0");
   require_bounds(options_.bounds.x_lo, options_.bounds.x_hi, nx, "state bounds");
   require_bounds(options_.bounds.w_lo, options_.bounds.w_hi, nx, "process noise bounds");
+  for (Eigen::Index i = 0; i < options_.bounds.w_lo.size(); ++i)
+    if (options_.bounds.w_lo[i] > 0 || options_.bounds.w_hi[i] < 0)
+      throw InvalidInput("process noise bounds: bound " + std::to_string(i + 1) +
+                         " excludes 0 (the noise-free prediction must be feasible)");
   if (options_.solver == SolverChoice::cholmod && (!model_->as_linear() || options_.linearize))
     throw InvalidInput("MHE solver 'cholmod' needs a linear model (use 'automatic' or 'ipopt')");
   if (options_.solver == SolverChoice::cholmod && options_.bounds.any())
@@ -205,6 +209,10 @@ void MovingHorizonEstimator::solve_window() {
     ipopt_->solve(problem_, &guess_, current_);
     st.solver = WindowSolver::ipopt;
   }
+  // A window whose cost or estimate is not finite (e.g. a record value so large that the cost
+  // overflows) has failed too: it is counted and its estimate is the prediction.
+  if (current_.success && (!std::isfinite(current_.cost) || !current_.x.allFinite()))
+    current_.success = false;
   st.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   st.success = current_.success;
   st.status = current_.status;

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <limits>
 
 namespace bomhe {
 
@@ -47,6 +48,9 @@ void require_bounds(const Vec& lo, const Vec& hi, int n, const std::string& what
     if (lo[i] > hi[i])
       throw InvalidInput(what + ": lower bound " + std::to_string(i + 1) + " exceeds upper bound (" +
                          std::to_string(lo[i]) + " > " + std::to_string(hi[i]) + ")");
+    if (lo[i] == std::numeric_limits<double>::infinity() || hi[i] == -std::numeric_limits<double>::infinity())
+      throw InvalidInput(what + ": bound " + std::to_string(i + 1) +
+                         " leaves no feasible value (lower bound +inf or upper bound -inf)");
   }
 }
 

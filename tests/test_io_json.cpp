@@ -250,7 +250,7 @@ TEST(LearnSpec, BadInput) {
       spec_error(b + R"("free": "some", "bounds": [0, 1]})"),
       "learn.json: field 'free': expected \"nonzeros_of_A\", \"all\" or a list of entries, got \"some\"");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [2, 1]})"),
-            "learn.json: field 'bounds': lo > hi (2 > 1)");
+            "learn.json: field 'bounds': needs lo < hi, got [2, 1]");
   EXPECT_EQ(spec_error(b + R"("free": [{"matrix": "A", "row": 4, "col": 1}], "bounds": [0, 1]})"),
             "learn.json: field 'free[0].row': must be in [1, 3], got 4");
   EXPECT_EQ(spec_error(b + R"("free": [{"matrix": "B", "row": 1, "col": 1}], "bounds": [0, 1]})"),
@@ -260,13 +260,13 @@ TEST(LearnSpec, BadInput) {
              "bounds": [0, 1]})"),
       "learn.json: field 'free[1]': entry listed twice");
   EXPECT_EQ(spec_error(b + R"("free": [{"matrix": "A", "row": 1, "col": 1, "lo": 3, "hi": 1}]})"),
-            "learn.json: field 'free[0]': lo > hi");
+            "learn.json: field 'free[0]': needs lo < hi");
   EXPECT_EQ(spec_error(b + R"("free": [{"matrix": "A", "row": 1, "col": 1}]})"),
             "learn.json: field 'free[0]': needs lo and hi (or a spec-wide \"bounds\")");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "objective": "mse"})"),
             "learn.json: field 'objective': expected \"mhe-cost\" or \"likelihood\", got \"mse\"");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "threads": 0})"),
-            "learn.json: field 'threads': must be in [1, 256], got 0");
+            "learn.json: field 'threads': must be in [1, 64], got 0");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "horizon": 0})"),
             "learn.json: field 'horizon': must be in [1, 1000000], got 0");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "seed": -1})"),
@@ -278,7 +278,9 @@ TEST(LearnSpec, BadInput) {
   EXPECT_EQ(
       spec_error(R"({"base": {"A": [[1]], "C": [[1]]}, "free": "all", "bounds": [0, 1], "R": 1, "P0": 1})"),
       "learn.json: field 'Q': missing (give it in the spec or in the base model)");
-  EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "R": [[1, 2], [2, 1]]})")
+  std::string b_bad_r = b;
+  b_bad_r.replace(b_bad_r.find("\"R\": [4, 4]"), 11, "\"R\": [[1, 2], [2, 1]]");
+  EXPECT_EQ(spec_error(b_bad_r + R"("free": "all", "bounds": [0, 1]})")
                 .rfind("learn.json: field 'R': must be positive definite", 0),
             0u);
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "budgte": 3})")

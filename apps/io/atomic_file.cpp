@@ -6,12 +6,14 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 #include <vector>
 
 #include "io/file_error.hpp"
+#include "io/run_files.hpp"
 
 namespace bomhe::io {
 
@@ -99,8 +101,32 @@ void check_writable(const std::string& path) {
   ::unlink(make_temporary_beside(path).c_str());
 }
 
+namespace {
+
+// Devices, FIFOs and stdout are written straight: renaming over them would replace them.
+void write_straight(const std::string& path, const std::string& content) {
+  const bool out = path == "-";
+  const int fd = out ? STDOUT_FILENO : ::open(path.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
+  if (fd < 0) fail(path, "cannot open for writing", errno);
+  int err = write_all(fd, content.data(), content.size());
+  if (!out && ::close(fd) != 0 && err == 0) err = errno;
+  if (err != 0) fail(path, "cannot write", err);
+}
+
+}  // namespace
+
 void write_file_atomically(const std::string& path, const std::string& content) {
-  const std::string tmp = make_temporary_beside(path);
+  if (is_stream_target(path)) return write_straight(path, content);
+  // Through a symlink to an existing file: replace the file it points to, keep the link.
+  std::string target = path;
+  struct stat lst;
+  if (::lstat(path.c_str(), &lst) == 0 && S_ISLNK(lst.st_mode)) {
+    if (char* real = ::realpath(path.c_str(), nullptr)) {
+      target = real;
+      std::free(real);
+    }
+  }
+  const std::string tmp = make_temporary_beside(target);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_TRUNC);
   int err = fd < 0 ? errno : write_all(fd, content.data(), content.size());
   if (fd >= 0 && ::close(fd) != 0 && err == 0) err = errno;
@@ -108,7 +134,7 @@ void write_file_atomically(const std::string& path, const std::string& content) 
     ::unlink(tmp.c_str());
     fail(path, "cannot write", err);
   }
-  commit_temporary(tmp, path);
+  commit_temporary(tmp, target);
 }
 
 void write_file_atomically(const std::string& path, const std::function<void(std::ostream&)>& produce) {
@@ -118,15 +144,58 @@ void write_file_atomically(const std::string& path, const std::function<void(std
 }
 
 std::string read_text_file(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) fail(path, "cannot open", errno);
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
   struct stat st;
-  if (::stat(path.c_str(), &st) != 0) fail(path, "cannot open", errno);
+  if (::fstat(fd, &st) != 0) fail(path, "cannot open", errno);
   if (S_ISDIR(st.st_mode)) throw FileError(path, 0, "", "cannot open: is a directory");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, "cannot open", errno);
-  std::ostringstream os;
-  os << in.rdbuf();
-  if (in.bad()) fail(path, "cannot read", errno);
-  return os.str();
+  note_input_fd(fd, path);
+  // A regular file is read to exactly its size; anything else (a pipe) to its end. Any shortfall is
+  // an error, never a silently shorter input.
+  const bool regular = S_ISREG(st.st_mode);
+  const auto expected = regular ? static_cast<std::size_t>(st.st_size) : std::size_t{0};
+  std::string text;
+  try {
+    text.resize(regular ? expected : 65536);
+    std::size_t have = 0;
+    for (;;) {
+      if (have == text.size()) {
+        if (regular) {
+          // One more byte must not exist: the file grew while it was read.
+          char extra;
+          const ssize_t n = ::read(fd, &extra, 1);
+          if (n < 0 && errno == EINTR) continue;
+          if (n < 0) throw MachineError(path + ": cannot read: " + std::strerror(errno));
+          if (n > 0)
+            throw MachineError(path + ": cannot read: the file grew while it was read (" +
+                               std::to_string(expected) + " bytes expected)");
+          break;
+        }
+        text.resize(2 * text.size());
+      }
+      const ssize_t n = ::read(fd, &text[have], text.size() - have);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        throw MachineError(path + ": cannot read: " + std::strerror(errno));
+      }
+      if (n == 0) {
+        if (regular)
+          throw MachineError(path + ": cannot read: got " + std::to_string(have) + " of " +
+                             std::to_string(expected) + " bytes (the file shrank while it was read)");
+        break;
+      }
+      have += static_cast<std::size_t>(n);
+    }
+    text.resize(have);
+  } catch (const std::bad_alloc&) {
+    throw MachineError(path + ": cannot read: out of memory (the file has " +
+                       std::to_string(regular ? expected : text.size()) + " bytes)");
+  }
+  return text;
 }
 
 }  // namespace bomhe::io

@@ -1,7 +1,9 @@
 #pragma once
 // Output files are replaced atomically (SPEC §7): the content goes to a temporary file in the same
 // directory, is flushed to disk (fsync) and renamed over the target. On any error the existing
-// target is untouched, the temporary file is removed and a FileError is thrown.
+// target is untouched, the temporary file is removed and a FileError is thrown. Targets that are
+// not regular files (a device, a FIFO, "-" for stdout) are written straight, never replaced; a
+// symlink to a file replaces the file it points to. Subcommands use io/run_files.hpp on top.
 
 #include <functional>
 #include <ostream>
@@ -23,7 +25,10 @@ void commit_temporary(const std::string& temporary, const std::string& path);
 // so that its result is not lost to an unwritable output directory.
 void check_writable(const std::string& path);
 
-// Whole file as text; FileError "cannot open: <reason>" when it cannot be read.
+// Whole file as text, read completely (the byte count is checked against the file's size) or not
+// at all: FileError "cannot open: <reason>" (bad input, exit 2) when it cannot be opened,
+// MachineError (exit 1) when reading fails (I/O error, out of memory, the file changed). The file
+// is registered as an input of the run (io/run_files.hpp).
 std::string read_text_file(const std::string& path);
 
 }  // namespace bomhe::io

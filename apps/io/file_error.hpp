@@ -1,11 +1,16 @@
 #pragma once
 // The error type of the bomhe command's file formats: an InvalidInput that knows where it happened.
 
+#include <stdexcept>
 #include <string>
 
 #include "bomhe/models/types.hpp"
 
 namespace bomhe::io {
+
+// `s` with control bytes, malformed UTF-8 and the invisible BOM written as \xNN, so that a message
+// is never cut at a NUL nor hides a byte. Every FileError message goes through it.
+std::string printable(const std::string& s);
 
 // what() reads  "<file>[:<line>]: [field '<field>': ]<problem>",  e.g.
 //   record.csv:17: field 'u1': not a number: "abc"
@@ -24,6 +29,13 @@ class FileError : public InvalidInput {
   int line_;
   std::string field_;
   std::string problem_;
+};
+
+// A failure of the machine rather than of the input (out of memory, an I/O error while reading):
+// exit status 1. what() names the file.
+class MachineError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 }  // namespace bomhe::io

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "bomhe/models/validation.hpp"
 #include "io/file_error.hpp"
@@ -24,9 +25,72 @@ std::string type_name(const json& j) {
 
 }  // namespace
 
+namespace {
+
+// Duplicate keys are bad input (nlohmann keeps the last one silently): the parser callback tracks
+// the keys of every open object and the path to it.
+struct DuplicateKey {
+  std::string path;
+};
+
+class KeyTracker {
+ public:
+  bool operator()(int, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+        element_starts();
+        frames_.push_back({true, {}, "", -1});
+        break;
+      case json::parse_event_t::array_start:
+        element_starts();
+        frames_.push_back({false, {}, "", -1});
+        break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        if (!frames_.empty()) frames_.pop_back();
+        break;
+      case json::parse_event_t::key: {
+        Frame& f = frames_.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second) throw DuplicateKey{path()};
+        break;
+      }
+      case json::parse_event_t::value:
+        element_starts();
+        break;
+    }
+    return true;
+  }
+
+ private:
+  struct Frame {
+    bool object;
+    std::set<std::string> keys;
+    std::string key;
+    long index;
+  };
+  void element_starts() {
+    if (!frames_.empty() && !frames_.back().object) ++frames_.back().index;
+  }
+  std::string path() const {
+    std::string p;
+    for (const Frame& f : frames_)
+      p = f.object ? join_path(p, f.key) : index_path(p, static_cast<std::size_t>(std::max(0L, f.index)));
+    return p;
+  }
+  std::vector<Frame> frames_;
+};
+
+}  // namespace
+
 json parse_json_text(const std::string& text, const std::string& file) {
+  if (text.size() >= 2 &&
+      ((text[0] == '\xff' && text[1] == '\xfe') || (text[0] == '\xfe' && text[1] == '\xff')))
+    throw FileError(file, 1, "", "UTF-16 text (byte order mark); save the file as UTF-8");
   try {
-    return json::parse(text);
+    return json::parse(text, KeyTracker());
+  } catch (const DuplicateKey& d) {
+    throw FileError(file, 0, d.path, "duplicate key (each key may appear once in an object)");
   } catch (const json::parse_error& e) {
     // nlohmann gives a byte offset (1-based, one past the offending character); turn it into
     // line:column of the text.

@@ -49,7 +49,9 @@ std::string directory_of(const std::string& path) {
 std::pair<double, double> interval(const JsonFields& in, const json& j, const std::string& path) {
   if (!j.is_array() || j.size() != 2) in.fail(path, "expected [lo, hi]");
   const double lo = in.number(j[0], index_path(path, 0)), hi = in.number(j[1], index_path(path, 1));
-  if (lo > hi) in.fail(path, "lo > hi (" + j[0].dump() + " > " + j[1].dump() + ")");
+  if (!(lo < hi)) in.fail(path, "needs lo < hi, got [" + j[0].dump() + ", " + j[1].dump() + "]");
+  if (!std::isfinite(hi - lo))
+    in.fail(path, "the width hi - lo overflows (" + j[0].dump() + ", " + j[1].dump() + ")");
   return {lo, hi};
 }
 
@@ -145,7 +147,8 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
       if ((!jl || !jh) && !have_bounds) in.fail(p, "needs lo and hi (or a spec-wide \"bounds\")");
       e.lo = jl ? in.number(*jl, p + ".lo") : spec.lo;
       e.hi = jh ? in.number(*jh, p + ".hi") : spec.hi;
-      if (e.lo > e.hi) in.fail(p, "lo > hi");
+      if (!(e.lo < e.hi)) in.fail(p, "needs lo < hi");
+      if (!std::isfinite(e.hi - e.lo)) in.fail(p, "the width hi - lo overflows");
       if (!seen.emplace(e.matrix, e.row, e.col).second) in.fail(p, "entry listed twice");
       if (spec.offset && mat == 'c') in.fail(p, "offset entries are already free with \"offset\": true");
       spec.free.push_back(e);
@@ -174,7 +177,7 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
     o.refine_starts = bounded_int(in, *v, "refine_starts", 1, 1000);
   if (const json* v = in.member(j, "refine_evaluations", ""))
     o.refine_evaluations = bounded_int(in, *v, "refine_evaluations", 0, 10000000);
-  if (const json* v = in.member(j, "threads", "")) o.threads = bounded_int(in, *v, "threads", 1, 256);
+  if (const json* v = in.member(j, "threads", "")) o.threads = bounded_int(in, *v, "threads", 1, kMaxThreads);
   if (const json* v = in.member(j, "initial_points", "")) {
     o.initial_points = bounded_int(in, *v, "initial_points", -1, 100000);
     if (o.initial_points == 0) in.fail("initial_points", "must be -1 (automatic) or at least 1");

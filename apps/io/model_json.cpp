@@ -18,7 +18,7 @@ const std::vector<std::string> kModelKeys = {"A",    "B",    "C",    "c",       
                                              "x_hi", "w_lo", "w_hi", "name",    "description"};
 
 void read_bounds(const JsonFields& in, const json& j, const std::string& path, const char* lo_key,
-                 const char* hi_key, int n, Vec& lo, Vec& hi) {
+                 const char* hi_key, int n, Vec& lo, Vec& hi, bool noise) {
   const json* jl = in.member(j, lo_key, path);
   const json* jh = in.member(j, hi_key, path);
   if (!jl && !jh) return;
@@ -29,6 +29,17 @@ void read_bounds(const JsonFields& in, const json& j, const std::string& path, c
     if (lo[i] > hi[i])
       in.fail(index_path(join_path(path, lo_key), static_cast<std::size_t>(i)),
               "lower bound exceeds the upper bound " + std::string(hi_key) + "[" + std::to_string(i) + "]");
+  for (int i = 0; i < n; ++i) {
+    if (lo[i] == inf)
+      in.fail(index_path(join_path(path, lo_key), static_cast<std::size_t>(i)),
+              "a lower bound of +inf leaves no feasible value");
+    if (hi[i] == -inf)
+      in.fail(index_path(join_path(path, hi_key), static_cast<std::size_t>(i)),
+              "an upper bound of -inf leaves no feasible value");
+    if (noise && (lo[i] > 0 || hi[i] < 0))
+      in.fail(index_path(join_path(path, lo[i] > 0 ? lo_key : hi_key), static_cast<std::size_t>(i)),
+              "noise bounds must include 0 (the noise-free prediction must be feasible)");
+  }
 }
 
 }  // namespace
@@ -82,8 +93,8 @@ ModelFile model_from_json(const json& j, const std::string& file, const std::str
       in.fail(join_path(path, "horizon"), "must be at least 1, got " + std::to_string(N));
     out.mhe.horizon = static_cast<int>(N);
   }
-  read_bounds(in, j, path, "x_lo", "x_hi", nx, out.mhe.bounds.x_lo, out.mhe.bounds.x_hi);
-  read_bounds(in, j, path, "w_lo", "w_hi", nx, out.mhe.bounds.w_lo, out.mhe.bounds.w_hi);
+  read_bounds(in, j, path, "x_lo", "x_hi", nx, out.mhe.bounds.x_lo, out.mhe.bounds.x_hi, false);
+  read_bounds(in, j, path, "w_lo", "w_hi", nx, out.mhe.bounds.w_lo, out.mhe.bounds.w_hi, true);
   return out;
 }
 

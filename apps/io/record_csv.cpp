@@ -1,5 +1,6 @@
 #include "io/record_csv.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -82,10 +83,21 @@ std::string quoted(std::string_view s) {
 }  // namespace
 
 Record parse_record_csv(const std::string& text, const std::string& file) {
+  // A UTF-8 byte order mark is skipped, as the JSON reader does; UTF-16 and NUL bytes are refused.
+  std::string_view body(text);
+  if (body.substr(0, 3) == "\xef\xbb\xbf") body.remove_prefix(3);
+  if (body.size() >= 2 &&
+      ((body[0] == '\xff' && body[1] == '\xfe') || (body[0] == '\xfe' && body[1] == '\xff')))
+    throw FileError(file, 1, "", "UTF-16 text (byte order mark); save the record as UTF-8 or ASCII");
+  if (const auto nul = body.find('\0'); nul != std::string_view::npos) {
+    const int line =
+        1 + static_cast<int>(std::count(body.begin(), body.begin() + static_cast<long>(nul), '\n'));
+    throw FileError(file, line, "", "NUL byte (a binary or UTF-16 file?); a record is CSV text");
+  }
   // Lines with their 1-based numbers; blank lines are skipped, CRLF accepted.
   std::vector<std::pair<int, std::string_view>> lines;
   {
-    std::string_view rest(text);
+    std::string_view rest(body);
     int number = 0;
     while (!rest.empty()) {
       const auto nl = rest.find('\n');

@@ -18,6 +18,9 @@ enum class LearnObjective {
   likelihood,  // Σ_k ½(e_kᵀS_k⁻¹e_k + log det S_k) of the same pass's innovations
 };
 
+// The largest number of evaluation threads (the spec's "threads", `--threads`).
+inline constexpr int kMaxThreads = 64;
+
 struct LearnerOptions {
   MheOptions mhe;  // Q, R, P0, x0, horizon (bounds ignored: J uses the fast path)
   LearnObjective objective = LearnObjective::mhe_cost;
