@@ -1,15 +1,21 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (clang, ASan+UBSan) and runs each for a bounded time:
-# scripts/fuzz.sh [seconds per target, default 20]. A crash or sanitizer report fails the run.
+# scripts/fuzz.sh [seconds per target, default 10; four targets]. A crash or sanitizer report fails
+# the run.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-seconds=${1:-20}
+seconds=${1:-10}
 build="$root/build/fuzz"
 CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DBOMHE_FUZZ=ON -DBOMHE_SANITIZE=ON \
   -DBOMHE_WERROR=ON -DBOMHE_BUILD_APPS=ON -DBOMHE_BUILD_TESTS=OFF -DBOMHE_BUILD_BENCH=OFF >/dev/null
-cmake --build "$build" -j"$(nproc)" --target fuzz_record_csv fuzz_json
-for kind in csv json; do
-  target=$([ $kind = csv ] && echo fuzz_record_csv || echo fuzz_json)
+cmake --build "$build" -j"$(nproc)" --target fuzz_record_csv fuzz_json fuzz_learn_spec fuzz_checkpoint
+for kind in csv json spec checkpoint; do
+  case $kind in
+    csv) target=fuzz_record_csv ;;
+    json) target=fuzz_json ;;
+    spec) target=fuzz_learn_spec ;;
+    checkpoint) target=fuzz_checkpoint ;;
+  esac
   corpus="$build/corpus/$kind"
   mkdir -p "$corpus"
   cp -n "$root/tests/fuzz/corpus/$kind"/* "$corpus"/
