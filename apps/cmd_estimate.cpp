@@ -57,14 +57,16 @@ Command add_estimate(CLI::App& parent) {
         Mat x_hat;
         Vec extra;
         if (a->method == "mhe") {
-          std::unique_ptr<MovingHorizonEstimator> mhe;
-          try {
-            mhe = std::make_unique<MovingHorizonEstimator>(m.model, m.mhe);
-          } catch (const InvalidInput& e) {
-            throw InvalidInput(a->model + (a->bounds.empty() ? "" : " with --bounds") + ": " + e.what());
-          }
           warn_extreme_values(record, a->record);
-          const MheResult r = mhe->run(record);
+          // The library's messages (e.g. a weight the window solver cannot use) concern the model
+          // file and the options that changed it.
+          MheResult r;
+          try {
+            r = MovingHorizonEstimator(m.model, m.mhe).run(record);
+          } catch (const InvalidInput& e) {
+            throw InvalidInput(a->model + (a->bounds.empty() ? "" : " with --bounds") +
+                               (a->horizon > 0 ? " with --horizon" : "") + ": " + e.what());
+          }
           x_hat = r.x_hat;
           extra = r.window_cost;
           std::cout << "MHE, N = " << m.mhe.horizon << ", " << record.samples()

@@ -8,20 +8,25 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <thread>
 
+#include "io/atomic_file.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
+// BOMHE_CLI in the environment runs the tests against another binary (e.g. an older build, to see
+// them fail on the defects they cover).
 #ifdef BOMHE_CLI_PATH
-const char* kCli = BOMHE_CLI_PATH;
+const char* kCli = std::getenv("BOMHE_CLI") ? std::getenv("BOMHE_CLI") : BOMHE_CLI_PATH;
 #else
-const char* kCli = "";
+const char* kCli = std::getenv("BOMHE_CLI") ? std::getenv("BOMHE_CLI") : "";
 #endif
 
 struct Outcome {
@@ -435,6 +440,23 @@ TEST_F(Robust, D17_TamperedCheckpointIsRefused) {
   write("c.jsonl", c);
   refused("learn --record rec.csv --spec spec.json -o r2.json --checkpoint c.jsonl --resume",
           {"checkpoint c.jsonl:3:"}, {"c.jsonl"});
+}
+
+// The rule "never a temporary left behind" also holds when a signal ends the run mid-write.
+TEST(RobustFiles, TemporaryIsRemovedWhenASignalEndsTheRun) {
+  const fs::path dir = work_dir() / "signal";
+  fs::create_directories(dir);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    bomhe::io::make_temporary_beside((dir / "out.json").string());
+    std::raise(SIGTERM);
+    ::_exit(0);  // not reached
+  }
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM);
+  EXPECT_TRUE(fs::is_empty(dir)) << "a temporary file survived SIGTERM";
 }
 
 }  // namespace

@@ -4,11 +4,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <vector>
 
@@ -58,6 +61,58 @@ void sync_directory(const std::string& dir) {
   }
 }
 
+// Temporaries alive right now, so that SIGINT/SIGTERM/SIGHUP (Ctrl-C during a write) remove them
+// before the process dies. Fixed slots: the handler may only use async-signal-safe calls.
+constexpr int kSlots = 64;
+constexpr std::size_t kPathMax = 4096;
+char g_temporary[kSlots][kPathMax];
+std::atomic<int> g_slot_state[kSlots];  // 0 free, 1 being written, 2 holds a path
+
+extern "C" void remove_temporaries_and_die(int sig) {
+  for (int i = 0; i < kSlots; ++i)
+    if (g_slot_state[i].load() == 2) ::unlink(g_temporary[i]);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+void install_cleanup_handlers() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+      struct sigaction old;
+      if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_DFL)
+        std::signal(sig, remove_temporaries_and_die);
+    }
+  });
+}
+
+void track_temporary(const std::string& path) {
+  if (path.size() >= kPathMax) return;
+  install_cleanup_handlers();
+  for (int i = 0; i < kSlots; ++i) {
+    int expected = 0;
+    if (g_slot_state[i].compare_exchange_strong(expected, 1)) {
+      std::memcpy(g_temporary[i], path.c_str(), path.size() + 1);
+      g_slot_state[i].store(2);
+      return;
+    }
+  }
+}
+
+void untrack_temporary(const std::string& path) {
+  for (int i = 0; i < kSlots; ++i)
+    if (g_slot_state[i].load() == 2 && path == g_temporary[i]) {
+      g_slot_state[i].store(0);
+      return;
+    }
+}
+
+// Removes a temporary and forgets it.
+void remove_temporary(const std::string& path) {
+  ::unlink(path.c_str());
+  untrack_temporary(path);
+}
+
 }  // namespace
 
 std::string make_temporary_beside(const std::string& path) {
@@ -68,6 +123,7 @@ std::string make_temporary_beside(const std::string& path) {
   const int fd = ::mkstemp(buf.data());
   if (fd < 0) fail(path, "cannot create a temporary file in " + directory_of(path), errno);
   ::close(fd);
+  track_temporary(buf.data());
   return std::string(buf.data());
 }
 
@@ -89,16 +145,17 @@ void commit_temporary(const std::string& temporary, const std::string& path) {
     if (::rename(temporary.c_str(), path.c_str()) != 0) err = errno;
   }
   if (err != 0) {
-    ::unlink(temporary.c_str());
+    remove_temporary(temporary);
     fail(path, "cannot write", err);
   }
+  untrack_temporary(temporary);
   sync_directory(directory_of(path));
 }
 
 void check_writable(const std::string& path) {
   struct stat st;
   if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) throw FileError(path, 0, "", "is a directory");
-  ::unlink(make_temporary_beside(path).c_str());
+  remove_temporary(make_temporary_beside(path));
 }
 
 namespace {
@@ -131,7 +188,7 @@ void write_file_atomically(const std::string& path, const std::string& content) 
   int err = fd < 0 ? errno : write_all(fd, content.data(), content.size());
   if (fd >= 0 && ::close(fd) != 0 && err == 0) err = errno;
   if (err != 0) {
-    ::unlink(tmp.c_str());
+    remove_temporary(tmp);
     fail(path, "cannot write", err);
   }
   commit_temporary(tmp, target);

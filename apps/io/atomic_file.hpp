@@ -4,6 +4,8 @@
 // target is untouched, the temporary file is removed and a FileError is thrown. Targets that are
 // not regular files (a device, a FIFO, "-" for stdout) are written straight, never replaced; a
 // symlink to a file replaces the file it points to. Subcommands use io/run_files.hpp on top.
+// Temporaries alive when SIGINT, SIGTERM or SIGHUP arrives are removed before the process dies
+// (handlers installed on the first temporary, only where the signal had its default action).
 
 #include <functional>
 #include <ostream>
