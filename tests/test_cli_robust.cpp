@@ -121,6 +121,8 @@ class Robust : public ::testing::Test {
 // 1. Inputs are read completely or not at all: a record too large for the memory limit is exit 1
 // with a message, never a shorter record (nor a false "ragged row").
 TEST_F(Robust, D01_ReadIsCompleteOrFails) {
+  if (bomhe("--version", "ulimit -v 600000;").status != 0)
+    GTEST_SKIP() << "bomhe does not start under ulimit -v 600000";
   fs::copy_file(work_dir() / "rec.csv", work_dir() / "big.csv");
   fs::resize_file(work_dir() / "big.csv", 1ull << 30);  // sparse: 1 GiB of NUL after the rows
   const Outcome r = bomhe("estimate --record big.csv --model model.json -o e.csv", "ulimit -v 600000;");
