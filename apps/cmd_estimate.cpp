@@ -37,78 +37,77 @@ Command add_estimate(CLI::App& parent) {
                   "States (1-based, e.g. 3,5) of the reported MAE/RMSE (default all)");
   app->add_option("-o,--output", a->output, "Estimate file to write (t,xhat1..[,window_cost])")->required();
 
-  return {
-      app, [a]() {
-        const Record record = io::read_record_csv(a->record);
-        io::ModelFile m = io::read_model_json(a->model);
-        const LinearModel& model = *m.model;
-        check_record_fits(record, a->record, model, a->model);
-        if (a->horizon > 0) m.mhe.horizon = a->horizon;
-        // The horizon is MHE's; the Kalman filter runs on any record, one sample included.
-        if (a->method == "mhe") check_horizon(m.mhe.horizon, record, a->horizon > 0 ? "--horizon" : a->model);
-        if (!a->bounds.empty()) {
-          if (a->method != "mhe") throw InvalidInput("--bounds: state bounds apply to --method mhe only");
-          parse_state_bounds(a->bounds, model.nx(), "--bounds", m.mhe.bounds.x_lo, m.mhe.bounds.x_hi);
-        }
-        std::vector<int> states;
-        if (!a->mae_states.empty()) states = parse_states(a->mae_states, model.nx(), "--mae-states");
-        io::claim_output(a->output, "-o");
+  return {app, [a]() {
+            const Record record = io::read_record_csv(a->record);
+            io::ModelFile m = io::read_model_json(a->model);
+            const LinearModel& model = *m.model;
+            check_record_fits(record, a->record, model, a->model);
+            if (a->horizon > 0) m.mhe.horizon = a->horizon;
+            // The horizon is MHE's; the Kalman filter runs on any record, one sample included.
+            if (a->method == "mhe")
+              check_horizon(m.mhe.horizon, record, a->horizon > 0 ? "--horizon" : a->model);
+            if (!a->bounds.empty()) {
+              if (a->method != "mhe") throw InvalidInput("--bounds: state bounds apply to --method mhe only");
+              parse_state_bounds(a->bounds, model.nx(), "--bounds", m.mhe.bounds.x_lo, m.mhe.bounds.x_hi);
+            }
+            std::vector<int> states;
+            if (!a->mae_states.empty()) states = parse_states(a->mae_states, model.nx(), "--mae-states");
+            io::claim_output(a->output, "-o");
 
-        Mat x_hat;
-        Vec extra;
-        if (a->method == "mhe") {
-          warn_extreme_values(record, a->record);
-          // The library's messages (e.g. a weight the window solver cannot use) concern the model
-          // file and the options that changed it.
-          MheResult r;
-          try {
-            r = MovingHorizonEstimator(m.model, m.mhe).run(record);
-          } catch (const InvalidInput& e) {
-            throw InvalidInput(a->model + (a->bounds.empty() ? "" : " with --bounds") +
-                               (a->horizon > 0 ? " with --horizon" : "") + ": " + e.what());
-          }
-          x_hat = r.x_hat;
-          extra = r.window_cost;
-          std::cout << "MHE, N = " << m.mhe.horizon << ", " << record.samples()
-                    << " samples: J = " << r.total_cost << "\n"
-                    << r.summary.brief_report() << "\n";
-          if (r.summary.failed_windows > 0)
-            std::cerr << "bomhe estimate: warning: " << r.summary.failed_windows << " of "
-                      << r.summary.windows
-                      << " windows failed (diverged, or a cost that is not finite); their estimates are the "
-                         "prediction and J is nan\n";
-        } else {
-          KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};
-          KalmanResult r;
-          try {
-            r = kalman_filter(model, record.u, record.y, k);
-          } catch (const InvalidInput& e) {
-            throw InvalidInput(a->model + ": " + e.what());
-          }
-          x_hat = r.x_filtered;
-          std::cout << (a->method == "kf" ? "Kalman filter" : "EKF") << ", " << record.samples()
-                    << " samples: innovation negative log-likelihood = " << r.neg_log_likelihood << "\n";
-        }
-        const Vec t =
-            record.t.size() ? record.t : Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1));
-        io::write_output(a->output, io::format_estimate_csv(t, x_hat, extra));
+            Mat x_hat;
+            Vec extra;
+            if (a->method == "mhe") {
+              warn_extreme_values(record, a->record);
+              // The library's messages (e.g. a weight the window solver cannot use) concern the model
+              // file and the options that changed it.
+              MheResult r;
+              try {
+                r = MovingHorizonEstimator(m.model, m.mhe).run(record);
+              } catch (const InvalidInput& e) {
+                throw InvalidInput(a->model + (a->bounds.empty() ? "" : " with --bounds") +
+                                   (a->horizon > 0 ? " with --horizon" : "") + ": " + e.what());
+              }
+              x_hat = r.x_hat;
+              extra = r.window_cost;
+              std::cout << "MHE, N = " << m.mhe.horizon << ", " << record.samples()
+                        << " samples: J = " << r.total_cost << "\n"
+                        << r.summary.brief_report() << "\n";
+              if (r.summary.failed_windows > 0)
+                std::cerr << "bomhe estimate: warning: " << r.summary.failed_windows << " of "
+                          << r.summary.windows << " windows failed (diverged, or a cost that is not "
+                          << "finite); their estimates are the prediction and J is nan\n";
+            } else {
+              KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};
+              KalmanResult r;
+              try {
+                r = kalman_filter(model, record.u, record.y, k);
+              } catch (const InvalidInput& e) {
+                throw InvalidInput(a->model + ": " + e.what());
+              }
+              x_hat = r.x_filtered;
+              std::cout << (a->method == "kf" ? "Kalman filter" : "EKF") << ", " << record.samples()
+                        << " samples: innovation negative log-likelihood = " << r.neg_log_likelihood << "\n";
+            }
+            const Vec t =
+                record.t.size() ? record.t : Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1));
+            io::write_output(a->output, io::format_estimate_csv(t, x_hat, extra));
 
-        if (record.has_truth()) {
-          if (record.samples() < 2) {
-            std::cout << "one sample: no state errors\n";
-          } else if (record.x.rows() != model.nx()) {
-            std::cout << "truth has " << record.x.rows() << " states, the model " << model.nx()
-                      << ": no state errors\n";
-          } else {
-            std::printf("MAE %.6g  RMSE %.6g  output MAE %.6g\n",
-                        mean_absolute_error(record.x, x_hat, states),
-                        root_mean_square_error(record.x, x_hat, states),
-                        output_mean_absolute_error(model.C(), record.x, x_hat));
-          }
-        }
-        std::cout << "estimates -> " << a->output << "\n";
-        return 0;
-      }};
+            if (record.has_truth()) {
+              if (record.samples() < 2) {
+                std::cout << "one sample: no state errors\n";
+              } else if (record.x.rows() != model.nx()) {
+                std::cout << "truth has " << record.x.rows() << " states, the model " << model.nx()
+                          << ": no state errors\n";
+              } else {
+                std::printf("MAE %.6g  RMSE %.6g  output MAE %.6g\n",
+                            mean_absolute_error(record.x, x_hat, states),
+                            root_mean_square_error(record.x, x_hat, states),
+                            output_mean_absolute_error(model.C(), record.x, x_hat));
+              }
+            }
+            std::cout << "estimates -> " << a->output << "\n";
+            return 0;
+          }};
 }
 
 }  // namespace bomhe::cli
