@@ -438,7 +438,7 @@ TEST_F(Robust, D17_TamperedCheckpointIsRefused) {
   std::string c = read("c.jsonl");
   const std::size_t line3 = c.find('\n', c.find('\n') + 1) + 1;
   const std::size_t v = c.find("\"value\":", line3);
-  c.replace(v, c.find(',', v) - v, "\"value\":\"nan\"");
+  c.replace(v, c.find_first_of(",}", v) - v, "\"value\":\"nan\"");  // "finite" stays true
   write("c.jsonl", c);
   refused("learn --record rec.csv --spec spec.json -o r2.json --checkpoint c.jsonl --resume",
           {"checkpoint c.jsonl:3:"}, {"c.jsonl"});
