@@ -12,6 +12,7 @@
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
+#include "io/run_files.hpp"
 #include "io/table_csv.hpp"
 #include "support.hpp"
 
@@ -57,7 +58,9 @@ Command add_estimate(CLI::App& parent) {
             const LinearModel& model = *m.model;
             check_record_fits(record, a->record, model, a->model);
             if (a->horizon > 0) m.mhe.horizon = a->horizon;
-            check_horizon(m.mhe.horizon, record, a->horizon > 0 ? "--horizon" : a->model);
+            // The horizon is MHE's; the Kalman filter runs on any record, one sample included.
+            if (a->method == "mhe")
+              check_horizon(m.mhe.horizon, record, a->horizon > 0 ? "--horizon" : a->model);
             if (!a->bounds.empty()) {
               if (a->method != "mhe") throw InvalidInput("--bounds: state bounds apply to --method mhe only");
               parse_state_bounds(a->bounds, model.nx(), "--bounds", m.mhe.bounds.x_lo, m.mhe.bounds.x_hi);
@@ -70,14 +73,22 @@ Command add_estimate(CLI::App& parent) {
             m.mhe.P0 = ic.P0;
             m.mhe.x0 =
                 ic.x0.size() ? ic.x0 : smoothed_initial_state(model, record.u, record.y, m.mhe.Q, m.mhe.R);
-            io::check_writable(a->output);
+            io::claim_output(a->output, "-o");
             std::cout << ic.describe() << "\n";
 
             Mat x_hat, y_pred, var_x, x_smooth;
             Vec extra;
             if (a->method == "mhe") {
-              MovingHorizonEstimator mhe(m.model, m.mhe);
-              const MheResult r = mhe.run(record);
+              warn_extreme_values(record, a->record);
+              // The library's messages (e.g. a weight the window solver cannot use) concern the model
+              // file and the options that changed it.
+              MheResult r;
+              try {
+                r = MovingHorizonEstimator(m.model, m.mhe).run(record);
+              } catch (const InvalidInput& e) {
+                throw InvalidInput(a->model + (a->bounds.empty() ? "" : " with --bounds") +
+                                   (a->horizon > 0 ? " with --horizon" : "") + ": " + e.what());
+              }
               x_hat = r.x_hat;
               y_pred = r.y_predicted;
               var_x = r.P_filtered_diagonal;
@@ -89,9 +100,18 @@ Command add_estimate(CLI::App& parent) {
               std::cout << "MHE, N = " << m.mhe.horizon << ", " << record.samples()
                         << " samples: J = " << r.total_cost << "\n"
                         << r.summary.brief_report() << "\n";
+              if (r.summary.failed_windows > 0)
+                std::cerr << "bomhe estimate: warning: " << r.summary.failed_windows << " of "
+                          << r.summary.windows << " windows failed (diverged, or a cost that is not "
+                          << "finite); their estimates are the prediction and J is nan\n";
             } else {
               KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};
-              const KalmanResult r = kalman_filter(model, record.u, record.y, k);
+              KalmanResult r;
+              try {
+                r = kalman_filter(model, record.u, record.y, k);
+              } catch (const InvalidInput& e) {
+                throw InvalidInput(a->model + ": " + e.what());
+              }
               x_hat = r.x_filtered;
               y_pred = model.C() * r.x_predicted;
               var_x.resize(model.nx(), record.samples());
@@ -111,9 +131,12 @@ Command add_estimate(CLI::App& parent) {
             if (a->smooth) table.push_back({"xsmooth", x_smooth});
             if (extra.size()) table.push_back({"window_cost", extra.transpose(), false});
             io::write_file_atomically(a->output, io::format_table_csv(table));
+            io::write_output(a->output, io::format_estimate_csv(t, x_hat, extra));
 
             if (record.has_truth()) {
-              if (record.x.rows() != model.nx()) {
+              if (record.samples() < 2) {
+                std::cout << "one sample: no state errors\n";
+              } else if (record.x.rows() != model.nx()) {
                 std::cout << "truth has " << record.x.rows() << " states, the model " << model.nx()
                           << ": no state errors\n";
               } else {

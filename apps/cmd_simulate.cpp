@@ -10,6 +10,7 @@
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
+#include "io/run_files.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
@@ -17,7 +18,7 @@ namespace bomhe::cli {
 namespace {
 struct SimulateArgs {
   std::string system = "leak";
-  std::uint64_t seed = 1;
+  std::string seed = "1";
   int steps = -1;
   std::string output, model_output;
   std::string model, record;  // a model file on a record's inputs
@@ -95,15 +96,16 @@ int simulate_model_file(const SimulateArgs& a) {
   if (inputs.nu() != m.model->nu())
     throw InvalidInput(a.record + " has " + std::to_string(inputs.nu()) + " input columns (u1..), but " +
                        a.model + " has " + std::to_string(m.model->nu()) + " inputs (columns of B)");
-  io::check_writable(a.output);
+  io::claim_output(a.output, "-o");
+  const std::uint64_t seed = parse_seed(a.seed, "--seed");
   const int nx = m.model->nx(), ny = m.model->ny();
   const Mat Q = a.noise ? m.mhe.Q : Mat::Zero(nx, nx), R = a.noise ? m.mhe.R : Mat::Zero(ny, ny);
   const Mat u = m.model->nu() > 0 ? inputs.u : Mat(0, inputs.samples());
-  Record out = simulate(*m.model, u, m.mhe.x0.size() ? m.mhe.x0 : Vec::Zero(nx), Q, R, a.seed);
+  Record out = simulate(*m.model, u, m.mhe.x0.size() ? m.mhe.x0 : Vec::Zero(nx), Q, R, seed);
   out.t = inputs.t;
-  io::write_file_atomically(a.output, io::format_record_csv(out));
+  io::write_output(a.output, io::format_record_csv(out));
   std::cout << "simulated " << a.model << " on the inputs of " << a.record << " ("
-            << (a.noise ? "noise from Q, R, seed " + std::to_string(a.seed) : std::string("no noise"))
+            << (a.noise ? "noise from Q, R, seed " + std::to_string(seed) : std::string("no noise"))
             << "): " << out.samples() << " samples -> " << a.output << "\n";
   return 0;
 }
@@ -126,7 +128,9 @@ Command add_simulate(CLI::App& parent) {
   model->needs(record)->excludes(system);
   record->needs(model);
   noise->needs(model);
-  app->add_option("--seed", a->seed, "Seed of the noise (same seed, same record)")->capture_default_str();
+  app->add_option("--seed", a->seed, "Seed of the noise, 0..2^64-1 (same seed, same record)")
+      ->type_name(kSeedType)
+      ->capture_default_str();
   app->add_option("--steps", a->steps, "Number of steps T (default: the system's)")
       ->check(CLI::Range(1, 10000000));
   app->add_option("-o,--output", a->output, "Record file to write")->required();
@@ -144,16 +148,17 @@ Command add_simulate(CLI::App& parent) {
             if (!a->model_output.empty() && !sys.linear)
               throw InvalidInput("--model-out: the " + sys.name +
                                  " system is not linear, so it has no model file");
-            io::check_writable(a->output);
-            if (!a->model_output.empty()) io::check_writable(a->model_output);
-            const Record record = simulate(sys, a->seed, a->steps);
+            io::claim_output(a->output, "-o");
+            if (!a->model_output.empty()) io::claim_output(a->model_output, "--model-out");
+            const std::uint64_t seed = parse_seed(a->seed, "--seed");
+            const Record record = simulate(sys, seed, a->steps);
             const std::string csv = io::format_record_csv(record);
             std::string model_json;
             if (!a->model_output.empty())
               model_json = io::model_to_json(*sys.linear, estimator_options(sys)).dump(2) + "\n";
-            io::write_file_atomically(a->output, csv);
-            if (!model_json.empty()) io::write_file_atomically(a->model_output, model_json);
-            std::cout << "simulated " << sys.name << " (seed " << a->seed << "): " << record.samples()
+            io::write_output(a->output, csv);
+            if (!model_json.empty()) io::write_output(a->model_output, model_json);
+            std::cout << "simulated " << sys.name << " (seed " << seed << "): " << record.samples()
                       << " samples -> " << a->output
                       << (model_json.empty() ? "" : ", model -> " + a->model_output) << "\n";
             return 0;

@@ -4,14 +4,19 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <vector>
 
 #include "io/file_error.hpp"
+#include "io/run_files.hpp"
 
 namespace bomhe::io {
 
@@ -56,6 +61,58 @@ void sync_directory(const std::string& dir) {
   }
 }
 
+// Temporaries alive right now, so that SIGINT/SIGTERM/SIGHUP (Ctrl-C during a write) remove them
+// before the process dies. Fixed slots: the handler may only use async-signal-safe calls.
+constexpr int kSlots = 64;
+constexpr std::size_t kPathMax = 4096;
+char g_temporary[kSlots][kPathMax];
+std::atomic<int> g_slot_state[kSlots];  // 0 free, 1 being written, 2 holds a path
+
+extern "C" void remove_temporaries_and_die(int sig) {
+  for (int i = 0; i < kSlots; ++i)
+    if (g_slot_state[i].load() == 2) ::unlink(g_temporary[i]);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+void install_cleanup_handlers() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+      struct sigaction old;
+      if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_DFL)
+        std::signal(sig, remove_temporaries_and_die);
+    }
+  });
+}
+
+void track_temporary(const std::string& path) {
+  if (path.size() >= kPathMax) return;
+  install_cleanup_handlers();
+  for (int i = 0; i < kSlots; ++i) {
+    int expected = 0;
+    if (g_slot_state[i].compare_exchange_strong(expected, 1)) {
+      std::memcpy(g_temporary[i], path.c_str(), path.size() + 1);
+      g_slot_state[i].store(2);
+      return;
+    }
+  }
+}
+
+void untrack_temporary(const std::string& path) {
+  for (int i = 0; i < kSlots; ++i)
+    if (g_slot_state[i].load() == 2 && path == g_temporary[i]) {
+      g_slot_state[i].store(0);
+      return;
+    }
+}
+
+// Removes a temporary and forgets it.
+void remove_temporary(const std::string& path) {
+  ::unlink(path.c_str());
+  untrack_temporary(path);
+}
+
 }  // namespace
 
 std::string make_temporary_beside(const std::string& path) {
@@ -66,6 +123,7 @@ std::string make_temporary_beside(const std::string& path) {
   const int fd = ::mkstemp(buf.data());
   if (fd < 0) fail(path, "cannot create a temporary file in " + directory_of(path), errno);
   ::close(fd);
+  track_temporary(buf.data());
   return std::string(buf.data());
 }
 
@@ -87,28 +145,53 @@ void commit_temporary(const std::string& temporary, const std::string& path) {
     if (::rename(temporary.c_str(), path.c_str()) != 0) err = errno;
   }
   if (err != 0) {
-    ::unlink(temporary.c_str());
+    remove_temporary(temporary);
     fail(path, "cannot write", err);
   }
+  untrack_temporary(temporary);
   sync_directory(directory_of(path));
 }
 
 void check_writable(const std::string& path) {
   struct stat st;
   if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) throw FileError(path, 0, "", "is a directory");
-  ::unlink(make_temporary_beside(path).c_str());
+  remove_temporary(make_temporary_beside(path));
 }
 
+namespace {
+
+// Devices, FIFOs and stdout are written straight: renaming over them would replace them.
+void write_straight(const std::string& path, const std::string& content) {
+  const bool out = path == "-";
+  const int fd = out ? STDOUT_FILENO : ::open(path.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
+  if (fd < 0) fail(path, "cannot open for writing", errno);
+  int err = write_all(fd, content.data(), content.size());
+  if (!out && ::close(fd) != 0 && err == 0) err = errno;
+  if (err != 0) fail(path, "cannot write", err);
+}
+
+}  // namespace
+
 void write_file_atomically(const std::string& path, const std::string& content) {
-  const std::string tmp = make_temporary_beside(path);
+  if (is_stream_target(path)) return write_straight(path, content);
+  // Through a symlink to an existing file: replace the file it points to, keep the link.
+  std::string target = path;
+  struct stat lst;
+  if (::lstat(path.c_str(), &lst) == 0 && S_ISLNK(lst.st_mode)) {
+    if (char* real = ::realpath(path.c_str(), nullptr)) {
+      target = real;
+      std::free(real);
+    }
+  }
+  const std::string tmp = make_temporary_beside(target);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_TRUNC);
   int err = fd < 0 ? errno : write_all(fd, content.data(), content.size());
   if (fd >= 0 && ::close(fd) != 0 && err == 0) err = errno;
   if (err != 0) {
-    ::unlink(tmp.c_str());
+    remove_temporary(tmp);
     fail(path, "cannot write", err);
   }
-  commit_temporary(tmp, path);
+  commit_temporary(tmp, target);
 }
 
 void write_file_atomically(const std::string& path, const std::function<void(std::ostream&)>& produce) {
@@ -118,15 +201,58 @@ void write_file_atomically(const std::string& path, const std::function<void(std
 }
 
 std::string read_text_file(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) fail(path, "cannot open", errno);
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
   struct stat st;
-  if (::stat(path.c_str(), &st) != 0) fail(path, "cannot open", errno);
+  if (::fstat(fd, &st) != 0) fail(path, "cannot open", errno);
   if (S_ISDIR(st.st_mode)) throw FileError(path, 0, "", "cannot open: is a directory");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, "cannot open", errno);
-  std::ostringstream os;
-  os << in.rdbuf();
-  if (in.bad()) fail(path, "cannot read", errno);
-  return os.str();
+  note_input_fd(fd, path);
+  // A regular file is read to exactly its size; anything else (a pipe) to its end. Any shortfall is
+  // an error, never a silently shorter input.
+  const bool regular = S_ISREG(st.st_mode);
+  const auto expected = regular ? static_cast<std::size_t>(st.st_size) : std::size_t{0};
+  std::string text;
+  try {
+    text.resize(regular ? expected : 65536);
+    std::size_t have = 0;
+    for (;;) {
+      if (have == text.size()) {
+        if (regular) {
+          // One more byte must not exist: the file grew while it was read.
+          char extra;
+          const ssize_t n = ::read(fd, &extra, 1);
+          if (n < 0 && errno == EINTR) continue;
+          if (n < 0) throw MachineError(path + ": cannot read: " + std::strerror(errno));
+          if (n > 0)
+            throw MachineError(path + ": cannot read: the file grew while it was read (" +
+                               std::to_string(expected) + " bytes expected)");
+          break;
+        }
+        text.resize(2 * text.size());
+      }
+      const ssize_t n = ::read(fd, &text[have], text.size() - have);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        throw MachineError(path + ": cannot read: " + std::strerror(errno));
+      }
+      if (n == 0) {
+        if (regular)
+          throw MachineError(path + ": cannot read: got " + std::to_string(have) + " of " +
+                             std::to_string(expected) + " bytes (the file shrank while it was read)");
+        break;
+      }
+      have += static_cast<std::size_t>(n);
+    }
+    text.resize(have);
+  } catch (const std::bad_alloc&) {
+    throw MachineError(path + ": cannot read: out of memory (the file has " +
+                       std::to_string(regular ? expected : text.size()) + " bytes)");
+  }
+  return text;
 }
 
 }  // namespace bomhe::io

@@ -22,6 +22,8 @@ enum class RefineMethod {
   lbfgs,   // NLopt LD_LBFGS with the analytic gradient (KalmanObjective), inside the box (default)
   bobyqa,  // NLopt LN_BOBYQA, derivative-free
 };
+// The largest number of evaluation threads (the spec's "threads", `--threads`).
+inline constexpr int kMaxThreads = 64;
 
 struct LearnerOptions {
   MheOptions mhe;  // Q, R, P0, x0, horizon (bounds ignored: J uses the fast path)
