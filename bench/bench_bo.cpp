@@ -3,12 +3,13 @@
 //   bo/gp_fit_full/d:<d>/n:<n>     hyperparameter fit with the warm/default start + 3 random starts
 //   bo/gp_fit_warm/d:<d>/n:<n>     refit from the previous optimum only (what most iterations do)
 //   bo/acquisition/d:<d>/n:<n>     log-EI maximisation (DIRECT-L + LBFGS polish)
-//   bo/leak_study/refine:<0|1>     the full leak BOMHE study, 200 evaluations, d = 9, one core
+//   bo/leak_study/refine:<0|1>/seed:<1..5>  the full leak BOMHE study, 200 evaluations, d = 9, one core
 //
 // Synthetic GP data: n seeded uniform points in [0, 1]^d with a smooth multimodal target plus small
 // noise, so the fitted length scales are moderate, as on a real J(θ) surface.
 //
-//   bench_bo --regret [--seeds=11]  prints simple regret versus evaluations (median over seeds) on
+//   bench_bo --regret [--seeds=11] [--hartmann-budget=150] [--problem=Hartmann]  prints simple regret versus
+//   evaluations (median over seeds) on
 //                                  Branin, Hartmann-6 and the leak J(θ) for BO, random search and
 //                                  NLopt's GN_CRS2_LM, LN_BOBYQA, GN_DIRECT_L at equal budgets.
 
@@ -19,6 +20,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <functional>
 #include <limits>
 #include <nlopt.hpp>
@@ -147,13 +149,13 @@ const LeakStudy& leak_study() {
   return study;
 }
 
-void BM_LeakStudy(benchmark::State& state, bool refine) {
+void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed) {
   const LeakStudy& s = leak_study();
   LearnerOptions o;
   o.mhe = s.mhe();
   o.budget = 200;
   o.refine = refine;
-  o.seed = 1;
+  o.seed = seed;
   o.threads = 1;
   LearnResult r;
   for (auto _ : state) r = BomheLearner(s.param, o).learn(s.record);
@@ -189,13 +191,16 @@ void register_benchmarks() {
       benchmark::RegisterBenchmark(("bo/acquisition" + tail).c_str(), BM_Acquisition, d, n)
           ->Unit(benchmark::kMillisecond);
     }
+  // Seeds 1..5 of the BO (the record is the same): the J median over seeds is the quality check.
   for (int refine : {0, 1})
-    benchmark::RegisterBenchmark(("bo/leak_study/refine:" + std::to_string(refine)).c_str(), BM_LeakStudy,
-                                 refine == 1)
-        ->Unit(benchmark::kSecond)
-        ->Iterations(1)
-        ->Repetitions(1)
-        ->UseRealTime();
+    for (std::uint64_t seed = 1; seed <= 5; ++seed)
+      benchmark::RegisterBenchmark(
+          ("bo/leak_study/refine:" + std::to_string(refine) + "/seed:" + std::to_string(seed)).c_str(),
+          BM_LeakStudy, refine == 1, seed)
+          ->Unit(benchmark::kSecond)
+          ->Iterations(1)
+          ->Repetitions(1)
+          ->UseRealTime();
 }
 
 // ---- simple regret ---------------------------------------------------------------------------------
@@ -297,7 +302,7 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-int run_regret(int seeds) {
+int run_regret(int seeds, int hartmann_budget, const std::string& only) {
   const LeakStudy& leak = leak_study();
   LinearMhePass pass(leak.record, leak.mhe());
   const auto leak_J = [&](const Vec& theta) {
@@ -308,7 +313,7 @@ int run_regret(int seeds) {
   const test_functions::TestProblem hartmann = test_functions::hartmann6_problem();
   const std::vector<Problem> problems = {
       {"Branin (d=2)", branin.f, branin.lo, branin.hi, branin.minimum, 50, false},
-      {"Hartmann-6 (d=6)", hartmann.f, hartmann.lo, hartmann.hi, hartmann.minimum, 150, false},
+      {"Hartmann-6 (d=6)", hartmann.f, hartmann.lo, hartmann.hi, hartmann.minimum, hartmann_budget, false},
       {"leak J(θ) (d=9)", leak_J, leak.param.lower(), leak.param.upper(),
        std::numeric_limits<double>::quiet_NaN(), 200, true},
   };
@@ -329,13 +334,15 @@ int run_regret(int seeds) {
 
   std::printf("# Simple regret versus evaluations (median over %d seeds; seeds 1..%d)\n\n", seeds, seeds);
   for (const Problem& p : problems) {
+    if (!only.empty() && p.name.find(only) == std::string::npos) continue;
     std::vector<std::vector<Trace>> traces(methods.size());
     std::vector<double> seconds(methods.size(), 0.0);
     for (std::size_t m = 0; m < methods.size(); ++m)
       for (int s = 1; s <= seeds; ++s) {
-        const auto t0 = Clock::now();
+        // Process CPU time, not wall time: the comparison must hold on a shared machine.
+        const std::clock_t c0 = std::clock();
         traces[m].push_back(methods[m].run(p, static_cast<std::uint64_t>(s)));
-        seconds[m] += std::chrono::duration<double>(Clock::now() - t0).count();
+        seconds[m] += static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
       }
     double f_star = p.minimum;
     const bool estimated = !std::isfinite(f_star);
@@ -357,7 +364,7 @@ int run_regret(int seeds) {
         "## %s, budget %d, f* = %.6g%s\n\n| method |", p.name.c_str(), p.budget, f_star,
         estimated ? " (best of all runs and a 10 × 2000-evaluation BOBYQA multi-start)" : " (known minimum)");
     for (int e : marks) std::printf(" regret @%d |", e);
-    std::printf(" s per run |\n|---|");
+    std::printf(" CPU s per run |\n|---|");
     for (std::size_t i = 0; i < marks.size(); ++i) std::printf("---:|");
     std::printf("---:|\n");
     for (std::size_t m = 0; m < methods.size(); ++m) {
@@ -380,17 +387,23 @@ int run_regret(int seeds) {
 int main(int argc, char** argv) {
   bool regret = false;
   int seeds = 11;
+  int hartmann_budget = 150;
+  std::string only;
   std::vector<char*> rest;
   for (int i = 0; i < argc; ++i) {
     if (std::strcmp(argv[i], "--regret") == 0) {
       regret = true;
     } else if (std::strncmp(argv[i], "--seeds=", 8) == 0) {
       seeds = std::max(1, std::atoi(argv[i] + 8));
+    } else if (std::strncmp(argv[i], "--hartmann-budget=", 18) == 0) {
+      hartmann_budget = std::max(10, std::atoi(argv[i] + 18));
+    } else if (std::strncmp(argv[i], "--problem=", 10) == 0) {
+      only = argv[i] + 10;
     } else {
       rest.push_back(argv[i]);
     }
   }
-  if (regret) return run_regret(seeds);
+  if (regret) return run_regret(seeds, hartmann_budget, only);
   register_benchmarks();
   int n = static_cast<int>(rest.size());
   benchmark::Initialize(&n, rest.data());
