@@ -158,6 +158,73 @@ TEST(GaussianProcess, IncrementalUpdateEqualsRefactorisation) {
   }
 }
 
+// The BO appends points between hyperparameter fits: the appended factor must be the fresh one.
+TEST(GaussianProcess, AppendedFactorEqualsFreshFactorisation) {
+  Rng rng(8);
+  const int d = 5, n = 30, extra = 40;
+  const Mat X = random_inputs(d, n + extra, rng);
+  const Vec y = smooth_targets(X);
+  GaussianProcess inc(d), full(d);
+  const Vec p = params(1.3, Vec::Constant(d, 0.6), 1e-6);
+  inc.set_log_parameters(p);
+  full.set_log_parameters(p);
+  inc.set_data(X.leftCols(n), y.head(n));
+  for (int j = n; j < n + extra; ++j) inc.add_point(X.col(j), y[j]);
+  full.set_data(X, y);
+  ASSERT_EQ(inc.jitter(), 0.0);
+  const Mat Li = inc.cholesky_factor().triangularView<Eigen::Lower>();
+  const Mat Lf = full.cholesky_factor().triangularView<Eigen::Lower>();
+  EXPECT_LT((Li - Lf).cwiseAbs().maxCoeff(), 1e-10);
+  // And it factorises K + σ_n² I written out independently.
+  const Dense D = dense_reference(X, y, 1.3, Vec::Constant(d, 0.6), 1e-6);
+  EXPECT_LT((Li * Li.transpose() - D.K).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(inc.log_marginal_likelihood(), full.log_marginal_likelihood(), 1e-9);
+}
+
+TEST(GaussianProcess, SetTargetsAndResidualMatchAFreshModel) {
+  Rng rng(9);
+  const int d = 3, n = 20;
+  const Mat X = random_inputs(d, n + 1, rng);
+  const Vec y = smooth_targets(X);
+  const Vec p = params(0.9, Vec::Constant(d, 0.5), 1e-4);
+  GaussianProcess a(d), b(d);
+  a.set_log_parameters(p);
+  b.set_log_parameters(p);
+  a.set_data(X.leftCols(n), y.head(n));
+  const Vec y2 = (y.head(n).array() * 0.5 + 3.0).log();  // every target changes, the inputs do not
+  a.set_targets(y2);
+  b.set_data(X.leftCols(n), y2);
+  EXPECT_NEAR(a.log_marginal_likelihood(), b.log_marginal_likelihood(), 1e-10);
+  const Vec x = X.col(n);
+  EXPECT_NEAR(a.predict(x).mean, b.predict(x).mean, 1e-12);
+  // Residual by hand: (y_std − μ) / √(σ²(x) + σ_n²).
+  const GpPrediction q = b.predict(x);
+  const double ystd = (1.7 - b.target_mean()) / b.target_scale();
+  EXPECT_NEAR(a.standardised_residual(x, 1.7), (ystd - q.mean) / std::sqrt(q.variance + 1e-4), 1e-12);
+}
+
+TEST(GaussianProcess, FixedMeanTargetsAreNotScaled) {
+  Rng rng(10);
+  const int d = 2, n = 12;
+  const Mat X = random_inputs(d, n, rng);
+  const Vec y = smooth_targets(X);
+  GpTargetOptions t;
+  t.mode = GpTargetOptions::Mode::fixed_mean;
+  t.mean = 10.0;
+  GaussianProcess gp(d, t);
+  gp.set_log_parameters(params(4.0, Vec::Constant(d, 0.5), 1e-3));
+  gp.set_data(X, y);
+  EXPECT_EQ(gp.target_mean(), 10.0);
+  EXPECT_EQ(gp.target_scale(), 1.0);
+  // Dense closed form on y − 10 (no scaling): lml = −½ rᵀK⁻¹r − ½ log|K| − n/2 log 2π.
+  Dense D = dense_reference(X, y, 4.0, Vec::Constant(d, 0.5), 1e-3);
+  const Vec r = y.array() - 10.0;
+  const Eigen::LDLT<Mat> ldlt(D.K);
+  const double lml =
+      -0.5 * r.dot(ldlt.solve(r)) - 0.5 * std::log(D.K.determinant()) - 0.5 * n * std::log(2.0 * M_PI);
+  EXPECT_NEAR(gp.log_marginal_likelihood(), lml, 1e-9);
+}
+
 TEST(GaussianProcess, DuplicateInputsStayFactorisable) {
   const int d = 2;
   Mat X(d, 4);

@@ -17,33 +17,49 @@ constexpr double kFirstJitter = 1e-10;  // relative to σ²
 constexpr int kJitterRetries = 9;       // 1e−10 σ² … 1e−2 σ², ×10 per retry
 const double kLog2Pi = std::log(2.0 * M_PI);
 
-// Noise-free kernel matrix Kf_ab = k(X_a, X_b) (symmetric, full).
-void kernel_matrix(const SquaredExponentialArd& kernel, const Mat& X, Mat& Kf) {
-  const Eigen::Index n = X.cols();
-  const int d = kernel.dim();
-  const Vec& w = kernel.inverse_squared_length_scales();
-  const double s2 = kernel.signal_variance();
-  Kf.resize(n, n);
-  for (Eigen::Index b = 0; b < n; ++b) {
-    Kf(b, b) = s2;
-    for (Eigen::Index a = b + 1; a < n; ++a) {
-      double r = 0.0;
-      for (int i = 0; i < d; ++i) {
-        const double diff = X(i, a) - X(i, b);
-        r += diff * diff * w[i];
+// Index of the pair (a, b), a > b, in the packed strict lower triangle, row by row: appending a point
+// appends its pairs at the end.
+inline Eigen::Index pair_index(Eigen::Index a, Eigen::Index b) { return a * (a - 1) / 2 + b; }
+
+// D (n(n−1)/2 x d): row pair_index(a, b) holds (X_ia − X_ib)² for every i.
+void packed_squared_differences(const Mat& X, Mat& D) {
+  const Eigen::Index n = X.cols(), d = X.rows();
+  D.resize(n * (n - 1) / 2, d);
+  for (Eigen::Index i = 0; i < d; ++i)
+    for (Eigen::Index a = 1; a < n; ++a) {
+      const Eigen::Index t0 = pair_index(a, 0);
+      const double xa = X(i, a);
+      for (Eigen::Index b = 0; b < a; ++b) {
+        const double diff = xa - X(i, b);
+        D(t0 + b, i) = diff * diff;
       }
-      Kf(a, b) = Kf(b, a) = s2 * std::exp(-0.5 * r);
     }
+}
+
+// kp_t = σ² exp(−½ Σ_i w_i D_ti): the off-diagonal kernel entries, one matrix-vector product and one
+// vectorised exp (no per-entry loop over d).
+void packed_kernel(const Mat& D, const Vec& w, double s2, Vec& kp) {
+  kp.noalias() = D * w;
+  kp = s2 * (-0.5 * kp.array()).exp();
+}
+
+// L := the lower triangle of Kf + diag I, Kf from its packed off-diagonal part and σ² on the diagonal.
+void fill_lower(const Vec& kp, double s2, double diag, Eigen::Index n, Mat& L) {
+  L.resize(n, n);
+  for (Eigen::Index a = 0; a < n; ++a) {
+    const Eigen::Index t0 = pair_index(a, 0);
+    for (Eigen::Index b = 0; b < a; ++b) L(a, b) = kp[t0 + b];
+    L(a, a) = s2 + diag;
   }
 }
 
 // L := chol(Kf + (noise + jitter) I) in the lower triangle, retrying with jitter ×10 (relative to σ²).
 // Returns false when even the largest jitter fails.
-bool factorise_with_jitter(const Mat& Kf, double noise, double signal, Mat& L, double& jitter) {
+bool factorise_with_jitter(const Vec& kp, Eigen::Index n, double noise, double signal, Mat& L,
+                           double& jitter) {
   jitter = 0.0;
   for (int attempt = 0; attempt <= kJitterRetries; ++attempt) {
-    L = Kf;
-    L.diagonal().array() += noise + jitter;
+    fill_lower(kp, signal, noise + jitter, n, L);
     Eigen::LLT<Eigen::Ref<Mat>> llt(L);
     if (llt.info() == Eigen::Success && L.diagonal().allFinite() && (L.diagonal().array() > 0.0).all())
       return true;
@@ -61,23 +77,26 @@ Vec clamp_noise(const Vec& p, int dim) {
 }  // namespace
 
 struct GaussianProcess::Workspace {
-  // prediction
+  // prediction and append
   Vec k, v;
   Mat dk;
-  // likelihood
-  Mat Kf, L, Kinv, M;
-  Vec alpha;
-  Mat sqdiff;  // (n·n) x d, column i = vec((X_ia − X_ib)²): reused by every gradient of a fit
+  // likelihood: every buffer keeps its size between evaluations of one fit (no allocation per call)
+  Mat L, Kinv, M;
+  Vec alpha, kp, m, w, traces;
+  Mat sqdiff;  // packed squared differences (pair_index rows x d), shared by every evaluation of a fit
   Eigen::Index sqdiff_n = -1;
 };
 
-GaussianProcess::GaussianProcess(int dim) : kernel_(dim), ws_(std::make_unique<Workspace>()) {
+GaussianProcess::GaussianProcess(int dim, GpTargetOptions targets)
+    : kernel_(dim), targets_(targets), ws_(std::make_unique<Workspace>()) {
+  if (!std::isfinite(targets.mean)) throw InvalidInput("GpTargetOptions.mean must be finite");
   kernel_.set_log_parameters(default_log_parameters(dim));
   X_.resize(dim, 0);
 }
 GaussianProcess::~GaussianProcess() = default;
 GaussianProcess::GaussianProcess(const GaussianProcess& o)
     : kernel_(o.kernel_),
+      targets_(o.targets_),
       X_(o.X_),
       y_raw_(o.y_raw_),
       y_std_(o.y_std_),
@@ -148,8 +167,36 @@ void GaussianProcess::set_data(const Mat& X, const Vec& y) {
   if (size() > 0) factorise();
 }
 
+void GaussianProcess::set_targets(const Vec& y) {
+  if (y.size() != size())
+    throw InvalidInput("GaussianProcess::set_targets: y has " + std::to_string(y.size()) + " entries for " +
+                       std::to_string(size()) + " inputs");
+  if (!y.allFinite()) throw InvalidInput("GaussianProcess::set_targets: y must be finite");
+  y_raw_ = y;
+  standardise();
+  if (size() > 0) solve_targets();
+}
+
+void GaussianProcess::solve_targets() {
+  alpha_ = L_.triangularView<Eigen::Lower>().solve(y_std_);
+  L_.triangularView<Eigen::Lower>().transpose().solveInPlace(alpha_);
+  lml_ = -0.5 * y_std_.dot(alpha_) - L_.diagonal().array().log().sum() - 0.5 * size() * kLog2Pi;
+}
+
+double GaussianProcess::standardised_residual(const Vec& x, double y) const {
+  const GpPrediction p = predict(x);
+  const double y_std = (y - y_mean_) / y_scale_;
+  return (y_std - p.mean) / std::sqrt(p.variance + kernel_.noise_variance() + jitter_);
+}
+
 void GaussianProcess::standardise() {
   const Eigen::Index n = y_raw_.size();
+  if (targets_.mode == GpTargetOptions::Mode::fixed_mean) {
+    y_mean_ = targets_.mean;
+    y_scale_ = 1.0;
+    y_std_ = y_raw_.array() - y_mean_;
+    return;
+  }
   y_mean_ = n > 0 ? y_raw_.mean() : 0.0;
   y_scale_ = 1.0;
   if (n > 1) {
@@ -161,17 +208,18 @@ void GaussianProcess::standardise() {
 }
 
 void GaussianProcess::factorise() {
-  kernel_matrix(kernel_, X_, ws_->Kf);
-  if (!factorise_with_jitter(ws_->Kf, kernel_.noise_variance(), kernel_.signal_variance(), L_, jitter_)) {
+  ensure_squared_differences();
+  packed_kernel(ws_->sqdiff, kernel_.inverse_squared_length_scales(), kernel_.signal_variance(), ws_->kp);
+  if (!factorise_with_jitter(ws_->kp, size(), kernel_.noise_variance(), kernel_.signal_variance(), L_,
+                             jitter_)) {
     std::ostringstream msg;
     msg << "GaussianProcess: Cholesky factorisation of the " << size() << " x " << size()
         << " kernel matrix failed even with jitter " << jitter_ / 10.0 << " (log-parameters "
         << kernel_.log_parameters().transpose() << ")";
     throw GpFactorizationError(msg.str());
   }
-  alpha_ = L_.triangularView<Eigen::Lower>().solve(y_std_);
-  L_.triangularView<Eigen::Lower>().transpose().solveInPlace(alpha_);
-  lml_ = -0.5 * y_std_.dot(alpha_) - L_.diagonal().array().log().sum() - 0.5 * size() * kLog2Pi;
+  L_.triangularView<Eigen::StrictlyUpper>().setZero();
+  solve_targets();
 }
 
 void GaussianProcess::add_point(const Vec& x, double y) {
@@ -186,25 +234,24 @@ void GaussianProcess::add_point(const Vec& x, double y) {
     return;
   }
   // Rank-1 extension: L_new = [L 0; lᵀ λ] with l = L⁻¹k, λ² = k(x,x) + σ_n² + jitter − lᵀl.
-  Vec k;
-  kernel_.cross(x, X_, k);
-  Vec l = L_.triangularView<Eigen::Lower>().solve(k);
+  Workspace& w = *ws_;
+  kernel_.cross(x, X_, w.k);
+  w.v = w.k;
+  L_.triangularView<Eigen::Lower>().solveInPlace(w.v);
+  const Vec& l = w.v;
   const double diag = kernel_.signal_variance() + kernel_.noise_variance() + jitter_;
   const double lambda2 = diag - l.squaredNorm();
   X_.conservativeResize(Eigen::NoChange, n + 1);
   X_.col(n) = x;
   y_raw_.conservativeResize(n + 1);
   y_raw_[n] = y;
-  ws_->sqdiff_n = -1;
   standardise();
   if (lambda2 > 1e-12 * diag) {
     L_.conservativeResize(n + 1, n + 1);
     L_.row(n).head(n) = l.transpose();
     L_.col(n).head(n).setZero();
     L_(n, n) = std::sqrt(lambda2);
-    alpha_ = L_.triangularView<Eigen::Lower>().solve(y_std_);
-    L_.triangularView<Eigen::Lower>().transpose().solveInPlace(alpha_);
-    lml_ = -0.5 * y_std_.dot(alpha_) - L_.diagonal().array().log().sum() - 0.5 * size() * kLog2Pi;
+    solve_targets();
   } else {
     factorise();  // the extension lost positivity (near-duplicate input): refactorise with jitter retries
   }
@@ -245,58 +292,53 @@ double GaussianProcess::predict_raw_mean(const Vec& x) const { return y_mean_ + 
 
 void GaussianProcess::ensure_squared_differences() const {
   Workspace& w = *ws_;
-  const Eigen::Index n = size();
-  if (w.sqdiff_n == n) return;
-  w.sqdiff.resize(n * n, dim());
-  for (int i = 0; i < dim(); ++i) {
-    for (Eigen::Index b = 0; b < n; ++b)
-      for (Eigen::Index a = 0; a < n; ++a) {
-        const double diff = X_(i, a) - X_(i, b);
-        w.sqdiff(b * n + a, i) = diff * diff;
-      }
-  }
-  w.sqdiff_n = n;
+  if (w.sqdiff_n == size()) return;
+  packed_squared_differences(X_, w.sqdiff);
+  w.sqdiff_n = size();
 }
 
 double GaussianProcess::log_marginal_likelihood(const Vec& p, Vec* gradient) const {
   const int d = dim();
-  SquaredExponentialArd kernel(d);
-  kernel.set_log_parameters(p);
+  if (p.size() != d + 2 || !p.allFinite())
+    throw InvalidInput("GaussianProcess::log_marginal_likelihood: expected d + 2 finite log-parameters");
   const Eigen::Index n = size();
   if (gradient != nullptr) gradient->setZero(p.size());
   if (n == 0) return 0.0;
   Workspace& w = *ws_;
-  kernel_matrix(kernel, X_, w.Kf);
+  const double s2 = std::exp(p[0]);
+  const double noise = std::exp(p[d + 1]);
+  w.w = (-2.0 * p.segment(1, d).array()).exp();  // 1/ℓ_i²
+  ensure_squared_differences();
+  packed_kernel(w.sqdiff, w.w, s2, w.kp);
   double jitter = 0.0;
-  if (!factorise_with_jitter(w.Kf, kernel.noise_variance(), kernel.signal_variance(), w.L, jitter))
+  if (!factorise_with_jitter(w.kp, n, noise, s2, w.L, jitter))
     return -std::numeric_limits<double>::infinity();
-  w.alpha = w.L.triangularView<Eigen::Lower>().solve(y_std_);
+  w.alpha = y_std_;
+  w.L.triangularView<Eigen::Lower>().solveInPlace(w.alpha);
   w.L.triangularView<Eigen::Lower>().transpose().solveInPlace(w.alpha);
   const double lml = -0.5 * y_std_.dot(w.alpha) - w.L.diagonal().array().log().sum() - 0.5 * n * kLog2Pi;
   if (gradient == nullptr) return lml;
 
   // ∂lml/∂p_j = ½ tr((ααᵀ − K⁻¹) ∂K/∂p_j)  (Rasmussen & Williams eq. 5.9). K⁻¹ = L⁻ᵀL⁻¹ is formed only
-  // here, for the traces; predictions never use it.
-  ensure_squared_differences();
+  // here, for the traces; predictions never use it. W = ααᵀ − K⁻¹ is symmetric: the off-diagonal sums
+  // run over the packed lower triangle and count twice.
   w.M.setIdentity(n, n);
   w.L.triangularView<Eigen::Lower>().solveInPlace(w.M);  // L⁻¹ (lower)
   w.Kinv.setZero(n, n);
   w.Kinv.selfadjointView<Eigen::Lower>().rankUpdate(w.M.transpose());  // L⁻ᵀL⁻¹, lower triangle
   double trace_W = 0.0;
-  for (Eigen::Index b = 0; b < n; ++b) {
-    for (Eigen::Index a = b; a < n; ++a) {
-      const double W = w.alpha[a] * w.alpha[b] - w.Kinv(a, b);
-      w.M(a, b) = w.M(b, a) = W * w.Kf(a, b);  // (ααᵀ − K⁻¹) ∘ Kf
-    }
-    trace_W += w.alpha[b] * w.alpha[b] - w.Kinv(b, b);
+  w.m.resize(w.kp.size());
+  for (Eigen::Index a = 0; a < n; ++a) {
+    const Eigen::Index t0 = pair_index(a, 0);
+    const double alpha_a = w.alpha[a];
+    for (Eigen::Index b = 0; b < a; ++b) w.m[t0 + b] = (alpha_a * w.alpha[b] - w.Kinv(a, b)) * w.kp[t0 + b];
+    trace_W += alpha_a * alpha_a - w.Kinv(a, a);
   }
-  const Eigen::Map<const Vec> m(w.M.data(), n * n);
   Vec& g = *gradient;
-  g[0] = 0.5 * m.sum();                         // ∂K/∂log σ² = Kf
-  const Vec traces = w.sqdiff.transpose() * m;  // Σ_ab M_ab (x_ai − x_bi)²
-  g.segment(1, d) =
-      0.5 * traces.cwiseProduct(kernel.inverse_squared_length_scales());  // ∂K/∂log ℓ_i = Kf∘D_i/ℓ_i²
-  g[d + 1] = 0.5 * kernel.noise_variance() * trace_W;                     // ∂K/∂log σ_n² = σ_n² I
+  g[0] = w.m.sum() + 0.5 * s2 * trace_W;  // ∂K/∂log σ² = Kf: ½ (2 Σ_{a>b} M_ab + Σ_a W_aa σ²)
+  w.traces.noalias() = w.sqdiff.transpose() * w.m;  // Σ_{a>b} M_ab (x_ai − x_bi)²
+  g.segment(1, d) = w.traces.cwiseProduct(w.w);     // ∂K/∂log ℓ_i = Kf∘D_i/ℓ_i²: ½·2 Σ_{a>b}
+  g[d + 1] = 0.5 * noise * trace_W;                 // ∂K/∂log σ_n² = σ_n² I
   return lml;
 }
 

@@ -34,17 +34,20 @@ void SquaredExponentialArd::cross(const Vec& x, const Mat& X, Vec& k, Mat* dk) c
   const Eigen::Index n = X.cols();
   k.resize(n);
   if (dk != nullptr) dk->resize(dim_, n);
+  // Weighted squared distances first, then one vectorised exp over the n entries (no temporaries).
   for (Eigen::Index j = 0; j < n; ++j) {
     double r = 0.0;
     for (int i = 0; i < dim_; ++i) {
       const double diff = x[i] - X(i, j);
       r += diff * diff * inv_sq_lengths_[i];
     }
-    k[j] = signal_variance_ * std::exp(-0.5 * r);
-    if (dk != nullptr) {
-      // ∂k/∂x_i = −k (x_i − x'_i) / ℓ_i²
+    k[j] = r;
+  }
+  k = signal_variance_ * (-0.5 * k.array()).exp();
+  if (dk != nullptr) {
+    // ∂k/∂x_i = −k (x_i − x'_i) / ℓ_i²
+    for (Eigen::Index j = 0; j < n; ++j)
       for (int i = 0; i < dim_; ++i) (*dk)(i, j) = -k[j] * (x[i] - X(i, j)) * inv_sq_lengths_[i];
-    }
   }
 }
 

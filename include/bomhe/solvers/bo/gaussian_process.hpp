@@ -1,7 +1,8 @@
 #pragma once
 // Gaussian-process regression for Bayesian optimisation (SPEC §4).
 //  - Inputs live in the unit cube (the optimiser scales the box); targets are standardised inside
-//    (mean 0, sd 1) and the prior mean is zero on the standardised values.
+//    (mean 0, sd 1) and the prior mean is zero on the standardised values — or, with
+//    GpTargetOptions::fixed_mean, used as given minus a fixed prior mean (no scaling).
 //  - Kernel: squared-exponential ARD (kernel.hpp, the paper's eq. 10) plus σ_n² on the diagonal.
 //  - Posterior mean and variance (the paper's eq. 13) through a Cholesky factor of K + σ_n² I, never an
 //    explicit inverse; when the factorisation fails, jitter is added (×10 per retry up to a limit) and
@@ -10,6 +11,16 @@
 //    analytic gradient (NLopt LD_LBFGS), multi-start, inside log-space bounds.
 // Prediction and likelihood methods reuse internal workspaces: one object must not be used from two
 // threads at once.
+//
+// The same model in scikit-learn's terms (docs/gaussian-process.md; tests/test_gp_sklearn.cpp
+// reproduces sklearn's values to 1e−8): with GpTargetOptions{fixed_mean, m}, inputs u ∈ [0,1]^d and
+// log-parameters p = (log σ², log ℓ_1..ℓ_d, log σ_n²), this GP is
+//   GaussianProcessRegressor(kernel=ConstantKernel(σ²) * RBF(length_scale=[ℓ_1..ℓ_d])
+//                                   + WhiteKernel(σ_n²), normalize_y=False, optimizer=None, alpha=0)
+// fitted to (u, y − m): σ² = ConstantKernel.constant_value, ℓ_i = RBF.length_scale[i] (in unit-cube
+// units: a length ℓ_i on u is ℓ_i·(hi_i − lo_i) on θ), σ_n² = WhiteKernel.noise_level. sklearn's
+// log_marginal_likelihood(theta) takes theta = log of those values in the order (σ², ℓ_1..ℓ_d, σ_n²),
+// the order of p, so the gradients agree entry by entry. Jitter is 0 unless the factorisation fails.
 
 #include <memory>
 #include <stdexcept>
@@ -35,6 +46,13 @@ struct GpPrediction {
   Vec variance_gradient;  // ∂variance/∂x (empty unless requested)
 };
 
+// How targets enter the GP. standardise: y → (y − mean(y)) / sd(y) (sd 1 for a constant record), the
+// default for BO. fixed_mean: y → y − mean, no scaling (sklearn's normalize_y=False with mean 0).
+struct GpTargetOptions {
+  enum class Mode { standardise, fixed_mean } mode = Mode::standardise;
+  double mean = 0.0;  // the prior mean in fixed_mean mode
+};
+
 struct GpFitOptions {
   int random_starts = 3;     // seeded random starts in addition to the warm (or default) start
   int max_evaluations = 60;  // likelihood evaluations per LBFGS start
@@ -53,7 +71,7 @@ struct GpFitResult {
 
 class GaussianProcess {
  public:
-  explicit GaussianProcess(int dim);
+  explicit GaussianProcess(int dim, GpTargetOptions targets = {});
   ~GaussianProcess();
   GaussianProcess(const GaussianProcess&);
   GaussianProcess& operator=(const GaussianProcess&);
@@ -74,6 +92,15 @@ class GaussianProcess {
   // Appends one observation. With unchanged hyperparameters the Cholesky factor is extended by one
   // row (O(n²)) instead of refactorised; targets are re-standardised.
   void add_point(const Vec& x, double y);
+  // Replaces every target (inputs and factor unchanged): re-standardises and re-solves, O(n²).
+  void set_targets(const Vec& y);
+  // (y_std − μ(x)) / √(σ²(x) + σ_n²): the standardised predictive residual of a raw target y at x
+  // under the current posterior (before x is added). Its square is −2× the predictive log-likelihood
+  // up to a constant; the BO refits the hyperparameters when it is large.
+  double standardised_residual(const Vec& x, double y) const;
+  // Lower Cholesky factor of K + (σ_n² + jitter) I.
+  const Mat& cholesky_factor() const { return L_; }
+  const GpTargetOptions& target_options() const { return targets_; }
 
   const Mat& inputs() const { return X_; }
   const Vec& targets() const { return y_raw_; }
@@ -105,9 +132,11 @@ class GaussianProcess {
   struct Workspace;
   void standardise();
   void factorise();
+  void solve_targets();  // α, lml from L_ and y_std_
   void ensure_squared_differences() const;
 
   SquaredExponentialArd kernel_;
+  GpTargetOptions targets_;
   Mat X_;
   Vec y_raw_, y_std_;
   double y_mean_ = 0.0, y_scale_ = 1.0;
