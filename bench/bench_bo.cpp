@@ -168,6 +168,7 @@ void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed) {
     (e.refinement ? refine_n : bo_n) += 1;
   }
   state.counters["fit_s"] = fit;
+  state.counters["gp_fits"] = r.gp_fits;
   state.counters["acquisition_s"] = acq;
   state.counters["bo_evaluation_s"] = bo_eval;
   state.counters["bo_s"] = r.bo_seconds;

@@ -199,6 +199,10 @@ LearnResult BomheLearner::learn(const Record& record) {
       },
       resumed);
   result.bo_seconds = seconds_since(bo_start);
+  result.fit_seconds = bo_result.fit_seconds;
+  result.acquisition_seconds = bo_result.acquisition_seconds;
+  result.evaluation_seconds = bo_result.evaluation_seconds;
+  result.gp_fits = bo_result.fits;
   for (const BayesOptEvaluation& b : bo_result.history) result.history.push_back(to_learn(b));
   if (bo_result.best_x.size() == 0)
     throw InvalidInput("learner: no θ in the search box gave a finite " +

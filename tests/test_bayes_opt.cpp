@@ -56,6 +56,23 @@ TEST(BayesianOptimizer, ResumedRunContinuesTheSameSequence) {
   EXPECT_LT(full.best_value - p.minimum, 0.5);
 }
 
+// Cuts between scheduled refits, right after one and at one: the appended factor and the refit
+// schedule are replayed from the records, so the continuation is bitwise the uninterrupted run.
+TEST(BayesianOptimizer, ResumeBetweenRefitsReplaysTheSchedule) {
+  const auto p = test_functions::hartmann6_problem();
+  BayesOptOptions o = small_options(40);
+  o.refit_every = 6;
+  const BayesOptResult full = BayesianOptimizer(o).minimize(p.f, p.lo, p.hi);
+  EXPECT_GE(full.fits, 3);
+  EXPECT_LT(full.fits, 30);  // some iterations append instead of refitting
+  for (int cut : {11, 16, 17, 22, 31}) {
+    const std::vector<BayesOptEvaluation> checkpoint(full.history.begin(), full.history.begin() + cut);
+    const BayesOptResult resumed = BayesianOptimizer(o).minimize(p.f, p.lo, p.hi, {}, checkpoint);
+    expect_same_history(resumed.history, full.history);
+    EXPECT_EQ(resumed.fits, full.fits);
+  }
+}
+
 TEST(BayesianOptimizer, ResumeInsideTheInitialDesignAndInsideABatch) {
   const auto p = branin_problem();
   BayesOptOptions o = small_options(20);

@@ -44,7 +44,11 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
   j["theta_names"] = theta_names;
   j["bo"] = {{"theta", to_json(result.bo_theta)},
              {"value", finite_or_null(result.bo_value)},
-             {"seconds", result.bo_seconds}};
+             {"seconds", result.bo_seconds},
+             {"fit_seconds", result.fit_seconds},
+             {"acquisition_seconds", result.acquisition_seconds},
+             {"evaluation_seconds", result.evaluation_seconds},
+             {"gp_fits", result.gp_fits}};
   j["final"] = {{"theta", to_json(result.theta)},
                 {"value", finite_or_null(result.value)},
                 {"refined", result.theta.size() == result.bo_theta.size() && result.theta != result.bo_theta},

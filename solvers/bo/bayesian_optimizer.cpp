@@ -8,6 +8,7 @@
 #include <iomanip>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -112,6 +113,7 @@ void validate(const BayesOptOptions& o, const Vec& lo, const Vec& hi) {
   if (o.hyper_restarts < 0) throw InvalidInput("BayesOptOptions.hyper_restarts must be >= 0");
   if (o.hyper_restart_every < 1) throw InvalidInput("BayesOptOptions.hyper_restart_every must be >= 1");
   if (o.refit_every < 1) throw InvalidInput("BayesOptOptions.refit_every must be >= 1");
+  if (!(o.refit_surprise >= 0.0)) throw InvalidInput("BayesOptOptions.refit_surprise must be >= 0");
   if (o.batch_size < 1) throw InvalidInput("BayesOptOptions.batch_size must be >= 1");
   if (o.threads < 1) throw InvalidInput("BayesOptOptions.threads must be >= 1");
 }
@@ -208,32 +210,52 @@ BayesOptResult BayesianOptimizer::minimize(
 
   GpFitOptions fit_options = o.gp_fit;
   fit_options.random_starts = o.hyper_restarts;
-  Vec last_h;    // the previous fit's optimum: the warm start, restored from the records on resume
-  int fits = 0;  // fits so far: a function of the iteration schedule only, so resume-safe
-  for (int b = n0, k = 0; b < budget; b += o.batch_size, ++k) {
-    const bool refit = k % o.refit_every == 0;
+  // Refit schedule (a deterministic function of the history, so a resumed run replays it exactly):
+  // the hyperparameters are refitted (warm-started from the previous fit) at the first BO iteration,
+  // once refit_every points were added since the last fit, and as soon as a new point is a surprise
+  // (|standardised predictive residual| > refit_surprise under the model that proposed it). Between
+  // fits the points are appended to the Cholesky factor (O(n²)) and the targets re-solved.
+  Vec last_h;          // the previous fit's optimum: the warm start, restored from the records on resume
+  int fits = 0;        // fits so far
+  int fitted_at = -1;  // points in the last fit
+  GaussianProcess gp(d);
+  for (int b = n0; b < budget; b += o.batch_size) {
     const int q = std::min(o.batch_size, budget - b);
-    const int fit_index = fits;
-    if (refit) ++fits;
-    if (b + q <= resumed) {
-      if (result.history[static_cast<std::size_t>(b)].hyperparameters.size() != 0)
-        last_h = result.history[static_cast<std::size_t>(b)].hyperparameters;
-      continue;
-    }
     const auto t_fit = Clock::now();
     Mat X(d, b);
     for (int i = 0; i < b; ++i) X.col(i) = to_unit(result.history[static_cast<std::size_t>(i)].x);
     const Vec y = fit_targets(result.history, static_cast<std::size_t>(b), o.transform);
-    GaussianProcess gp(d);
-    const bool partial = b < resumed;  // a batch interrupted half-way: its fitted parameters are recorded
-    const Vec& stored_h = partial ? result.history[static_cast<std::size_t>(b)].hyperparameters : last_h;
-    gp.set_log_parameters(stored_h.size() != 0 ? stored_h : GaussianProcess::default_log_parameters(d));
-    gp.set_data(X, y);
-    if (!partial && (refit || last_h.size() == 0)) {
-      Rng rng(iteration_seed(o.seed, static_cast<std::uint64_t>(b), kFit));
-      fit_options.random_starts = fit_index % o.hyper_restart_every == 0 ? o.hyper_restarts : 0;
-      gp.fit(fit_options, last_h, rng);
+    bool refit = fitted_at < 0 || b - fitted_at >= o.refit_every;
+    if (!refit) {
+      for (int i = gp.size(); i < b && !refit; ++i) {
+        if (o.refit_surprise > 0.0 && std::abs(gp.standardised_residual(X.col(i), y[i])) > o.refit_surprise) {
+          refit = true;
+          ++result.surprise_refits;
+        } else {
+          gp.add_point(X.col(i), y[i]);
+        }
+      }
+      if (!refit) gp.set_targets(y);
     }
+    if (refit) {
+      const int fit_index = fits++;
+      // A resumed batch: its first record holds the fitted hyperparameters, which give the same factor.
+      const Vec& stored = b < resumed ? result.history[static_cast<std::size_t>(b)].hyperparameters : Vec();
+      gp = GaussianProcess(d);
+      if (stored.size() != 0) {
+        gp.set_log_parameters(stored);
+        gp.set_data(X, y);
+      } else {
+        gp.set_log_parameters(last_h.size() != 0 ? last_h : GaussianProcess::default_log_parameters(d));
+        gp.set_data(X, y);
+        Rng rng(iteration_seed(o.seed, static_cast<std::uint64_t>(b), kFit));
+        fit_options.random_starts = fit_index % o.hyper_restart_every == 0 ? o.hyper_restarts : 0;
+        gp.fit(fit_options, last_h, rng);
+      }
+      fitted_at = b;
+      last_h = gp.log_parameters();
+    }
+    if (b + q <= resumed) continue;
     const Vec h = gp.log_parameters();
     const double fit_seconds = seconds_since(t_fit);
 
@@ -246,6 +268,7 @@ BayesOptResult BayesianOptimizer::minimize(
     for (int j = 0; j < n_inc; ++j) incumbents.col(j) = X.col(order[static_cast<std::size_t>(j)]);
 
     Mat existing = X;
+    std::optional<GaussianProcess> believer;
     std::vector<BayesOptEvaluation> pending;
     std::vector<Vec> points;
     for (int j = 0; j < q; ++j) {
@@ -257,7 +280,7 @@ BayesOptResult BayesianOptimizer::minimize(
         u = to_unit(result.history[static_cast<std::size_t>(idx)].x);
       } else {
         Rng rng(iteration_seed(o.seed, static_cast<std::uint64_t>(idx), kAcquisition));
-        const ExpectedImprovement acq(gp, o.xi);
+        const ExpectedImprovement acq(believer ? *believer : gp, o.xi);
         const AcquisitionProposal p = maximize_acquisition(acq, existing, incumbents, rng, o.acquisition);
         e.x = to_box(p.x);
         e.iteration = idx;
@@ -269,8 +292,12 @@ BayesOptResult BayesianOptimizer::minimize(
       }
       existing.conservativeResize(Eigen::NoChange, existing.cols() + 1);
       existing.col(existing.cols() - 1) = u;
-      // Kriging believer: the next proposal of the batch treats this one as observed at its mean.
-      if (j + 1 < q) gp.add_point(u, gp.predict_raw_mean(u));
+      // Kriging believer: the next proposal of the batch treats this one as observed at its mean (on
+      // a copy: the model itself only ever holds observed points).
+      if (j + 1 < q) {
+        if (!believer) believer = gp;
+        believer->add_point(u, believer->predict_raw_mean(u));
+      }
       if (idx >= resumed) {
         e.acquisition_seconds = seconds_since(t_acq);
         points.push_back(e.x);
@@ -278,8 +305,8 @@ BayesOptResult BayesianOptimizer::minimize(
       }
     }
     record_all(pending, evaluate_all(objective, points, o.threads));
-    last_h = h;
   }
+  result.fits = fits;
 
   result.best_value = std::numeric_limits<double>::infinity();
   for (const BayesOptEvaluation& e : result.history) {
@@ -308,6 +335,7 @@ std::string BayesOptResult::report() const {
   }
   s << "  non-finite values " << non_finite << ", duplicate proposals replaced " << duplicates_replaced
     << "\n";
+  s << "  hyperparameter fits " << fits << " (" << surprise_refits << " on a surprising point)\n";
   s << std::setprecision(4) << "  time: fit " << fit_seconds << " s, acquisition " << acquisition_seconds
     << " s, objective " << evaluation_seconds << " s, wall " << wall_seconds << " s";
   if (run > 0) s << " (" << 1e3 * wall_seconds / run << " ms per evaluation)";

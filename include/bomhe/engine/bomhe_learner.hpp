@@ -55,6 +55,9 @@ struct LearnResult {
   MheResult bo_estimates;                    // the MHE pass with bo_theta
   std::vector<LearnEvaluation> history;
   double bo_seconds = 0.0, refine_seconds = 0.0;
+  // Split of the BO phase (this process): GP hyperparameter fits, acquisition maximisation, objective.
+  double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;
+  int gp_fits = 0;  // hyperparameter fits of the BO phase (the refit schedule, bayesian_optimizer.hpp)
   std::string brief_report() const;
   std::string full_report() const;
 };

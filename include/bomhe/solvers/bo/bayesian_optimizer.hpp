@@ -30,13 +30,19 @@ struct BayesOptOptions {
     log
   } transform = Transform::none;  // log: log J if all J > 0, else log(J − J_min + ε)
   std::uint64_t seed = 1;
-  int hyper_restarts = 3;        // random hyperparameter starts besides the warm start, on restart fits
-  int hyper_restart_every = 10;  // fits 0, k, 2k, … use the random starts; the others only the warm start
-                                 // (it converges in a few evaluations; the random starts dominate the cost)
-  int refit_every = 1;           // refit hyperparameters every this many iterations (batches)
-  int batch_size = 1;            // proposals per iteration (kriging believer beyond the first)
-  int threads = 1;               // objective evaluations run concurrently (objective must be thread-safe)
-  GpFitOptions gp_fit;           // hyperparameter bounds and evaluations per start (random_starts unused)
+  int hyper_restarts = 3;       // random hyperparameter starts besides the warm start, on restart fits
+  int hyper_restart_every = 3;  // fits 0, k, 2k, … use the random starts; the others only the warm start
+                                // (it converges in a few evaluations; the random starts dominate the cost)
+  // Refit schedule: the hyperparameters are fitted (warm start) at the first BO iteration, then once
+  // refit_every points were added since the last fit, or earlier when a new point's standardised
+  // predictive residual |y − μ| / √(σ² + σ_n²) under the current model exceeds refit_surprise (0: never).
+  // Between fits each point is appended to the Cholesky factor (O(n²)). refit_every = 1 refits at every
+  // iteration (the schedule before this option).
+  int refit_every = 8;
+  double refit_surprise = 3.0;
+  int batch_size = 1;   // proposals per iteration (kriging believer beyond the first)
+  int threads = 1;      // objective evaluations run concurrently (objective must be thread-safe)
+  GpFitOptions gp_fit;  // hyperparameter bounds and evaluations per start (random_starts unused)
   AcquisitionOptimizerOptions acquisition;
 };
 
@@ -61,6 +67,8 @@ struct BayesOptResult {
   int resumed = 0;
   int non_finite = 0;
   int duplicates_replaced = 0;
+  int fits = 0;             // hyperparameter fits (this run and replayed ones)
+  int surprise_refits = 0;  // of which triggered by a surprising point
   double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;  // this run only
   double wall_seconds = 0.0;
   std::string report() const;
