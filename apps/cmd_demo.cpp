@@ -74,7 +74,7 @@ Command add_demo(CLI::App& parent) {
         options.seed = a->seed;
         options.threads = a->threads;
         BomheLearner learner(param, options);
-        const LearnResult result = learn_with_progress(learner, record, options.budget, a->quiet);
+        const LearnResult result = learn_with_progress(learner, record, a->quiet);
         const double mae_bomhe = mean_absolute_error(record.x, result.estimates.x_hat, sys.mae_states);
         const double mae_bo = mean_absolute_error(record.x, result.bo_estimates.x_hat, sys.mae_states);
 

@@ -54,7 +54,7 @@ Command add_learn(CLI::App& parent) {
             io::check_writable(a->output);
 
             BomheLearner learner(param, options);
-            const LearnResult result = learn_with_progress(learner, record, options.budget, a->quiet);
+            const LearnResult result = learn_with_progress(learner, record, a->quiet);
 
             std::vector<std::string> names;
             for (int i = 0; i < param.dimension(); ++i) names.push_back(param.describe(i));

@@ -31,8 +31,10 @@ Command add_report(CLI::App& parent) {
             const io::LearnResultFile r = io::read_learn_result(a->result);
             const std::string dir = a->out.empty() ? directory_of(a->result) : a->out;
             make_directory(dir);
-            std::printf("objective %s, %zu evaluations; J: BO %.6g, final %.6g\n", r.objective.c_str(),
-                        r.values.size(), r.bo_value, r.value);
+            // The figures and this line name the objective as it is: J(θ) or the negative log-likelihood.
+            const bool likelihood = r.objective == "likelihood";
+            std::printf("objective %s, %zu evaluations; %s: BO %.6g, final %.6g\n", r.objective.c_str(),
+                        r.values.size(), likelihood ? "-log L" : "J(θ)", r.bo_value, r.value);
             for (std::size_t i = 0; i < r.theta_names.size(); ++i)
               std::printf("  %-10s %.6g\n", r.theta_names[i].c_str(), r.theta[static_cast<Eigen::Index>(i)]);
             if (r.metrics)
@@ -47,7 +49,7 @@ Command add_report(CLI::App& parent) {
             fig.estimates = {{"BOMHE", r.x_hat}};
             // Figures are the point of this command: a missing gnuplot is an error here.
             try {
-              write_figures(dir, fig, r.values, r.refinement, true);
+              write_figures(dir, fig, r.values, r.refinement, true, likelihood ? "-log L" : "J(theta)");
             } catch (const io::PlotError& e) {
               std::cerr << "bomhe report: " << e.what() << "\n";
               return 1;

@@ -3,12 +3,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 namespace bomhe::cli {
 
 namespace {
 std::string duration(double seconds) {
+  if (!std::isfinite(seconds)) return "?";
   char buf[32];
   if (seconds < 60)
     std::snprintf(buf, sizeof buf, "%.0f s", seconds);
@@ -22,35 +24,54 @@ std::string duration(double seconds) {
 }
 }  // namespace
 
-Progress::Progress(int budget, std::FILE* stream)
+std::string objective_label(LearnObjective objective) {
+  return objective == LearnObjective::likelihood ? "−log L" : "J(θ)";
+}
+
+Progress::Progress(int budget, int refine_budget, LearnObjective objective, std::FILE* stream,
+                   LearnEta::Clock clock)
     : budget_(std::max(budget, 1)),
+      refine_budget_(std::max(refine_budget, 0)),
+      label_(objective_label(objective)),
       stream_(stream),
       tty_(::isatty(::fileno(stream)) == 1),
       every_(std::max(1, std::min(10, budget_ / 20))),
-      start_(std::chrono::steady_clock::now()) {}
+      eta_(budget_, refine_budget_, std::move(clock)) {}
 
 void Progress::update(const LearnEvaluation& e, double best) {
   std::lock_guard<std::mutex> lock(mutex_);
-  ++seen_;
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const int done = e.iteration + 1;  // evaluations finished, counting this one
-  std::string eta;
-  if (e.refinement) {
-    eta = "refining";
-  } else if (done < budget_) {
-    // The rate of this process's evaluations (a resumed run has replayed the earlier ones).
-    const double per = elapsed / seen_;
-    eta = "ETA " + duration(per * (budget_ - done));
-  } else {
-    eta = "done";
+  if (e.resumed)
+    eta_.replayed(e.iteration, e.refinement);
+  else
+    eta_.observe(e.iteration, e.refinement, e.acquisition_seconds > 0.0, e.evaluation_seconds);
+  if (!header_) {
+    header_ = true;
+    std::fprintf(stream_, "learning: %d BO evaluations", budget_);
+    if (refine_budget_ > 0) std::fprintf(stream_, " + at most %d refinement evaluations", refine_budget_);
+    std::fprintf(stream_, ", objective %s\n", label_.c_str());
   }
-  char line[160];
-  if (e.refinement) {
-    std::snprintf(line, sizeof line, "refinement %d  J %-12.6g best J %-12.6g  (%s elapsed)", done - budget_,
-                  e.value, best, duration(elapsed).c_str());
+  const int done = e.iteration + 1;  // evaluations finished, counting this one
+  const double remaining = eta_.remaining();
+  std::string eta;
+  if (done >= budget_ + refine_budget_ || (done >= budget_ && refine_budget_ == 0)) {
+    eta = "done";
+  } else if (!std::isfinite(remaining)) {
+    eta = "ETA ?";
+  } else if (refine_budget_ > 0) {
+    eta = "ETA " + (done < budget_ ? duration(eta_.remaining_bo()) + " + " : std::string()) + "≤ " +
+          duration(eta_.remaining_refinement()) + " refinement";
   } else {
-    std::snprintf(line, sizeof line, "iteration %d/%d  J %-12.6g best J %-12.6g  %s  (%s elapsed)", done,
-                  budget_, e.value, best, eta.c_str(), duration(elapsed).c_str());
+    eta = "ETA " + duration(remaining);
+  }
+  char line[240];
+  const std::string elapsed = duration(eta_.elapsed());
+  if (e.refinement) {
+    std::snprintf(line, sizeof line, "refinement %d/≤%d  %s %-12.6g best %-12.6g  %s  (%s elapsed)",
+                  done - budget_, refine_budget_, label_.c_str(), e.value, best, eta.c_str(),
+                  elapsed.c_str());
+  } else {
+    std::snprintf(line, sizeof line, "iteration %d/%d  %s %-12.6g best %-12.6g  %s  (%s elapsed)", done,
+                  budget_, label_.c_str(), e.value, best, eta.c_str(), elapsed.c_str());
   }
   if (tty_) {
     std::fprintf(stream_, "\r\033[K%s", line);
@@ -69,8 +90,9 @@ void Progress::finish() {
   std::fflush(stream_);
 }
 
-LearnResult learn_with_progress(BomheLearner& learner, const Record& record, int budget, bool quiet) {
-  Progress progress(budget, stderr);
+LearnResult learn_with_progress(BomheLearner& learner, const Record& record, bool quiet) {
+  Progress progress(learner.options().budget, learner.refinement_budget(), learner.options().objective,
+                    stderr);
   if (!quiet)
     learner.on_progress([&progress](const LearnEvaluation& e, double best) { progress.update(e, best); });
   LearnResult result;

@@ -1,36 +1,46 @@
 #pragma once
-// Learner progress on stderr: one updating line (iteration, best J, ETA) on a terminal, otherwise a
-// plain line every few evaluations so that logs stay readable.
+// Learner progress on stderr: one updating line (iteration, value, best, ETA) on a terminal, otherwise
+// a plain line every few evaluations so that logs stay readable. The objective is named as it is
+// ("J(θ)" for the MHE cost, "−log L" for the likelihood objective); the ETA comes from the measured
+// iteration times (bomhe/engine/learn_eta.hpp) and covers the BO phase and the refinement (whose
+// budget is an upper bound: "≤").
 
-#include <chrono>
 #include <cstdio>
 #include <mutex>
+#include <string>
 
 #include "bomhe/engine/bomhe_learner.hpp"
+#include "bomhe/engine/learn_eta.hpp"
 
 namespace bomhe::cli {
 
+// "J(θ)" or "−log L": how progress lines, reports and figures name the learner's objective value.
+std::string objective_label(LearnObjective objective);
+
 class Progress {
  public:
-  // budget: the BO evaluations expected; stream: where to write (stderr).
-  Progress(int budget, std::FILE* stream);
+  // budget: the BO evaluations; refine_budget: at most this many refinement evaluations (0: none).
+  Progress(int budget, int refine_budget, LearnObjective objective, std::FILE* stream,
+           LearnEta::Clock clock = {});
   // Thread-safe: the learner may report from its evaluation threads.
   void update(const LearnEvaluation& evaluation, double best);
   void finish();
+  const LearnEta& eta() const { return eta_; }
 
  private:
-  int budget_;
+  int budget_, refine_budget_;
+  std::string label_;
   std::FILE* stream_;
   bool tty_;
   int every_;
-  int seen_ = 0;
   bool open_line_ = false;
-  std::chrono::steady_clock::time_point start_;
+  bool header_ = false;
+  LearnEta eta_;
   std::mutex mutex_;
 };
 
 // Runs the learner with progress on stderr (none when quiet); the progress line is closed before
 // an error propagates, so the error message starts on a line of its own.
-LearnResult learn_with_progress(BomheLearner& learner, const Record& record, int budget, bool quiet);
+LearnResult learn_with_progress(BomheLearner& learner, const Record& record, bool quiet);
 
 }  // namespace bomhe::cli

@@ -77,7 +77,8 @@ void parse_state_bounds(const std::string& text, int nx, const std::string& opti
 }
 
 bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajectory,
-                   const std::vector<double>& values, const std::vector<bool>& refinement, bool required) {
+                   const std::vector<double>& values, const std::vector<bool>& refinement, bool required,
+                   const std::string& value_label) {
   try {
     std::vector<std::string> files = io::plot_trajectories(trajectory, dir + "/estimates");
     if (trajectory.x_true.size()) {
@@ -85,7 +86,8 @@ bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajector
       files.insert(files.end(), e.begin(), e.end());
     }
     if (!values.empty()) {
-      const auto j = io::plot_cost_history(values, refinement, "J(theta) per evaluation", dir + "/cost");
+      const auto j = io::plot_cost_history(values, refinement, value_label + " per evaluation", dir + "/cost",
+                                           value_label);
       files.insert(files.end(), j.begin(), j.end());
     }
     std::cout << "figures:";

@@ -29,7 +29,8 @@ void parse_state_bounds(const std::string& text, int nx, const std::string& opti
 // Estimates / error / J figures into `dir`; on a PlotError prints it as a warning and returns false
 // (figures are a by-product; the run's numbers and files stand without them) unless `required`.
 bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajectory,
-                   const std::vector<double>& values, const std::vector<bool>& refinement, bool required);
+                   const std::vector<double>& values, const std::vector<bool>& refinement, bool required,
+                   const std::string& value_label = "J(theta)");
 
 // Creates `dir` (and parents) or throws FileError.
 void make_directory(const std::string& dir);

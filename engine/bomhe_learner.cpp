@@ -188,7 +188,11 @@ LearnResult BomheLearner::learn(const Record& record) {
     if (options_.resume) resumed = read_checkpoint(options_.checkpoint, fp.hex());
     checkpoint = std::make_unique<CheckpointWriter>(options_.checkpoint, fp.hex(), options_.resume);
   }
-  for (const BayesOptEvaluation& b : resumed) report(to_learn(b));
+  for (const BayesOptEvaluation& b : resumed) {
+    LearnEvaluation e = to_learn(b);
+    e.resumed = true;
+    report(e);
+  }
 
   const auto bo_start = Clock::now();
   const BayesOptResult bo_result = BayesianOptimizer(bo).minimize(
@@ -283,7 +287,7 @@ LearnResult BomheLearner::learn(const Record& record) {
     };
     // Three quarters of the budget for the multi-start, the rest for up to three restarts from
     // the best point with a smaller trust region (BOBYQA can stall on a long narrow valley).
-    const int budget = options_.refine_evaluations > 0 ? options_.refine_evaluations : 100 * d * d;
+    const int budget = refinement_budget();
     const int per_start = std::max(2 * d + 2, 3 * budget / 4 / static_cast<int>(starts.size()));
     for (const Vec& start : starts) local_search(start, per_start, 0.05);
     const int per_polish = std::max(2 * d + 2, budget / 4 / 3);
@@ -304,6 +308,12 @@ LearnResult BomheLearner::learn(const Record& record) {
   result.bo_estimates =
       MovingHorizonEstimator(std::make_shared<LinearModel>(param_.model(result.bo_theta)), mhe).run(record);
   return result;
+}
+
+int BomheLearner::refinement_budget() const {
+  const int d = param_.dimension();
+  if (!options_.refine) return 0;
+  return options_.refine_evaluations > 0 ? options_.refine_evaluations : 100 * d * d;
 }
 
 std::string LearnResult::brief_report() const {
@@ -335,7 +345,9 @@ std::string LearnResult::full_report() const {
      << "  evaluations             " << history.size() << " (" << non_finite << " non-finite)\n"
      << std::setprecision(4) << "  time: GP fit            " << fit << " s\n"
      << "        acquisition       " << acq << " s\n"
-     << "        J(θ) evaluations  " << eval << " s\n"
+     << (objective == LearnObjective::likelihood ? "        −log L evaluations"
+                                                 : "        J(θ) evaluations  ")
+     << eval << " s\n"
      << "        BO phase / refine " << bo_seconds << " / " << refine_seconds << " s\n"
      << "  final estimator         " << estimates.summary.brief_report() << "\n";
   return os.str();

@@ -271,7 +271,7 @@ std::vector<std::string> plot_errors(const TrajectoryFigure& fig, const std::str
 
 std::vector<std::string> plot_cost_history(const std::vector<double>& values,
                                            const std::vector<bool>& refinement, const std::string& title,
-                                           const std::string& stem) {
+                                           const std::string& stem, const std::string& value_label) {
   if (values.empty()) throw InvalidInput("plot: no evaluations to draw");
   if (refinement.size() != values.size())
     throw InvalidInput("plot: refinement flags and values differ in length");
@@ -293,11 +293,13 @@ std::vector<std::string> plot_cost_history(const std::vector<double>& values,
   d << "EOD\n";
   std::ostringstream b;
   b << "set title " << gp_string(title) << "\nset grid\nset key top right\n"
-    << "set xlabel 'iteration'\nset ylabel 'J(theta)'\n";
+    << "set xlabel 'iteration'\nset ylabel " << gp_string(value_label) << "\n";
   if (positive) b << "set logscale y\n";
-  b << "plot $D using 1:2 with points pt 7 ps 0.6 lc rgb '" << kColors[0] << "' title 'J(theta), BO'";
+  b << "plot $D using 1:2 with points pt 7 ps 0.6 lc rgb '" << kColors[0] << "' title "
+    << gp_string(value_label + ", BO");
   if (any_refinement)
-    b << ", $D using 1:3 with points pt 6 ps 0.5 lc rgb '" << kColors[2] << "' title 'J(theta), refinement'";
+    b << ", $D using 1:3 with points pt 6 ps 0.5 lc rgb '" << kColors[2] << "' title "
+      << gp_string(value_label + ", refinement");
   b << ", $D using 1:4 with steps lw 2 lc rgb '" << kColors[1] << "' title 'running best'\n";
   return render(d.str(), b.str(), 900, 500, stem);
 }

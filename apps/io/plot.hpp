@@ -38,9 +38,12 @@ struct TrajectoryFigure {
 // Each returns the files written; throws PlotError (gnuplot) or InvalidInput (inconsistent data).
 std::vector<std::string> plot_trajectories(const TrajectoryFigure& fig, const std::string& stem);
 std::vector<std::string> plot_errors(const TrajectoryFigure& fig, const std::string& stem);  // needs x_true
-// values[i] is J at evaluation i+1 (NaN = failed); refinement[i] marks the local refinement's points.
+// values[i] is the objective at evaluation i+1 (NaN = failed); refinement[i] marks the local
+// refinement's points; value_label names the objective on the axis and in the key ("J(theta)" for the
+// MHE cost, "-log L" for the likelihood objective).
 std::vector<std::string> plot_cost_history(const std::vector<double>& values,
                                            const std::vector<bool>& refinement, const std::string& title,
-                                           const std::string& stem);
+                                           const std::string& stem,
+                                           const std::string& value_label = "J(theta)");
 
 }  // namespace bomhe::io

@@ -42,6 +42,7 @@ struct LearnEvaluation {
   bool finite = true;
   double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;
   bool refinement = false;  // true for the refinement's evaluations
+  bool resumed = false;     // replayed from the checkpoint (not evaluated by this process)
 };
 
 struct LearnResult {
@@ -68,6 +69,9 @@ class BomheLearner {
   // Progress callback: called after every evaluation with the running best.
   void on_progress(std::function<void(const LearnEvaluation&, double best)> callback);
   LearnResult learn(const Record& record);
+  const LearnerOptions& options() const { return options_; }
+  // The refinement's evaluation budget (an upper bound: BOBYQA may stop earlier); 0 without refinement.
+  int refinement_budget() const;
 
  private:
   ModelParametrization param_;

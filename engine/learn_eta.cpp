@@ -1,0 +1,107 @@
+#include "bomhe/engine/learn_eta.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace bomhe {
+
+namespace {
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+}
+
+LearnEta::LearnEta(int bo_budget, int refine_budget, Clock clock)
+    : clock_(clock ? std::move(clock) : Clock([] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+      })),
+      start_(clock_()),
+      last_(start_),
+      bo_budget_(std::max(bo_budget, 0)),
+      refine_budget_(std::max(refine_budget, 0)) {}
+
+double LearnEta::elapsed() const { return clock_() - start_; }
+
+void LearnEta::observe(int iteration, bool refinement, bool model_based, double objective_seconds) {
+  const double now = clock_();
+  const double dt = std::max(0.0, now - last_);
+  last_ = now;
+  if (refinement) {
+    refine_done_ = std::max(refine_done_, iteration + 1 - bo_budget_);
+    refine_sum_ += dt;
+    ++refine_count_;
+    return;
+  }
+  bo_done_ = std::max(bo_done_, iteration + 1);
+  if (std::isfinite(objective_seconds) && objective_seconds >= 0.0) {
+    objective_sum_ += objective_seconds;
+    ++objective_count_;
+  }
+  if (!model_based) {
+    design_sum_ += dt;
+    ++design_count_;
+    return;
+  }
+  n_.push_back(iteration);
+  t_.push_back(dt);
+  // Least squares for t = a + b n² (closed form in the two unknowns), with a, b ≥ 0.
+  const std::size_t m = n_.size();
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (std::size_t i = 0; i < m; ++i) {
+    const double x = n_[i] * n_[i];
+    sx += x;
+    sy += t_[i];
+    sxx += x * x;
+    sxy += x * t_[i];
+  }
+  const double mean_t = sy / static_cast<double>(m);
+  const double det = static_cast<double>(m) * sxx - sx * sx;
+  if (m < 3 || !(det > 1e-12 * sxx * static_cast<double>(m))) {
+    a_ = mean_t;
+    b_ = 0.0;
+    return;
+  }
+  b_ = (static_cast<double>(m) * sxy - sx * sy) / det;
+  a_ = (sy - b_ * sx) / static_cast<double>(m);
+  if (b_ < 0.0) {  // times do not grow (yet): the mean
+    a_ = mean_t;
+    b_ = 0.0;
+  } else if (a_ < 0.0) {  // through the origin: t = b n²
+    a_ = 0.0;
+    b_ = sxy / sxx;
+  }
+}
+
+void LearnEta::replayed(int iteration, bool refinement) {
+  last_ = clock_();
+  if (refinement)
+    refine_done_ = std::max(refine_done_, iteration + 1 - bo_budget_);
+  else
+    bo_done_ = std::max(bo_done_, iteration + 1);
+}
+
+double LearnEta::iteration_seconds(int n) const {
+  return a_ + b_ * static_cast<double>(n) * static_cast<double>(n);
+}
+
+double LearnEta::remaining_bo() const {
+  if (bo_done_ >= bo_budget_) return 0.0;
+  if (n_.empty()) {
+    // Still in the initial design (or resumed into it): only the design's rate is known.
+    if (design_count_ == 0) return kNaN;
+    return design_sum_ / design_count_ * (bo_budget_ - bo_done_);
+  }
+  double s = 0.0;
+  for (int n = bo_done_; n < bo_budget_; ++n) s += iteration_seconds(n);
+  return s;
+}
+
+double LearnEta::remaining_refinement() const {
+  if (refine_budget_ == 0) return 0.0;
+  const int left = std::max(0, refine_budget_ - refine_done_);
+  if (refine_count_ > 0) return refine_sum_ / refine_count_ * left;
+  if (objective_count_ > 0) return objective_sum_ / objective_count_ * left;
+  return kNaN;
+}
+
+}  // namespace bomhe
