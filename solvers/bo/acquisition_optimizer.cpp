@@ -59,6 +59,81 @@ bool is_near_duplicate(const Vec& x, const Mat& points, double tolerance) {
   return false;
 }
 
+AcquisitionProposal maximize_acquisition_in_box(const ExpectedImprovement& acq, const Vec& lo, const Vec& hi,
+                                                const Vec& center, const Mat& existing, Rng& rng,
+                                                int candidates, int polish_evaluations,
+                                                double duplicate_tolerance) {
+  const int d = acq.dim();
+  if (lo.size() != d || hi.size() != d || center.size() != d || (existing.cols() > 0 && existing.rows() != d))
+    throw InvalidInput("maximize_acquisition_in_box: box, centre and points must have d = " +
+                       std::to_string(d) + " entries");
+  if (candidates < 1 || polish_evaluations < 1 || !(duplicate_tolerance >= 0.0))
+    throw InvalidInput("maximize_acquisition_in_box: candidates and polish evaluations must be >= 1");
+  for (int i = 0; i < d; ++i)
+    if (!(0.0 <= lo[i] && lo[i] <= center[i] && center[i] <= hi[i] && hi[i] <= 1.0))
+      throw InvalidInput("maximize_acquisition_in_box: need 0 <= lo <= center <= hi <= 1");
+  std::vector<Candidate> all;
+  all.reserve(static_cast<std::size_t>(candidates + polish_evaluations + 1));
+  SearchState state{&acq, &all, Vec(d), Vec(d), 0};
+  const double p = std::min(1.0, 20.0 / d);
+  std::vector<double> unused;
+  for (int c = 0; c < candidates; ++c) {
+    Vec x = center;
+    bool any = false;
+    for (int i = 0; i < d; ++i)
+      if (rng.uniform() < p) {
+        x[i] = rng.uniform(lo[i], hi[i]);
+        any = true;
+      }
+    if (!any) {
+      const int i = std::min(d - 1, static_cast<int>(rng.uniform() * d));
+      x[i] = rng.uniform(lo[i], hi[i]);
+    }
+    negative_log_ei(std::vector<double>(x.data(), x.data() + d), unused, &state);
+  }
+  // Polish starts: the three best candidates and two small perturbations of the centre (the local
+  // exploitation move: the incumbent's neighbourhood is where EI is usually largest).
+  std::vector<std::size_t> order(all.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return all[a].f < all[b].f; });
+  std::vector<Vec> starts;
+  for (std::size_t k = 0; k < order.size() && starts.size() < 3; ++k)
+    if (all[order[k]].f < kWorst) starts.push_back(all[order[k]].x);
+  for (int k = 0; k < 2; ++k) {
+    Vec x = center;
+    for (int i = 0; i < d; ++i) x[i] = std::clamp(x[i] + 0.02 * (hi[i] - lo[i]) * rng.normal(), lo[i], hi[i]);
+    starts.push_back(x);
+  }
+  nlopt::opt lbfgs(nlopt::LD_LBFGS, static_cast<unsigned>(d));
+  lbfgs.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + d));
+  lbfgs.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + d));
+  lbfgs.set_min_objective(negative_log_ei, &state);
+  lbfgs.set_maxeval(polish_evaluations);
+  lbfgs.set_ftol_rel(1e-10);
+  lbfgs.set_xtol_rel(1e-8);
+  for (const Vec& s : starts) run(lbfgs, s);
+  AcquisitionProposal out;
+  out.evaluations = state.evaluations;
+  const Candidate* best = nullptr;
+  for (const Candidate& c : all)
+    if ((best == nullptr || c.f < best->f) && !is_near_duplicate(c.x, existing, duplicate_tolerance))
+      best = &c;
+  if (best != nullptr) {
+    out.x = best->x;
+    out.log_ei = best->f >= kWorst ? -std::numeric_limits<double>::infinity() : -best->f;
+    return out;
+  }
+  out.replaced_duplicate = true;
+  out.x.resize(d);
+  do {
+    for (int i = 0; i < d; ++i) out.x[i] = rng.uniform(lo[i], hi[i]);
+  } while (is_near_duplicate(out.x, existing, duplicate_tolerance) && duplicate_tolerance > 0.0);
+  out.log_ei = acq.log_value(out.x);
+  ++out.evaluations;
+  return out;
+}
+
 AcquisitionProposal maximize_acquisition(const ExpectedImprovement& acq, const Mat& existing,
                                          const Mat& incumbents, Rng& rng,
                                          const AcquisitionOptimizerOptions& options) {

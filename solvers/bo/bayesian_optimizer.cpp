@@ -68,18 +68,19 @@ std::vector<Outcome> evaluate_all(const std::function<double(const Vec&)>& objec
 
 // GP targets from the recorded values: non-finite values capped at the worst finite one (SPEC §4),
 // then the optional log transform.
-Vec fit_targets(const std::vector<BayesOptEvaluation>& h, std::size_t n,
+// Records [first, n).
+Vec fit_targets(const std::vector<BayesOptEvaluation>& h, std::size_t first, std::size_t n,
                 BayesOptOptions::Transform transform) {
-  Vec y(static_cast<Eigen::Index>(n));
+  Vec y(static_cast<Eigen::Index>(n - first));
   double worst = -std::numeric_limits<double>::infinity(), best = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = first; i < n; ++i)
     if (h[i].finite) {
       worst = std::max(worst, h[i].value);
       best = std::min(best, h[i].value);
     }
   const bool any = std::isfinite(worst);
-  for (std::size_t i = 0; i < n; ++i)
-    y[static_cast<Eigen::Index>(i)] = h[i].finite ? h[i].value : (any ? worst : 0.0);
+  for (std::size_t i = first; i < n; ++i)
+    y[static_cast<Eigen::Index>(i - first)] = h[i].finite ? h[i].value : (any ? worst : 0.0);
   if (transform == BayesOptOptions::Transform::log && any) {
     if (best > 0.0) {
       y = y.array().log();
@@ -114,6 +115,10 @@ void validate(const BayesOptOptions& o, const Vec& lo, const Vec& hi) {
   if (o.hyper_restart_every < 1) throw InvalidInput("BayesOptOptions.hyper_restart_every must be >= 1");
   if (o.refit_every < 1) throw InvalidInput("BayesOptOptions.refit_every must be >= 1");
   if (!(o.refit_surprise >= 0.0)) throw InvalidInput("BayesOptOptions.refit_surprise must be >= 0");
+  if (!(0.0 < o.tr_length_min && o.tr_length_min <= o.tr_length_init && o.tr_length_init <= o.tr_length_max))
+    throw InvalidInput("BayesOptOptions: need 0 < tr_length_min <= tr_length_init <= tr_length_max");
+  if (o.tr_success_tolerance < 1) throw InvalidInput("BayesOptOptions.tr_success_tolerance must be >= 1");
+  if (o.trust_region_threshold < 0) throw InvalidInput("BayesOptOptions.trust_region_threshold must be >= 0");
   if (o.batch_size < 1) throw InvalidInput("BayesOptOptions.batch_size must be >= 1");
   if (o.threads < 1) throw InvalidInput("BayesOptOptions.threads must be >= 1");
 }
@@ -219,15 +224,80 @@ BayesOptResult BayesianOptimizer::minimize(
   int fits = 0;        // fits so far
   int fitted_at = -1;  // points in the last fit
   GaussianProcess gp(d);
+  // Trust region (TuRBO-1, Eriksson et al. 2019): its state is a function of the recorded values only,
+  // rebuilt record by record, so a resumed run takes the same path.
+  const bool tr = o.strategy == BayesOptOptions::Strategy::trust_region ||
+                  (o.strategy == BayesOptOptions::Strategy::automatic && d > o.trust_region_threshold);
+  result.trust_region = tr;
+  const int tr_fail_tol = o.tr_failure_tolerance > 0 ? o.tr_failure_tolerance
+                                                     : std::max(3, (d / 4 + o.batch_size - 1) / o.batch_size);
+  double tr_length = o.tr_length_init, tr_best = std::numeric_limits<double>::infinity();
+  int tr_success = 0, tr_failure = 0, tr_processed = 0;
+  int first = 0;  // first record of the current trust-region run (0 without trust region)
+  Mat tr_design;  // a restart's Latin hypercube (unit cube), proposed before the model resumes
+  int tr_design_next = 0;
   for (int b = n0; b < budget; b += o.batch_size) {
     const int q = std::min(o.batch_size, budget - b);
     const auto t_fit = Clock::now();
-    Mat X(d, b);
-    for (int i = 0; i < b; ++i) X.col(i) = to_unit(result.history[static_cast<std::size_t>(i)].x);
-    const Vec y = fit_targets(result.history, static_cast<std::size_t>(b), o.transform);
+    if (tr) {
+      for (; tr_processed < b; ++tr_processed) {
+        const BayesOptEvaluation& e = result.history[static_cast<std::size_t>(tr_processed)];
+        const double v = e.finite ? e.value : std::numeric_limits<double>::infinity();
+        if (tr_processed >= first && e.hyperparameters.size() != 0) {
+          if (v < tr_best - 1e-3 * std::abs(tr_best)) {
+            ++tr_success;
+            tr_failure = 0;
+          } else {
+            ++tr_failure;
+            tr_success = 0;
+          }
+          if (tr_success >= o.tr_success_tolerance) {
+            tr_length = std::min(2.0 * tr_length, o.tr_length_max);
+            tr_success = 0;
+          } else if (tr_failure >= tr_fail_tol) {
+            tr_length *= 0.5;
+            tr_failure = 0;
+          }
+        }
+        if (tr_processed >= first) tr_best = std::min(tr_best, v);
+      }
+      if (tr_length < o.tr_length_min) {  // collapsed: restart with a fresh design in the whole cube
+        ++result.trust_region_restarts;
+        first = b;
+        tr_length = o.tr_length_init;
+        tr_success = tr_failure = 0;
+        tr_best = std::numeric_limits<double>::infinity();
+        Rng rng(iteration_seed(o.seed, static_cast<std::uint64_t>(b), kDesign));
+        tr_design = latin_hypercube(std::min(std::max(10, d + 1), budget - b), d, rng);
+        tr_design_next = 0;
+        fitted_at = -1;
+        last_h.resize(0);
+      }
+      if (tr_design_next < tr_design.cols()) {
+        std::vector<BayesOptEvaluation> pending;
+        std::vector<Vec> points;
+        int taken = 0;
+        for (int j = 0; j < q && tr_design_next < tr_design.cols(); ++j, ++tr_design_next, ++taken) {
+          if (b + j < resumed) continue;
+          BayesOptEvaluation e;
+          e.x = to_box(tr_design.col(tr_design_next));
+          e.iteration = b + j;
+          points.push_back(e.x);
+          pending.push_back(std::move(e));
+        }
+        record_all(pending, evaluate_all(objective, points, o.threads));
+        b += taken - o.batch_size;  // the loop adds batch_size: the next batch starts after the design
+        continue;
+      }
+    }
+    const int m = b - first;  // points of the GP
+    Mat X(d, m);
+    for (int i = 0; i < m; ++i) X.col(i) = to_unit(result.history[static_cast<std::size_t>(first + i)].x);
+    const Vec y = fit_targets(result.history, static_cast<std::size_t>(first), static_cast<std::size_t>(b),
+                              o.transform);
     bool refit = fitted_at < 0 || b - fitted_at >= o.refit_every;
     if (!refit) {
-      for (int i = gp.size(); i < b && !refit; ++i) {
+      for (int i = gp.size(); i < m && !refit; ++i) {
         if (o.refit_surprise > 0.0 && std::abs(gp.standardised_residual(X.col(i), y[i])) > o.refit_surprise) {
           refit = true;
           ++result.surprise_refits;
@@ -260,10 +330,20 @@ BayesOptResult BayesianOptimizer::minimize(
     const double fit_seconds = seconds_since(t_fit);
 
     // Incumbents for the perturbed polish starts: the best observed points.
-    std::vector<int> order(static_cast<std::size_t>(b));
+    std::vector<int> order(static_cast<std::size_t>(m));
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(), [&](int a, int c) { return y[a] < y[c]; });
-    const int n_inc = std::min(b, std::max(1, o.acquisition.perturbed_starts));
+    const int n_inc = std::min(m, std::max(1, o.acquisition.perturbed_starts));
+    // The trust region: a box around the run's best point, side tr_length·w_i with w_i = ℓ_i / geometric
+    // mean of ℓ (longer along the directions the GP finds flat), clipped to the cube.
+    Vec tr_lo, tr_hi, tr_center;
+    if (tr) {
+      tr_center = X.col(order[0]);
+      const Vec ell = h.segment(1, d).array().exp();
+      const Vec w = ell / std::exp(h.segment(1, d).mean());
+      tr_lo = (tr_center - 0.5 * tr_length * w).cwiseMax(0.0);
+      tr_hi = (tr_center + 0.5 * tr_length * w).cwiseMin(1.0);
+    }
     Mat incumbents(d, n_inc);
     for (int j = 0; j < n_inc; ++j) incumbents.col(j) = X.col(order[static_cast<std::size_t>(j)]);
 
@@ -281,7 +361,12 @@ BayesOptResult BayesianOptimizer::minimize(
       } else {
         Rng rng(iteration_seed(o.seed, static_cast<std::uint64_t>(idx), kAcquisition));
         const ExpectedImprovement acq(believer ? *believer : gp, o.xi);
-        const AcquisitionProposal p = maximize_acquisition(acq, existing, incumbents, rng, o.acquisition);
+        const AcquisitionProposal p =
+            tr ? maximize_acquisition_in_box(acq, tr_lo, tr_hi, tr_center, existing, rng,
+                                             o.tr_candidates > 0 ? o.tr_candidates : std::min(5000, 100 * d),
+                                             o.acquisition.polish_evaluations,
+                                             o.acquisition.duplicate_tolerance)
+               : maximize_acquisition(acq, existing, incumbents, rng, o.acquisition);
         e.x = to_box(p.x);
         e.iteration = idx;
         e.hyperparameters = h;
@@ -336,6 +421,7 @@ std::string BayesOptResult::report() const {
   s << "  non-finite values " << non_finite << ", duplicate proposals replaced " << duplicates_replaced
     << "\n";
   s << "  hyperparameter fits " << fits << " (" << surprise_refits << " on a surprising point)\n";
+  if (trust_region) s << "  trust region: " << trust_region_restarts << " restarts\n";
   s << std::setprecision(4) << "  time: fit " << fit_seconds << " s, acquisition " << acquisition_seconds
     << " s, objective " << evaluation_seconds << " s, wall " << wall_seconds << " s";
   if (run > 0) s << " (" << 1e3 * wall_seconds / run << " ms per evaluation)";

@@ -37,4 +37,13 @@ AcquisitionProposal maximize_acquisition(const ExpectedImprovement& acq, const M
                                          const Mat& incumbents, Rng& rng,
                                          const AcquisitionOptimizerOptions& options = {});
 
+// Trust-region proposal (TuRBO-style): the best of `candidates` random points in the box [lo, hi] ⊂
+// [0, 1]^d, each a copy of `center` with every coordinate resampled uniformly in the box with
+// probability min(1, 20/d) (at least one coordinate), followed by an LD_LBFGS polish of log EI inside
+// the box from the best candidate. Near-duplicates of `existing` are never proposed.
+AcquisitionProposal maximize_acquisition_in_box(const ExpectedImprovement& acq, const Vec& lo, const Vec& hi,
+                                                const Vec& center, const Mat& existing, Rng& rng,
+                                                int candidates, int polish_evaluations = 40,
+                                                double duplicate_tolerance = 1e-6);
+
 }  // namespace bomhe

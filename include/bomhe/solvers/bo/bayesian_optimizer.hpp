@@ -31,18 +31,35 @@ struct BayesOptOptions {
   } transform = Transform::none;  // log: log J if all J > 0, else log(J − J_min + ε)
   std::uint64_t seed = 1;
   int hyper_restarts = 3;       // random hyperparameter starts besides the warm start, on restart fits
-  int hyper_restart_every = 3;  // fits 0, k, 2k, … use the random starts; the others only the warm start
+  int hyper_restart_every = 1;  // fits 0, k, 2k, … use the random starts; the others only the warm start
                                 // (it converges in a few evaluations; the random starts dominate the cost)
   // Refit schedule: the hyperparameters are fitted (warm start) at the first BO iteration, then once
   // refit_every points were added since the last fit, or earlier when a new point's standardised
   // predictive residual |y − μ| / √(σ² + σ_n²) under the current model exceeds refit_surprise (0: never).
   // Between fits each point is appended to the Cholesky factor (O(n²)). refit_every = 1 refits at every
   // iteration (the schedule before this option).
-  int refit_every = 8;
-  double refit_surprise = 3.0;
-  int batch_size = 1;   // proposals per iteration (kriging believer beyond the first)
-  int threads = 1;      // objective evaluations run concurrently (objective must be thread-safe)
-  GpFitOptions gp_fit;  // hyperparameter bounds and evaluations per start (random_starts unused)
+  int refit_every = 10;
+  double refit_surprise = 4.0;
+  // Many free parameters: a trust-region BO in the spirit of TuRBO-1 (Eriksson et al., NeurIPS 2019).
+  // The GP holds the points of the current run; proposals maximise EI inside a box around the run's
+  // best point (side tr_length·ℓ_i/geomean(ℓ), in the unit cube) over tr_candidates TuRBO-style
+  // perturbations of the centre plus an LBFGS polish. tr_success_tolerance improvements in a row
+  // (by 1e−3 relative) double the side (up to tr_length_max), tr_failure_tolerance misses in a row
+  // (−1: max(3, ⌈d/4 / batch⌉); TuRBO's max(4, d) suits budgets of thousands, not hundreds) halve it;
+  // below tr_length_min the run restarts with a fresh Latin hypercube of max(10, d+1) points and a
+  // fresh GP. The state is a function of the recorded values, so resume is exact.
+  // automatic: trust region when d > trust_region_threshold. The default is global: at budgets of a
+  // few hundred evaluations the trust region has not yet beaten global GP-EI in d = 20
+  // (tests/accuracy_trust_region.cpp, docs/performance.md), so it is opt-in.
+  enum class Strategy { automatic, global, trust_region } strategy = Strategy::global;
+  int trust_region_threshold = 12;
+  double tr_length_init = 0.8, tr_length_min = 0.0078125, tr_length_max = 1.6;
+  int tr_success_tolerance = 3;
+  int tr_failure_tolerance = -1;
+  int tr_candidates = -1;  // −1: min(5000, 100·d)
+  int batch_size = 1;      // proposals per iteration (kriging believer beyond the first)
+  int threads = 1;         // objective evaluations run concurrently (objective must be thread-safe)
+  GpFitOptions gp_fit;     // hyperparameter bounds and evaluations per start (random_starts unused)
   AcquisitionOptimizerOptions acquisition;
 };
 
@@ -67,8 +84,10 @@ struct BayesOptResult {
   int resumed = 0;
   int non_finite = 0;
   int duplicates_replaced = 0;
-  int fits = 0;             // hyperparameter fits (this run and replayed ones)
-  int surprise_refits = 0;  // of which triggered by a surprising point
+  int fits = 0;                   // hyperparameter fits (this run and replayed ones)
+  int surprise_refits = 0;        // of which triggered by a surprising point
+  bool trust_region = false;      // the trust-region strategy ran
+  int trust_region_restarts = 0;  // collapsed trust regions restarted
   double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;  // this run only
   double wall_seconds = 0.0;
   std::string report() const;
