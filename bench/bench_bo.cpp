@@ -4,6 +4,7 @@
 //   bo/gp_fit_warm/d:<d>/n:<n>     refit from the previous optimum only (what most iterations do)
 //   bo/acquisition/d:<d>/n:<n>     log-EI maximisation (DIRECT-L + LBFGS polish)
 //   bo/leak_study/refine:<0|1>/seed:<1..5>  the full leak BOMHE study, 200 evaluations, d = 9, one core
+//   bo/plant24_likelihood/strategy:<global|trust_region>  2x2, 4-state plant, d = 24, −log L, BO only
 //
 // Synthetic GP data: n seeded uniform points in [0, 1]^d with a smooth multimodal target plus small
 // noise, so the fitted length scales are moderate, as on a real J(θ) surface.
@@ -15,6 +16,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -181,6 +183,80 @@ void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed) {
   state.counters["J_true_model"] = LinearMhePass(s.record, s.mhe()).evaluate(*s.sys.linear).total_cost;
 }
 
+// The 24-parameter case of issue 13: a 2-input, 2-output, 4-state plant (a complex eigenvalue pair
+// 0.9 ± 0.2i and two real ones, 0.7 and 0.5, in a fixed non-modal basis), T = 200, every entry of A
+// and B free in [−1.5, 1.5] (d = 24), the likelihood objective, BO only (the gradient refinement is
+// branch learn's). Reported: the BO's best −log L against the true model's.
+struct Plant24 {
+  ReferenceSystem sys;
+  Record record;
+  ModelParametrization param = ModelParametrization::general(4, 2, Mat::Identity(2, 4), -1.5, 1.5);
+  Plant24() {
+    Mat Am(4, 4);
+    Am << 0.9, -0.2, 0, 0,  //
+        0.2, 0.9, 0, 0,     //
+        0, 0, 0.7, 0,       //
+        0, 0, 0, 0.5;
+    Mat T(4, 4);
+    T << 1, 0.3, 0, 0.2,  //
+        0, 1, 0.4, 0,     //
+        0.1, 0, 1, 0.3,   //
+        0, 0.2, 0, 1;
+    const Mat A = T * Am * T.inverse();
+    Mat B(4, 2);
+    B << 0.5, 0, 0, 0.4, 0.3, 0.2, 0, 0.6;
+    Mat C(2, 4);
+    C << 1, 0, 0.5, 0, 0, 1, 0, 0.5;
+    auto lin = std::make_shared<LinearModel>(A, B, C);
+    sys.name = "plant24";
+    sys.model = lin;
+    sys.linear = lin;
+    sys.steps = 200;
+    sys.x0 = Vec::Zero(4);
+    sys.process_noise = 0.01 * Mat::Identity(4, 4);
+    sys.measurement_noise = 0.04 * Mat::Identity(2, 2);
+    sys.input_law = [](int k) {
+      return (Vec(2) << std::sin(0.07 * k) + (k / 25 % 2 ? 0.5 : -0.5), std::cos(0.13 * k)).finished();
+    };
+    sys.Q = 0.01 * Mat::Identity(4, 4);
+    sys.R = 0.04 * Mat::Identity(2, 2);
+    sys.P0 = Mat::Identity(4, 4);
+    sys.x0_prior = Vec::Zero(4);
+    sys.horizon = 10;
+    sys.mae_states = {0, 1, 2, 3};
+    sys.theta_lo = -1.5;
+    sys.theta_hi = 1.5;
+    sys.inputs = tabulate_inputs(sys, sys.steps);
+    record = simulate(sys, 3);
+    param = ModelParametrization(LinearModel(Mat::Zero(4, 4), Mat::Zero(4, 2), C), param.free_entries());
+  }
+};
+
+void BM_Plant24(benchmark::State& state, BayesOptOptions::Strategy strategy) {
+  static const Plant24 p;
+  const MheOptions mhe = estimator_options(p.sys);
+  LinearMhePass pass(p.record, mhe);
+  const auto nll = [&](const Vec& theta) {
+    const PassOutput& out = pass.evaluate(p.param.model(theta));
+    return out.success ? out.neg_log_likelihood : std::numeric_limits<double>::quiet_NaN();
+  };
+  BayesOptOptions o;
+  o.budget = 200;
+  o.seed = 1;
+  o.transform = BayesOptOptions::Transform::log;  // as the learner does
+  o.strategy = strategy;
+  BayesOptResult r;
+  for (auto _ : state) r = BayesianOptimizer(o).minimize(nll, p.param.lower(), p.param.upper());
+  state.counters["d"] = p.param.dimension();
+  state.counters["bo_nll"] = r.best_value;
+  state.counters["true_nll"] = nll(p.param.theta(*p.sys.linear));
+  state.counters["fit_s"] = r.fit_seconds;
+  state.counters["acquisition_s"] = r.acquisition_seconds;
+  state.counters["evaluation_s"] = r.evaluation_seconds;
+  state.counters["gp_fits"] = r.fits;
+  state.counters["tr_restarts"] = r.trust_region_restarts;
+}
+
 void register_benchmarks() {
   for (int d : {9, 18})
     for (int n : {50, 100, 200, 400}) {
@@ -192,6 +268,13 @@ void register_benchmarks() {
       benchmark::RegisterBenchmark(("bo/acquisition" + tail).c_str(), BM_Acquisition, d, n)
           ->Unit(benchmark::kMillisecond);
     }
+  for (auto [name, strategy] : {std::pair{"global", BayesOptOptions::Strategy::global},
+                                std::pair{"trust_region", BayesOptOptions::Strategy::trust_region}})
+    benchmark::RegisterBenchmark((std::string("bo/plant24_likelihood/strategy:") + name).c_str(), BM_Plant24,
+                                 strategy)
+        ->Unit(benchmark::kSecond)
+        ->Iterations(1)
+        ->Repetitions(1);
   // Seeds 1..5 of the BO (the record is the same): the J median over seeds is the quality check.
   for (int refine : {0, 1})
     for (std::uint64_t seed = 1; seed <= 5; ++seed)
