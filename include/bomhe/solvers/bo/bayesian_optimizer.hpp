@@ -31,7 +31,7 @@ struct BayesOptOptions {
   } transform = Transform::none;  // log: log J if all J > 0, else log(J − J_min + ε)
   std::uint64_t seed = 1;
   int hyper_restarts = 3;       // random hyperparameter starts besides the warm start, on restart fits
-  int hyper_restart_every = 1;  // fits 0, k, 2k, … use the random starts; the others only the warm start
+  int hyper_restart_every = 3;  // fits 0, k, 2k, … use the random starts; the others only the warm start
                                 // (it converges in a few evaluations; the random starts dominate the cost)
   // Refit schedule: the hyperparameters are fitted (warm start) at the first BO iteration, then once
   // refit_every points were added since the last fit, or earlier when a new point's standardised
