@@ -83,7 +83,7 @@ Command add_demo(CLI::App& parent) {
         // unstable: a short demo budget would find no stable θ at all.
         options.allow_unstable = true;
         BomheLearner learner(param, options);
-        const LearnResult result = learn_with_progress(learner, record, options.budget, a->quiet);
+        const LearnResult result = learn_with_progress(learner, record, a->quiet);
         const double mae_bomhe = mean_absolute_error(record.x, result.estimates.x_hat, sys.mae_states);
         const double mae_bo = mean_absolute_error(record.x, result.bo_estimates.x_hat, sys.mae_states);
 

@@ -138,7 +138,7 @@ Command add_learn(CLI::App& parent) {
             }
             LearnResult result;
             try {
-              result = learn_with_progress(*learner, record, options.budget, a->quiet);
+              result = learn_with_progress(*learner, record, a->quiet);
             } catch (const InvalidInput& e) {
               throw with_spec(e);
             }

@@ -291,7 +291,11 @@ LearnResult BomheLearner::learn(const Record& record) {
                          " (--budget)");
     checkpoint->start(fp.hex(), options_.resume);
   }
-  for (const BayesOptEvaluation& b : resumed) report(to_learn(b));
+  for (const BayesOptEvaluation& b : resumed) {
+    LearnEvaluation e = to_learn(b);
+    e.resumed = true;
+    report(e);
+  }
 
   const auto bo_start = Clock::now();
   const BayesOptResult bo_result = BayesianOptimizer(bo).minimize(
@@ -302,6 +306,10 @@ LearnResult BomheLearner::learn(const Record& record) {
       },
       resumed);
   result.bo_seconds = seconds_since(bo_start);
+  result.fit_seconds = bo_result.fit_seconds;
+  result.acquisition_seconds = bo_result.acquisition_seconds;
+  result.evaluation_seconds = bo_result.evaluation_seconds;
+  result.gp_fits = bo_result.fits;
   for (const BayesOptEvaluation& b : bo_result.history) result.history.push_back(to_learn(b));
   if (bo_result.best_x.size() == 0) {
     int infeasible = 0;
@@ -460,10 +468,8 @@ LearnResult BomheLearner::learn(const Record& record) {
       }
     };
     // Three quarters of the budget for the multi-start, the rest for up to three restarts from
-    // the best point (BOBYQA with a smaller trust region: it can stall on a long narrow valley).
-    const int budget = options_.refine_evaluations > 0
-                           ? options_.refine_evaluations
-                           : static_cast<int>(std::min<long long>(100LL * d * d, kAutomaticRefineCap));
+    // the best point with a smaller trust region (BOBYQA can stall on a long narrow valley).
+    const int budget = refinement_budget();
     const int per_start = std::max(2 * d + 2, 3 * budget / 4 / static_cast<int>(starts.size()));
     for (const Vec& start : starts) local_search(start, per_start, 0.05);
     const int per_polish = std::max(2 * d + 2, budget / 4 / 3);
@@ -509,6 +515,14 @@ LearnResult BomheLearner::learn(const Record& record) {
   return result;
 }
 
+int BomheLearner::refinement_budget() const {
+  const int d = param_.dimension();
+  if (!options_.refine) return 0;
+  return options_.refine_evaluations > 0
+             ? options_.refine_evaluations
+             : static_cast<int>(std::min<long long>(100LL * d * d, kAutomaticRefineCap));
+}
+
 std::string LearnResult::brief_report() const {
   std::ostringstream os;
   const auto bo_evals =
@@ -547,7 +561,9 @@ std::string LearnResult::full_report() const {
      << ", projected gradient " << projected_gradient << "\n"
      << std::setprecision(4) << "  time: GP fit            " << fit << " s\n"
      << "        acquisition       " << acq << " s\n"
-     << "        J(θ) evaluations  " << eval << " s\n"
+     << (objective == LearnObjective::likelihood ? "        −log L evaluations"
+                                                 : "        J(θ) evaluations  ")
+     << eval << " s\n"
      << "        BO phase / refine " << bo_seconds << " / " << refine_seconds << " s\n"
      << "  final estimator         " << estimates.summary.brief_report() << "\n";
   if (similarity_freedom)

@@ -59,6 +59,7 @@ struct LearnEvaluation {
   double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;
   bool refinement = false;  // true for the refinement's evaluations
   bool feasible = true;     // false: A had spectral radius >= 1 − margin, not evaluated
+  bool resumed = false;     // replayed from the checkpoint (not evaluated by this process)
 };
 
 struct LearnResult {
@@ -80,6 +81,9 @@ struct LearnResult {
   std::string refine_method;        // "L-BFGS (analytic gradient)", "BOBYQA" or "" (no refinement)
   bool similarity_freedom = false;  // the parametrization leaves a change of state coordinates free
   Mat Q, R;                         // the noise covariances of the final model (learned when in θ)
+  // Split of the BO phase (this process): GP hyperparameter fits, acquisition maximisation, objective.
+  double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;
+  int gp_fits = 0;  // hyperparameter fits of the BO phase (the refit schedule, bayesian_optimizer.hpp)
   std::string brief_report() const;
   std::string full_report() const;
 };
@@ -90,6 +94,9 @@ class BomheLearner {
   // Progress callback: called after every evaluation with the running best.
   void on_progress(std::function<void(const LearnEvaluation&, double best)> callback);
   LearnResult learn(const Record& record);
+  const LearnerOptions& options() const { return options_; }
+  // The refinement's evaluation budget (an upper bound: BOBYQA may stop earlier); 0 without refinement.
+  int refinement_budget() const;
 
  private:
   ModelParametrization param_;
