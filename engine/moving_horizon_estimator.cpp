@@ -12,6 +12,8 @@
 #include "bomhe/models/validation.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "bomhe/solvers/window/cholmod_window_solver.hpp"
+#include "bomhe/solvers/window/gauss_newton_sqp.hpp"
+#include "bomhe/solvers/window/qp_interior_point.hpp"
 
 namespace bomhe {
 
@@ -20,14 +22,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 Mat spd_inverse(const Mat& M) { return M.llt().solve(Mat::Identity(M.rows(), M.cols())); }
-
-bool within(const Mat& v, const Vec& lo, const Vec& hi) {
-  if (lo.size() == 0) return true;
-  for (Eigen::Index k = 0; k < v.cols(); ++k)
-    for (Eigen::Index i = 0; i < v.rows(); ++i)
-      if (v(i, k) < lo[i] || v(i, k) > hi[i]) return false;
-  return true;
-}
 
 template <class T>
 void drop_front(std::vector<T>& v, int n) {
@@ -55,9 +49,15 @@ MovingHorizonEstimator::MovingHorizonEstimator(std::shared_ptr<const Model> mode
     throw InvalidInput("MHE solver 'cholmod' needs a linear model (use 'automatic' or 'ipopt')");
   if (options_.solver == SolverChoice::cholmod && options_.bounds.any())
     throw InvalidInput("MHE solver 'cholmod' cannot enforce bounds (use 'automatic' or 'ipopt')");
+  if (options_.solver == SolverChoice::qp && !model_->as_linear() && !options_.linearize)
+    throw InvalidInput("MHE solver 'qp' needs a linear model or linearize (use 'automatic' or 'ipopt')");
   Q_inv_ = spd_inverse(options_.Q);
   ipopt_ = std::make_unique<IpoptWindowSolver>(options_.ipopt);
   cholmod_ = std::make_unique<CholmodWindowSolver>();
+  qp_ = std::make_unique<QpInteriorPointSolver>(options_.qp);
+  SqpOptions sqp = options_.sqp;
+  sqp.qp = options_.qp;
+  sqp_ = std::make_unique<GaussNewtonSqp>(sqp);
   reset();
 }
 
@@ -183,27 +183,54 @@ void MovingHorizonEstimator::solve_window() {
   st.t = t;
   const auto start = Clock::now();
   bool done = false;
+  // Records a failed attempt: the window's reason text and one line in the summary.
+  auto failed_attempt = [&](WindowSolver solver, const std::string& why) {
+    const std::string line = std::string(window_solver_name(solver)) + ": " + why;
+    st.reason += (st.reason.empty() ? "" : "; ") + line;
+    summary_.failures.push_back("t=" + std::to_string(t) + " " + line);
+  };
+  const bool bounded = options_.bounds.any();
   const bool prior_finite = problem_.x_prior.allFinite() && problem_.P_prior_inv.allFinite();
   if (!prior_finite) {
     // The estimate has diverged (e.g. an unstable model): no solver runs, the window fails.
-    st.solver = WindowSolver::prediction;
+    failed_attempt(WindowSolver::prediction, "the prior diverged (non-finite arrival cost)");
     current_.success = false;
     current_.status = -1;
     current_.iterations = 0;
     done = true;
   } else if (options_.solver == SolverChoice::cholmod ||
-             (options_.solver == SolverChoice::automatic && linear)) {
+             (options_.solver == SolverChoice::automatic && linear && !bounded)) {
     cholmod_->solve(problem_, current_);
     st.solver = WindowSolver::cholmod;
-    // With bounds, the unconstrained optimum is kept only when it satisfies all of them: it is
-    // then optimal for the convex bounded problem too.
-    done = current_.success && within(current_.x, options_.bounds.x_lo, options_.bounds.x_hi) &&
-           within(current_.w, options_.bounds.w_lo, options_.bounds.w_hi);
+    done = current_.success;
+    if (!done) failed_attempt(WindowSolver::cholmod, cholmod_->last_error());
+    if (options_.solver == SolverChoice::cholmod) done = true;  // no fallback when asked for CHOLMOD
+  } else if (options_.solver == SolverChoice::qp || (options_.solver == SolverChoice::automatic && linear)) {
+    qp_->solve(problem_, current_);
+    st.solver = WindowSolver::qp;
+    done = current_.success;
+    if (done) summary_.qp_iterations += current_.iterations;
+    if (!done) failed_attempt(WindowSolver::qp, qp_status_name(qp_->last_status()));
+  } else if (options_.solver == SolverChoice::sqp || options_.solver == SolverChoice::automatic) {
+    fill_guess(s);
+    sqp_->solve(problem_, &guess_, current_);
+    st.solver = WindowSolver::sqp;
+    summary_.rejected_non_finite += sqp_->last_rejected_non_finite();
+    if (sqp_->last_rejected_non_finite() > 0 && current_.success)
+      summary_.failures.push_back("t=" + std::to_string(t) +
+                                  " SQP: " + std::to_string(sqp_->last_rejected_non_finite()) +
+                                  " trial point(s) rejected: the model returned NaN/inf");
+    done = current_.success;
+    if (done) summary_.sqp_iterations += current_.iterations;
+    if (!done) failed_attempt(WindowSolver::sqp, sqp_status_name(sqp_->last_status()));
   }
-  if (!done && options_.solver != SolverChoice::cholmod) {
+  if (!done) {
+    st.fallback = st.solver != WindowSolver::ipopt && !st.reason.empty();
     fill_guess(s);
     ipopt_->solve(problem_, &guess_, current_);
     st.solver = WindowSolver::ipopt;
+    if (current_.success) summary_.ipopt_iterations += current_.iterations;
+    if (!current_.success) failed_attempt(WindowSolver::ipopt, ipopt_status_name(current_.status));
   }
   st.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   st.success = current_.success;
@@ -213,12 +240,12 @@ void MovingHorizonEstimator::solve_window() {
   ++summary_.windows;
   summary_.total_seconds += st.seconds;
   summary_.max_window_seconds = std::max(summary_.max_window_seconds, st.seconds);
-  if (st.solver == WindowSolver::cholmod) ++summary_.cholmod_windows;
-  if (st.solver == WindowSolver::ipopt) {
-    ++summary_.ipopt_windows;
-    summary_.ipopt_iterations += st.iterations;
-  }
+  if (st.fallback) ++summary_.fallback_windows;
   if (current_.success) {
+    if (st.solver == WindowSolver::cholmod) ++summary_.cholmod_windows;
+    if (st.solver == WindowSolver::qp) ++summary_.qp_windows;
+    if (st.solver == WindowSolver::sqp) ++summary_.sqp_windows;
+    if (st.solver == WindowSolver::ipopt) ++summary_.ipopt_windows;
     x_hat_.col(t) = current_.x.col(current_.x.cols() - 1);
     window_cost_[t] = current_.cost;
     total_cost_ += current_.cost;
@@ -226,10 +253,13 @@ void MovingHorizonEstimator::solve_window() {
     previous_valid_ = true;
     previous_s_ = s;
   } else {
-    // A failed window never aborts the run: the estimate falls back to the prediction.
+    // A failed window never aborts the run: the estimate falls back to the prediction, projected
+    // onto the state bounds so that every reported estimate satisfies them.
     ++summary_.failed_windows;
     st.solver = WindowSolver::prediction;
     x_hat_.col(t) = x_pred_.col(t - offset_);
+    if (options_.bounds.x_lo.size() > 0)
+      x_hat_.col(t) = x_hat_.col(t).cwiseMax(options_.bounds.x_lo).cwiseMin(options_.bounds.x_hi);
     window_cost_[t] = std::numeric_limits<double>::quiet_NaN();
     total_cost_ = std::numeric_limits<double>::quiet_NaN();
     previous_valid_ = false;
@@ -295,10 +325,29 @@ MheResult MovingHorizonEstimator::result() const {
   return r;
 }
 
+const char* window_solver_name(WindowSolver s) {
+  switch (s) {
+    case WindowSolver::cholmod:
+      return "CHOLMOD";
+    case WindowSolver::qp:
+      return "QP-IPM";
+    case WindowSolver::sqp:
+      return "SQP";
+    case WindowSolver::ipopt:
+      return "Ipopt";
+    case WindowSolver::prediction:
+      return "prediction";
+  }
+  return "?";
+}
+
 std::string MheSummary::brief_report() const {
   std::ostringstream os;
-  os << "MHE: " << windows << " windows (" << cholmod_windows << " CHOLMOD, " << ipopt_windows << " Ipopt, "
-     << failed_windows << " failed), " << std::setprecision(3) << total_seconds * 1e3 << " ms";
+  os << "MHE: " << windows << " windows (" << cholmod_windows << " CHOLMOD, " << qp_windows << " QP-IPM, "
+     << sqp_windows << " SQP, " << ipopt_windows << " Ipopt, " << failed_windows << " failed";
+  if (fallback_windows > 0) os << "; " << fallback_windows << " by a fallback";
+  os << "), " << std::setprecision(3) << total_seconds * 1e3 << " ms";
+  if (!failures.empty()) os << "; first failure " << failures.front();
   return os.str();
 }
 
@@ -307,11 +356,19 @@ std::string MheSummary::full_report() const {
   os << "Moving horizon estimation summary\n"
      << "  windows                 " << windows << "\n"
      << "  solved by CHOLMOD       " << cholmod_windows << "\n"
+     << "  solved by QP-IPM        " << qp_windows << " (" << qp_iterations << " iterations)\n"
+     << "  solved by SQP           " << sqp_windows << " (" << sqp_iterations << " iterations)\n"
      << "  solved by Ipopt         " << ipopt_windows << " (" << ipopt_iterations << " iterations)\n"
      << "  failed (prediction)     " << failed_windows << "\n"
+     << "  served by a fallback    " << fallback_windows << "\n"
+     << "  NaN/inf trial points    " << rejected_non_finite << " (rejected by the SQP line search)\n"
      << std::setprecision(4) << "  total solve time        " << total_seconds * 1e3 << " ms\n"
      << "  mean / max per window   " << (windows ? total_seconds / windows * 1e6 : 0.0) << " / "
      << max_window_seconds * 1e6 << " us\n";
+  if (!failures.empty()) {
+    os << "  failed attempts         " << failures.size() << "\n";
+    for (const std::string& f : failures) os << "    " << f << "\n";
+  }
   return os.str();
 }
 

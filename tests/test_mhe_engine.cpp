@@ -106,14 +106,15 @@ TEST(Mhe, InactiveBoundsGiveTheUnboundedSolution) {
   MovingHorizonEstimator mhe(lc.model, opt);
   const MheResult bounded = mhe.run(lc.record);
   EXPECT_LT(relative_difference(bounded.x_hat, free.x_hat), 1e-12);
-  EXPECT_EQ(bounded.summary.cholmod_windows, lc.record.samples());  // CHOLMOD solution kept
+  EXPECT_EQ(bounded.summary.qp_windows, lc.record.samples());  // the QP's unconstrained step kept
+  for (const WindowStats& w : bounded.windows) EXPECT_EQ(w.iterations, 1);
   // Forced through Ipopt the inactive bounds give the same answer too.
   opt.solver = SolverChoice::ipopt;
   MovingHorizonEstimator ip(lc.model, opt);
   EXPECT_LT(relative_difference(ip.run(lc.record).x_hat, free.x_hat), 1e-7);
 }
 
-TEST(Mhe, ActiveBoundsHoldAndFallThroughToIpopt) {
+TEST(Mhe, ActiveBoundsHoldOnTheQpPathAndCountEachWindowOnce) {
   const LinearCase lc = random_linear_case(12, 3, 1, 2, 40);
   const MheResult free = mhe_of(lc, SolverChoice::automatic);
   MheOptions opt = lc.options;
@@ -126,9 +127,12 @@ TEST(Mhe, ActiveBoundsHoldAndFallThroughToIpopt) {
   opt.bounds.x_hi[0] = cap;
   MovingHorizonEstimator mhe(lc.model, opt);
   const MheResult r = mhe.run(lc.record);
-  EXPECT_GT(r.summary.ipopt_windows, 0);
-  EXPECT_GT(r.summary.cholmod_windows, 0);
+  EXPECT_EQ(r.summary.qp_windows, lc.record.samples());
   EXPECT_EQ(r.summary.failed_windows, 0);
+  EXPECT_EQ(r.summary.fallback_windows, 0);
+  int interior = 0;  // windows where the bound was active: more than the unconstrained step
+  for (const WindowStats& w : r.windows) interior += w.iterations > 1;
+  EXPECT_GT(interior, 0);
   EXPECT_LE(r.x_hat.row(0).maxCoeff(), cap + 1e-8);
 }
 

@@ -3,8 +3,12 @@
 //
 // Window at time t covers k = s..t, s = max(0, t − N). The arrival cost is carried by the
 // Kalman/EKF Riccati recursion run at the estimator's own filtered estimates, so for a linear model
-// without bounds x̂_{t|t} equals the Kalman filter's estimate. Each window is solved by CHOLMOD when
-// the model is linear and no bound is active, otherwise by Ipopt.
+// without bounds x̂_{t|t} equals the Kalman filter's estimate. Solver choice (SolverChoice::automatic):
+// a linear window without bounds by CHOLMOD; a linear window with bounds by the structured QP
+// interior point (whose first step is the unconstrained optimum, kept when it satisfies the
+// bounds); a nonlinear window by Gauss–Newton SQP. Ipopt is the reference, a user choice, and
+// the fallback when a fast path fails; a window no solver can serve gets the prediction, projected
+// onto the state bounds.
 
 #include <memory>
 #include <string>
@@ -12,7 +16,9 @@
 
 #include "bomhe/models/model.hpp"
 #include "bomhe/models/types.hpp"
+#include "bomhe/solvers/window/gauss_newton_sqp.hpp"
 #include "bomhe/solvers/window/ipopt_window_solver.hpp"
+#include "bomhe/solvers/window/qp_interior_point.hpp"
 #include "bomhe/solvers/window/window_problem.hpp"
 
 namespace bomhe {
@@ -25,8 +31,15 @@ enum class ArrivalUpdate {
   fixed,      // x̄_s as filtering, constant weight P_0 (what many codes do)
 };
 
-enum class SolverChoice { automatic, cholmod, ipopt };
-enum class WindowSolver { cholmod, ipopt, prediction };  // which one served a window
+class QpInteriorPointSolver;
+class GaussNewtonSqp;
+
+// cholmod: linear windows, no bounds, no fallback. qp: linear windows (bounds allowed), Ipopt as
+// the fallback. sqp: every window by Gauss–Newton SQP (linear ones too), Ipopt as the fallback.
+// ipopt: every window by Ipopt. automatic: see above.
+enum class SolverChoice { automatic, cholmod, qp, sqp, ipopt };
+enum class WindowSolver { cholmod, qp, sqp, ipopt, prediction };  // which one served a window
+const char* window_solver_name(WindowSolver s);
 
 struct MheOptions {
   int horizon = 10;  // N >= 1
@@ -36,6 +49,8 @@ struct MheOptions {
   ArrivalUpdate arrival = ArrivalUpdate::filtering;
   SolverChoice solver = SolverChoice::automatic;
   IpoptOptions ipopt;
+  QpIpmOptions qp;
+  SqpOptions sqp;  // sqp.qp is ignored: the QP subproblem uses `qp`
   // Linearise the model at each window's prior x̄_s and solve the linearised window (the paper's
   // MHE-TRUE baseline for the heat system). Exact when the model is affine.
   bool linearize = false;
@@ -48,12 +63,21 @@ struct WindowStats {
   int status = 0;
   int iterations = 0;
   double seconds = 0.0;
+  bool fallback = false;  // a faster solver failed first (its reason in `reason`)
+  std::string reason;     // every failed attempt of this window, "" when none failed
 };
 
 // In the spirit of Ceres' Solver::Summary: what happened, readable by a person.
+// Each window is counted once, under the solver that produced its estimate (failed = the projected
+// prediction), so windows = cholmod + qp + sqp + ipopt + failed; `fallbacks` counts windows whose first
+// solver failed and `failures` names every failed attempt (time, solver, reason).
 struct MheSummary {
-  int windows = 0, cholmod_windows = 0, ipopt_windows = 0, failed_windows = 0;
-  int ipopt_iterations = 0;
+  int windows = 0, cholmod_windows = 0, qp_windows = 0, sqp_windows = 0, ipopt_windows = 0,
+      failed_windows = 0;
+  int fallback_windows = 0;
+  int qp_iterations = 0, sqp_iterations = 0, ipopt_iterations = 0;
+  int rejected_non_finite = 0;  // SQP trial points rejected because the model returned NaN/inf
+  std::vector<std::string> failures;
   double total_seconds = 0.0, max_window_seconds = 0.0;
   std::string brief_report() const;
   std::string full_report() const;
@@ -102,6 +126,8 @@ class MovingHorizonEstimator {
   Mat Q_inv_;
   std::unique_ptr<IpoptWindowSolver> ipopt_;
   std::unique_ptr<CholmodWindowSolver> cholmod_;
+  std::unique_ptr<QpInteriorPointSolver> qp_;
+  std::unique_ptr<GaussNewtonSqp> sqp_;
 
   // Sliding data buffers: column j holds absolute sample offset_ + j. Old columns are dropped
   // once they can no longer enter a window, so memory stays O(N) in online use.

@@ -26,6 +26,9 @@ struct IpoptOptions {
   double warm_start_mu_init = 1e-6;      // Ipopt "mu_init" for warm starts (cold starts: Ipopt's 0.1)
 };
 
+// Ipopt's ApplicationReturnStatus by name ("Solve_Succeeded", "Infeasible_Problem_Detected", ...).
+const char* ipopt_status_name(int status);
+
 class IpoptWindowSolver {
  public:
   // Throws InvalidInput for an option Ipopt rejects (or a non-positive tolerance).

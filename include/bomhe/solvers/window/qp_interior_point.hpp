@@ -1,0 +1,80 @@
+#pragma once
+// Structured primal-dual interior-point method (Mehrotra predictor–corrector) for the window QP
+// (SPEC §3, "Structured QP interior point"). The QP is written stage by stage, HPIPM style:
+//
+//   minimise  Σ_j ‖e_j − C_j x_j‖²_{W_j} + Σ_j ‖w_j‖²_{Q⁻¹} + ‖x_0 − x̄‖²_{P⁻¹}
+//   s.t.      w_j = x_{j+1} − A_j x_j − d_j,   x_lo ≤ x_j ≤ x_hi,   w_lo ≤ w_j ≤ w_hi
+//
+// w is eliminated through the dynamics; its bounds become inequalities on (x_j, x_{j+1}), so the
+// barrier terms add to the diagonal blocks and to the stage weight Q⁻¹ + D_w,j only, and every
+// Newton system is block tridiagonal with nx×nx blocks. It is solved by a hand-written block
+// Cholesky recursion (the Riccati-like sweep of bench/block_tridiagonal_reference) on blocks
+// preallocated once per window length (fixed-size blocks for nx, ny = (5,5), (3,2), (3,1), (2,1)).
+// The first step is the unconstrained optimum; when it satisfies every bound it is returned
+// (iterations = 1: it is then optimal for the convex bounded problem). After the first window of
+// a length, a solve allocates nothing. One solver per thread: solvers share no state.
+
+#include <memory>
+#include <vector>
+
+#include "bomhe/solvers/window/window_problem.hpp"
+
+namespace bomhe {
+
+struct QpIpmOptions {
+  double tol = 1e-10;            // relative tolerance on the KKT residuals and the complementarity
+  int max_iterations = 100;      // interior-point iterations after the unconstrained step
+  double step_fraction = 0.995;  // fraction to the boundary
+};
+
+// The window QP as stage data (the linearised window of the Gauss–Newton SQP). Sizes: A, d have
+// length−1 entries, C, e, W have `length`.
+struct WindowQp {
+  int nx = 0, ny = 0, length = 0;
+  std::vector<Mat> A;         // nx×nx
+  std::vector<Vec> d;         // nx
+  std::vector<Mat> C;         // ny×nx
+  std::vector<Vec> e;         // ny
+  std::vector<const Mat*> W;  // ny×ny weights
+  Vec x_prior;                // x̄
+  const Mat* P_prior_inv = nullptr;
+  const Mat* Q_inv = nullptr;
+  Bounds bounds;
+};
+
+// Why a QP solve stopped.
+enum class QpStatus {
+  solved = 0,
+  max_iterations = 1,
+  not_positive_definite = 2,
+  step_failure = 3,
+  non_finite = 4
+};
+const char* qp_status_name(QpStatus status);
+
+class QpInteriorPointSolver {
+ public:
+  explicit QpInteriorPointSolver(QpIpmOptions options = {});
+  ~QpInteriorPointSolver();
+  QpInteriorPointSolver(const QpInteriorPointSolver&) = delete;
+  QpInteriorPointSolver& operator=(const QpInteriorPointSolver&) = delete;
+
+  // A linear window (problem.model->as_linear() required, else InvalidInput) with its bounds.
+  // out: x, w, cost (the window cost), success, status (a QpStatus), iterations (1 = the
+  // unconstrained step sufficed); out.z_lo, out.z_hi: bound multipliers of the window cost in
+  // Ipopt's stage-wise order [x_s, w_s, x_{s+1}, ..., x_t]; out.lambda is left empty.
+  // Never throws for a numerical failure; throws InvalidInput for inconsistent sizes.
+  void solve(const WindowProblem& problem, WindowSolution& out);
+  // The same for stage data; out.cost is the QP objective above.
+  void solve(const WindowQp& qp, WindowSolution& out);
+
+  QpStatus last_status() const;
+  const QpIpmOptions& options() const { return options_; }
+
+ private:
+  struct Impl;
+  QpIpmOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace bomhe

@@ -1,0 +1,289 @@
+#include "bomhe/solvers/window/gauss_newton_sqp.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace bomhe {
+
+const char* sqp_status_name(SqpStatus status) {
+  switch (status) {
+    case SqpStatus::solved:
+      return "solved";
+    case SqpStatus::max_iterations:
+      return "maximum number of SQP iterations reached";
+    case SqpStatus::line_search_failed:
+      return "line search failed (no decrease of the merit function)";
+    case SqpStatus::qp_failed:
+      return "QP subproblem failed";
+    case SqpStatus::non_finite_start:
+      return "the model returned NaN/inf at the starting point";
+    case SqpStatus::real_time:
+      return "real-time iterations done";
+  }
+  return "unknown";
+}
+
+namespace {
+
+bool finite(const Vec& v) { return v.allFinite(); }
+bool finite(const Mat& m) { return m.allFinite(); }
+
+}  // namespace
+
+struct GaussNewtonSqp::Impl {
+  QpInteriorPointSolver qp;
+  WindowQp data;
+  WindowSolution qp_out;
+  Mat X, Xt, P;
+  std::vector<Vec> f, ft;  // f(x_j, u_j) at the iterate and at the trial point
+  std::vector<Vec> h, ht;
+  std::vector<Mat> F, H;
+  SqpStatus last = SqpStatus::solved;
+  int qp_iterations = 0;
+  int rejected = 0;
+
+  explicit Impl(const QpIpmOptions& o) : qp(o) {}
+
+  static Vec input(const WindowProblem& p, int j) { return p.u->rows() > 0 ? Vec(p.u->col(p.s + j)) : Vec(); }
+
+  // f and h at X (values only); false when any is non-finite.
+  static bool values(const WindowProblem& p, const Mat& X, std::vector<Vec>& fv, std::vector<Vec>& hv) {
+    const int L = p.length();
+    for (int j = 0; j < L; ++j) {
+      hv[static_cast<std::size_t>(j)] = p.model->h(X.col(j));
+      if (!finite(hv[static_cast<std::size_t>(j)])) return false;
+      if (j + 1 < L) {
+        fv[static_cast<std::size_t>(j)] = p.model->f(X.col(j), input(p, j));
+        if (!finite(fv[static_cast<std::size_t>(j)])) return false;
+      }
+    }
+    return true;
+  }
+
+  bool jacobians(const WindowProblem& p) {
+    const int L = p.length();
+    for (int j = 0; j < L; ++j) {
+      const std::size_t u = static_cast<std::size_t>(j);
+      H[u] = p.model->h_jacobian(X.col(j));
+      if (!finite(H[u])) return false;
+      if (j + 1 < L) {
+        F[u] = p.model->f_jacobian(X.col(j), input(p, j));
+        if (!finite(F[u])) return false;
+      }
+    }
+    return true;
+  }
+
+  // The window cost and the ℓ1 violation of the w bounds, from stored values.
+  static double cost(const WindowProblem& p, const Mat& X, const std::vector<Vec>& fv,
+                     const std::vector<Vec>& hv, double& violation) {
+    const int L = p.length();
+    double c = 0.0;
+    violation = 0.0;
+    const Vec d0 = X.col(0) - p.x_prior;
+    c += d0.dot(p.P_prior_inv * d0);
+    for (int j = 0; j < L; ++j) {
+      const Vec r = p.meas->y.col(p.s + j) - hv[static_cast<std::size_t>(j)];
+      c += r.dot(p.meas->weight(p.s + j) * r);
+      if (j + 1 < L) {
+        const Vec w = X.col(j + 1) - fv[static_cast<std::size_t>(j)];
+        c += w.dot(*p.Q_inv * w);
+        if (p.bounds.w_lo.size() > 0)
+          violation += (p.bounds.w_lo - w).cwiseMax(0.0).sum() + (w - p.bounds.w_hi).cwiseMax(0.0).sum();
+      }
+    }
+    return c;
+  }
+
+  // Directional derivative of the cost at X along P (exact gradient from the Jacobians).
+  double slope(const WindowProblem& p) const {
+    const int L = p.length();
+    double s = 2.0 * (X.col(0) - p.x_prior).dot(p.P_prior_inv * P.col(0));
+    for (int j = 0; j < L; ++j) {
+      const std::size_t u = static_cast<std::size_t>(j);
+      const Vec r = p.meas->y.col(p.s + j) - h[u];
+      s -= 2.0 * (p.meas->weight(p.s + j) * r).dot(H[u] * P.col(j));
+      if (j + 1 < L) {
+        const Vec w = X.col(j + 1) - f[u];
+        s += 2.0 * (*p.Q_inv * w).dot(P.col(j + 1) - F[u] * P.col(j));
+      }
+    }
+    return s;
+  }
+
+  void build_qp(const WindowProblem& p) {
+    const int L = p.length(), nx = p.model->nx();
+    data.nx = nx;
+    data.ny = p.model->ny();
+    data.length = L;
+    const std::size_t n = static_cast<std::size_t>(L);
+    data.A.resize(n);
+    data.d.resize(n);
+    data.C.resize(n);
+    data.e.resize(n);
+    data.W.resize(n);
+    for (int j = 0; j < L; ++j) {
+      const std::size_t u = static_cast<std::size_t>(j);
+      data.C[u] = H[u];
+      data.e[u] = p.meas->y.col(p.s + j) - h[u] + H[u] * X.col(j);
+      data.W[u] = &p.meas->weight(p.s + j);
+      if (j + 1 < L) {
+        data.A[u] = F[u];
+        data.d[u] = f[u] - F[u] * X.col(j);
+      }
+    }
+    data.x_prior = p.x_prior;
+    data.P_prior_inv = &p.P_prior_inv;
+    data.Q_inv = p.Q_inv;
+    data.bounds = p.bounds;
+  }
+};
+
+GaussNewtonSqp::GaussNewtonSqp(SqpOptions options)
+    : options_(options), impl_(std::make_unique<Impl>(options.qp)) {
+  if (!(options_.tol > 0.0) || options_.max_iterations < 1 || options_.real_time_iterations < 0)
+    throw InvalidInput("SqpOptions: tol > 0, max_iterations >= 1 and real_time_iterations >= 0 required");
+}
+GaussNewtonSqp::~GaussNewtonSqp() = default;
+
+SqpStatus GaussNewtonSqp::last_status() const { return impl_->last; }
+int GaussNewtonSqp::last_qp_iterations() const { return impl_->qp_iterations; }
+int GaussNewtonSqp::last_rejected_non_finite() const { return impl_->rejected; }
+
+void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, WindowSolution& out) {
+  if (!p.model || !p.meas || !p.Q_inv || !p.u)
+    throw InvalidInput("GaussNewtonSqp: needs a model, measurements, inputs and Q⁻¹");
+  if (p.s < 0 || p.t < p.s || p.t >= p.meas->y.cols())
+    throw InvalidInput("GaussNewtonSqp: window indices outside the record");
+  const int nx = p.model->nx(), L = p.length();
+  if (p.x_prior.size() != nx || p.P_prior_inv.rows() != nx || p.Q_inv->rows() != nx)
+    throw InvalidInput("GaussNewtonSqp: prior or weights of the wrong size");
+  const auto start = std::chrono::steady_clock::now();
+  Impl& im = *impl_;
+  const std::size_t n = static_cast<std::size_t>(L);
+  im.f.resize(n);
+  im.ft.resize(n);
+  im.h.resize(n);
+  im.ht.resize(n);
+  im.F.resize(n);
+  im.H.resize(n);
+  im.qp_iterations = 0;
+  im.rejected = 0;
+
+  // Start: the guess, or the prior propagated through f; projected onto the x bounds.
+  Mat& X = im.X;
+  if (guess && guess->x.rows() == nx && guess->x.cols() == L) {
+    X = guess->x;
+  } else {
+    X.resize(nx, L);
+    X.col(0) = p.x_prior;
+    for (int j = 0; j + 1 < L; ++j) X.col(j + 1) = p.model->f(X.col(j), Impl::input(p, j));
+  }
+  const bool xb = p.bounds.x_lo.size() > 0;
+  if (xb)
+    for (int j = 0; j < L; ++j) X.col(j) = X.col(j).cwiseMax(p.bounds.x_lo).cwiseMin(p.bounds.x_hi);
+
+  SqpStatus status = SqpStatus::max_iterations;
+  int iterations = 0;
+  double violation = 0.0, nu = 0.0;
+  bool ok = X.allFinite() && Impl::values(p, X, im.f, im.h) && im.jacobians(p);
+  double merit_cost = ok ? Impl::cost(p, X, im.f, im.h, violation) : 0.0;
+  if (!ok || !std::isfinite(merit_cost)) {
+    status = SqpStatus::non_finite_start;
+  } else {
+    const int max_it =
+        options_.real_time_iterations > 0 ? options_.real_time_iterations : options_.max_iterations;
+    for (int it = 0; it < max_it; ++it) {
+      im.build_qp(p);
+      im.qp.solve(im.data, im.qp_out);
+      im.qp_iterations += im.qp_out.iterations;
+      if (!im.qp_out.success) {
+        status = SqpStatus::qp_failed;
+        break;
+      }
+      ++iterations;
+      im.P = im.qp_out.x - X;
+      // Penalty parameter above the largest w-bound multiplier (ℓ1 merit exactness).
+      if (p.bounds.w_lo.size() > 0) {
+        double zmax = 0.0;
+        for (int j = 0; j + 1 < L; ++j)
+          zmax = std::max({zmax, im.qp_out.z_lo.segment(2 * nx * j + nx, nx).cwiseAbs().maxCoeff(),
+                           im.qp_out.z_hi.segment(2 * nx * j + nx, nx).cwiseAbs().maxCoeff()});
+        nu = std::max(nu, 1.1 * zmax + 1e-8);
+      }
+      const double step_norm = im.P.cwiseAbs().maxCoeff();
+      const double x_norm = X.cwiseAbs().maxCoeff();
+      const bool tiny = step_norm <= options_.tol * (1.0 + x_norm);
+      const double phi0 = merit_cost + nu * violation;
+      const double D = im.slope(p) - nu * violation;
+      double alpha = 1.0;
+      bool accepted = false;
+      for (int ls = 0; ls < 60; ++ls) {
+        im.Xt = X + alpha * im.P;
+        if (xb)  // rounding only: X and X_qp satisfy the bounds
+          for (int j = 0; j < L; ++j)
+            im.Xt.col(j) = im.Xt.col(j).cwiseMax(p.bounds.x_lo).cwiseMin(p.bounds.x_hi);
+        if (!Impl::values(p, im.Xt, im.ft, im.ht)) {
+          ++im.rejected;
+          alpha *= 0.5;
+          continue;
+        }
+        double vt = 0.0;
+        const double ct = Impl::cost(p, im.Xt, im.ft, im.ht, vt);
+        if (!std::isfinite(ct)) {
+          ++im.rejected;
+          alpha *= 0.5;
+          continue;
+        }
+        const double phit = ct + nu * vt;
+        // Armijo on the merit; near the solution rounding decides, so a tiny step is taken as is.
+        if (tiny || options_.real_time_iterations > 0 ||
+            phit <= phi0 + 1e-4 * alpha * std::min(D, 0.0) + 1e-14 * std::abs(phi0)) {
+          accepted = true;
+          merit_cost = ct;
+          violation = vt;
+          break;
+        }
+        alpha *= 0.5;
+      }
+      if (!accepted) {
+        status = SqpStatus::line_search_failed;
+        break;
+      }
+      X.swap(im.Xt);
+      std::swap(im.f, im.ft);
+      std::swap(im.h, im.ht);
+      if (!im.jacobians(p)) {  // values were finite, derivatives not: cannot continue
+        status = SqpStatus::non_finite_start;
+        break;
+      }
+      if (options_.real_time_iterations > 0) {
+        status = SqpStatus::real_time;
+        continue;
+      }
+      if (alpha * step_norm <= options_.tol * (1.0 + x_norm)) {
+        status = SqpStatus::solved;
+        break;
+      }
+    }
+  }
+
+  im.last = status;
+  out.x = X;
+  out.w.resize(nx, L - 1);
+  for (int j = 0; j + 1 < L; ++j) out.w.col(j) = X.col(j + 1) - im.f[static_cast<std::size_t>(j)];
+  out.cost = merit_cost;
+  out.z_lo = im.qp_out.z_lo;
+  out.z_hi = im.qp_out.z_hi;
+  out.lambda.resize(0);
+  out.success = (status == SqpStatus::solved || status == SqpStatus::real_time) && X.allFinite() &&
+                std::isfinite(merit_cost) && violation <= 1e-9 * (1.0 + X.cwiseAbs().maxCoeff());
+  out.status = static_cast<int>(status);
+  out.iterations = iterations;
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace bomhe
