@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -264,7 +265,11 @@ void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, 
         status = SqpStatus::real_time;
         continue;
       }
-      if (alpha * step_norm <= options_.tol * (1.0 + x_norm)) {
+      // Converged: a negligible step, or a full step that no longer changes the merit (rounding
+      // level) while being small — the QP's own accuracy limits the step there.
+      const bool stalled = alpha == 1.0 && step_norm <= 1e-6 * (1.0 + x_norm) &&
+                           std::abs(merit_cost + nu * violation - phi0) <= 1e-13 * std::abs(phi0);
+      if (tiny || stalled) {
         status = SqpStatus::solved;
         break;
       }
@@ -274,7 +279,13 @@ void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, 
   im.last = status;
   out.x = X;
   out.w.resize(nx, L - 1);
-  for (int j = 0; j + 1 < L; ++j) out.w.col(j) = X.col(j + 1) - im.f[static_cast<std::size_t>(j)];
+  for (int j = 0; j + 1 < L; ++j) {
+    const Vec& fj = im.f[static_cast<std::size_t>(j)];
+    if (fj.size() == nx)
+      out.w.col(j) = X.col(j + 1) - fj;
+    else  // the start was not evaluated completely
+      out.w.col(j).setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
   out.cost = merit_cost;
   out.z_lo = im.qp_out.z_lo;
   out.z_hi = im.qp_out.z_hi;

@@ -13,7 +13,8 @@
 //
 // Stopping: a step with ‖ΔX‖∞ ≤ tol·(1 + ‖X‖∞) — at such a point the QP's optimality conditions
 // are the NLP's KKT conditions up to Gauss–Newton's Hessian term times ΔX, so the gradient of the
-// Lagrangian is zero to that order.
+// Lagrangian is zero to that order — or a full step ‖ΔX‖∞ ≤ 1e-6·(1 + ‖X‖∞) that changes the merit
+// by less than 1e-13 relative (the QP's rounding limits the step there).
 //
 // Real-time iteration mode (real_time_iterations = k > 0): exactly k SQP steps per window from the
 // warm start (the shifted previous window), no convergence test, reported as success. Online this
@@ -30,8 +31,8 @@
 namespace bomhe {
 
 struct SqpOptions {
-  double tol = 1e-10;            // step tolerance (relative), see above
-  int max_iterations = 50;       // SQP iterations
+  double tol = 1e-8;             // step tolerance (relative), see above
+  int max_iterations = 100;      // SQP iterations
   int real_time_iterations = 0;  // > 0: real-time iteration mode with this many steps per window
   QpIpmOptions qp;               // the QP subproblem's options
 };
