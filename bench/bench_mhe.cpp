@@ -366,6 +366,109 @@ void BM_WindowIpopt(benchmark::State& state, std::string system, int N, IpoptSta
   state.counters["windows_per_s"] = benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// ---- bounded leak window (−5 ≤ x ≤ 5 on every state) and the SQP reactor window -------------------
+
+WindowProblem leak_bounded(const WindowProblem& p) {
+  WindowProblem b = p;
+  b.bounds.x_lo = Vec::Constant(5, -5.0);
+  b.bounds.x_hi = Vec::Constant(5, 5.0);
+  return b;
+}
+
+int active_bounds(const WindowSolution& s, const Bounds& b) {
+  int n = 0;
+  for (Eigen::Index k = 0; k < s.x.cols(); ++k)
+    for (Eigen::Index i = 0; i < s.x.rows(); ++i)
+      n += std::abs(s.x(i, k) - b.x_lo[i]) < 1e-7 || std::abs(s.x(i, k) - b.x_hi[i]) < 1e-7;
+  return n;
+}
+
+void BM_WindowQpBounded(benchmark::State& state, int N) {
+  const WindowCase& c = window_case("leak", N);
+  const WindowProblem p = leak_bounded(c.problem);
+  QpInteriorPointSolver qp;
+  IpoptWindowSolver ipopt;
+  WindowSolution out, ref;
+  qp.solve(p, out);
+  ipopt.solve(p, nullptr, ref);
+  if (!out.success || !ref.success) {
+    state.SkipWithError("QP-IPM or Ipopt failed on the bounded leak window");
+    return;
+  }
+  state.counters["rel_diff_ipopt"] = relative_difference(out.x, ref.x);
+  state.counters["active_bounds"] = active_bounds(out, p.bounds);
+  for (int i = 0; i < kWarmupSolves; ++i) qp.solve(p, out);
+  const alloc::Count count = alloc::measure([&] {
+    for (int i = 0; i < kCountedSolves; ++i) qp.solve(p, out);
+  });
+  for (auto _ : state) {
+    qp.solve(p, out);
+    benchmark::DoNotOptimize(out.cost);
+  }
+  set_alloc_counters(state, count, kCountedSolves);
+  state.counters["iterations"] = out.iterations;
+  state.counters["windows_per_s"] = benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_WindowIpoptWarmBounded(benchmark::State& state, int N) {
+  const WindowCase& c = window_case("leak", N);
+  const WindowProblem p = leak_bounded(c.problem), prev_p = leak_bounded(c.previous);
+  IpoptWindowSolver solver;
+  WindowSolution prev, out;
+  solver.solve(prev_p, nullptr, prev);
+  if (!prev.success) {
+    state.SkipWithError("Ipopt failed on the previous window");
+    return;
+  }
+  const WindowSolution guess = shifted(prev, p, true);
+  solver.solve(p, &guess, out);
+  if (!out.success) {
+    state.SkipWithError("Ipopt failed on the bounded leak window");
+    return;
+  }
+  state.counters["active_bounds"] = active_bounds(out, p.bounds);
+  long iterations = 0, solves = 0;
+  for (auto _ : state) {
+    solver.solve(p, &guess, out);
+    iterations += out.iterations;
+    ++solves;
+  }
+  state.counters["iterations"] = static_cast<double>(iterations) / static_cast<double>(std::max(1L, solves));
+  state.counters["windows_per_s"] = benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_WindowSqp(benchmark::State& state, std::string system, int N) {
+  const WindowCase& c = window_case(system, N);
+  GaussNewtonSqp sqp;
+  IpoptWindowSolver ipopt;
+  WindowSolution prev, out, ref;
+  sqp.solve(c.previous, nullptr, prev);
+  if (!prev.success) {
+    state.SkipWithError("SQP failed on the previous window");
+    return;
+  }
+  const WindowSolution guess = shifted(prev, c.problem, false);  // warm start: shifted previous window
+  sqp.solve(c.problem, &guess, out);
+  ipopt.solve(c.problem, nullptr, ref);
+  if (!out.success || !ref.success) {
+    state.SkipWithError("SQP or Ipopt failed on the window");
+    return;
+  }
+  state.counters["rel_diff_ipopt"] = relative_difference(out.x, ref.x);
+  const alloc::Count count = alloc::measure([&] {
+    for (int i = 0; i < 5; ++i) sqp.solve(c.problem, &guess, out);
+  });
+  long iterations = 0, solves = 0;
+  for (auto _ : state) {
+    sqp.solve(c.problem, &guess, out);
+    iterations += out.iterations;
+    ++solves;
+  }
+  set_alloc_counters(state, count, 5);
+  state.counters["iterations"] = static_cast<double>(iterations) / static_cast<double>(std::max(1L, solves));
+  state.counters["windows_per_s"] = benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 // ---- whole-record passes -----------------------------------------------------------------------
 
 struct PassCase {
@@ -496,6 +599,14 @@ void register_all() {
     RegisterBenchmark(("pass/mhe_ipopt/" + sys).c_str(), BM_PassMhe, sys, SolverChoice::ipopt, -1, N);
   }
   RegisterBenchmark("pass/mhe_ipopt/reactor", BM_PassMhe, "reactor", SolverChoice::ipopt, -1, 10);
+  RegisterBenchmark("pass/mhe_sqp/reactor", BM_PassMhe, "reactor", SolverChoice::sqp, -1, 10);
+  RegisterBenchmark("window/qp_ipm/leak_bounded/N:10", BM_WindowQpBounded, 10);
+  RegisterBenchmark("window/ipopt_warm/leak_bounded/N:10", BM_WindowIpoptWarmBounded, 10);
+  RegisterBenchmark("window/sqp/reactor/N:10", BM_WindowSqp, "reactor", 10);
+  RegisterBenchmark("throughput/mhe_sqp/reactor", BM_ThroughputMhe, "reactor", SolverChoice::sqp)
+      ->Threads(1)
+      ->Threads(2)
+      ->UseRealTime();
 
   RegisterBenchmark("throughput/linear_mhe_pass/leak", BM_ThroughputLinear, "leak")
       ->Threads(1)

@@ -1,8 +1,10 @@
 // Seeded accuracy studies of MHE on the reference systems (SPEC §6).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/engine/reference_study.hpp"
@@ -59,13 +61,48 @@ TEST(AccuracyReactor, ConstrainedMheStaysFeasibleAndBeatsTheEkf) {
     for (int k = half; k < n; ++k) ekf_negative += ekf.x_filtered.col(k).minCoeff() < 0.0;
     std::printf(
         "reactor seed %llu: MAE last half: constrained MHE %.4f, EKF %.4f; EKF negative at %d of %d steps;"
-        " %d Ipopt windows, %d failed\n",
-        static_cast<unsigned long long>(seed), m, e, ekf_negative, n - half, r.summary.ipopt_windows,
-        r.summary.failed_windows);
+        " %d SQP, %d Ipopt windows, %d failed\n",
+        static_cast<unsigned long long>(seed), m, e, ekf_negative, n - half, r.summary.sqp_windows,
+        r.summary.ipopt_windows, r.summary.failed_windows);
     EXPECT_GE(r.x_hat.minCoeff(), -1e-8);
     EXPECT_LE(m, 0.1 * e);
     EXPECT_EQ(r.summary.failed_windows, 0);
   }
+}
+
+// Issue 11: constrained MHE on the SQP path against the Ipopt path over seeds (last-60 MAE, never
+// negative) and the EKF. BOMHE_REACTOR_SEEDS=40 gives the 40-seed run reported in docs/results.md.
+TEST(AccuracyReactor, SqpPathMatchesIpoptOverSeeds) {
+  const ReferenceSystem sys = reactor_system();
+  const char* env = std::getenv("BOMHE_REACTOR_SEEDS");
+  const int seeds = env ? std::max(1, std::atoi(env)) : 10;
+  double sum_sqp = 0, sum_ipopt = 0, sum_ekf = 0, max_diff = 0;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    const Record rec = simulate(sys, static_cast<std::uint64_t>(seed));
+    MheOptions o = estimator_options(sys);
+    o.solver = SolverChoice::sqp;
+    const MheResult q = MovingHorizonEstimator(sys.model, o).run(rec);
+    o.solver = SolverChoice::ipopt;
+    const MheResult i = MovingHorizonEstimator(sys.model, o).run(rec);
+    const KalmanResult ekf =
+        kalman_filter(*sys.model, rec.u, rec.y, KalmanOptions{sys.Q, sys.R, sys.P0, sys.x0_prior});
+    const int last = 60;
+    auto tail_mae = [&](const Mat& est) {
+      return mean_absolute_error(rec.x.rightCols(last + 1), est.rightCols(last + 1), sys.mae_states);
+    };
+    const double mq = tail_mae(q.x_hat), mi = tail_mae(i.x_hat), me = tail_mae(ekf.x_filtered);
+    sum_sqp += mq;
+    sum_ipopt += mi;
+    sum_ekf += me;
+    max_diff = std::max(max_diff, (q.x_hat - i.x_hat).cwiseAbs().maxCoeff());
+    EXPECT_GE(q.x_hat.minCoeff(), 0.0) << "seed " << seed;
+    EXPECT_EQ(q.summary.failed_windows, 0) << "seed " << seed;
+    EXPECT_NEAR(mq, mi, 1e-6) << "seed " << seed;
+  }
+  std::printf("reactor %d seeds, last-60 MAE: SQP %.5f, Ipopt %.5f, EKF %.4f; max |x_sqp - x_ipopt| %.2e\n",
+              seeds, sum_sqp / seeds, sum_ipopt / seeds, sum_ekf / seeds, max_diff);
+  EXPECT_LT(sum_sqp / seeds, 0.01);
+  EXPECT_GT(sum_ekf / seeds, 0.1);
 }
 
 TEST(AccuracyHeat, LinearisedTrueModelEqualsExactModelMhe) {

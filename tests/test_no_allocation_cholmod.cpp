@@ -16,6 +16,7 @@
 #include "bomhe/engine/linear_mhe_pass.hpp"
 #include "bomhe/solvers/window/cholmod_window_solver.hpp"
 #include "bomhe/solvers/window/full_information.hpp"
+#include "bomhe/solvers/window/qp_interior_point.hpp"
 #include "test_cholmod_window_systems.hpp"
 
 namespace {
@@ -251,6 +252,59 @@ TEST_F(NoAllocation, RepeatedFullInformationSolves) {
   EXPECT_EQ(used.total(), 0) << "new " << used.news << ", malloc " << used.mallocs << ", SuiteSparse "
                              << used.suitesparse;
   EXPECT_TRUE(out.success);
+}
+
+// The structured QP interior point (issue 11): sliding bounded windows, one solution per length;
+// after the first pass every solve, interior-point iterations included, allocates nothing.
+void expect_qp_windows_allocate_nothing(const ts::System& sys, std::uint64_t seed) {
+  Rng rng(seed);
+  const int T = 50, N = 10;
+  const ts::Data d = ts::simulate(sys, rng, T, 0.2, 17);
+  const MeasurementData meas = MeasurementData::build(d.y, sys.R);
+  const Mat Q_inv = sys.Q.inverse();
+  WindowProblem p = bomhe::full_information_problem(sys.model, meas, d.u, sys.x0, sys.P0.inverse(), Q_inv, 0);
+  // Bounds through the middle of the data: active in most windows.
+  const Eigen::Index nx = sys.model.nx();
+  const double mid = d.x.cwiseAbs().maxCoeff() * 0.3;
+  p.bounds.x_lo = Vec::Constant(nx, -mid);
+  p.bounds.x_hi = Vec::Constant(nx, mid);
+  bomhe::QpInteriorPointSolver solver;
+  std::vector<WindowSolution> outs(static_cast<std::size_t>(N + 1));
+  int interior = 0;
+  for (int t = 0; t <= T; ++t) {
+    p.s = std::max(0, t - N);
+    p.t = t;
+    WindowSolution& out = outs[static_cast<std::size_t>(p.length() - 1)];
+    solver.solve(p, out);
+    ASSERT_TRUE(out.success) << "t=" << t;
+    interior += out.iterations > 1;
+  }
+  EXPECT_GT(interior, T / 2);
+  bool all_ok = true;
+  const Counts c = now();
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int t = 0; t <= T; ++t) {
+      p.s = std::max(0, t - N);
+      p.t = t;
+      p.x_prior = d.x.col(p.s);
+      WindowSolution& out = outs[static_cast<std::size_t>(p.length() - 1)];
+      solver.solve(p, out);
+      all_ok = all_ok && out.success;
+    }
+  }
+  const Counts used = since(c);
+  EXPECT_TRUE(all_ok);
+  EXPECT_EQ(used.total(), 0) << "new " << used.news << ", malloc " << used.mallocs << ", SuiteSparse "
+                             << used.suitesparse;
+}
+
+TEST_F(NoAllocation, QpInteriorPointLeakWindows) {
+  expect_qp_windows_allocate_nothing(ts::leak_system(), 12);
+}
+
+TEST_F(NoAllocation, QpInteriorPointRandomSystemWindows) {
+  Rng rng(13);
+  expect_qp_windows_allocate_nothing(ts::random_system(rng), 14);
 }
 
 }  // namespace

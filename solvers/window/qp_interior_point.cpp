@@ -112,6 +112,8 @@ class Core final : public CoreBase {
         Qi_(MatN::Zero(nx, nx)),
         S_(MatN::Zero(nx, nx)),
         Qj_(MatN::Zero(nx, nx)),
+        C0_(MatYN::Zero(ny, nx)),
+        CtW_(Eigen::Matrix<double, NX, NY>::Zero(nx, ny)),
         xbar_(VecN::Zero(nx)),
         v_(VecN::Zero(nx)),
         t1_(VecN::Zero(nx)),
@@ -143,7 +145,8 @@ class Core final : public CoreBase {
     C0_ = m.C();
     for (std::size_t i = 0; i < nw; ++i) {
       wW_[i] = p.meas->weights[i];
-      wCtWC_[i].noalias() = C0_.transpose() * wW_[i] * C0_;
+      CtW_.noalias() = C0_.transpose() * wW_[i];  // via scratch: no temporary for dynamic sizes
+      wCtWC_[i].noalias() = CtW_ * C0_;
     }
     for (int j = 0; j < L; ++j) {
       const std::size_t wi = static_cast<std::size_t>(p.meas->weight_of[static_cast<std::size_t>(p.s + j)]);
@@ -151,7 +154,8 @@ class Core final : public CoreBase {
       W_[j] = wW_[wi];
       e_[j] = p.meas->y.col(p.s + j);
       CtWC_[j] = wCtWC_[wi];
-      CtWe_[j].noalias() = C0_.transpose() * (W_[j] * e_[j]);
+      wy_.noalias() = W_[j] * e_[j];
+      CtWe_[j].noalias() = C0_.transpose() * wy_;
     }
     Pi_ = p.P_prior_inv;
     Qi_ = *p.Q_inv;
@@ -171,8 +175,10 @@ class Core final : public CoreBase {
       C_[j] = q.C[u];
       W_[j] = *q.W[u];
       e_[j] = q.e[u];
-      CtWC_[j].noalias() = C_[j].transpose() * W_[j] * C_[j];
-      CtWe_[j].noalias() = C_[j].transpose() * (W_[j] * e_[j]);
+      CtW_.noalias() = C_[j].transpose() * W_[j];
+      CtWC_[j].noalias() = CtW_ * C_[j];
+      wy_.noalias() = W_[j] * e_[j];
+      CtWe_[j].noalias() = C_[j].transpose() * wy_;
     }
     Pi_ = *q.P_prior_inv;
     Qi_ = *q.Q_inv;
@@ -529,6 +535,7 @@ class Core final : public CoreBase {
   int active_groups_ = 0, active_count_ = 0;
   MatN Pi_, Qi_, S_, Qj_;
   MatYN C0_;
+  Eigen::Matrix<double, NX, NY> CtW_;
   VecN xbar_, v_, t1_;
   VecY ey_, wy_;
   std::array<VecN, 4> mask_, bound_;
