@@ -1,5 +1,6 @@
 #include "bomhe/solvers/window/ipopt_window_solver.hpp"
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -134,6 +135,8 @@ struct IpoptWindowSolver::Impl {
   std::vector<double> last_key;
   bool can_reoptimize = false;
   Counters counters;
+  std::array<bool, 4> last_flags{};  // warm, reoptimize, jac_c_constant, hessian_constant last set
+  bool flags_valid = false;
 
   ~Impl() {
     // Destroying the application destroys its MUMPS instance: under the lock as well.
@@ -194,6 +197,11 @@ IpoptWindowSolver::IpoptWindowSolver(IpoptOptions options)
   im.set("warm_start_slack_bound_push", 1e-9);
   im.set("warm_start_slack_bound_frac", 1e-9);
   im.set("warm_start_mult_bound_push", 1e-9);
+  // MUMPS' working space: Ipopt's default reserves 1000 % above MUMPS' estimate, tens of MB per
+  // window that are allocated and touched on every factorisation; Ipopt's MUMPS interface doubles
+  // the percentage and refactorises when MUMPS reports it short (INFO(1) = -9), so a small value is
+  // safe.
+  im.set("mumps_mem_percent", 10);
   // Initialize("") skips reading an ipopt.opt that may lie in the working directory.
   if (im.app->Initialize(std::string()) != Ipopt::Solve_Succeeded)
     throw InvalidInput("Ipopt initialisation failed (options rejected)");
@@ -241,17 +249,25 @@ void IpoptWindowSolver::solve(const WindowProblem& problem, const WindowSolution
   std::vector<double> key = structure_key(problem, length, nx);
   const bool reoptimize = im.can_reoptimize && key == im.last_key;
   const bool linear = problem.model->as_linear() != nullptr;
-  im.set("warm_start_init_point", std::string(warm ? "yes" : "no"));
-  im.set("mu_init", warm ? options_.warm_start_mu_init : 0.1);
-  im.set("warm_start_same_structure", std::string(reoptimize ? "yes" : "no"));
-  // Linear f and h: affine constraints and a quadratic objective, so Ipopt may evaluate the
-  // Jacobian and the Hessian once per solve. Ipopt 3.11 drops its cached constant Jacobian on every
-  // Optimize/ReOptimize call but keeps the constant Hessian across ReOptimizeTNLP, which would
-  // reuse the previous window's Hessian (another prior weight, measurement pattern or model), so
-  // hessian_constant is set only for a fresh OptimizeTNLP. Tests change model and weights
-  // between ReOptimize calls and compare with a dense solve.
-  im.set("jac_c_constant", std::string(linear ? "yes" : "no"));
-  im.set("hessian_constant", std::string(linear && !reoptimize ? "yes" : "no"));
+  // Per-solve options are passed to Ipopt only when they change (each SetValue is a registry
+  // look-up and validation); the rest were set once in the constructor.
+  const std::array<bool, 4> flags{warm, reoptimize, linear, linear && !reoptimize};
+  const bool changed = !im.flags_valid || flags != im.last_flags;
+  if (changed) {
+    im.set("warm_start_init_point", std::string(warm ? "yes" : "no"));
+    im.set("mu_init", warm ? options_.warm_start_mu_init : 0.1);
+    im.set("warm_start_same_structure", std::string(reoptimize ? "yes" : "no"));
+    // Linear f and h: affine constraints and a quadratic objective, so Ipopt may evaluate the
+    // Jacobian and the Hessian once per solve. Ipopt 3.11 drops its cached constant Jacobian on every
+    // Optimize/ReOptimize call but keeps the constant Hessian across ReOptimizeTNLP, which would
+    // reuse the previous window's Hessian (another prior weight, measurement pattern or model), so
+    // hessian_constant is set only for a fresh OptimizeTNLP. Tests change model and weights
+    // between ReOptimize calls and compare with a dense solve.
+    im.set("jac_c_constant", std::string(linear ? "yes" : "no"));
+    im.set("hessian_constant", std::string(linear && !reoptimize ? "yes" : "no"));
+    im.last_flags = flags;
+    im.flags_valid = true;
+  }
 
   nlp.clear_result();
   Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
