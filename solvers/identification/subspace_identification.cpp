@@ -388,6 +388,18 @@ SubspaceResult identify_subspace(const Mat& u, const Mat& y, const SubspaceOptio
     fail("IB01BD", 0,
          "returned non-finite A or C (the data do not determine a model of order " + std::to_string(n) + ")");
 
+  {
+    // IB01CD simulates A over the whole record: with a strongly unstable A its powers overflow and
+    // LAPACK's least squares (DGELSS) does not return. Refuse before that.
+    const double rho = Eigen::EigenSolver<Mat>(A, false).eigenvalues().cwiseAbs().maxCoeff();
+    if (!(rho < 1.0 || T * std::log(rho) < 200.0)) {
+      std::ostringstream os;
+      os << "subspace identification: the identified A (order " << n << ") is unstable (spectral radius "
+         << rho << "): B and x0 cannot be estimated over " << T << " samples";
+      throw std::runtime_error(os.str());
+    }
+  }
+
   // ---- IB01CD: B with D = 0 and the record's initial state, for the final A and C.
   Vec x0 = Vec::Zero(std::max(n, 1));
   {
