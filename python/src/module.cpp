@@ -63,10 +63,15 @@ auto run_model(const Model& model, F&& body) -> decltype(body()) {
   return result;
 }
 
+// The names of the `solver` argument (window_solver_name gives the report's spelling).
 const char* solver_name(WindowSolver s) {
   switch (s) {
     case WindowSolver::cholmod:
       return "cholmod";
+    case WindowSolver::qp:
+      return "qp";
+    case WindowSolver::sqp:
+      return "sqp";
     case WindowSolver::ipopt:
       return "ipopt";
     case WindowSolver::prediction:
@@ -150,10 +155,15 @@ MheOptions make_options(const Model& model, int horizon, const py::object& Q, co
     o.solver = SolverChoice::automatic;
   else if (solver == "cholmod")
     o.solver = SolverChoice::cholmod;
+  else if (solver == "qp")
+    o.solver = SolverChoice::qp;
+  else if (solver == "sqp")
+    o.solver = SolverChoice::sqp;
   else if (solver == "ipopt")
     o.solver = SolverChoice::ipopt;
   else
-    throw InvalidInput("solver: expected \"automatic\", \"cholmod\" or \"ipopt\", got \"" + solver + "\"");
+    throw InvalidInput("solver: expected \"automatic\", \"cholmod\", \"qp\", \"sqp\" or \"ipopt\", got \"" +
+                       solver + "\"");
   return o;
 }
 
