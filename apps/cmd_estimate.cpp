@@ -131,7 +131,6 @@ Command add_estimate(CLI::App& parent) {
             if (a->smooth) table.push_back({"xsmooth", x_smooth});
             if (extra.size()) table.push_back({"window_cost", extra.transpose(), false});
             io::write_file_atomically(a->output, io::format_table_csv(table));
-            io::write_output(a->output, io::format_estimate_csv(t, x_hat, extra));
 
             if (record.has_truth()) {
               if (record.samples() < 2) {

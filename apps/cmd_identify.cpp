@@ -12,6 +12,7 @@
 #include "io/model_json.hpp"
 #include "io/plot.hpp"
 #include "io/record_csv.hpp"
+#include "io/run_files.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
@@ -79,7 +80,7 @@ Command add_identify(CLI::App& parent) {
         opt.method = a->method == "moesp"   ? SubspaceMethod::moesp
                      : a->method == "n4sid" ? SubspaceMethod::n4sid
                                             : SubspaceMethod::combined;
-        io::check_writable(a->output);
+        io::claim_output(a->output, "-o");
 
         const int nu = record.nu(), ny = record.ny();
         const Vec u_mean = nu > 0 && !a->no_detrend ? Vec(record.u.rowwise().mean()) : Vec::Zero(nu);

@@ -11,6 +11,7 @@
 #include "io/model_json.hpp"
 #include "io/plot.hpp"
 #include "io/record_csv.hpp"
+#include "io/run_files.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
@@ -72,7 +73,7 @@ Command add_validate(CLI::App& parent) {
           throw InvalidInput("--lags: " + std::to_string(a->lags) + " is not shorter than the record (" +
                              std::to_string(record.samples()) + " samples)");
         const InitialCondition ic = resolve_initial_condition(a->initial, m, record, a->model);
-        if (!a->json.empty()) io::check_writable(a->json);
+        if (!a->json.empty()) io::claim_output(a->json, "--json");
         if (!a->figures.empty()) make_directory(a->figures);
 
         ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags};

@@ -89,7 +89,7 @@ TEST(CliMat, EstimateFromMatEqualsCsv) {
   EXPECT_EQ(w.run("estimate --record rec.mat --columns u=uIn,y=nothing --model m.json -o x.csv", &err), 2);
   EXPECT_EQ(err, "bomhe estimate: rec.mat: field 'nothing': no such variable in the file\n");
   EXPECT_EQ(w.run("estimate --record rec.csv --columns u=uIn,y=yOut --model m.json -o x.csv", &err), 2);
-  EXPECT_NE(err.find("a column map applies to .mat records"), std::string::npos) << err;
+  EXPECT_NE(err.find("no such column (named by --columns for u)"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(w.dir / "x.csv"));
 #endif
 }

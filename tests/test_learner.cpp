@@ -113,6 +113,7 @@ TEST(BomheLearner, TwoThreadsAreDeterministic) {
   const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, 0.0, 5.0);
   LearnerOptions o = leak_options(sys, 20);
   o.threads = 2;
+  o.allow_unstable = true;  // the [0, 5] box is almost all unstable; this test is about determinism
   const LearnResult a = BomheLearner(p, o).learn(rec);
   const LearnResult b = BomheLearner(p, o).learn(rec);
   ASSERT_EQ(a.history.size(), b.history.size());

@@ -8,6 +8,7 @@
 #include "io/file_error.hpp"
 #include "io/number_format.hpp"
 #include "io/record_csv.hpp"
+#include "io/run_files.hpp"
 
 #ifdef BOMHE_HAVE_MATIO
 #include <matio.h>
@@ -137,6 +138,7 @@ class MatFile {
 Record read_record_mat(const std::string& path, const std::string& columns) {
   std::vector<Role> roles = parse_columns(path, columns);
   MatFile file(path);
+  note_input(path);  // the output rule compares every output with it
   if (columns.empty()) {
     for (const char* name : {"t", "u", "y", "x"})
       if (file.has(name)) roles.push_back(Role{name[0], name});
