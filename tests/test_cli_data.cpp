@@ -16,6 +16,7 @@
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "io/plot.hpp"
 #include "io/record_csv.hpp"
+#include "support/cli_run.hpp"
 
 namespace {
 
@@ -28,42 +29,13 @@ const char* kCli = BOMHE_CLI_PATH;
 const char* kCli = "";
 #endif
 
-struct Outcome {
-  int status = -1;
-  std::string out, err;
-};
+using Outcome = bomhe::test::CliOutcome;
+using bomhe::test::slurp;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
+fs::path work_dir() { return bomhe::test::process_work_dir(BOMHE_BINARY_DIR, "test_cli_data"); }
 
-fs::path work_dir() {
-  static const fs::path dir = [] {
-    const fs::path d = fs::path(BOMHE_BINARY_DIR) / ("test_cli_data." + std::to_string(::getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
-  static const struct Cleanup {
-    ~Cleanup() { fs::remove_all(dir); }
-  } cleanup;
-  return dir;
-}
-
-Outcome bomhe(const std::string& args) {
-  const fs::path dir = work_dir();
-  const std::string cmd =
-      "cd '" + dir.string() + "' && '" + kCli + "' " + args + " > stdout.txt 2> stderr.txt";
-  const int rc = std::system(cmd.c_str());
-  Outcome r;
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  r.out = slurp(dir / "stdout.txt");
-  r.err = slurp(dir / "stderr.txt");
-  return r;
-}
+// Runs `bomhe <args>` in the work directory; stdout/stderr captured.
+Outcome bomhe(const std::string& args) { return bomhe::test::run_cli(kCli, work_dir(), args); }
 
 void write(const std::string& name, const std::string& text) { std::ofstream(work_dir() / name) << text; }
 

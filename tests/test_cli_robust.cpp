@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "io/atomic_file.hpp"
+#include "support/cli_run.hpp"
 
 namespace {
 
@@ -29,42 +30,14 @@ const char* kCli = std::getenv("BOMHE_CLI") ? std::getenv("BOMHE_CLI") : BOMHE_C
 const char* kCli = std::getenv("BOMHE_CLI") ? std::getenv("BOMHE_CLI") : "";
 #endif
 
-struct Outcome {
-  int status = -1;
-  std::string out, err;
-};
+using Outcome = bomhe::test::CliOutcome;
+using bomhe::test::slurp;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
-
-fs::path work_dir() {
-  static const fs::path dir = [] {
-    const fs::path d = fs::path(BOMHE_BINARY_DIR) / ("test_cli_robust." + std::to_string(::getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
-  static const struct Cleanup {
-    ~Cleanup() { fs::remove_all(dir); }
-  } cleanup;
-  return dir;
-}
+fs::path work_dir() { return bomhe::test::process_work_dir(BOMHE_BINARY_DIR, "test_cli_robust"); }
 
 // Runs `bomhe <args>` in the work directory (`prefix` is a shell prefix, e.g. a ulimit).
 Outcome bomhe(const std::string& args, const std::string& prefix = "") {
-  const fs::path dir = work_dir();
-  const std::string cmd =
-      "cd '" + dir.string() + "' && " + prefix + " '" + kCli + "' " + args + " > stdout.txt 2> stderr.txt";
-  const int rc = std::system(cmd.c_str());
-  Outcome r;
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  r.out = slurp(dir / "stdout.txt");
-  r.err = slurp(dir / "stderr.txt");
-  return r;
+  return bomhe::test::run_cli(kCli, work_dir(), args, prefix);
 }
 
 void write(const std::string& name, const std::string& text) {
