@@ -6,7 +6,7 @@
 #include <memory>
 #include <sstream>
 
-#include "bomhe/solvers/identification/subspace_identification.hpp"
+#include "bomhe/solvers/identification/identified_model.hpp"
 #include "commands.hpp"
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
@@ -35,17 +35,6 @@ int parse_order(const std::string& text) {
   if (used != text.size() || n < 1)
     throw InvalidInput("--order: expected auto or a positive integer, got \"" + text + "\"");
   return n;
-}
-
-// Symmetric part with eigenvalues raised to at least 1e-6 of the largest (1e-12 when all vanish):
-// SLICOT's covariances are positive semi-definite, a model file's must be definite.
-Mat make_spd(const Mat& M) {
-  const Mat S = 0.5 * (M + M.transpose());
-  Eigen::SelfAdjointEigenSolver<Mat> eig(S);
-  const Vec lambda = eig.eigenvalues();
-  const double floor = std::max(1e-6 * lambda.cwiseAbs().maxCoeff(), 1e-12);
-  const Vec clamped = lambda.cwiseMax(floor);
-  return eig.eigenvectors() * clamped.asDiagonal() * eig.eigenvectors().transpose();
 }
 
 double spectral_radius(const Mat& A) { return A.eigenvalues().cwiseAbs().maxCoeff(); }
@@ -82,52 +71,24 @@ Command add_identify(CLI::App& parent) {
         io::check_writable(a->output);
 
         const int nu = record.nu(), ny = record.ny();
-        const Vec u_mean = nu > 0 && !a->no_detrend ? Vec(record.u.rowwise().mean()) : Vec::Zero(nu);
-        Vec y_mean = Vec::Zero(ny);
-        if (!a->no_detrend) {  // the mean of the outputs (NaN stays NaN: the identification refuses it)
-          for (int i = 0; i < ny; ++i) y_mean(i) = record.y.row(i).mean();
-          if (!y_mean.allFinite()) y_mean = Vec::Zero(ny);
-        }
-        const Mat u = record.u.colwise() - u_mean;
-        const Mat y = record.y.colwise() - y_mean;
-        SubspaceResult r;
+        IdentifiedModel im;
         try {
-          r = identify_subspace(u, y, opt);
+          im = identify_model(record.u, record.y, opt, !a->no_detrend);
         } catch (const InvalidInput& e) {
           throw InvalidInput(a->record + ": " + e.what());
         } catch (const std::runtime_error& e) {  // a SLICOT routine failed on these data
           throw InvalidInput(a->record + ": " + e.what() +
                              " (try another --order, --method or --block-rows)");
         }
+        SubspaceResult& r = im.subspace;
         const int n = r.order;
-
-        // The model file's form: x+ = A x + B u + c, y = C x with the deviation model
-        // z = x - x_s, C x_s = ybar (x_s = C^+ ybar), c = (I - A) x_s - B ubar.
-        Vec xs = Vec::Zero(n), c = Vec::Zero(n);
-        if (!a->no_detrend) {
-          xs = r.C.completeOrthogonalDecomposition().solve(y_mean);
-          c = xs - r.A * xs - r.B * u_mean;
-          if ((r.C * xs - y_mean).norm() > 1e-8 * std::max(1.0, y_mean.norm()))
-            r.warnings.push_back(
-                "the output mean is not in the range of C: the offset reproduces it only in part");
-        }
         MheOptions mhe;
-        mhe.Q = make_spd(r.Q);
-        mhe.R = make_spd(r.R);
-        mhe.x0 = r.x0 + xs;
-        // P0: the steady-state prediction covariance of the written model (Q, R; S dropped),
-        // what the Kalman filter on this model converges to.
-        double gain_difference = NAN;
-        try {
-          mhe.P0 = make_spd(steady_state_prediction_covariance(r.A, r.C, mhe.Q, mhe.R, Mat::Zero(n, ny)));
-          const Mat Kw = r.A * mhe.P0 * r.C.transpose() * (r.C * mhe.P0 * r.C.transpose() + mhe.R).inverse();
-          gain_difference = (Kw - r.K).norm() / std::max(r.K.norm(), 1e-300);
-        } catch (const InvalidInput&) {
-          mhe.P0 = Mat::Identity(n, n) * std::max(100.0 * mhe.Q.trace() / n, 1e-6);
-          r.warnings.push_back(
-              "the Riccati recursion of the written model did not converge: P0 = 100 tr(Q)/n I");
-        }
-        const LinearModel model(r.A, r.B, r.C, c);
+        mhe.Q = im.Q;
+        mhe.R = im.R;
+        mhe.x0 = im.x0;
+        mhe.P0 = im.P0;
+        const double gain_difference = im.gain_difference;
+        const LinearModel model = im.model();
         io::write_model_json(a->output, model, mhe);
 
         std::printf(

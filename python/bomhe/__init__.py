@@ -12,6 +12,7 @@ import os as _os
 from . import _bomhe
 from ._bomhe import (  # noqa: F401  (re-exported)
     EstimateResult,
+    IdentifyResult,
     LearnResult,
     LinearModel,
     MheSummary,
@@ -19,6 +20,7 @@ from ._bomhe import (  # noqa: F401  (re-exported)
     ModelBase,
     MovingHorizonEstimator as _MovingHorizonEstimator,
     Record,
+    ValidationResult,
     WindowStats,
     read_model,
     read_record,
@@ -31,7 +33,8 @@ __version__ = _bomhe.__version__
 
 __all__ = [
     "LinearModel", "Model", "Record", "MovingHorizonEstimator", "EstimateResult", "LearnResult",
-    "simulate", "estimate", "learn", "read_model", "write_model", "read_record", "write_record",
+    "IdentifyResult", "ValidationResult",
+    "simulate", "estimate", "learn", "identify", "validate", "read_model", "write_model", "read_record", "write_record",
     "reference_system", "reference_system_names", "__version__",
 ]
 
@@ -205,3 +208,57 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
     finally:
         if bar is not None:
             bar.close()
+
+
+def identify(record, order="auto", method="combined", block_rows=None, detrend=True):
+    """Subspace identification (SLICOT MOESP / N4SID) of a linear model: ``bomhe identify``.
+
+    ``order``: "auto" (largest gap of the singular values) or n; ``method``: "combined" (MOESP for
+    A, C; N4SID for B), "moesp" or "n4sid"; ``block_rows``: s (None: automatic); ``detrend``: remove
+    the means of u and y and give the model the offset c (as the CLI without --no-detrend).
+    Returns an IdentifyResult: A, B, C, K, S, singular_values, order, block_rows, warnings, and the
+    model file's c, Q, R (made definite), P0, x0 and ``.model`` (a LinearModel); ``save(path)``
+    writes the model file ``bomhe identify -o`` writes.
+    """
+    if hasattr(order, "__index__") and not isinstance(order, (str, bool)):
+        order = int(order.__index__())
+    if block_rows is not None and hasattr(block_rows, "__index__") and not isinstance(block_rows, bool):
+        block_rows = int(block_rows.__index__())
+    return _bomhe.identify(record, order=order, method=method, block_rows=block_rows, detrend=detrend)
+
+
+def validate(record, model, Q=None, R=None, x0=None, P0=None, lags=25):
+    """Validation of a linear model on a record (``bomhe validate``): fit %, RMS, whiteness, likelihood.
+
+    ``model``: a LinearModel (then Q and R are needed), a model file's path (its Q, R and P0 are
+    the defaults, as the CLI's), an IdentifyResult (its Q, R, P0) or a ``read_model`` dict.
+    ``x0``: None / "estimate" (estimated for the record), "model" (a model file's) or a vector,
+    used for both the free run and the predictor. ``P0``: None (the model file's; diffuse for a bare
+    LinearModel), "diffuse", or a covariance. ``lags``: of the whiteness and cross-correlation tests.
+    Returns a ValidationResult (per-output arrays; cross_correlation is (ny, nu, lags + 1)).
+    """
+    if isinstance(model, _os.PathLike):
+        model = _os.fspath(model)
+    if isinstance(model, IdentifyResult):
+        Q = model.Q if Q is None else Q
+        R = model.R if R is None else R
+        P0 = model.P0 if P0 is None else P0
+        if isinstance(x0, str) and x0 == "model":
+            x0 = model.x0
+        model = model.model
+    elif isinstance(model, dict):
+        d = model
+        if "model" not in d:
+            raise ValueError("model: a dict needs the key \"model\" (as read_model returns)")
+        Q = d.get("Q") if Q is None else Q
+        R = d.get("R") if R is None else R
+        if P0 is None and d.get("P0") is not None:
+            P0 = "diffuse" if d["P0"].size == 0 else d["P0"]
+        if isinstance(x0, str) and x0 == "model":
+            x0 = d.get("x0") if d.get("x0") is not None and d["x0"].size else None
+            if x0 is None:
+                x0 = [0.0] * d["model"].nx
+        model = d["model"]
+    if isinstance(lags, bool) or not hasattr(lags, "__index__"):
+        raise ValueError("lags: expected an integer, got %s" % type(lags).__name__)
+    return _bomhe.validate(record, model, Q=Q, R=R, x0=x0, P0=P0, lags=int(lags.__index__()))

@@ -20,6 +20,7 @@
 #include "bomhe/models/simulate.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "convert.hpp"
+#include "identify_validate.hpp"
 #include "io/learn_spec.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
@@ -701,6 +702,9 @@ PYBIND11_MODULE(_bomhe, mod) {
           },
           "path"_a, "The result file `bomhe learn -o` writes (JSON; `estimate --model` reads it)")
       .def("__repr__", [](const Learned& l) { return l.result.brief_report(); });
+
+  // ---- identification and validation
+  bind_identify_validate(mod);
 
   mod.def("learn", &learn, "record"_a, "spec"_a = "", "spec_path"_a = "", "progress"_a = py::none(),
           "checkpoint"_a = "", "resume"_a = false, "threads"_a = 0, "budget"_a = 0, "seed"_a = -1,

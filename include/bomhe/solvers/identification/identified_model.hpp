@@ -1,0 +1,36 @@
+#pragma once
+// The model `bomhe identify` writes, from a record: subspace identification (optionally on the
+// detrended data) turned into the model file's form x+ = A x + B u + c + w, y = C x + v with
+// definite Q, R, the record's x0 and the steady-state P0. Shared by the CLI and the Python module.
+
+#include <string>
+#include <vector>
+
+#include "bomhe/models/linear_model.hpp"
+#include "bomhe/models/types.hpp"
+#include "bomhe/solvers/identification/subspace_identification.hpp"
+
+namespace bomhe {
+
+struct IdentifiedModel {
+  SubspaceResult subspace;  // identification of the (detrended) data; its warnings include ours
+  Vec c;                    // offset of the model file (zero without detrending)
+  Mat Q, R, P0;             // definite covariances of the model file (S dropped)
+  Vec x0;                   // the record's initial state in the model file's coordinates
+  Vec u_mean, y_mean;       // the means removed (zero without detrending)
+  // ‖K_written − K‖ / ‖K‖: the Kalman gain of the written Q, R (S dropped) against the identified
+  // K; NaN when the Riccati recursion did not converge (then P0 = 100 tr(Q)/n I and a warning).
+  double gain_difference = 0.0;
+  LinearModel model() const { return LinearModel(subspace.A, subspace.B, subspace.C, c); }
+};
+
+// Symmetric part of M with its eigenvalues raised to at least 1e-6 of the largest in magnitude
+// (1e-12 when all vanish): SLICOT's covariances are positive semi-definite, a model file's definite.
+Mat definite_covariance(const Mat& M);
+
+// u: nu x T, y: ny x T. With detrend, the means of u and y are removed before identify_subspace and
+// the model gets the offset c = (I − A) x_s − B ū with x_s = C⁺ ȳ (a warning when ȳ is not in the
+// range of C); x0 = x0_identified + x_s. Throws what identify_subspace throws.
+IdentifiedModel identify_model(const Mat& u, const Mat& y, const SubspaceOptions& options, bool detrend);
+
+}  // namespace bomhe

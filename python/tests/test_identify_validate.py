@@ -1,0 +1,176 @@
+"""bomhe.identify and bomhe.validate against `bomhe identify` and `bomhe validate` on the same record."""
+import json
+import re
+
+import numpy as np
+import pytest
+
+import bomhe
+
+# A seeded two-state, one-input, two-output system with an output offset (detrending matters).
+A_TRUE = np.array([[0.9, 0.2], [-0.1, 0.7]])
+B_TRUE = np.array([[0.5], [1.0]])
+C_TRUE = np.array([[1.0, 0.0], [0.3, 1.0]])
+C_OFFSET = np.array([0.2, -0.1])
+
+
+@pytest.fixture(scope="module")
+def record_file(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ident")
+    rng = np.random.default_rng(12)
+    u = rng.standard_normal((400, 1))
+    model = bomhe.LinearModel(A_TRUE, B_TRUE, C_TRUE, c=C_OFFSET)
+    rec = bomhe.simulate(model, u=u, x0=[1.0, -1.0], Q=1e-3, R=1e-3, seed=5)
+    bomhe.write_record(str(d / "r.csv"), rec)
+    # Both sides read the CSV with the same reader: the inputs are the same numbers.
+    return d / "r.csv", bomhe.read_record(str(d / "r.csv"))
+
+
+def model_file(path):
+    with open(path) as f:
+        j = json.load(f)
+    return {k: np.asarray(v, dtype=float) for k, v in j.items() if k in ("A", "B", "C", "c", "Q", "R", "P0", "x0")}
+
+
+@pytest.mark.parametrize("args,kwargs", [
+    ((), {}),
+    (("--order", 2, "--method", "moesp", "--block-rows", 8, "--no-detrend"),
+     {"order": 2, "method": "moesp", "block_rows": 8, "detrend": False}),
+    (("--method", "n4sid", "--order", 3), {"method": "n4sid", "order": np.int64(3)}),
+])
+def test_identify_matches_cli(record_file, cli, tmp_path, args, kwargs):
+    path, rec = record_file
+    out = tmp_path / "m.json"
+    p = cli("identify", "--record", path, "-o", out, *args)
+    r = bomhe.identify(rec, **kwargs)
+    f = model_file(out)
+    np.testing.assert_array_equal(r.A, f["A"])
+    np.testing.assert_array_equal(r.B, f["B"])
+    np.testing.assert_array_equal(r.C, f["C"])
+    np.testing.assert_array_equal(r.Q, f["Q"])
+    np.testing.assert_array_equal(r.R, f["R"])
+    np.testing.assert_array_equal(r.P0, f["P0"])
+    np.testing.assert_array_equal(r.x0, f["x0"])
+    np.testing.assert_array_equal(r.c, f.get("c", np.zeros(r.order)))
+    np.testing.assert_array_equal(r.model.A, r.A)
+    np.testing.assert_array_equal(r.model.c, r.c)
+    # What the CLI prints: order, block rows, singular values (%.6g), warnings.
+    assert "order n = %d " % r.order in p.stdout and "block rows s = %d" % r.block_rows in p.stdout
+    printed = [float(v) for v in re.search(r"singular values:(.*)", p.stdout).group(1).split()]
+    np.testing.assert_allclose(r.singular_values, printed, rtol=1e-5)
+    assert [w for w in p.stderr.splitlines() if "warning" in w] == \
+        ["bomhe identify: warning: " + w for w in r.warnings]
+    # save() writes the same file, byte for byte.
+    r.save(str(tmp_path / "py.json"))
+    assert (tmp_path / "py.json").read_text() == out.read_text()
+    assert r.A.shape == (r.order, r.order) and r.K.shape == (r.order, 2) and r.S.shape == (r.order, 2)
+
+
+def test_identify_recovers_the_system(record_file):
+    """Independent checks: the true poles and the offset's steady state."""
+    _, rec = record_file
+    r = bomhe.identify(rec)
+    assert r.order == 2 and r.warnings == []
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(r.A).real), np.sort(np.linalg.eigvals(A_TRUE).real),
+                               atol=0.03)
+    np.testing.assert_allclose(r.u_mean, rec.u.mean(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(r.y_mean, rec.y.mean(axis=0), rtol=1e-12)
+    # Steady state of the identified model at the mean input reproduces the output mean.
+    xs = np.linalg.solve(np.eye(2) - r.A, r.B @ r.u_mean + r.c)
+    np.testing.assert_allclose(r.C @ xs, r.y_mean, atol=1e-10)
+    for M in (r.Q, r.R, r.P0):
+        assert np.all(np.linalg.eigvalsh(M) > 0)
+
+
+def nan_array(v):
+    return np.array([np.nan if x is None else x for x in v], dtype=float)
+
+
+@pytest.mark.parametrize("cli_args,py_kwargs", [
+    ((), {}),
+    (("--x0", "model", "--P0", "diffuse", "--lags", 10), {"x0": "model", "P0": "diffuse", "lags": 10}),
+])
+def test_validate_matches_cli(record_file, cli, tmp_path, cli_args, py_kwargs):
+    path, rec = record_file
+    m = tmp_path / "m.json"
+    cli("identify", "--record", path, "-o", m)
+    cli("validate", "--record", path, "--model", m, "--json", tmp_path / "v.json", *cli_args)
+    with open(tmp_path / "v.json") as f:
+        j = json.load(f)
+    ident = bomhe.identify(rec)
+    for model in (str(m), m, ident, bomhe.read_model(str(m))):
+        v = bomhe.validate(rec, model, **py_kwargs)
+        for k in ("fit_percent", "one_step_rms", "simulation_rms", "whiteness_fraction_inside",
+                  "cross_correlation_fraction_inside", "x0_simulation", "x0_predictor"):
+            np.testing.assert_array_equal(getattr(v, k), nan_array(j[k]), err_msg=k)
+        assert v.log_likelihood == j["log_likelihood"]
+        assert (v.innovation_samples, v.diffuse_samples, v.band, v.lags) == \
+            (j["innovation_samples"], j["diffuse_samples"], j["band"], j["lags"])
+        assert v.P0_diffuse == j["P0_diffuse"]
+        np.testing.assert_array_equal(v.autocorrelation.T, np.array(j["autocorrelation"]))
+        cc = np.array(j["cross_correlation"])  # rows i*nu + j
+        assert v.cross_correlation.shape == (2, 1, v.lags + 1)
+        np.testing.assert_array_equal(v.cross_correlation.reshape(2, -1), cc)
+    # Independent: fit % from the returned free-run outputs.
+    y, yh = rec.y, v.y_simulated[: rec.samples]
+    fit = 100 * (1 - np.linalg.norm(y - yh, axis=0) / np.linalg.norm(y - y.mean(axis=0), axis=0))
+    np.testing.assert_allclose(v.fit_percent, fit, rtol=1e-10)
+    assert np.all(v.fit_percent > 80)
+
+
+def test_validate_a_bare_linear_model(record_file):
+    _, rec = record_file
+    r = bomhe.identify(rec)
+    v1 = bomhe.validate(rec, r.model, Q=r.Q, R=r.R, P0=r.P0)
+    v2 = bomhe.validate(rec, r)
+    np.testing.assert_array_equal(v1.fit_percent, v2.fit_percent)
+    assert v1.log_likelihood == v2.log_likelihood
+    v3 = bomhe.validate(rec, r.model, Q=r.Q, R=r.R)  # P0 diffuse without a model file
+    assert v3.P0_diffuse and v3.diffuse_samples > 0
+
+
+def test_identify_bad_input(record_file, cli, tmp_path):
+    path, rec = record_file
+    for kwargs, name in [({"order": "two"}, "order"), ({"order": 0}, "order"), ({"order": True}, "order"),
+                         ({"order": 2.0}, "order"), ({"method": "pem"}, "method"),
+                         ({"block_rows": 1}, "block_rows"), ({"block_rows": 2.5}, "block_rows")]:
+        with pytest.raises(ValueError, match="^" + name + "[: ]"):
+            bomhe.identify(rec, **kwargs)
+    # An order the data do not support: the CLI's message, with "record" for the file name.
+    p = cli("identify", "--record", path, "-o", tmp_path / "m.json", "--order", 40, "--block-rows", 5, expect=2)
+    with pytest.raises(ValueError) as e:
+        bomhe.identify(rec, order=40, block_rows=5)
+    msg = str(e.value)
+    assert msg.startswith("record: ") and msg[len("record: "):] in p.stderr.replace(str(path) + ": ", "")
+    assert not (tmp_path / "m.json").exists()
+    # Missing outputs are refused by the identification.
+    y = rec.y.copy()
+    y[3, 0] = np.nan
+    with pytest.raises(ValueError, match="^record: "):
+        bomhe.identify(bomhe.Record(rec.t, rec.u, y))
+
+
+def test_validate_bad_input(record_file):
+    _, rec = record_file
+    r = bomhe.identify(rec)
+    cases = [
+        (dict(model=r.model), "Q"),
+        (dict(model=r.model, Q=r.Q), "R"),
+        (dict(model=r.model, Q=-np.eye(2), R=r.R), "Q"),
+        (dict(model=r, R=np.ones((2, 2))), "R"),
+        (dict(model=r, x0=[1.0]), "x0"),
+        (dict(model=r.model, Q=r.Q, R=r.R, x0="model"), "x0"),
+        (dict(model=r, P0="huge"), "P0"),
+        (dict(model=r, P0=-1.0), "P0"),
+        (dict(model=r, lags=0), "lags"),
+        (dict(model=r, lags=400), "lags"),
+        (dict(model=r, lags=2.5), "lags"),
+        (dict(model=42), "model"),
+        (dict(model=bomhe.LinearModel(np.eye(3) * 0.5, np.ones((3, 1)), np.ones((1, 3))), Q=1.0, R=1.0),
+         "record"),  # "record has 2 measurement columns (y1..), but model has 1 outputs"
+    ]
+    for kw, name in cases:
+        with pytest.raises(ValueError, match="^" + name + "[: ]"):
+            bomhe.validate(rec, **kw)
+    with pytest.raises(ValueError, match="nope.json"):
+        bomhe.validate(rec, "nope.json")
