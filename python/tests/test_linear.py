@@ -45,7 +45,7 @@ def test_record_layout_and_views():
 
 def test_estimate_matches_cli(leak_files, cli, tmp_path):
     out = tmp_path / "est.csv"
-    cli("estimate", "--record", leak_files[0], "--model", leak_files[1], "-o", out)
+    cli("estimate", "--record", leak_files[0], "--model", leak_files[1], "--x0", "model", "-o", out)
     csv = read_csv(out)
     rec = bomhe.read_record(str(leak_files[0]))
     settings = bomhe.read_model(str(leak_files[1]))
@@ -59,7 +59,8 @@ def test_estimate_matches_cli(leak_files, cli, tmp_path):
     assert len(r.windows) == 91 and r.windows[0].solver == "cholmod" and r.summary.windows == 91
 
     out_kf = tmp_path / "kf.csv"
-    cli("estimate", "--record", leak_files[0], "--model", leak_files[1], "--method", "kf", "-o", out_kf)
+    cli("estimate", "--record", leak_files[0], "--model", leak_files[1], "--method", "kf", "--x0", "model",
+        "-o", out_kf)
     kf = bomhe.estimate(rec, **dict(settings, method="kf"))
     for i in range(5):
         np.testing.assert_array_equal(kf.x_hat[:, i], read_csv(out_kf)["xhat%d" % (i + 1)])
@@ -119,14 +120,14 @@ def test_model_file_round_trip_read_by_the_cli(leak_files, cli, tmp_path):
     assert back["horizon"] == 7
     np.testing.assert_array_equal(back["bounds"]["x_lo"], np.full(5, -100.0))
     out = tmp_path / "e.csv"
-    cli("estimate", "--record", leak_files[0], "--model", path, "-o", out)
+    cli("estimate", "--record", leak_files[0], "--model", path, "--x0", "model", "-o", out)
     rec = bomhe.read_record(str(leak_files[0]))
     r = bomhe.estimate(rec, **back)
     np.testing.assert_array_equal(r.x_hat[:, 2], read_csv(out)["xhat3"])
 
 
 SPEC = {"base": None, "free": "nonzeros_of_A", "bounds": [0, 5], "budget": 14, "initial_points": 10,
-        "refine": True, "refine_evaluations": 30, "seed": 9, "mae_states": [3, 5]}
+        "refine": True, "refine_evaluations": 30, "seed": 9, "mae_states": [3, 5], "allow_unstable": True}
 
 
 def spec_for(model_file):
@@ -144,7 +145,8 @@ def test_learn_matches_cli(leak_files, cli, tmp_path):
     a = json.loads((tmp_path / "cli.json").read_text())
     b = json.loads((tmp_path / "py.json").read_text())
     assert a["final"]["theta"] == b["final"]["theta"] and a["final"]["value"] == b["final"]["value"]
-    assert a["bo"] == dict(b["bo"], seconds=a["bo"]["seconds"])
+    untimed = lambda d: {k: v for k, v in d.items() if not k.endswith("seconds")}  # noqa: E731
+    assert untimed(a["bo"]) == untimed(b["bo"]) and "theta" in untimed(a["bo"])
     assert [h["value"] for h in a["history"]] == [h["value"] for h in b["history"]]
     assert a["model"] == b["model"] and a["metrics"] == b["metrics"]
     assert len(seen) == len(a["history"]) and seen[0]["budget"] == 14

@@ -44,6 +44,6 @@ def test_cli_estimate_from_mat(cli, tmp_path):
     model = bomhe.LinearModel([[0.95]], [[0.1]], [[1.0]])
     bomhe.write_model(tmp_path / "m.json", model, Q=0.01, R=0.1, P0=10.0, x0=[5.0], horizon=10)
     cli("estimate", "--record", MAT, "--columns", "u=uEst,y=yEst", "--model", tmp_path / "m.json",
-        "-o", tmp_path / "e.csv")
+        "--x0", "model", "-o", tmp_path / "e.csv")
     r = bomhe.estimate(rec, **bomhe.read_model(str(tmp_path / "m.json")))
     np.testing.assert_array_equal(r.x_hat[:, 0], read_csv(tmp_path / "e.csv")["xhat1"])

@@ -53,7 +53,8 @@ def test_mhe_with_bounds_against_the_ekf(record):
     ekf = bomhe.estimate(record, model, method="ekf", **{k: v for k, v in SETTINGS.items() if k != "horizon"})
     lo, hi = np.array([-np.pi, -4.0]), np.array([np.pi, 4.0])
     mhe = bomhe.estimate(record, model, bounds=(lo, hi), **SETTINGS)
-    assert mhe.summary.ipopt_windows > 0 and mhe.summary.failed_windows == 0
+    # Bounded nonlinear windows go to a constrained solver (SQP or Ipopt under solver="automatic").
+    assert mhe.summary.failed_windows == 0 and any(w.solver in ("sqp", "ipopt") for w in mhe.windows)
     assert (mhe.x_hat >= lo - 1e-7).all() and (mhe.x_hat <= hi + 1e-7).all()
     e_mhe, e_ekf = rmse(record.x, mhe.x_hat), rmse(record.x, ekf.x_hat)
     assert e_mhe < 0.1 and e_ekf < 0.1, (e_mhe, e_ekf)
