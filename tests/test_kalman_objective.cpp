@@ -126,7 +126,8 @@ TEST(KalmanObjective, LogVarianceEntriesEqualThePassWithThoseCovariances) {
   MheOptions mhe = c.mhe;
   mhe.Q = c.param.noise_Q(c.theta, c.mhe.Q);
   mhe.R = c.param.noise_R(c.theta, c.mhe.R);
-  const PassOutput& ref = LinearMhePass(c.rec, mhe).evaluate(c.param.model(c.theta));
+  LinearMhePass pass(c.rec, mhe);
+  const PassOutput& ref = pass.evaluate(c.param.model(c.theta));  // owned by pass
   EXPECT_NEAR(out.J, ref.total_cost, 1e-9 * std::abs(ref.total_cost));
   EXPECT_NEAR(out.nll, ref.neg_log_likelihood, 1e-9 * std::abs(ref.neg_log_likelihood));
 }
