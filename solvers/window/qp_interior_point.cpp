@@ -29,8 +29,6 @@ const char* qp_status_name(QpStatus status) {
 
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
 // In-place dense Cholesky of a small SPD block (lower triangle of S read, L written, the strict
 // upper triangle of L zeroed). Plain loops: unrolled for fixed sizes (as the block floor).
 template <class M>
