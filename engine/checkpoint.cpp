@@ -145,6 +145,9 @@ std::vector<BayesOptEvaluation> parse_checkpoint(const std::string& text, const 
       // runs out of input. That line, and only that, is dropped (it is evaluated again).
       if (last && e.byte >= line.size()) break;  // (a blank last line too)
       in.fail("", "not a JSON object (column " + std::to_string(e.byte) + "): " + printable(line));
+    } catch (const json::exception&) {
+      // Anything else the parser throws, e.g. out_of_range 406 for a number like 2e2222.
+      in.fail("", "not a JSON object (a number out of range): " + printable(line));
     }
     if (!j.is_object()) in.fail("", "not a JSON object: " + printable(line));
     if (number == 1) {

@@ -90,6 +90,9 @@ TEST(Checkpoint, EveryInconsistentLineIsAnErrorNamingFileLineAndField) {
       {ok + record(1, "[0.5,0.5]", "\"big\"") + "\n", "c.jsonl:3: field 'value': expected a number"},
       {ok + record(1, "[0.5,0.5]", "1", "true", "[1,2]") + "\n", "c.jsonl:3: field 'hyperparameters'"},
       {"{\"x\":1}\n", "c.jsonl:1: not a bomhe checkpoint"},
+      // A number the parser cannot hold (nlohmann's out_of_range, not a parse_error; found by fuzzing).
+      {"222222222222222222E2222:1\n", "c.jsonl:1: not a JSON object (a number out of range)"},
+      {ok + record(1, "[0.5,0.5]", "1e2222") + "\n", "c.jsonl:3: not a JSON object (a number out of range)"},
       {"{\"bomhe_checkpoint\":7,\"fingerprint\":\"" + kFp + "\"}\n", "c.jsonl:1: field 'bomhe_checkpoint'"},
       {"{\"bomhe_checkpoint\":1,\"fingerprint\":\"ff\"}\n",
        "c.jsonl:1: field 'fingerprint': written for a different run"},
