@@ -20,7 +20,7 @@ namespace bomhe::cli {
 
 namespace {
 struct EstimateArgs {
-  std::string record, model, output, method = "mhe", bounds, mae_states, columns;
+  std::string record, model, output, method = "mhe", bounds, mae_states, columns, solver;
   int horizon = 0;
   bool smooth = false;
   InitialOptions initial;
@@ -42,6 +42,10 @@ Command add_estimate(CLI::App& parent) {
       ->capture_default_str();
   app->add_option("--bounds", a->bounds,
                   "State bounds for MHE: lo,hi for every state, or lo1,hi1,lo2,hi2,... (inf allowed)");
+  app->add_option("--solver", a->solver,
+                  "MHE window solver: automatic (CHOLMOD without bounds, the structured QP with them), "
+                  "cholmod, qp, sqp (Gauss-Newton SQP) or ipopt (the reference)")
+      ->check(CLI::IsMember(solver_choice_names()));
   app->add_option("--mae-states", a->mae_states,
                   "States (1-based, e.g. 3,5) of the reported MAE/RMSE (default all)");
   add_initial_options(app, a->initial);
@@ -65,6 +69,10 @@ Command add_estimate(CLI::App& parent) {
               if (a->method != "mhe") throw InvalidInput("--bounds: state bounds apply to --method mhe only");
               parse_state_bounds(a->bounds, model.nx(), "--bounds", m.mhe.bounds.x_lo, m.mhe.bounds.x_hi);
             }
+            if (!a->solver.empty()) {
+              if (a->method != "mhe") throw InvalidInput("--solver: the window solver applies to --method mhe only");
+              m.mhe.solver = parse_solver_choice(a->solver, "--solver");
+            }
             std::vector<int> states;
             if (!a->mae_states.empty()) states = parse_states(a->mae_states, model.nx(), "--mae-states");
             if (a->smooth && a->method == "mhe" && m.mhe.bounds.any())
@@ -87,7 +95,8 @@ Command add_estimate(CLI::App& parent) {
                 r = MovingHorizonEstimator(m.model, m.mhe).run(record);
               } catch (const InvalidInput& e) {
                 throw InvalidInput(a->model + (a->bounds.empty() ? "" : " with --bounds") +
-                                   (a->horizon > 0 ? " with --horizon" : "") + ": " + e.what());
+                                   (a->horizon > 0 ? " with --horizon" : "") +
+                                   (a->solver.empty() ? "" : " with --solver " + a->solver) + ": " + e.what());
               }
               x_hat = r.x_hat;
               y_pred = r.y_predicted;

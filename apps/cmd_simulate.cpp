@@ -26,63 +26,13 @@ struct SimulateArgs {
   bool noise = false;
 };
 
-// The inputs of a record for --model: the record may have no output column at all (only t and u),
-// in which case it is read as a record with one column of missing measurements appended, so that
-// the reader's checks, messages and line numbers stay those of the file. With --columns the map
-// may likewise name no y.
+// The inputs of a record for --model: the record (or the --columns map) may have no output column
+// at all (only t and u); the reader's checks and messages are those of any record.
 Record read_inputs(const std::string& path, const std::string& columns) {
-  constexpr const char* kNoOutput = "bomhe-no-output";
-  std::string map = columns;
-  bool add_output = false;
-  std::string text = io::read_text_file(path);
-  std::size_t first = 0;  // the header: the first non-blank line
-  while (first < text.size()) {
-    const std::size_t end = text.find('\n', first);
-    const std::string line = text.substr(first, end == std::string::npos ? std::string::npos : end - first);
-    if (line.find_first_not_of(" \t\r") != std::string::npos) break;
-    first = end == std::string::npos ? text.size() : end + 1;
-  }
-  if (columns.empty()) {
-    const std::size_t end = text.find('\n', first);
-    std::string header = text.substr(first, end == std::string::npos ? std::string::npos : end - first);
-    if (!header.empty() && header.back() == '\r') header.pop_back();
-    std::string padded = "," + header + ",";
-    padded.erase(std::remove_if(padded.begin(), padded.end(),
-                                [](char c) { return c == ' ' || c == '\t' || c == '"'; }),
-                 padded.end());
-    add_output = first < text.size() && padded.find(",y1,") == std::string::npos;
-  } else {
-    const std::string padded = "," + columns;
-    std::string compact;
-    for (char c : padded)
-      if (c != ' ' && c != '\t') compact += c;
-    if (compact.find(",y=") == std::string::npos) {
-      add_output = true;
-      map += std::string(",y=") + kNoOutput;
-    }
-  }
-  if (add_output) {
-    std::string out;
-    bool header = true;
-    std::size_t pos = 0;
-    while (pos < text.size()) {
-      std::size_t end = text.find('\n', pos);
-      const bool last = end == std::string::npos;
-      std::string line = text.substr(pos, last ? std::string::npos : end - pos);
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      if (line.find_first_not_of(" \t") != std::string::npos) {
-        line += header ? (columns.empty() ? std::string(",y1") : std::string(",") + kNoOutput)
-                       : std::string(",nan");
-        header = false;
-      }
-      out += line + "\n";
-      pos = last ? text.size() : end + 1;
-    }
-    text = out;
-  }
-  Record r = map.empty() ? io::parse_record_csv(text, path)
-                         : io::parse_record_csv(text, path, io::parse_column_map(map, "--columns"));
-  if (add_output) r.y = Mat(0, r.samples());
+  const io::ColumnMap map =
+      columns.empty() ? io::ColumnMap() : io::parse_column_map(columns, "--columns", io::Outputs::optional);
+  Record r = io::read_record_csv(path, map, io::Outputs::optional);
+  r.y = Mat(0, r.samples());  // the model's outputs are simulated; measured ones are ignored
   const std::string warning = io::irregular_time_warning(r, path);
   if (!warning.empty()) std::cerr << warning << "\n";
   return r;

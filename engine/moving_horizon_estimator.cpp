@@ -343,6 +343,23 @@ MheResult MovingHorizonEstimator::result() const {
   return r;
 }
 
+const std::vector<std::string>& solver_choice_names() {
+  static const std::vector<std::string> names = {"automatic", "cholmod", "qp", "sqp", "ipopt"};
+  return names;
+}
+
+SolverChoice parse_solver_choice(const std::string& name, const std::string& what) {
+  static const SolverChoice choices[] = {SolverChoice::automatic, SolverChoice::cholmod, SolverChoice::qp,
+                                         SolverChoice::sqp, SolverChoice::ipopt};
+  const auto& names = solver_choice_names();
+  std::string valid;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (name == names[i]) return choices[i];
+    valid += (i ? ", \"" : "\"") + names[i] + "\"";
+  }
+  throw InvalidInput(what + ": expected " + valid + ", got \"" + name + "\"");
+}
+
 const char* window_solver_name(WindowSolver s) {
   switch (s) {
     case WindowSolver::cholmod:

@@ -110,6 +110,38 @@ TEST_F(Cli, EstimateMheEqualsKalmanFilterForALinearModel) {
   EXPECT_FALSE(fs::exists(work_dir() / "b2.csv"));
 }
 
+TEST_F(Cli, EstimateSolverChoice) {
+  ASSERT_EQ(bomhe("simulate --system leak --seed 3 -o rec.csv --model-out leak.json").status, 0);
+  // Bounds that are active on some windows: the structured QP and the Ipopt reference agree.
+  const std::string est = "estimate --record rec.csv --model leak.json --bounds 0,1.5 ";
+  Outcome r = bomhe(est + "--solver qp -o qp.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find(" 0 Ipopt, 0 failed"), std::string::npos) << r.out;
+  r = bomhe(est + "--solver ipopt -o ipopt.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find(" 0 QP-IPM, 0 SQP,"), std::string::npos) << r.out;
+  ASSERT_EQ(bomhe(est + "--solver sqp -o sqp.csv").status, 0);
+  const Eigen::MatrixXd qp = read_table(work_dir() / "qp.csv"), ip = read_table(work_dir() / "ipopt.csv"),
+                        sqp = read_table(work_dir() / "sqp.csv");
+  ASSERT_EQ(qp.rows(), ip.rows());
+  EXPECT_LT((qp.middleCols(1, 5) - ip.middleCols(1, 5)).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((sqp.middleCols(1, 5) - ip.middleCols(1, 5)).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LE(qp.middleCols(1, 5).maxCoeff(), 1.5 + 1e-9);
+  // cholmod cannot enforce bounds; a solver applies to MHE only; unknown names are refused.
+  r = bomhe(est + "--solver cholmod -o c.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("with --solver cholmod: MHE solver 'cholmod' cannot enforce bounds"), std::string::npos)
+      << r.err;
+  r = bomhe("estimate --record rec.csv --model leak.json --method kf --solver qp -o c.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--solver: the window solver applies to --method mhe only"), std::string::npos) << r.err;
+  r = bomhe("estimate --record rec.csv --model leak.json --solver fast -o c.csv");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--solver"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(work_dir() / "c.csv"));
+  EXPECT_EQ(bomhe("estimate --record rec.csv --model leak.json --solver cholmod -o c.csv").status, 0);
+}
+
 TEST_F(Cli, BadInputExitsTwoWithOneMessageAndKeepsTheOutput) {
   ASSERT_EQ(bomhe("simulate --system leak --seed 1 -o rec.csv --model-out leak.json").status, 0);
   write("keep.csv", "previous content\n");

@@ -50,7 +50,7 @@ TEST(RecordMat, SupportMatchesTheBuild) {
   EXPECT_TRUE(bomhe::io::mat_files_supported());
 #else
   EXPECT_FALSE(bomhe::io::mat_files_supported());
-  EXPECT_THROW(read_record_mat("x.mat", "y=y"), bomhe::io::FileError);
+  EXPECT_THROW(read_record_file("x.mat", "y=y"), bomhe::io::FileError);
 #endif
 }
 
@@ -85,7 +85,7 @@ TEST_P(RecordMatVersions, ReadsBackExactly) {
     for (int i = 0; i < 3; ++i) EXPECT_EQ(r.x(i, k), x(k, i));
   }
   // Repeated roles stack channels in order; without t the time is 0..T.
-  const bomhe::Record r2 = read_record_mat(path.string(), "y=yy,y=time");
+  const bomhe::Record r2 = read_record_file(path.string(), "y=yy,y=time");
   EXPECT_EQ(r2.ny(), 2);
   EXPECT_EQ(r2.y(1, 4), 2.0);
   EXPECT_EQ(r2.t[6], 6.0);
@@ -104,8 +104,8 @@ TEST(RecordMat, ErrorsNameFileAndVariable) {
   write_mat(path, MAT_FT_MAT5, {{"y", y}, {"short", u}, {"unan", un}, {"tbad", t}});
   auto message = [&](const std::string& columns) {
     try {
-      read_record_mat(path.string(), columns);
-    } catch (const bomhe::io::FileError& e) {
+      read_record_file(path.string(), columns);
+    } catch (const bomhe::InvalidInput& e) {
       return std::string(e.what());
     }
     return std::string("no error");
@@ -116,10 +116,12 @@ TEST(RecordMat, ErrorsNameFileAndVariable) {
                 ": field 'unan': contains a NaN or infinite value (missing values are allowed only in y)");
   EXPECT_EQ(message("y=y,u=gone"), path.string() + ": field 'gone': no such variable in the file");
   EXPECT_NE(message("y=y,t=tbad").find("field 'tbad': not increasing at sample 2"), std::string::npos);
-  EXPECT_NE(message("u=short").find("no y variable"), std::string::npos);
-  EXPECT_NE(message("y").find("expected role=variable"), std::string::npos);
+  // A malformed map is refused as for a CSV record (the same parser).
+  EXPECT_EQ(message("u=short"),
+            "--columns: no output column (y=name) (expected role=name pairs, e.g. t=t_s,u=u_V,y=y_V)");
+  EXPECT_NE(message("y").find("--columns: \"y\" is not role=name"), std::string::npos);
   EXPECT_EQ(read_record_mat(path.string()).samples(), 5);  // default names: y
-  EXPECT_THROW(read_record_mat(temp_file("none.mat").string(), "y=y"), bomhe::io::FileError);
+  EXPECT_THROW(read_record_file(temp_file("none.mat").string(), "y=y"), bomhe::io::FileError);
   EXPECT_THROW(read_record_file("x.csv", "y=y"), bomhe::io::FileError);  // maps are for .mat
 }
 
@@ -128,7 +130,7 @@ TEST(RecordMat, CascadedTanksOriginalHasTheBenchmarkSize) {
   fs::path mat = fs::path(BOMHE_SOURCE_DIR) / ".." / "shared" / "data" / "real" / name;
   if (!fs::exists(mat)) mat = fs::path(BOMHE_SOURCE_DIR) / ".." / ".." / "shared" / "data" / "real" / name;
   if (!fs::exists(mat)) GTEST_SKIP() << "shared/data/real is absent";
-  const bomhe::Record r = read_record_mat(mat.string(), "u=uEst,y=yEst");
+  const bomhe::Record r = read_record_file(mat.string(), "u=uEst,y=yEst");
   EXPECT_EQ(r.samples(), 1024);
   // The first row of the full-precision CSV conversion (python/tests/test_mat.py: every row).
   EXPECT_EQ(r.u(0, 0), 3.2567230505556095);

@@ -82,7 +82,7 @@ std::string quoted(std::string_view s) {
 
 }  // namespace
 
-Record parse_record_csv(const std::string& text, const std::string& file) {
+Record parse_record_csv(const std::string& text, const std::string& file, Outputs outputs) {
   // A UTF-8 byte order mark is skipped, as the JSON reader does; UTF-16 and NUL bytes are refused.
   std::string_view body(text);
   if (body.substr(0, 3) == "\xef\xbb\xbf") body.remove_prefix(3);
@@ -126,7 +126,8 @@ Record parse_record_csv(const std::string& text, const std::string& file) {
     cols.push_back(*col);
   }
   if (!position.count("t")) throw FileError(file, header_line, "t", "missing column");
-  if (!position.count("y1")) throw FileError(file, header_line, "y1", "missing column");
+  if (outputs == Outputs::required && !position.count("y1"))
+    throw FileError(file, header_line, "y1", "missing column");
   const int nu = count_of(cols, 'u', file, header_line), ny = count_of(cols, 'y', file, header_line),
             nx = count_of(cols, 'x', file, header_line);
 
@@ -230,7 +231,7 @@ std::string format_estimate_csv(const Vec& t, const Mat& x_hat, const Vec& extra
 
 // ---- column maps
 
-ColumnMap parse_column_map(const std::string& text, const std::string& option) {
+ColumnMap parse_column_map(const std::string& text, const std::string& option, Outputs outputs) {
   ColumnMap map;
   map.option = option;
   std::vector<std::string> seen;
@@ -257,15 +258,16 @@ ColumnMap parse_column_map(const std::string& text, const std::string& option) {
       fail("unknown role \"" + role + "\" (roles are t, u, y, x)");
     }
   }
-  if (map.y.empty()) fail("no output column (y=name)");
+  if (outputs == Outputs::required && map.y.empty()) fail("no output column (y=name)");
   return map;
 }
 
 // The mapped columns are copied, in role order, into a table with canonical names (t, u1.., y1..,
 // x1..) that the plain parser reads; blank lines are kept so line numbers stay those of the file.
 // Errors from the plain parser are given back with the file's own column names.
-Record parse_record_csv(const std::string& text, const std::string& file, const ColumnMap& map) {
-  if (map.empty()) return parse_record_csv(text, file);
+Record parse_record_csv(const std::string& text, const std::string& file, const ColumnMap& map,
+                        Outputs outputs) {
+  if (map.empty()) return parse_record_csv(text, file, outputs);
   std::vector<std::pair<std::string, std::string>> roles;  // (canonical, file name)
   if (!map.t.empty()) roles.emplace_back("t", map.t);
   for (std::size_t i = 0; i < map.u.size(); ++i) roles.emplace_back("u" + std::to_string(i + 1), map.u[i]);
@@ -314,7 +316,7 @@ Record parse_record_csv(const std::string& text, const std::string& file, const 
     ++row;
   }
   try {
-    return parse_record_csv(out, file);
+    return parse_record_csv(out, file, outputs);
   } catch (const FileError& e) {
     for (const auto& [canonical, name] : roles)
       if (e.field() == canonical) throw FileError(e.file(), e.line(), name, e.problem());
@@ -322,8 +324,8 @@ Record parse_record_csv(const std::string& text, const std::string& file, const 
   }
 }
 
-Record read_record_csv(const std::string& path, const ColumnMap& map) {
-  return parse_record_csv(read_text_file(path), path, map);
+Record read_record_csv(const std::string& path, const ColumnMap& map, Outputs outputs) {
+  return parse_record_csv(read_text_file(path), path, map, outputs);
 }
 
 std::string irregular_time_warning(const Record& r, const std::string& file) {

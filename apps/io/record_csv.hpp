@@ -12,8 +12,12 @@
 
 namespace bomhe::io {
 
+// Whether a record must have measurement columns: an estimation record must; a table of inputs
+// (`simulate --record`) need not, and then has y with 0 rows.
+enum class Outputs { required, optional };
+
 // `file` is the name used in error messages.
-Record parse_record_csv(const std::string& text, const std::string& file);
+Record parse_record_csv(const std::string& text, const std::string& file, Outputs outputs = Outputs::required);
 Record read_record_csv(const std::string& path);
 
 // Shortest round-trip numbers, "nan" for a missing measurement. An empty r.t is written as 0..T.
@@ -38,12 +42,14 @@ struct ColumnMap {
 };
 
 // Throws InvalidInput naming `option` for a malformed map (unknown role, empty name, a name used
-// twice, two t, no y).
-ColumnMap parse_column_map(const std::string& text, const std::string& option = "--columns");
+// twice, two t, no y unless outputs are optional).
+ColumnMap parse_column_map(const std::string& text, const std::string& option = "--columns",
+                           Outputs outputs = Outputs::required);
 
 // With an empty map these are the plain readers above.
-Record parse_record_csv(const std::string& text, const std::string& file, const ColumnMap& map);
-Record read_record_csv(const std::string& path, const ColumnMap& map);
+Record parse_record_csv(const std::string& text, const std::string& file, const ColumnMap& map,
+                        Outputs outputs = Outputs::required);
+Record read_record_csv(const std::string& path, const ColumnMap& map, Outputs outputs = Outputs::required);
 
 // A warning (empty when none) when the time stamps are not evenly spaced (relative spread of the
 // steps above 1e-6): the models are discrete-time, one step per sample.

@@ -1,7 +1,6 @@
 #include "io/record_mat.hpp"
 
 #include <cmath>
-#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -23,30 +22,13 @@ struct Role {
   std::string variable;
 };
 
-// "u=uEst,y=yEst" -> roles in order; "" -> t, u, y, x by their own names (t, u, x optional).
-std::vector<Role> parse_columns(const std::string& path, const std::string& text) {
+// The map's variables in role order: t, u.., y.., x.. .
+std::vector<Role> roles_of(const ColumnMap& map) {
   std::vector<Role> roles;
-  std::string_view rest(text);
-  while (!rest.empty()) {
-    const auto comma = rest.find(',');
-    const std::string_view entry = trim(rest.substr(0, comma));
-    rest = comma == std::string_view::npos ? std::string_view() : rest.substr(comma + 1);
-    const auto eq = entry.find('=');
-    const std::string_view role = eq == std::string_view::npos ? entry : trim(entry.substr(0, eq));
-    const std::string_view variable =
-        eq == std::string_view::npos ? std::string_view() : trim(entry.substr(eq + 1));
-    if (eq == std::string_view::npos || variable.empty() ||
-        !(role == "t" || role == "u" || role == "y" || role == "x"))
-      throw FileError(path, 0, "--columns",
-                      "entry \"" + std::string(entry) + "\": expected role=variable with role t, u, y or x");
-    if (role == "t")
-      for (const Role& r : roles)
-        if (r.role == 't') throw FileError(path, 0, "--columns", "t is given twice");
-    roles.push_back(Role{role[0], std::string(variable)});
-  }
-  bool has_y = false;
-  for (const Role& r : roles) has_y |= r.role == 'y';
-  if (!text.empty() && !has_y) throw FileError(path, 0, "--columns", "no y variable (e.g. y=yEst)");
+  if (!map.t.empty()) roles.push_back(Role{'t', map.t});
+  for (const std::string& v : map.u) roles.push_back(Role{'u', v});
+  for (const std::string& v : map.y) roles.push_back(Role{'y', v});
+  for (const std::string& v : map.x) roles.push_back(Role{'x', v});
   return roles;
 }
 
@@ -135,11 +117,11 @@ class MatFile {
 
 }  // namespace
 
-Record read_record_mat(const std::string& path, const std::string& columns) {
-  std::vector<Role> roles = parse_columns(path, columns);
+Record read_record_mat(const std::string& path, const ColumnMap& map) {
+  std::vector<Role> roles = roles_of(map);
   MatFile file(path);
   note_input(path);  // the output rule compares every output with it
-  if (columns.empty()) {
+  if (map.empty()) {
     for (const char* name : {"t", "u", "y", "x"})
       if (file.has(name)) roles.push_back(Role{name[0], name});
     bool has_y = false;
@@ -216,8 +198,7 @@ Record read_record_mat(const std::string& path, const std::string& columns) {
 
 bool mat_files_supported() { return false; }
 
-Record read_record_mat(const std::string& path, const std::string& columns) {
-  parse_columns(path, columns);
+Record read_record_mat(const std::string& path, const ColumnMap&) {
   throw FileError(path, 0, "", "this bomhe was built without libmatio, so it cannot read .mat files");
 }
 
@@ -227,25 +208,14 @@ namespace {
 bool is_mat_file(const std::string& path) {
   return path.size() >= 4 && path.compare(path.size() - 4, 4, ".mat") == 0;
 }
-std::string map_text(const ColumnMap& map) {
-  std::string text = map.t.empty() ? std::string() : "t=" + map.t;
-  auto add = [&text](const char* role, const std::vector<std::string>& names) {
-    for (const std::string& n : names) text += (text.empty() ? "" : ",") + std::string(role) + "=" + n;
-  };
-  add("u", map.u);
-  add("y", map.y);
-  add("x", map.x);
-  return text;
-}
 }  // namespace
 
 Record read_record_file(const std::string& path, const std::string& columns) {
-  if (is_mat_file(path)) return read_record_mat(path, columns);
-  return read_record_csv(path, columns.empty() ? ColumnMap() : parse_column_map(columns, "--columns"));
+  return read_record_file(path, columns.empty() ? ColumnMap() : parse_column_map(columns, "--columns"));
 }
 
 Record read_record_file(const std::string& path, const ColumnMap& map) {
-  if (is_mat_file(path)) return read_record_mat(path, map_text(map));
+  if (is_mat_file(path)) return read_record_mat(path, map);
   return read_record_csv(path, map);
 }
 

@@ -8,7 +8,7 @@
 // (samples x channels), as iddata and most users store signals. y is required; t is optional (0..T
 // when absent); without a map the variables named t, u, y and x are used. NaN in y is a missing
 // measurement; u, t and x must be finite. Every problem throws FileError naming the file and the
-// variable (or the --columns entry).
+// variable; a malformed map is refused by parse_column_map (io/record_csv.hpp) before any file is read.
 
 #include <string>
 
@@ -20,7 +20,7 @@ namespace bomhe::io {
 // True when this build can read .mat files (bomhe_io linked with libmatio).
 bool mat_files_supported();
 
-Record read_record_mat(const std::string& path, const std::string& columns = "");
+Record read_record_mat(const std::string& path, const ColumnMap& map = {});
 
 // The one place a record file is opened by name: *.mat -> read_record_mat, anything else -> CSV
 // (read_record_csv with the map). `columns` is the `--columns` text (io/record_csv.hpp's syntax,

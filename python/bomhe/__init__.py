@@ -98,7 +98,8 @@ def estimate(record, model, method="mhe", horizon=10, Q=None, R=None, P0=None, x
     """State estimates over a record: MHE (``method="mhe"``), Kalman filter ("kf") or EKF ("ekf").
 
     Q, R, P0 are covariances (a number, a diagonal or a matrix; SPD), x0 the prior mean (zeros when
-    None). ``bounds``: (x_lo, x_hi) on the states or a dict with x_lo, x_hi, w_lo, w_hi (MHE only).
+    None; ``"estimate"``: estimated for this record, as ``bomhe estimate`` does by default, linear
+    models only). ``bounds``: (x_lo, x_hi) on the states or a dict with x_lo, x_hi, w_lo, w_hi (MHE only).
     ``bomhe.estimate(record, **bomhe.read_model(path))`` uses a model file's settings.
     Returns an EstimateResult: x_hat, y_hat, x_variance (samples x channels), window_cost,
     total_cost, neg_log_likelihood, windows (per-window statistics) and summary.

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "bomhe/engine/bomhe_learner.hpp"
+#include "bomhe/engine/initial_state.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/engine/reference_study.hpp"
 #include "bomhe/models/linear_model.hpp"
@@ -152,19 +153,7 @@ MheOptions make_options(const Model& model, int horizon, const py::object& Q, co
   else
     throw InvalidInput("arrival: expected \"filtering\", \"smoothing\" or \"fixed\", got \"" + arrival +
                        "\"");
-  if (solver == "automatic")
-    o.solver = SolverChoice::automatic;
-  else if (solver == "cholmod")
-    o.solver = SolverChoice::cholmod;
-  else if (solver == "qp")
-    o.solver = SolverChoice::qp;
-  else if (solver == "sqp")
-    o.solver = SolverChoice::sqp;
-  else if (solver == "ipopt")
-    o.solver = SolverChoice::ipopt;
-  else
-    throw InvalidInput("solver: expected \"automatic\", \"cholmod\", \"qp\", \"sqp\" or \"ipopt\", got \"" +
-                       solver + "\"");
+  o.solver = parse_solver_choice(solver);
   return o;
 }
 
@@ -567,7 +556,17 @@ PYBIND11_MODULE(_bomhe, mod) {
         if (method != "mhe" && bounds.any()) throw InvalidInput("bounds: apply to method \"mhe\" only");
         if (method == "kf" && !model->as_linear())
           throw InvalidInput("method: \"kf\" needs a linear model (use \"ekf\")");
-        MheOptions o = make_options(*model, horizon, Q, R, P0, x0, bounds, arrival, solver);
+        // x0="estimate": the state at k = 0 estimated for this record, as `bomhe estimate` does by
+        // default (engine/initial_state.hpp; linear models).
+        const bool estimate_x0 = py::isinstance<py::str>(x0) && x0.cast<std::string>() == "estimate";
+        if (py::isinstance<py::str>(x0) && !estimate_x0)
+          throw InvalidInput("x0: expected \"estimate\", an array or None, got \"" + x0.cast<std::string>() +
+                             "\"");
+        if (estimate_x0 && !model->as_linear())
+          throw InvalidInput("x0: \"estimate\" needs a linear model (give x0 for a nonlinear one)");
+        MheOptions o = make_options(*model, horizon, Q, R, P0, estimate_x0 ? py::none() : x0, bounds, arrival,
+                                    solver);
+        if (estimate_x0) o.x0 = smoothed_initial_state(*model->as_linear(), record.u, record.y, o.Q, o.R);
         auto out = std::make_shared<Estimate>();
         if (method == "mhe") {
           cli::check_horizon(horizon, record, "horizon");

@@ -64,6 +64,16 @@ def test_estimate_matches_cli(leak_files, cli, tmp_path):
     for i in range(5):
         np.testing.assert_array_equal(kf.x_hat[:, i], read_csv(out_kf)["xhat%d" % (i + 1)])
 
+    # The CLI's default: x0 estimated for the record (x0="estimate"), MHE and KF alike.
+    for method in ("mhe", "kf"):
+        out_est = tmp_path / ("est_%s.csv" % method)
+        cli("estimate", "--record", leak_files[0], "--model", leak_files[1], "--method", method, "-o", out_est)
+        e = bomhe.estimate(rec, **dict(settings, method=method, x0="estimate"))
+        for i in range(5):
+            np.testing.assert_array_equal(e.x_hat[:, i], read_csv(out_est)["xhat%d" % (i + 1)])
+    with pytest.raises(ValueError, match="x0"):
+        bomhe.estimate(rec, **dict(settings, x0="guess"))
+
 
 def test_mhe_equals_kalman_filter_with_its_covariance(leak_files):
     rec = bomhe.read_record(str(leak_files[0]))

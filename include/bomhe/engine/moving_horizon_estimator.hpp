@@ -40,6 +40,10 @@ class GaussNewtonSqp;
 enum class SolverChoice { automatic, cholmod, qp, sqp, ipopt };
 enum class WindowSolver { cholmod, qp, sqp, ipopt, prediction };  // which one served a window
 const char* window_solver_name(WindowSolver s);
+// "automatic", "cholmod", "qp", "sqp", "ipopt" (the CLI's `--solver`, Python's `solver=`); any other
+// name throws InvalidInput naming `what` and listing the valid names.
+SolverChoice parse_solver_choice(const std::string& name, const std::string& what = "solver");
+const std::vector<std::string>& solver_choice_names();
 
 struct MheOptions {
   int horizon = 10;  // N >= 1
