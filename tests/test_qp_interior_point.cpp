@@ -8,6 +8,7 @@
 #include <limits>
 #include <vector>
 
+#include "bomhe/engine/initial_state.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
@@ -253,6 +254,20 @@ TEST(QpIpmEqualsIpopt, LeakWithActiveStateBoundsOnEveryWindow) {
   o.bounds.x_lo = Vec::Constant(5, -5.0);
   o.bounds.x_hi = Vec::Constant(5, 5.0);
   const int active = expect_qp_equals_ipopt(sys.linear, o, rec, "leak");
+  EXPECT_GT(active, rec.samples() / 2);
+}
+
+// Bounds far inside the true range with the prior mean estimated for the record: window t = 1 made
+// the plain Mehrotra predictor-corrector cycle (μ 0.018 → 0.052 → 0.032 → 0.059 → 0.018 …, 100
+// iterations, then Ipopt as the fallback); the safeguard finishes it on the QP.
+TEST(QpIpmEqualsIpopt, LeakWithBoundsFarInsideTheTrueRange) {
+  const ReferenceSystem sys = leak_system();
+  const Record rec = simulate(sys, 3);
+  MheOptions o = reference_options(sys);
+  o.x0 = smoothed_initial_state(*sys.linear, rec.u, rec.y, o.Q, o.R);
+  o.bounds.x_lo = Vec::Constant(5, 0.0);
+  o.bounds.x_hi = Vec::Constant(5, 1.5);
+  const int active = expect_qp_equals_ipopt(sys.linear, o, rec, "leak [0, 1.5]");
   EXPECT_GT(active, rec.samples() / 2);
 }
 

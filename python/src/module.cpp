@@ -425,7 +425,8 @@ PYBIND11_MODULE(_bomhe, mod) {
       "read_record",
       [](const std::string& path, const std::string& columns) {
         py::gil_scoped_release release;
-        return std::make_shared<Record>(io::read_record_file(path, columns));
+        return std::make_shared<Record>(io::read_record_file(
+            path, columns.empty() ? io::ColumnMap() : io::parse_column_map(columns, "columns")));
       },
       "path"_a, "columns"_a = "", "A record file as `--record` reads it (CSV, or MATLAB .mat with columns)");
   mod.def(

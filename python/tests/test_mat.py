@@ -33,7 +33,7 @@ def test_cascaded_tanks_mat_equals_csv():
 def test_mat_errors_name_the_variable():
     with pytest.raises(ValueError, match="field 'nope': no such variable"):
         bomhe.Record.from_mat(MAT, "u=uEst,y=nope")
-    with pytest.raises(ValueError, match="field '--columns': entry \"q=uEst\""):
+    with pytest.raises(ValueError, match="columns: unknown role \"q\""):
         bomhe.Record.from_mat(MAT, "q=uEst,y=yEst")
     with pytest.raises(ValueError, match="no variable y"):
         bomhe.Record.from_mat(MAT)

@@ -428,6 +428,12 @@ class Core final : public CoreBase {
           l_[g][j][i] = on ? l0 : 0.0;
         }
     const double tol = o.tol;
+    // Mehrotra's second-order correction can make the iteration cycle: μ rises again and again while
+    // one component's direction, much larger than its box, keeps the step short (a known failure of
+    // the plain predictor-corrector). After the second rise of μ the solve goes on as a plain
+    // path-following method (σ = 0.1, no second-order term), which does not cycle.
+    int mu_rises = 0;
+    double mu_last = std::numeric_limits<double>::infinity();
     for (int it = 0; it < o.max_iterations; ++it) {
       residuals();
       const double mu = complementarity();
@@ -438,6 +444,9 @@ class Core final : public CoreBase {
       if (!std::isfinite(mu) || !std::isfinite(res_d) || !std::isfinite(res_p)) return QpStatus::non_finite;
       if (res_d <= tol * scale_d && res_p <= tol * scale_p && mu <= 1e-3 * tol * scale_d)
         return QpStatus::solved;
+      if (mu > mu_last) ++mu_rises;
+      mu_last = mu;
+      const bool mehrotra = mu_rises < 2;
       ++iterations;
       if (!factor()) return QpStatus::not_positive_definite;
       // Predictor (affine scaling): rc = s∘λ.
@@ -455,11 +464,12 @@ class Core final : public CoreBase {
         }
       mu_aff /= active_count_;
       const double ratio = mu_aff / mu;
-      const double sigma = std::min(1.0, ratio * ratio * ratio);
+      const double sigma = mehrotra ? std::min(1.0, ratio * ratio * ratio) : 0.1;
+      const double second_order = mehrotra ? 1.0 : 0.0;
       // Corrector: rc = s∘λ + Δs_aff∘Δλ_aff − σμ.
       for (int g = 0; g < 4; ++g)
         for (int j = 0; j < stages(g); ++j)
-          rc_[g][j] = (s_[g][j].cwiseProduct(l_[g][j]) + sa_[g][j].cwiseProduct(la_[g][j]) -
+          rc_[g][j] = (s_[g][j].cwiseProduct(l_[g][j]) + second_order * sa_[g][j].cwiseProduct(la_[g][j]) -
                        VecN::Constant(nx_, sigma * mu))
                           .cwiseProduct(mask_[g]);
       direction();
