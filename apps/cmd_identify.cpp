@@ -48,7 +48,8 @@ Command add_identify(CLI::App& parent) {
   app->add_option("--record", a->record, "CSV record (t,u1..,y1..; no missing y)")->required();
   app->add_option("--columns", a->columns,
                   "Record columns by role, e.g. t=t_s,u=u_V,y=y_V (repeat u=, y=, x=)");
-  app->add_option("--order", a->order, "Model order n, or auto (largest gap of the singular values)")
+  app->add_option("--order", a->order,
+                  "Model order n, or auto (smallest BIC of the one-step prediction errors over n = 1..s-1)")
       ->capture_default_str();
   app->add_option("--method", a->method, "moesp, n4sid, or combined (MOESP for A, C; N4SID for B)")
       ->check(CLI::IsMember({"moesp", "n4sid", "combined"}))
@@ -98,8 +99,14 @@ Command add_identify(CLI::App& parent) {
         std::printf("singular values:");
         for (Eigen::Index i = 0; i < r.singular_values.size(); ++i)
           std::printf(" %.6g", r.singular_values(i));
-        std::printf("\norder n = %d (%s)\n", n,
-                    opt.order > 0 ? "given" : "auto: largest gap sv(n) / sv(n+1), n < s");
+        std::printf("\n");
+        if (r.order_bic.size()) {
+          std::printf("BIC of the one-step prediction errors by order:");
+          for (Eigen::Index i = 0; i < r.order_bic.size(); ++i)
+            std::printf(" %d: %.6g", static_cast<int>(i + 1), r.order_bic(i));
+          std::printf("\n");
+        }
+        std::printf("order n = %d (%s)\n", n, opt.order > 0 ? "given" : "auto: smallest BIC, n < s");
         std::printf("spectral radius of A %.6g%s\n", spectral_radius(r.A),
                     spectral_radius(r.A) >= 1.0 ? " (UNSTABLE)" : "");
         if (std::isfinite(gain_difference))

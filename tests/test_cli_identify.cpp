@@ -186,6 +186,13 @@ TEST_F(CliIdentify, CascadedTanks) {
     const Vec sim = y0.row(0).transpose() + O * x0;
     const double rms = std::sqrt((val.y.row(0).transpose() - sim).squaredNorm() / T);
     EXPECT_TRUE(std::isfinite(rms));
+    if (std::string(order) == "auto") {
+      // The BIC order is not the one-state model the largest singular-value gap gave (1.089 V), and
+      // it simulates within the published best linear approximation.
+      EXPECT_NE(r.out.find("BIC of the one-step prediction errors by order: 1: "), std::string::npos) << r.out;
+      EXPECT_GE(n, 2);
+      EXPECT_LE(rms, 0.757);
+    }
     std::printf(
         "Cascaded Tanks, order %s (n = %d): free-run simulation RMS on the validation record %.4f V\n", order,
         n, rms);

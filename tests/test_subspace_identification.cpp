@@ -169,8 +169,30 @@ TEST_P(KnownSystem, RecoversEigenvaluesOrderAndKalmanGain) {
   SubspaceOptions opt;
   opt.method = GetParam().method;
   const SubspaceResult r = identify_subspace(d.u, d.y, opt);
-  ASSERT_EQ(r.order, sys.A.rows()) << "singular values " << r.singular_values.transpose();
+  ASSERT_EQ(r.order, sys.A.rows()) << "singular values " << r.singular_values.transpose()
+                                   << "\nBIC by order " << r.order_bic.transpose();
   EXPECT_EQ(r.block_rows, 15);
+  // The automatic order is the smallest BIC among the candidates 1..s−1, and the chosen model's BIC is
+  // what an independent computation of the innovation predictor's errors gives.
+  ASSERT_EQ(r.order_bic.size(), 14);
+  Eigen::Index argmin = 0;
+  r.order_bic.unaryExpr([](double v) { return std::isnan(v) ? std::numeric_limits<double>::infinity() : v; })
+      .minCoeff(&argmin);
+  EXPECT_EQ(argmin + 1, r.order);
+  {
+    const int T = static_cast<int>(d.y.cols()), l = static_cast<int>(d.y.rows()),
+              m = static_cast<int>(d.u.rows()), n = r.order, burn = r.block_rows;
+    Mat E(l, T - burn);
+    Vec x = r.x0;
+    for (int k = 0; k < T; ++k) {
+      const Vec e = d.y.col(k) - r.C * x;
+      if (k >= burn) E.col(k - burn) = e;
+      x = r.A * x + r.B * d.u.col(k) + r.K * e;
+    }
+    const Mat cov = E * E.transpose() / (T - burn);
+    const double bic = (T - burn) * std::log(cov.determinant()) + n * (2 * l + m + 1) * std::log(T - burn);
+    EXPECT_NEAR(r.order_bic(n - 1), bic, 1e-8 * std::abs(bic));
+  }
   expect_same_eigenvalues(sys.A, r.A, 1e-2);
 
   const Mat K_true = riccati_gain(sys);
@@ -206,6 +228,7 @@ TEST(SubspaceIdentification, GivenOrderAndBlockRowsAreUsed) {
   const SubspaceResult r = identify_subspace(d.u, d.y, opt);
   EXPECT_EQ(r.order, 3);
   EXPECT_EQ(r.block_rows, 8);
+  EXPECT_EQ(r.order_bic.size(), 0);  // a given order: no search
   EXPECT_EQ(r.singular_values.size(), 8);
   for (int i = 1; i < r.singular_values.size(); ++i)
     EXPECT_LE(r.singular_values(i), r.singular_values(i - 1));

@@ -214,7 +214,7 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
 def identify(record, order="auto", method="combined", block_rows=None, detrend=True):
     """Subspace identification (SLICOT MOESP / N4SID) of a linear model: ``bomhe identify``.
 
-    ``order``: "auto" (largest gap of the singular values) or n; ``method``: "combined" (MOESP for
+    ``order``: "auto" (smallest BIC of the one-step prediction errors) or n; ``method``: "combined" (MOESP for
     A, C; N4SID for B), "moesp" or "n4sid"; ``block_rows``: s (None: automatic); ``detrend``: remove
     the means of u and y and give the model the offset c (as the CLI without --no-detrend).
     Returns an IdentifyResult: A, B, C, K, S, singular_values, order, block_rows, warnings, and the

@@ -1,6 +1,7 @@
 // Subspace identification on SLICOT IB01AD / IB01BD / IB01CD (libslicot, Fortran 77).
 #include "bomhe/solvers/identification/subspace_identification.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -93,6 +94,31 @@ void check_finite(const Mat& m, const char* name) {
 // A constant input or two proportional (linearly dependent) inputs make B unidentifiable: an
 // error. An input that is only weakly exciting over 2s lags (a band-limited multisine, as in the
 // Cascaded Tanks benchmark) is legitimate data: a warning.
+// BIC of the innovation model x+ = A x + B u + K e, y = C x + e (from x0): N log det Σ + p log N,
+// Σ the covariance of the one-step prediction errors over samples burn_in..T−1 (N of them; the first
+// samples, where the predictor forgets x0, are left out) and p = n (2l + m + 1) the free parameters of
+// (A, B, C, K, x0) up to a change of state coordinates. +inf when the predictor diverges.
+double prediction_error_bic(const SubspaceResult& r, const Mat& u, const Mat& y, int burn_in) {
+  const int n = static_cast<int>(r.A.rows()), l = static_cast<int>(y.rows()), m = static_cast<int>(u.rows());
+  const int T = static_cast<int>(y.cols());
+  const int N = T - burn_in;
+  if (N <= 0) return std::numeric_limits<double>::infinity();
+  Vec x = r.x0;
+  Mat sigma = Mat::Zero(l, l);
+  for (int k = 0; k < T; ++k) {
+    const Vec e = y.col(k) - r.C * x;
+    if (k >= burn_in) sigma.noalias() += e * e.transpose();
+    x = r.A * x + r.K * e;
+    if (m > 0) x.noalias() += r.B * u.col(k);
+  }
+  sigma /= N;
+  const Eigen::LLT<Mat> llt(sigma);
+  if (!sigma.allFinite() || llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  const double log_det = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+  if (!std::isfinite(log_det)) return std::numeric_limits<double>::infinity();
+  return N * log_det + static_cast<double>(n) * (2 * l + m + 1) * std::log(static_cast<double>(N));
+}
+
 void check_inputs_exciting(const Mat& u, int s, std::vector<std::string>& warnings) {
   const int m = static_cast<int>(u.rows());
   const int T = static_cast<int>(u.cols());
@@ -212,9 +238,9 @@ SubspaceResult identify_subspace(const Mat& u, const Mat& y, const SubspaceOptio
     }
   }
 
-  SubspaceResult res;
-  res.block_rows = s;
-  if (m > 0) check_inputs_exciting(u, s, res.warnings);
+  SubspaceResult base;
+  base.block_rows = s;
+  if (m > 0) check_inputs_exciting(u, s, base.warnings);
   const char meth_a = options.method == SubspaceMethod::n4sid ? 'N' : 'M';
   const char jobd = options.method == SubspaceMethod::moesp ? 'M' : 'N';
   const char meth_b =
@@ -253,13 +279,13 @@ SubspaceResult identify_subspace(const Mat& u, const Mat& y, const SubspaceOptio
     if (iwarn == 3)
       throw InvalidInput(
           "subspace identification: all singular values are zero (input and output identically zero)");
-    if (iwarn == 2) res.warnings.push_back("IB01AD: the fast algorithm failed; the QR algorithm was used");
+    if (iwarn == 2) base.warnings.push_back("IB01AD: the fast algorithm failed; the QR algorithm was used");
     // IWARN 4 and 5 (rank-deficient U_f / r_1 in the N4SID oblique projection) have no
     // significance for the identification problem (IB01AD documentation).
   }
-  res.singular_values = sv;
+  base.singular_values = sv;
 
-  // ---- order: given, or the largest logarithmic gap among the significant singular values.
+  // ---- order: given, or chosen by BIC below among the orders the singular values support.
   // Singular values below 1e-10 sv(1) (or SLICOT's own s * eps * sv(1), if larger) are rounding
   // level: noise-free data of order n have sv(n+1..) there, noisy data never do.
   const double eps = std::numeric_limits<double>::epsilon();
@@ -269,179 +295,205 @@ SubspaceResult identify_subspace(const Mat& u, const Mat& y, const SubspaceOptio
   if (significant == 0)
     throw InvalidInput(
         "subspace identification: all singular values are at rounding level: nothing to identify");
-  int n = options.order;
-  if (n == 0) {
-    double best = -1.0;
-    const int nmax = std::min(s - 1, significant);
-    for (int i = 1; i <= nmax; ++i) {
-      const double next = std::max(sv(i), rank_tol);  // sv has l*s >= s > i entries
-      const double gap = std::log(sv(i - 1) / next);
-      if (gap > best) {
-        best = gap;
-        n = i;
-      }
-    }
-  } else if (n > significant) {
+  const int n_given = options.order;
+  if (n_given > significant) {
     std::ostringstream os;
-    os << "subspace identification: order " << n << " is not supported by the data: only " << significant
-       << " singular value(s) exceed the rank tolerance 1e-10 sv(1) = " << rank_tol;
+    os << "subspace identification: order " << n_given << " is not supported by the data: only "
+       << significant << " singular value(s) exceed the rank tolerance 1e-10 sv(1) = " << rank_tol;
     throw InvalidInput(os.str());
   }
-  res.order = n;
+  const Mat R_compressed = Rf;  // IB01BD overwrites R: every order starts from the compressed data
 
-  // ---- IB01BD: A and C (and B, D from R), the covariances Q, Ry, S and the Kalman gain.
-  Mat A = Mat::Zero(n, n), C = Mat::Zero(l, n), B = Mat::Zero(std::max(n, 1), std::max(m, 1)),
-      D = Mat::Zero(l, std::max(m, 1));
-  Mat Q = Mat::Zero(n, n), Ry = Mat::Zero(l, l), S = Mat::Zero(n, l), K = Mat::Zero(n, l);
-  {
-    const char job = m > 0 ? 'A' : 'C';
-    char jobck = 'K';
-    const long L1 = l * (s - 1);
-    // The documented LDW1, LDW2, LDW3 bounds (IB01BD example program), taken for all methods.
-    const long ldw1 =
-        std::max<long>({L1 * n + n + std::max(6L * m, 4L * l) * s,
-                        l * s * n + std::max<long>({L1 * n + 3L * n + l + (2L * m + l) * s,
-                                                    2 * L1 * n + n * n + 8L * n, n + 4L * (m * s + n) + 1})});
-    const long ldw2 = l * s * n + m * s * (n + l) * (m * (n + l) + 1) +
-                      std::max<long>((n + l) * (n + l), 4L * m * (n + l) + 1);
-    const long ldw3 = std::max<long>(4L * n * n + 2L * n * l + l * l + std::max<long>(3L * l, n * l),
-                                     14L * n * n + 12L * n + 5);
-    const long liw = std::max<long>({(m + l) * s, m * s + n, l * s, m * (n + l), n * n, 1});
-    Workspace w(std::max<long>({ldw1, ldw2, ldw3}) * 2, liw, 2L * n);
-    const int ldb = std::max(n, 1), ldd = l, lda = std::max(n, 1), ldc = l, ldq = std::max(n, 1), ldry = l,
-              lds = std::max(n, 1), ldk = std::max(n, 1);
-    const double tol = 0.0;
-    int iwarn = 0, info = 0;
-    const Mat R0 = Rf;  // IB01BD overwrites R: keep the original for a retry
-    static const char* sb02rd[] = {"the Hamiltonian or symplectic matrix could not be reduced to Schur form",
-                                   "the Schur form could not be reordered",
-                                   "the Schur form has fewer than n stable eigenvalues",
-                                   "the Riccati solution's linear system is singular",
-                                   "the symplectic matrix is singular (A - S Ry^-1 C singular)",
-                                   "the Riccati solution could not be computed accurately"};
-    for (int attempt = 0; attempt < 4; ++attempt) {
-      Rf = R0;
-      const int ldwork = w.ldwork();
-      ib01bd_(&meth_b, &job, &jobck, &s, &n, &m, &l, &T, Rf.data(), &ldr, A.data(), &lda, C.data(), &ldc,
-              B.data(), &ldb, D.data(), &ldd, Q.data(), &ldq, Ry.data(), &ldry, S.data(), &lds, K.data(),
-              &ldk, &tol, w.iwork.data(), w.dwork.data(), &ldwork, w.bwork.data(), &iwarn, &info, 1, 1, 1);
-      if (w.grow_if_asked(info, 30)) continue;
-      if (info >= 4 && info <= 9 && jobck == 'K') {
-        // SLICOT's Riccati solver (SB02RD) failed: keep the covariances, K from the Riccati
-        // recursion below.
-        res.warnings.push_back(std::string("IB01BD: the Kalman gain's Riccati equation could not be solved "
-                                           "by SB02RD (INFO = ") +
-                               std::to_string(info - 3) + ": " + sb02rd[info - 4] +
-                               "); K from the Riccati recursion instead");
-        jobck = 'C';
-        continue;
+  // ---- One order: IB01BD (A, C, covariances, K) and IB01CD (B with D = 0, x0).
+  const auto fit = [&](const int n) {
+    SubspaceResult res = base;
+    res.order = n;
+    Rf = R_compressed;
+
+    // ---- IB01BD: A and C (and B, D from R), the covariances Q, Ry, S and the Kalman gain.
+    Mat A = Mat::Zero(n, n), C = Mat::Zero(l, n), B = Mat::Zero(std::max(n, 1), std::max(m, 1)),
+        D = Mat::Zero(l, std::max(m, 1));
+    Mat Q = Mat::Zero(n, n), Ry = Mat::Zero(l, l), S = Mat::Zero(n, l), K = Mat::Zero(n, l);
+    {
+      const char job = m > 0 ? 'A' : 'C';
+      char jobck = 'K';
+      const long L1 = l * (s - 1);
+      // The documented LDW1, LDW2, LDW3 bounds (IB01BD example program), taken for all methods.
+      const long ldw1 = std::max<long>(
+          {L1 * n + n + std::max(6L * m, 4L * l) * s,
+           l * s * n + std::max<long>({L1 * n + 3L * n + l + (2L * m + l) * s, 2 * L1 * n + n * n + 8L * n,
+                                       n + 4L * (m * s + n) + 1})});
+      const long ldw2 = l * s * n + m * s * (n + l) * (m * (n + l) + 1) +
+                        std::max<long>((n + l) * (n + l), 4L * m * (n + l) + 1);
+      const long ldw3 = std::max<long>(4L * n * n + 2L * n * l + l * l + std::max<long>(3L * l, n * l),
+                                       14L * n * n + 12L * n + 5);
+      const long liw = std::max<long>({(m + l) * s, m * s + n, l * s, m * (n + l), n * n, 1});
+      Workspace w(std::max<long>({ldw1, ldw2, ldw3}) * 2, liw, 2L * n);
+      const int ldb = std::max(n, 1), ldd = l, lda = std::max(n, 1), ldc = l, ldq = std::max(n, 1), ldry = l,
+                lds = std::max(n, 1), ldk = std::max(n, 1);
+      const double tol = 0.0;
+      int iwarn = 0, info = 0;
+      const Mat R0 = Rf;  // IB01BD overwrites R: keep the original for a retry
+      static const char* sb02rd[] = {
+          "the Hamiltonian or symplectic matrix could not be reduced to Schur form",
+          "the Schur form could not be reordered",
+          "the Schur form has fewer than n stable eigenvalues",
+          "the Riccati solution's linear system is singular",
+          "the symplectic matrix is singular (A - S Ry^-1 C singular)",
+          "the Riccati solution could not be computed accurately"};
+      for (int attempt = 0; attempt < 4; ++attempt) {
+        Rf = R0;
+        const int ldwork = w.ldwork();
+        ib01bd_(&meth_b, &job, &jobck, &s, &n, &m, &l, &T, Rf.data(), &ldr, A.data(), &lda, C.data(), &ldc,
+                B.data(), &ldb, D.data(), &ldd, Q.data(), &ldq, Ry.data(), &ldry, S.data(), &lds, K.data(),
+                &ldk, &tol, w.iwork.data(), w.dwork.data(), &ldwork, w.bwork.data(), &iwarn, &info, 1, 1, 1);
+        if (w.grow_if_asked(info, 30)) continue;
+        if (info >= 4 && info <= 9 && jobck == 'K') {
+          // SLICOT's Riccati solver (SB02RD) failed: keep the covariances, K from the Riccati
+          // recursion below.
+          res.warnings.push_back(std::string("IB01BD: the Kalman gain's Riccati equation could not be solved "
+                                             "by SB02RD (INFO = ") +
+                                 std::to_string(info - 3) + ": " + sb02rd[info - 4] +
+                                 "); K from the Riccati recursion instead");
+          jobck = 'C';
+          continue;
+        }
+        break;
       }
-      break;
+      if (info < 0) fail("IB01BD", info, illegal_argument(info));
+      if (info == 2) fail("IB01BD", info, "the SVD did not converge");
+      if (info == 3)
+        fail("IB01BD", info,
+             "a singular upper triangular matrix was found (the data do not determine the model: try another "
+             "order or fewer block rows)");
+      if (info >= 4 && info <= 9)
+        fail("IB01BD", info,
+             std::string("the Kalman gain's Riccati equation could not be solved (SB02RD INFO = ") +
+                 std::to_string(info - 3) + ": " + sb02rd[info - 4] + ")");
+      if (info == 0 && jobck == 'C') {
+        try {
+          const Mat X = steady_state_prediction_covariance(A, C, Q, Ry, S);
+          K = (A * X * C.transpose() + S) * (C * X * C.transpose() + Ry).inverse();
+        } catch (const InvalidInput& e) {
+          K.setZero();
+          res.warnings.push_back(std::string("the Kalman gain is set to zero: ") + e.what());
+        }
+      }
+      if (info == 10) fail("IB01BD", info, "the QR algorithm for the eigenvalues did not converge");
+      if (info != 0) fail("IB01BD", info, "unexpected error");
+      if (iwarn == 4)
+        res.warnings.push_back("IB01BD: a least-squares problem had a rank-deficient coefficient matrix");
+      if (iwarn == 5)
+        res.warnings.push_back(
+            "IB01BD: the computed noise covariances are too small: the data look deterministic; the Kalman "
+            "gain is "
+            "zero");
     }
-    if (info < 0) fail("IB01BD", info, illegal_argument(info));
-    if (info == 2) fail("IB01BD", info, "the SVD did not converge");
-    if (info == 3)
-      fail("IB01BD", info,
-           "a singular upper triangular matrix was found (the data do not determine the model: try another "
-           "order or fewer block rows)");
-    if (info >= 4 && info <= 9)
-      fail("IB01BD", info,
-           std::string("the Kalman gain's Riccati equation could not be solved (SB02RD INFO = ") +
-               std::to_string(info - 3) + ": " + sb02rd[info - 4] + ")");
-    if (info == 0 && jobck == 'C') {
-      try {
-        const Mat X = steady_state_prediction_covariance(A, C, Q, Ry, S);
-        K = (A * X * C.transpose() + S) * (C * X * C.transpose() + Ry).inverse();
-      } catch (const InvalidInput& e) {
-        K.setZero();
-        res.warnings.push_back(std::string("the Kalman gain is set to zero: ") + e.what());
+    if (m > 0) {
+      const double dmax = D.cwiseAbs().maxCoeff();
+      Vec ypeak = (y.colwise() - y.rowwise().mean()).cwiseAbs().rowwise().maxCoeff();
+      Vec upeak = (u.colwise() - u.rowwise().mean()).cwiseAbs().rowwise().maxCoeff();
+      double feed =
+          0.0;  // largest |D_ij| * peak u_j / peak y_i: the share of y a direct feedthrough would explain
+      for (int i = 0; i < l; ++i)
+        for (int j = 0; j < m; ++j) feed = std::max(feed, std::abs(D(i, j)) * upeak(j) / ypeak(i));
+      if (feed > 0.1) {
+        std::ostringstream os;
+        os << "IB01BD estimated a direct feedthrough D (max |D| = " << dmax << ", up to "
+           << std::round(100 * feed)
+           << " % of the output range); the model y = C x has none: B was re-estimated with D = 0";
+        res.warnings.push_back(os.str());
       }
     }
-    if (info == 10) fail("IB01BD", info, "the QR algorithm for the eigenvalues did not converge");
-    if (info != 0) fail("IB01BD", info, "unexpected error");
-    if (iwarn == 4)
-      res.warnings.push_back("IB01BD: a least-squares problem had a rank-deficient coefficient matrix");
-    if (iwarn == 5)
-      res.warnings.push_back(
-          "IB01BD: the computed noise covariances are too small: the data look deterministic; the Kalman "
-          "gain is "
-          "zero");
-  }
-  if (m > 0) {
-    const double dmax = D.cwiseAbs().maxCoeff();
-    Vec ypeak = (y.colwise() - y.rowwise().mean()).cwiseAbs().rowwise().maxCoeff();
-    Vec upeak = (u.colwise() - u.rowwise().mean()).cwiseAbs().rowwise().maxCoeff();
-    double feed =
-        0.0;  // largest |D_ij| * peak u_j / peak y_i: the share of y a direct feedthrough would explain
-    for (int i = 0; i < l; ++i)
-      for (int j = 0; j < m; ++j) feed = std::max(feed, std::abs(D(i, j)) * upeak(j) / ypeak(i));
-    if (feed > 0.1) {
-      std::ostringstream os;
-      os << "IB01BD estimated a direct feedthrough D (max |D| = " << dmax << ", up to "
-         << std::round(100 * feed)
-         << " % of the output range); the model y = C x has none: B was re-estimated with D = 0";
-      res.warnings.push_back(os.str());
+
+    if (!A.allFinite() || !C.allFinite())
+      fail("IB01BD", 0,
+           "returned non-finite A or C (the data do not determine a model of order " + std::to_string(n) +
+               ")");
+
+    {
+      // IB01CD simulates A over the whole record: with a strongly unstable A its powers overflow and
+      // LAPACK's least squares (DGELSS) does not return. Refuse before that.
+      const double rho = Eigen::EigenSolver<Mat>(A, false).eigenvalues().cwiseAbs().maxCoeff();
+      if (!(rho < 1.0 || T * std::log(rho) < 200.0)) {
+        std::ostringstream os;
+        os << "subspace identification: the identified A (order " << n << ") is unstable (spectral radius "
+           << rho << "): B and x0 cannot be estimated over " << T << " samples";
+        throw std::runtime_error(os.str());
+      }
+    }
+
+    // ---- IB01CD: B with D = 0 and the record's initial state, for the final A and C.
+    Vec x0 = Vec::Zero(std::max(n, 1));
+    {
+      const char jobx0 = 'X', comuse = m > 0 ? 'C' : 'N', job = 'B';
+      const long r = static_cast<long>(n) * m + n;
+      const long d = 2L * n * n + n, f = 2 * r;
+      const long ldwa = static_cast<long>(T) * l * (r + 1) + std::max(n + std::max(d, f), 6 * r);
+      const long ldwork = 2 + static_cast<long>(n) * (n + m + l) + std::max<long>({5L * n, 2, ldwa});
+      Workspace w(std::min<long>(ldwork, 50'000'000L), std::max<long>(r, m));
+      Mat V = Mat::Zero(std::max(n, 1), std::max(n, 1));
+      Mat Dz = Mat::Zero(1, 1);
+      const int lda = std::max(n, 1), ldb = std::max(n, 1), ldc = l, ldd = 1, ldv = std::max(n, 1);
+      const double tol = 0.0;
+      int iwarn = 0, info = 0;
+      for (int attempt = 0; attempt < 2; ++attempt) {
+        const int ldw = w.ldwork();
+        ib01cd_(&jobx0, &comuse, &job, &n, &m, &l, &T, A.data(), &lda, B.data(), &ldb, C.data(), &ldc,
+                Dz.data(), &ldd, U.data(), &ldu, Y.data(), &ldy, x0.data(), V.data(), &ldv, &tol,
+                w.iwork.data(), w.dwork.data(), &ldw, &iwarn, &info, 1, 1, 1);
+        if (!w.grow_if_asked(info, 26)) break;
+      }
+      if (info < 0) fail("IB01CD", info, illegal_argument(info));
+      if (info == 1) fail("IB01CD", info, "the QR algorithm failed to compute the eigenvalues of A");
+      if (info == 2) fail("IB01CD", info, "the SVD did not converge");
+      if (info != 0) fail("IB01CD", info, "unexpected error");
+      if (iwarn == 6)
+        res.warnings.push_back("IB01CD: the identified A is unstable; x0 and B may be inaccurate");
+      // IWARN 4 (rank-deficient least squares) has no significance for identification (IB01CD docs).
+    }
+
+    res.A = A;
+    res.C = C;
+    res.B = m > 0 ? Mat(B.topRows(n)) : Mat::Zero(n, 0);
+    res.K = K;
+    res.Q = Q;
+    res.R = Ry;
+    res.S = S;
+    res.x0 = x0.head(n);
+    if (!res.A.allFinite() || !res.B.allFinite() || !res.C.allFinite() || !res.K.allFinite())
+      throw std::runtime_error("subspace identification (" + method_name(options.method) +
+                               "): SLICOT returned non-finite matrices");
+    return res;
+  };
+
+  if (n_given > 0) return fit(n_given);
+
+  // ---- Automatic order: BIC of the identified innovation model's one-step prediction errors.
+  const int nmax = std::min(s - 1, significant);
+  SubspaceResult best;
+  double best_bic = std::numeric_limits<double>::infinity();
+  Vec bic = Vec::Constant(nmax, std::numeric_limits<double>::quiet_NaN());
+  std::string last_error;
+  for (int n = 1; n <= nmax; ++n) {
+    SubspaceResult r;
+    try {
+      r = fit(n);
+    } catch (const std::exception& e) {  // an order the data do not support: not a candidate
+      last_error = e.what();
+      continue;
+    }
+    bic(n - 1) = prediction_error_bic(r, u, y, r.block_rows);
+    if (bic(n - 1) < best_bic) {
+      best_bic = bic(n - 1);
+      best = std::move(r);
     }
   }
-
-  if (!A.allFinite() || !C.allFinite())
-    fail("IB01BD", 0,
-         "returned non-finite A or C (the data do not determine a model of order " + std::to_string(n) + ")");
-
-  {
-    // IB01CD simulates A over the whole record: with a strongly unstable A its powers overflow and
-    // LAPACK's least squares (DGELSS) does not return. Refuse before that.
-    const double rho = Eigen::EigenSolver<Mat>(A, false).eigenvalues().cwiseAbs().maxCoeff();
-    if (!(rho < 1.0 || T * std::log(rho) < 200.0)) {
-      std::ostringstream os;
-      os << "subspace identification: the identified A (order " << n << ") is unstable (spectral radius "
-         << rho << "): B and x0 cannot be estimated over " << T << " samples";
-      throw std::runtime_error(os.str());
-    }
-  }
-
-  // ---- IB01CD: B with D = 0 and the record's initial state, for the final A and C.
-  Vec x0 = Vec::Zero(std::max(n, 1));
-  {
-    const char jobx0 = 'X', comuse = m > 0 ? 'C' : 'N', job = 'B';
-    const long r = static_cast<long>(n) * m + n;
-    const long d = 2L * n * n + n, f = 2 * r;
-    const long ldwa = static_cast<long>(T) * l * (r + 1) + std::max(n + std::max(d, f), 6 * r);
-    const long ldwork = 2 + static_cast<long>(n) * (n + m + l) + std::max<long>({5L * n, 2, ldwa});
-    Workspace w(std::min<long>(ldwork, 50'000'000L), std::max<long>(r, m));
-    Mat V = Mat::Zero(std::max(n, 1), std::max(n, 1));
-    Mat Dz = Mat::Zero(1, 1);
-    const int lda = std::max(n, 1), ldb = std::max(n, 1), ldc = l, ldd = 1, ldv = std::max(n, 1);
-    const double tol = 0.0;
-    int iwarn = 0, info = 0;
-    for (int attempt = 0; attempt < 2; ++attempt) {
-      const int ldw = w.ldwork();
-      ib01cd_(&jobx0, &comuse, &job, &n, &m, &l, &T, A.data(), &lda, B.data(), &ldb, C.data(), &ldc,
-              Dz.data(), &ldd, U.data(), &ldu, Y.data(), &ldy, x0.data(), V.data(), &ldv, &tol,
-              w.iwork.data(), w.dwork.data(), &ldw, &iwarn, &info, 1, 1, 1);
-      if (!w.grow_if_asked(info, 26)) break;
-    }
-    if (info < 0) fail("IB01CD", info, illegal_argument(info));
-    if (info == 1) fail("IB01CD", info, "the QR algorithm failed to compute the eigenvalues of A");
-    if (info == 2) fail("IB01CD", info, "the SVD did not converge");
-    if (info != 0) fail("IB01CD", info, "unexpected error");
-    if (iwarn == 6)
-      res.warnings.push_back("IB01CD: the identified A is unstable; x0 and B may be inaccurate");
-    // IWARN 4 (rank-deficient least squares) has no significance for identification (IB01CD docs).
-  }
-
-  res.A = A;
-  res.C = C;
-  res.B = m > 0 ? Mat(B.topRows(n)) : Mat::Zero(n, 0);
-  res.K = K;
-  res.Q = Q;
-  res.R = Ry;
-  res.S = S;
-  res.x0 = x0.head(n);
-  if (!res.A.allFinite() || !res.B.allFinite() || !res.C.allFinite() || !res.K.allFinite())
-    throw std::runtime_error("subspace identification (" + method_name(options.method) +
-                             "): SLICOT returned non-finite matrices");
-  return res;
+  if (!std::isfinite(best_bic))
+    throw std::runtime_error("subspace identification: no order in 1.." + std::to_string(nmax) +
+                             " gave a usable model" + (last_error.empty() ? "" : " (" + last_error + ")"));
+  best.order_bic = bic;
+  return best;
 }
 
 }  // namespace bomhe

@@ -15,9 +15,11 @@ enum class SubspaceMethod { moesp, n4sid, combined };
 
 struct SubspaceOptions {
   SubspaceMethod method = SubspaceMethod::combined;
-  // 0 = automatic: the n in 1..s-1 with the largest logarithmic gap sv(n) / sv(n+1) between
-  // consecutive singular values (SLICOT's TOL < 0 rule), among the singular values above the rank
-  // tolerance 1e-10 sv(1). A given order must satisfy 0 < n < s and sv(n) above that tolerance.
+  // 0 = automatic: every n in 1..min(s−1, number of singular values above the rank tolerance
+  // 1e-10 sv(1)) is identified, and the n with the smallest BIC of its innovation model's one-step
+  // prediction errors is kept: N log det Σ_e + n (2l + m + 1) log N, over the samples after the
+  // first s (docs/identification.md). A given order must satisfy 0 < n < s and sv(n) above the
+  // rank tolerance.
   int order = 0;
   // s; 0 = automatic: s = min(15, (T + 1) / (2 (m + l + 1))) but at least 2, so that a small record
   // still satisfies SLICOT's T >= 2 (m + l + 1) s - 1 (T = number of samples).
@@ -34,6 +36,9 @@ struct SubspaceResult {
   Vec x0;               // initial state for the record (IB01CD, with the final A, B, C)
   Vec singular_values;  // from IB01AD (l * s values, descending), for the order choice
   int order = 0, block_rows = 0;
+  // Automatic order: the BIC of each candidate order 1..nmax (entry n − 1; NaN where the order
+  // could not be identified). Empty for a given order.
+  Vec order_bic;
   std::vector<std::string> warnings;
 };
 
