@@ -130,11 +130,13 @@ TEST_F(Cli, EstimateSolverChoice) {
   // cholmod cannot enforce bounds; a solver applies to MHE only; unknown names are refused.
   r = bomhe(est + "--solver cholmod -o c.csv");
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("with --solver cholmod: MHE solver 'cholmod' cannot enforce bounds"), std::string::npos)
+  EXPECT_NE(r.err.find("with --solver cholmod: MHE solver 'cholmod' cannot enforce bounds"),
+            std::string::npos)
       << r.err;
   r = bomhe("estimate --record rec.csv --model leak.json --method kf --solver qp -o c.csv");
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("--solver: the window solver applies to --method mhe only"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--solver: the window solver applies to --method mhe only"), std::string::npos)
+      << r.err;
   r = bomhe("estimate --record rec.csv --model leak.json --solver fast -o c.csv");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--solver"), std::string::npos) << r.err;

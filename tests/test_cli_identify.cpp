@@ -189,7 +189,8 @@ TEST_F(CliIdentify, CascadedTanks) {
     if (std::string(order) == "auto") {
       // The BIC order is not the one-state model the largest singular-value gap gave (1.089 V), and
       // it simulates within the published best linear approximation.
-      EXPECT_NE(r.out.find("BIC of the one-step prediction errors by order: 1: "), std::string::npos) << r.out;
+      EXPECT_NE(r.out.find("BIC of the one-step prediction errors by order: 1: "), std::string::npos)
+          << r.out;
       EXPECT_GE(n, 2);
       EXPECT_LE(rms, 0.757);
     }

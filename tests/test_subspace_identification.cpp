@@ -169,8 +169,8 @@ TEST_P(KnownSystem, RecoversEigenvaluesOrderAndKalmanGain) {
   SubspaceOptions opt;
   opt.method = GetParam().method;
   const SubspaceResult r = identify_subspace(d.u, d.y, opt);
-  ASSERT_EQ(r.order, sys.A.rows()) << "singular values " << r.singular_values.transpose()
-                                   << "\nBIC by order " << r.order_bic.transpose();
+  ASSERT_EQ(r.order, sys.A.rows()) << "singular values " << r.singular_values.transpose() << "\nBIC by order "
+                                   << r.order_bic.transpose();
   EXPECT_EQ(r.block_rows, 15);
   // The automatic order is the smallest BIC among the candidates 1..s−1, and the chosen model's BIC is
   // what an independent computation of the innovation predictor's errors gives.

@@ -17,7 +17,8 @@ namespace bomhe::io {
 enum class Outputs { required, optional };
 
 // `file` is the name used in error messages.
-Record parse_record_csv(const std::string& text, const std::string& file, Outputs outputs = Outputs::required);
+Record parse_record_csv(const std::string& text, const std::string& file,
+                        Outputs outputs = Outputs::required);
 Record read_record_csv(const std::string& path);
 
 // Shortest round-trip numbers, "nan" for a missing measurement. An empty r.t is written as 0..T.

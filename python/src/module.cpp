@@ -565,8 +565,8 @@ PYBIND11_MODULE(_bomhe, mod) {
                              "\"");
         if (estimate_x0 && !model->as_linear())
           throw InvalidInput("x0: \"estimate\" needs a linear model (give x0 for a nonlinear one)");
-        MheOptions o = make_options(*model, horizon, Q, R, P0, estimate_x0 ? py::none() : x0, bounds, arrival,
-                                    solver);
+        MheOptions o =
+            make_options(*model, horizon, Q, R, P0, estimate_x0 ? py::none() : x0, bounds, arrival, solver);
         if (estimate_x0) o.x0 = smoothed_initial_state(*model->as_linear(), record.u, record.y, o.Q, o.R);
         auto out = std::make_shared<Estimate>();
         if (method == "mhe") {
