@@ -12,16 +12,17 @@
 #include <nlopt.hpp>
 #include <sstream>
 
-#include "bomhe/engine/checkpoint.hpp"
 #include "bomhe/engine/kalman_objective.hpp"
 #include "bomhe/engine/linear_mhe_pass.hpp"
 #include "bomhe/solvers/bo/bayesian_optimizer.hpp"
+#include "learner_support.hpp"
 
 namespace bomhe {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using learner_support::Fingerprint;
 
 // The automatic refinement budget is min(100·d², this): 4.41 M evaluations for d = 210 were
 // never useful, the local runs stop on convergence long before.
@@ -30,36 +31,6 @@ constexpr long long kAutomaticRefineCap = 20000;
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
-
-// FNV-1a over the bytes that define a run: a checkpoint is only resumed by the same run.
-class Fingerprint {
- public:
-  void add(const void* data, std::size_t n) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < n; ++i) h_ = (h_ ^ p[i]) * 1099511628211ull;
-  }
-  void add(const Mat& m) {
-    const Eigen::Index r = m.rows(), c = m.cols();
-    add(&r, sizeof r);
-    add(&c, sizeof c);
-    for (Eigen::Index i = 0; i < m.size(); ++i) {
-      const double v = std::isnan(m.data()[i]) ? std::numeric_limits<double>::quiet_NaN() : m.data()[i];
-      add(&v, sizeof v);
-    }
-  }
-  template <class T>
-  void add_value(T v) {
-    add(&v, sizeof v);
-  }
-  std::string hex() const {
-    std::ostringstream os;
-    os << std::hex << std::setw(16) << std::setfill('0') << h_;
-    return os.str();
-  }
-
- private:
-  std::uint64_t h_ = 1469598103934665603ull;
-};
 
 // Each thread evaluating J(θ) needs its own pass workspace; a small pool hands them out.
 template <class Pass>
@@ -280,32 +251,15 @@ LearnResult BomheLearner::learn(const Record& record) {
   if (!std::isfinite(options_.xi) || options_.xi < 0)
     throw InvalidInput("learner: xi must be finite and >= 0");
 
-  std::vector<BayesOptEvaluation> resumed;
-  std::unique_ptr<Checkpoint> checkpoint;
-  if (!options_.checkpoint.empty()) {
-    checkpoint = std::make_unique<Checkpoint>(options_.checkpoint, options_.resume);  // locked from here
-    if (options_.resume) resumed = checkpoint->read(fp.hex(), CheckpointBox{box_lo, box_hi});
-    if (static_cast<int>(resumed.size()) > options_.budget)
-      throw InvalidInput("checkpoint " + options_.checkpoint + ": holds " + std::to_string(resumed.size()) +
-                         " evaluations, more than the budget " + std::to_string(options_.budget) +
-                         " (--budget)");
-    checkpoint->start(fp.hex(), options_.resume);
-  }
-  for (const BayesOptEvaluation& b : resumed) {
-    LearnEvaluation e = to_learn(b);
-    e.resumed = true;
-    report(e);
-  }
-
-  const auto bo_start = Clock::now();
-  const BayesOptResult bo_result = BayesianOptimizer(bo).minimize(
-      evaluate, param_.lower(), param_.upper(),
-      [&](const BayesOptEvaluation& b) {
-        if (checkpoint) checkpoint->write(b);
-        report(to_learn(b));
-      },
-      resumed);
-  result.bo_seconds = seconds_since(bo_start);
+  const learner_support::CheckpointedBo bo_phase = learner_support::run_checkpointed_bo(
+      bo, evaluate, param_.lower(), param_.upper(), options_.checkpoint, options_.resume, fp.hex(),
+      [&](const BayesOptEvaluation& b, bool resumed) {
+        LearnEvaluation e = to_learn(b);
+        e.resumed = resumed;
+        report(e);
+      });
+  const BayesOptResult& bo_result = bo_phase.result;
+  result.bo_seconds = bo_phase.seconds;
   result.fit_seconds = bo_result.fit_seconds;
   result.acquisition_seconds = bo_result.acquisition_seconds;
   result.evaluation_seconds = bo_result.evaluation_seconds;
@@ -344,22 +298,9 @@ LearnResult BomheLearner::learn(const Record& record) {
     const auto refine_start = Clock::now();
     result.refine_method =
         options_.refine_method == RefineMethod::lbfgs ? "L-BFGS (analytic gradient)" : "BOBYQA";
-    std::vector<int> order(bo_result.history.size());
-    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-    auto value_of = [&](int i) {
-      const auto& h = bo_result.history[static_cast<std::size_t>(i)];
-      return h.finite ? h.value : std::numeric_limits<double>::infinity();
-    };
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return value_of(a) < value_of(b); });
     const Vec width = hi - lo;
-    std::vector<Vec> starts;
-    for (int i : order) {
-      if (static_cast<int>(starts.size()) >= options_.refine_starts || !std::isfinite(value_of(i))) break;
-      const Vec& x = bo_result.history[static_cast<std::size_t>(i)].x;
-      bool distinct = true;
-      for (const Vec& s : starts) distinct &= ((x - s).cwiseQuotient(width)).norm() > 0.05;
-      if (distinct) starts.push_back(x);
-    }
+    const std::vector<Vec> starts =
+        learner_support::refinement_starts(bo_result.history, width, options_.refine_starts);
     int iteration = static_cast<int>(result.history.size());
     auto record_evaluation = [&](const Vec& x, double v, double secs) {
       LearnEvaluation e;
@@ -389,23 +330,14 @@ LearnResult BomheLearner::learn(const Record& record) {
     bool constrained_now = constrained;  // SLSQP with the constraint, or L-BFGS with the wall
     auto local_search = [&](const Vec& start, int budget, double step_fraction) {
       const bool lbfgs = gradient_method;
-      nlopt::opt local(!lbfgs            ? nlopt::LN_BOBYQA
-                       : constrained_now ? nlopt::LD_SLSQP
-                                         : nlopt::LD_LBFGS,
-                       static_cast<unsigned>(d));
-      local.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + d));
-      local.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + d));
-      local.set_maxeval(budget);
-      local.set_xtol_rel(lbfgs ? 1e-10 : 1e-8);
-      local.set_ftol_rel(1e-12);
-      if (!lbfgs) {
-        std::vector<double> step(static_cast<std::size_t>(d));
-        for (int i = 0; i < d; ++i) step[static_cast<std::size_t>(i)] = step_fraction * width[i];
-        local.set_initial_step(step);
-      }
-      struct Context {
-        std::function<double(const std::vector<double>&, std::vector<double>&)> f;
-      } ctx{[&](const std::vector<double>& xv, std::vector<double>& grad) {
+      learner_support::LocalRunOptions run;
+      run.algorithm = !lbfgs ? nlopt::LN_BOBYQA : constrained_now ? nlopt::LD_SLSQP : nlopt::LD_LBFGS;
+      run.budget = budget;
+      run.xtol_rel = lbfgs ? 1e-10 : 1e-8;
+      run.ftol_rel = 1e-12;
+      if (!lbfgs) run.initial_step = step_fraction * width;
+      const learner_support::LocalFunction objective_function = [&](const std::vector<double>& xv,
+                                                                    std::vector<double>& grad) {
         const Vec x = Eigen::Map<const Vec>(xv.data(), d);
         const auto t0 = Clock::now();
         double v;
@@ -433,13 +365,9 @@ LearnResult BomheLearner::learn(const Record& record) {
         // The local solvers need finite values; an infeasible or diverging θ is pushed away by a
         // large one.
         return std::isfinite(v) ? v : 1e300;
-      }};
-      local.set_min_objective([](const std::vector<double>& x, std::vector<double>& grad,
-                                 void* data) { return static_cast<Context*>(data)->f(x, grad); },
-                              &ctx);
-      struct Stability {
-        std::function<double(const std::vector<double>&, std::vector<double>&)> c;
-      } stab{[&](const std::vector<double>& xv, std::vector<double>& grad) {
+      };
+      const learner_support::LocalFunction stability = [&](const std::vector<double>& xv,
+                                                           std::vector<double>& grad) {
         const Vec x = Eigen::Map<const Vec>(xv.data(), d);
         Mat gA;
         const double rho = spectral_radius_gradient(param_.model(x).A(), gA);
@@ -453,36 +381,20 @@ LearnResult BomheLearner::learn(const Record& record) {
         }
         // A small safety margin inside the feasible set: SLSQP's iterates may overshoot slightly.
         return std::isfinite(rho) ? rho - (1.0 - options_.stability_margin) + 1e-9 : 1.0;
-      }};
-      if (constrained_now)
-        local.add_inequality_constraint([](const std::vector<double>& x, std::vector<double>& grad,
-                                           void* data) { return static_cast<Stability*>(data)->c(x, grad); },
-                                        &stab, 1e-12);
-      std::vector<double> x(start.data(), start.data() + d);
-      double fx = 0.0;
-      try {
-        local.optimize(x, fx);
-      } catch (const nlopt::roundoff_limited&) {
-        // The best point seen is kept by the callback; a round-off stop is a normal end here.
-      } catch (const std::runtime_error&) {
-      }
+      };
+      learner_support::run_local(run, objective_function, start, lo, hi,
+                                 constrained_now ? &stability : nullptr);
     };
-    // Three quarters of the budget for the multi-start, the rest for up to three restarts from
-    // the best point with a smaller trust region (BOBYQA can stall on a long narrow valley).
-    const int budget = refinement_budget();
-    const int per_start = std::max(2 * d + 2, 3 * budget / 4 / static_cast<int>(starts.size()));
-    for (const Vec& start : starts) local_search(start, per_start, 0.05);
-    const int per_polish = std::max(2 * d + 2, budget / 4 / 3);
-    for (int restart = 0; restart < 3; ++restart) {
-      const double before = result.value;
-      // SLSQP stops with a loose stationarity when its quadratic model is poor; from an interior
-      // point (constraint inactive) L-BFGS polishes to a tight local minimum.
-      Mat unused;
-      constrained_now = constrained && spectral_radius_gradient(param_.model(result.theta).A(), unused) >
-                                           1.0 - options_.stability_margin - 1e-3;
-      local_search(result.theta, per_polish, 0.01);
-      if (!(result.value < before - 1e-9 * std::abs(before))) break;
-    }
+    learner_support::refinement_schedule(
+        starts, refinement_budget(), d, local_search,
+        [&] { return std::make_pair(result.theta, result.value); },
+        [&] {
+          // SLSQP stops with a loose stationarity when its quadratic model is poor; from an interior
+          // point (constraint inactive) L-BFGS polishes to a tight local minimum.
+          Mat unused;
+          constrained_now = constrained && spectral_radius_gradient(param_.model(result.theta).A(), unused) >
+                                               1.0 - options_.stability_margin - 1e-3;
+        });
     result.refine_seconds = seconds_since(refine_start);
   }
   // The local-minimum check at the final θ: the projected gradient on the box.

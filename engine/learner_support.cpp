@@ -1,0 +1,110 @@
+#include "learner_support.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+
+#include "bomhe/engine/checkpoint.hpp"
+
+namespace bomhe::learner_support {
+
+CheckpointedBo run_checkpointed_bo(
+    const BayesOptOptions& bo, const std::function<double(const Vec&)>& objective, const Vec& lo,
+    const Vec& hi, const std::string& checkpoint, bool resume, const std::string& fingerprint,
+    const std::function<void(const BayesOptEvaluation&, bool)>& on_evaluation) {
+  std::vector<BayesOptEvaluation> resumed;
+  std::unique_ptr<Checkpoint> file;
+  if (!checkpoint.empty()) {
+    file = std::make_unique<Checkpoint>(checkpoint, resume);  // locked from here
+    if (resume) resumed = file->read(fingerprint, CheckpointBox{lo, hi});
+    if (static_cast<int>(resumed.size()) > bo.budget)
+      throw InvalidInput("checkpoint " + checkpoint + ": holds " + std::to_string(resumed.size()) +
+                         " evaluations, more than the budget " + std::to_string(bo.budget) + " (--budget)");
+    file->start(fingerprint, resume);
+  }
+  for (const BayesOptEvaluation& b : resumed)
+    if (on_evaluation) on_evaluation(b, true);
+  CheckpointedBo out;
+  out.resumed = resumed.size();
+  const auto start = std::chrono::steady_clock::now();
+  out.result = BayesianOptimizer(bo).minimize(
+      objective, lo, hi,
+      [&](const BayesOptEvaluation& b) {
+        if (file) file->write(b);
+        if (on_evaluation) on_evaluation(b, false);
+      },
+      resumed);
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+std::vector<Vec> refinement_starts(const std::vector<BayesOptEvaluation>& history, const Vec& width,
+                                   int count) {
+  std::vector<int> order(history.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  auto value_of = [&](int i) {
+    const auto& h = history[static_cast<std::size_t>(i)];
+    return h.finite ? h.value : std::numeric_limits<double>::infinity();
+  };
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return value_of(a) < value_of(b); });
+  std::vector<Vec> starts;
+  for (int i : order) {
+    if (static_cast<int>(starts.size()) >= count || !std::isfinite(value_of(i))) break;
+    const Vec& x = history[static_cast<std::size_t>(i)].x;
+    bool distinct = true;
+    for (const Vec& s : starts) distinct &= ((x - s).cwiseQuotient(width)).norm() > 0.05;
+    if (distinct) starts.push_back(x);
+  }
+  return starts;
+}
+
+namespace {
+struct Callback {
+  const LocalFunction* f;
+};
+double call(const std::vector<double>& x, std::vector<double>& grad, void* data) {
+  return (*static_cast<Callback*>(data)->f)(x, grad);
+}
+}  // namespace
+
+void run_local(const LocalRunOptions& o, const LocalFunction& objective, const Vec& start, const Vec& lo,
+               const Vec& hi, const LocalFunction* constraint) {
+  const auto d = static_cast<unsigned>(start.size());
+  nlopt::opt local(o.algorithm, d);
+  local.set_lower_bounds(std::vector<double>(lo.data(), lo.data() + d));
+  local.set_upper_bounds(std::vector<double>(hi.data(), hi.data() + d));
+  local.set_maxeval(o.budget);
+  local.set_xtol_rel(o.xtol_rel);
+  local.set_ftol_rel(o.ftol_rel);
+  if (o.initial_step.size() > 0)
+    local.set_initial_step(std::vector<double>(o.initial_step.data(), o.initial_step.data() + d));
+  Callback f{&objective}, c{constraint};
+  local.set_min_objective(call, &f);
+  if (constraint) local.add_inequality_constraint(call, &c, 1e-12);
+  std::vector<double> x(start.data(), start.data() + d);
+  double fx = 0.0;
+  try {
+    local.optimize(x, fx);
+  } catch (const nlopt::roundoff_limited&) {
+    // The best point seen is kept by the caller; a round-off stop is a normal end here.
+  } catch (const std::runtime_error&) {
+  }
+}
+
+void refinement_schedule(const std::vector<Vec>& starts, int budget, int d,
+                         const std::function<void(const Vec&, int, double)>& search,
+                         const std::function<std::pair<Vec, double>()>& best,
+                         const std::function<void()>& before_polish) {
+  if (starts.empty()) return;
+  const int per_start = std::max(2 * d + 2, 3 * budget / 4 / static_cast<int>(starts.size()));
+  for (const Vec& start : starts) search(start, per_start, 0.05);
+  const int per_polish = std::max(2 * d + 2, budget / 4 / 3);
+  for (int restart = 0; restart < 3; ++restart) {
+    const std::pair<Vec, double> before = best();
+    if (before_polish) before_polish();
+    search(before.first, per_polish, 0.01);
+    if (!(best().second < before.second - 1e-9 * std::abs(before.second))) break;
+  }
+}
+
+}  // namespace bomhe::learner_support
