@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "bomhe/models/reactor.hpp"
 #include "bomhe/models/rk4.hpp"
 
 namespace bomhe {
@@ -29,31 +30,6 @@ struct HeatOde {
   VecT<S> h(const VecT<S>& x) const {
     VecT<S> y(2);
     y << x[0], x[2];
-    return y;
-  }
-};
-
-// Rawlings & Mayne Example 4.27: r1 = k1 cA - k-1 cB cC, r2 = k2 cB^2 - k-2 cC.
-constexpr double kReactorK1 = 0.5, kReactorKm1 = 0.05, kReactorK2 = 0.2, kReactorKm2 = 0.01;
-constexpr double kReactorRT = 32.84;
-constexpr double kReactorDt = 0.25;
-constexpr int kReactorSubsteps = 2;
-
-struct ReactorOde {
-  int nx = 3, nu = 0, ny = 1;
-
-  template <class S>
-  VecT<S> rhs(const VecT<S>& c, const Vec&) const {
-    const S r1 = kReactorK1 * c[0] - kReactorKm1 * c[1] * c[2];
-    const S r2 = kReactorK2 * c[1] * c[1] - kReactorKm2 * c[2];
-    VecT<S> d(3);
-    d << -r1, r1 - 2.0 * r2, r1 + r2;
-    return d;
-  }
-  template <class S>
-  VecT<S> h(const VecT<S>& c) const {
-    VecT<S> y(1);
-    y[0] = kReactorRT * (c[0] + c[1] + c[2]);
     return y;
   }
 };
@@ -153,8 +129,8 @@ ReferenceSystem heat_system() {
 ReferenceSystem reactor_system() {
   ReferenceSystem s;
   s.name = "reactor";
-  s.model = make_rk4_model(ReactorOde{}, kReactorDt, kReactorSubsteps);
-  s.dt = kReactorDt;
+  s.model = make_rk4_model(ReactorOde{}, reactor::kDt, reactor::kSubsteps);
+  s.dt = reactor::kDt;
   s.steps = 120;
   s.x0 = (Vec(3) << 0.5, 0.05, 0.0).finished();
   s.Q = 1e-6 * Mat::Identity(3, 3);   // 0.001²
@@ -175,6 +151,17 @@ ReferenceSystem reactor_system() {
   s.theta_lo = std::numeric_limits<double>::quiet_NaN();
   s.theta_hi = std::numeric_limits<double>::quiet_NaN();
   return s;
+}
+
+std::vector<std::string> reactor_rate_constant_names() { return {"k1", "km1", "k2", "km2"}; }
+
+Vec reactor_rate_constants() {
+  return (Vec(4) << reactor::kK1, reactor::kKm1, reactor::kK2, reactor::kKm2).finished();
+}
+
+ModelFamily reactor_family() {
+  return make_model_family(ReactorFamily{}, "reactor", reactor_rate_constant_names(),
+                           reactor_rate_constants());
 }
 
 std::vector<std::string> reference_system_names() { return {"leak", "heat", "reactor"}; }

@@ -9,6 +9,7 @@
 
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/model.hpp"
+#include "bomhe/models/parametrized_model.hpp"
 
 namespace bomhe {
 
@@ -43,6 +44,13 @@ ReferenceSystem leak_system();
 ReferenceSystem heat_system();
 // Rawlings & Mayne Example 4.27: A <-> B + C, 2B <-> C, sampled by RK4 with 2 sub-steps.
 ReferenceSystem reactor_system();
+
+// The reactor as a family in its rate constants p = (k1, k−1, k2, k−2) (models/reactor.hpp): names
+// {"k1", "km1", "k2", "km2"}, SPEC's values as the nominal p. reactor_family().model(
+// reactor_rate_constants()) is reactor_system().model, evaluation for evaluation.
+std::vector<std::string> reactor_rate_constant_names();
+Vec reactor_rate_constants();
+ModelFamily reactor_family();
 
 std::vector<std::string> reference_system_names();  // {"leak", "heat", "reactor"}
 // Throws InvalidInput naming the unknown system and listing the valid names.
