@@ -1,4 +1,5 @@
-// bomhe learn: BOMHE (the paper's Algorithm 1) over a record, with progress, checkpoint and resume.
+// bomhe learn: BOMHE (the paper's Algorithm 1) over a record, with progress, checkpoint and resume;
+// a spec with "system" goes to the grey-box form (cmd_learn_grey_box.cpp).
 #include <Eigen/QR>
 #include <cstdio>
 #include <iostream>
@@ -7,6 +8,7 @@
 #include "bomhe/engine/bomhe_learner.hpp"
 #include "bomhe/models/observable_canonical.hpp"
 #include "bomhe/solvers/identification/subspace_identification.hpp"
+#include "cmd_learn_grey_box.hpp"
 #include "commands.hpp"
 #include "io/atomic_file.hpp"
 #include "io/learn_spec.hpp"
@@ -19,12 +21,6 @@
 namespace bomhe::cli {
 
 namespace {
-struct LearnArgs {
-  std::string record, spec, output, checkpoint, columns;
-  bool resume = false, quiet = false;
-  int threads = 0, budget = 0;
-  std::string seed;
-};
 // "initial": "subspace": a model of the base's order identified from the record (SLICOT, combined
 // method) replaces the base, in observable canonical form (z = T x), with the identification's Q, R,
 // x0 (IB01CD: estimated for this record, not carried over) and the steady-state prediction
@@ -102,7 +98,10 @@ Command add_learn(CLI::App& parent) {
   app->add_flag("-q,--quiet", a->quiet, "No progress output");
 
   return {app, [a]() {
-            io::LearnSpec spec = io::read_learn_spec(a->spec);
+            // A spec naming a built-in "system" is a grey-box spec (named free constants).
+            const std::string spec_text = io::read_text_file(a->spec);
+            if (io::is_grey_box_spec(spec_text)) return learn_grey_box(*a, spec_text);
+            io::LearnSpec spec = io::parse_learn_spec(spec_text, a->spec);
             const Record record = read_record(a->record, a->columns, spec.columns);
             check_record_fits(record, a->record, *spec.base, a->spec + " (base)");
             if (!record.y.array().isFinite().any())

@@ -90,20 +90,30 @@ void Progress::finish() {
   std::fflush(stream_);
 }
 
-LearnResult learn_with_progress(BomheLearner& learner, const Record& record, bool quiet) {
-  Progress progress(learner.options().budget, learner.refinement_budget(), learner.options().objective,
-                    stderr);
+namespace {
+// Runs learner.learn with progress on stderr (none when quiet), closing the line before an error.
+template <class Learner>
+auto run_with_progress(Learner& learner, const Record& record, bool quiet, LearnObjective objective) {
+  Progress progress(learner.options().budget, learner.refinement_budget(), objective, stderr);
   if (!quiet)
     learner.on_progress([&progress](const LearnEvaluation& e, double best) { progress.update(e, best); });
-  LearnResult result;
   try {
-    result = learner.learn(record);
+    auto result = learner.learn(record);
+    progress.finish();
+    return result;
   } catch (...) {
     progress.finish();
     throw;
   }
-  progress.finish();
-  return result;
+}
+}  // namespace
+
+LearnResult learn_with_progress(BomheLearner& learner, const Record& record, bool quiet) {
+  return run_with_progress(learner, record, quiet, learner.options().objective);
+}
+
+GreyBoxResult learn_with_progress(GreyBoxLearner& learner, const Record& record, bool quiet) {
+  return run_with_progress(learner, record, quiet, LearnObjective::mhe_cost);
 }
 
 }  // namespace bomhe::cli

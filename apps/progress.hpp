@@ -10,6 +10,7 @@
 #include <string>
 
 #include "bomhe/engine/bomhe_learner.hpp"
+#include "bomhe/engine/grey_box_learner.hpp"
 #include "bomhe/engine/learn_eta.hpp"
 
 namespace bomhe::cli {
@@ -42,5 +43,6 @@ class Progress {
 // Runs the learner with progress on stderr (none when quiet); the progress line is closed before
 // an error propagates, so the error message starts on a line of its own.
 LearnResult learn_with_progress(BomheLearner& learner, const Record& record, bool quiet);
+GreyBoxResult learn_with_progress(GreyBoxLearner& learner, const Record& record, bool quiet);
 
 }  // namespace bomhe::cli

@@ -1,9 +1,12 @@
 #include "io/learn_spec.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <tuple>
 
+#include "bomhe/engine/reference_study.hpp"
+#include "bomhe/models/reference_systems.hpp"
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
 #include "io/json_fields.hpp"
@@ -70,6 +73,50 @@ int bounded_int(const JsonFields& in, const json& j, const std::string& path, lo
     in.fail(path,
             "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + std::to_string(v));
   return static_cast<int>(v);
+}
+
+// "mae_states": 1-based state numbers, returned 0-based (empty when absent).
+std::vector<int> mae_states(const JsonFields& in, const json& j, int nx) {
+  std::vector<int> states;
+  if (const json* v = in.member(j, "mae_states", "")) {
+    if (!v->is_array() || v->empty())
+      in.fail("mae_states", "expected a non-empty list of 1-based state numbers");
+    for (std::size_t i = 0; i < v->size(); ++i)
+      states.push_back(bounded_int(in, (*v)[i], index_path("mae_states", i), 1, nx) - 1);
+  }
+  return states;
+}
+
+// "columns": the record's column names by role (empty map when absent).
+ColumnMap column_map(const JsonFields& in, const json& j, const std::string& file) {
+  ColumnMap columns;
+  if (const json* v = in.member(j, "columns", "")) {
+    if (!v->is_object())
+      in.fail("columns", "expected an object {\"t\": name, \"u\": [names], \"y\": [names]}");
+    in.only_keys(*v, {"t", "u", "y", "x"}, "columns");
+    std::string text;
+    for (const char* role : {"t", "u", "y", "x"}) {
+      const json* r = in.member(*v, role, "columns");
+      if (!r) continue;
+      const std::string path = join_path("columns", role);
+      std::vector<std::string> names;
+      if (r->is_string() || std::string(role) == "t") {
+        names.push_back(in.string(*r, path));
+      } else {
+        if (!r->is_array() || r->empty())
+          in.fail(path, "expected a column name or a non-empty list of names");
+        for (std::size_t i = 0; i < r->size(); ++i) names.push_back(in.string((*r)[i], index_path(path, i)));
+      }
+      for (const auto& n : names) {
+        if (n.empty() || n.find_first_of(",=") != std::string::npos)
+          in.fail(path, "column names must be non-empty and contain no ',' or '='");
+        text += (text.empty() ? "" : ",") + std::string(role) + "=" + n;
+      }
+    }
+    if (text.empty()) in.fail("columns", "maps no column");
+    columns = parse_column_map(text, file + ": field 'columns'");  // InvalidInput naming the field
+  }
+  return columns;
 }
 
 }  // namespace
@@ -281,41 +328,145 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
                                    " numbers (one per free entry), got " + std::to_string(T.cols()));
     for (Eigen::Index i = 0; i < T.rows(); ++i) o.initial_theta.push_back(T.row(i).transpose());
   }
-  if (const json* v = in.member(j, "mae_states", "")) {
-    if (!v->is_array() || v->empty())
-      in.fail("mae_states", "expected a non-empty list of 1-based state numbers");
-    for (std::size_t i = 0; i < v->size(); ++i)
-      spec.mae_states.push_back(bounded_int(in, (*v)[i], index_path("mae_states", i), 1, nx) - 1);
-  }
-  if (const json* v = in.member(j, "columns", "")) {
-    if (!v->is_object())
-      in.fail("columns", "expected an object {\"t\": name, \"u\": [names], \"y\": [names]}");
-    in.only_keys(*v, {"t", "u", "y", "x"}, "columns");
-    std::string text;
-    for (const char* role : {"t", "u", "y", "x"}) {
-      const json* r = in.member(*v, role, "columns");
-      if (!r) continue;
-      const std::string path = join_path("columns", role);
-      std::vector<std::string> names;
-      if (r->is_string() || std::string(role) == "t") {
-        names.push_back(in.string(*r, path));
-      } else {
-        if (!r->is_array() || r->empty())
-          in.fail(path, "expected a column name or a non-empty list of names");
-        for (std::size_t i = 0; i < r->size(); ++i) names.push_back(in.string((*r)[i], index_path(path, i)));
-      }
-      for (const auto& n : names) {
-        if (n.empty() || n.find_first_of(",=") != std::string::npos)
-          in.fail(path, "column names must be non-empty and contain no ',' or '='");
-        text += (text.empty() ? "" : ",") + std::string(role) + "=" + n;
-      }
-    }
-    if (text.empty()) in.fail("columns", "maps no column");
-    spec.columns = parse_column_map(text, file + ": field 'columns'");  // InvalidInput naming the field
-  }
+  spec.mae_states = mae_states(in, j, nx);
+  spec.columns = column_map(in, j, file);
   return spec;
 }
 
 LearnSpec read_learn_spec(const std::string& path) { return parse_learn_spec(read_text_file(path), path); }
+
+namespace {
+
+const std::vector<std::string> kGreyBoxKeys = {"system",
+                                               "free",
+                                               "Q",
+                                               "R",
+                                               "P0",
+                                               "x0",
+                                               "horizon",
+                                               "state_bounds",
+                                               "budget",
+                                               "seed",
+                                               "refine",
+                                               "refine_starts",
+                                               "refine_evaluations",
+                                               "threads",
+                                               "initial_points",
+                                               "initial_theta",
+                                               "xi",
+                                               "log_transform",
+                                               "hessian_step",
+                                               "mae_states",
+                                               "columns",
+                                               "description",
+                                               "objective"};
+
+// The parametrised families grey-box learning knows, by system name.
+ModelFamily grey_box_family(const JsonFields& in, const std::string& system) {
+  if (system == "reactor") return reactor_family();
+  in.fail("system", "no grey-box (parametrised) form of \"" + system + "\"; known: \"reactor\"");
+}
+
+std::string names_list(const std::vector<std::string>& names) {
+  std::string s;
+  for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
+
+}  // namespace
+
+GreyBoxParametrization GreyBoxSpec::parametrization() const { return GreyBoxParametrization(family, free); }
+
+bool is_grey_box_spec(const std::string& text) {
+  const json j = json::parse(text, nullptr, false);
+  return j.is_object() && j.contains("system");
+}
+
+GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file) {
+  const json j = parse_json_text(text, file);
+  const JsonFields in(file);
+  in.only_keys(j, kGreyBoxKeys, "");
+  GreyBoxSpec spec;
+  spec.system = in.string(in.required(j, "system", ""), "system");
+  spec.family = grey_box_family(in, spec.system);
+  const ModelFamily& family = spec.family;
+  const ReferenceSystem sys = reference_system(spec.system);
+  const int nx = sys.model->nx(), ny = sys.model->ny();
+
+  const json& jf = in.required(j, "free", "");
+  if (!jf.is_object() || jf.empty())
+    in.fail("free", "expected an object of free constants and their boxes, e.g. {\"k1\": [0.1, 1]} (names: " +
+                        names_list(family.parameter_names) + ")");
+  for (auto it = jf.begin(); it != jf.end(); ++it)
+    if (std::find(family.parameter_names.begin(), family.parameter_names.end(), it.key()) ==
+        family.parameter_names.end())
+      in.fail(join_path("free", it.key()), "not a constant of " + spec.system +
+                                               " (valid names: " + names_list(family.parameter_names) + ")");
+  for (const std::string& name : family.parameter_names) {  // θ in the family's order
+    const json* box = in.member(jf, name, "free");
+    if (!box) continue;
+    FreeParameter f;
+    f.name = name;
+    std::tie(f.lo, f.hi) = interval(in, *box, join_path("free", name));
+    spec.free.push_back(f);
+  }
+
+  GreyBoxOptions& o = spec.options;
+  MheOptions& mhe = o.mhe;
+  mhe = estimator_options(sys);
+  if (const json* v = in.member(j, "Q", "")) mhe.Q = in.covariance(*v, "Q", nx);
+  if (const json* v = in.member(j, "R", "")) mhe.R = in.covariance(*v, "R", ny);
+  if (const json* v = in.member(j, "P0", "")) mhe.P0 = in.covariance(*v, "P0", nx);
+  if (const json* v = in.member(j, "x0", "")) mhe.x0 = in.vector(*v, "x0", nx);
+  if (const json* v = in.member(j, "horizon", "")) mhe.horizon = bounded_int(in, *v, "horizon", 1, 1000000);
+  if (const json* v = in.member(j, "state_bounds", ""))
+    if (!in.boolean(*v, "state_bounds")) mhe.bounds = Bounds();
+
+  if (const json* v = in.member(j, "budget", "")) o.budget = bounded_int(in, *v, "budget", 1, 100000);
+  if (const json* v = in.member(j, "seed", "")) {
+    if (!v->is_number_unsigned()) in.fail("seed", "expected a non-negative integer");
+    o.seed = v->get<std::uint64_t>();
+  }
+  if (const json* v = in.member(j, "refine", "")) o.refine = in.boolean(*v, "refine");
+  if (const json* v = in.member(j, "refine_starts", ""))
+    o.refine_starts = bounded_int(in, *v, "refine_starts", 1, 1000);
+  if (const json* v = in.member(j, "refine_evaluations", ""))
+    o.refine_evaluations = bounded_int(in, *v, "refine_evaluations", 0, 10000000);
+  if (const json* v = in.member(j, "threads", "")) o.threads = bounded_int(in, *v, "threads", 1, kMaxThreads);
+  if (const json* v = in.member(j, "initial_points", "")) {
+    o.initial_points = bounded_int(in, *v, "initial_points", -1, 100000);
+    if (o.initial_points == 0) in.fail("initial_points", "must be -1 (automatic) or at least 1");
+  }
+  if (const json* v = in.member(j, "xi", "")) {
+    o.xi = in.number(*v, "xi");
+    if (o.xi < 0) in.fail("xi", "must be non-negative");
+  }
+  if (const json* v = in.member(j, "log_transform", "")) o.log_transform = in.boolean(*v, "log_transform");
+  if (const json* v = in.member(j, "objective", "")) {
+    const std::string s = in.string(*v, "objective");
+    if (s == "mhe-cost")
+      o.objective = LearnObjective::mhe_cost;
+    else if (s == "likelihood")
+      o.objective = LearnObjective::likelihood;
+    else
+      in.fail("objective", "expected \"mhe-cost\" or \"likelihood\", got \"" + s + "\"");
+  }
+  if (const json* v = in.member(j, "hessian_step", "")) {
+    o.hessian_step = in.number(*v, "hessian_step");
+    if (!(o.hessian_step > 0.0 && o.hessian_step <= 0.1))
+      in.fail("hessian_step", "must be in (0, 0.1] (a fraction of each box width)");
+  }
+  if (const json* v = in.member(j, "initial_theta", "")) {
+    const Mat T = in.matrix(*v, "initial_theta");
+    if (T.cols() != static_cast<Eigen::Index>(spec.free.size()))
+      in.fail("initial_theta", "each point needs " + std::to_string(spec.free.size()) +
+                                   " numbers (the free constants in the order " +
+                                   names_list(family.parameter_names) + "), got " + std::to_string(T.cols()));
+    for (Eigen::Index i = 0; i < T.rows(); ++i) o.initial_theta.push_back(T.row(i).transpose());
+  }
+  spec.mae_states = mae_states(in, j, nx);
+  spec.columns = column_map(in, j, file);
+  return spec;
+}
 
 }  // namespace bomhe::io

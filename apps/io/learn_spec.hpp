@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "bomhe/engine/bomhe_learner.hpp"
+#include "bomhe/engine/grey_box_learner.hpp"
 #include "bomhe/engine/model_parametrization.hpp"
 #include "bomhe/models/observable_canonical.hpp"
 #include "io/record_csv.hpp"
@@ -69,6 +70,35 @@ struct LearnSpec {
 
 LearnSpec parse_learn_spec(const std::string& text, const std::string& file);
 LearnSpec read_learn_spec(const std::string& path);
+
+// Grey-box specs (issue 11): a built-in parametrised system with named free constants in place of
+// "base" (engine/grey_box_learner.hpp):
+//
+//   { "system": "reactor",
+//     "free": {"k1": [lo, hi], "k2": [lo, hi]}  (free constants and their boxes; the others keep
+//              SPEC's values; the reactor's names: "k1", "km1", "k2", "km2"),
+//     "Q", "R", "P0", "x0", "horizon"  (default: the system's estimator settings, SPEC §6),
+//     "state_bounds": true  (the system's state bounds, c >= 0 for the reactor; false: none),
+//     "budget": 40, "seed": 1, "refine": true, "refine_starts": 3, "refine_evaluations": 0 (auto:
+//     100 d^2, an upper bound), "threads": 1, "initial_points": -1, "initial_theta": [[..], ..]
+//     (θ in the order of the system's names), "xi": 0.01, "log_transform": true,
+//     "hessian_step": 1e-3 (fraction of each box width), "mae_states", "columns", "description" }
+//
+// θ holds the free constants in the order of the system's names, whatever the order in "free".
+struct GreyBoxSpec {
+  std::string system;
+  ModelFamily family;               // the system's parametrised form
+  std::vector<FreeParameter> free;  // in the family's order
+  GreyBoxOptions options;           // options.mhe: Q, R, P0, x0, horizon, state bounds
+  std::vector<int> mae_states;      // 0-based; empty = all
+  ColumnMap columns;
+  GreyBoxParametrization parametrization() const;
+};
+
+// True when the spec text is a JSON object with a "system" member (a grey-box spec); false for
+// anything else (parse_learn_spec then reports what is wrong).
+bool is_grey_box_spec(const std::string& text);
+GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file);
 
 // The parametrization the spec describes. Defined inline: it is the only part of the spec that
 // needs the engine's ModelParametrization, so the file readers can be linked without the engine.

@@ -96,6 +96,84 @@ void write_learn_result(const std::string& path, const LearnResult& result, cons
   write_file_atomically(path, format_learn_result(result, options, theta_names, record, metrics, version));
 }
 
+std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxParametrization& param,
+                                   const GreyBoxOptions& options, const Record& record,
+                                   const std::optional<GreyBoxMetrics>& metrics, const std::string& version) {
+  if (!result.model) throw InvalidInput("grey-box result: no model");
+  json j;
+  j["format"] = "bomhe-grey-box-result";
+  j["version"] = version;
+  j["system"] = param.family().name;
+  const bool likelihood = options.objective == LearnObjective::likelihood;
+  j["objective"] = likelihood ? "likelihood" : "mhe-cost";
+  json constants = json::object();
+  const ModelFamily& family = param.family();
+  for (int i = 0; i < family.parameters(); ++i)
+    constants[family.parameter_names[static_cast<std::size_t>(i)]] = {{"value", result.parameters[i]},
+                                                                      {"free", false}};
+  for (int i = 0; i < param.dimension(); ++i) {
+    const FreeParameter& f = param.free_parameters()[static_cast<std::size_t>(i)];
+    constants[f.name] = {{"value", result.theta[i]},
+                         {"free", true},
+                         {"std_dev", finite_or_null(result.std_dev[i])},
+                         {"lo", f.lo},
+                         {"hi", f.hi}};
+  }
+  j["constants"] = std::move(constants);
+  j["theta_names"] = result.names;
+  j["J"] = finite_or_null(result.value);
+  j["seconds"] = {{"bo", result.bo_seconds},
+                  {"refinement", result.refine_seconds},
+                  {"hessian", result.hessian_seconds},
+                  {"total", result.total_seconds}};
+  j["bo"] = {{"theta", to_json(result.bo_theta)},
+             {"value", finite_or_null(result.bo_value)},
+             {"gp_fits", result.gp_fits}};
+  j["final"] = {{"theta", to_json(result.theta)},
+                {"value", finite_or_null(result.value)},
+                {"refined", result.theta != result.bo_theta}};
+  j["uncertainty"] = {{"std_dev", to_json(result.std_dev)},
+                      {"covariance", to_json(result.covariance)},
+                      {"hessian", to_json(result.hessian)},
+                      {"positive_definite", result.hessian_spd},
+                      {"windows_per_sample", finite_or_null(result.windows_per_sample)},
+                      {"covariance_scale", finite_or_null(result.covariance_scale)},
+                      {"scaling", likelihood ? "covariance = H^-1 (H: Hessian of -log L)"
+                                             : "covariance = 2 m H^-1 (H: Hessian of J, m: windows per "
+                                               "observed sample)"},
+                      {"note", result.hessian_note}};
+  j["estimator"] = result.estimates.summary.brief_report();
+  if (metrics)
+    j["metrics"] = {{"mae", finite_or_null(metrics->mae)},
+                    {"rmse", finite_or_null(metrics->rmse)},
+                    {"mae_states", states_json(metrics->mae_states)}};
+  j["settings"] = {{"budget", options.budget},       {"seed", options.seed},
+                   {"refine", options.refine},       {"threads", options.threads},
+                   {"horizon", options.mhe.horizon}, {"hessian_step", options.hessian_step}};
+  json h = json::array();
+  for (const auto& e : result.history)
+    h.push_back({{"iteration", e.iteration},
+                 {"theta", to_json(e.theta)},
+                 {"value", e.finite ? finite_or_null(e.value) : json(nullptr)},
+                 {"refinement", e.refinement}});
+  j["history"] = std::move(h);
+  json tr;
+  tr["t"] = record.t.size() ? to_json(record.t)
+                            : to_json(Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1)));
+  tr["y"] = to_json(record.y);
+  if (record.has_truth()) tr["x"] = to_json(record.x);
+  tr["x_hat"] = to_json(result.estimates.x_hat);
+  j["trajectory"] = std::move(tr);
+  return j.dump(1) + "\n";
+}
+
+void write_grey_box_result(const std::string& path, const GreyBoxResult& result,
+                           const GreyBoxParametrization& param, const GreyBoxOptions& options,
+                           const Record& record, const std::optional<GreyBoxMetrics>& metrics,
+                           const std::string& version) {
+  write_file_atomically(path, format_grey_box_result(result, param, options, record, metrics, version));
+}
+
 LearnResultFile parse_learn_result(const std::string& text, const std::string& file) {
   const json j = parse_json_text(text, file);
   const JsonFields in(file);

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "bomhe/engine/bomhe_learner.hpp"
+#include "bomhe/engine/grey_box_learner.hpp"
 
 namespace bomhe::io {
 
@@ -35,6 +36,32 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
 void write_learn_result(const std::string& path, const LearnResult& result, const LearnerOptions& options,
                         const std::vector<std::string>& theta_names, const Record& record,
                         const std::optional<LearnMetrics>& metrics, const std::string& version);  // atomic
+
+// The grey-box result (`bomhe learn` with a "system" spec; `bomhe report` does not read it):
+//
+//   { "format": "bomhe-grey-box-result", "version": .., "system": "reactor",
+//     "objective": "mhe-cost" | "likelihood",
+//     "constants": {"k1": {"value": v, "free": true, "std_dev": s or null, "lo": .., "hi": ..},
+//                   "km1": {"value": v, "free": false}, ..},
+//     "theta_names": [..], "J": J, "seconds": {"bo": .., "refinement": .., "hessian": .., "total": ..},
+//     "bo": {"theta": [..], "value": J}, "final": {"theta": [..], "value": J, "refined": b},
+//     "uncertainty": {"std_dev": [..], "covariance": [[..]], "hessian": [[..]], "positive_definite": b,
+//                     "windows_per_sample": m, "covariance_scale": c (cov = c H^-1), "scaling": "..",
+//                     "note": ".."},
+//     "estimator": "<the final pass's summary>", "metrics": {"mae": .., "rmse": .., "mae_states": [..]}
+//     (only with the truth), "settings": {..}, "history": [..],
+//     "trajectory": {"t": [..], "y": [[..]], "x": [[..]] (truth, optional), "x_hat": [[..]]} }
+struct GreyBoxMetrics {
+  double mae = 0.0, rmse = 0.0;
+  std::vector<int> mae_states;  // 0-based; empty = all
+};
+std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxParametrization& param,
+                                   const GreyBoxOptions& options, const Record& record,
+                                   const std::optional<GreyBoxMetrics>& metrics, const std::string& version);
+void write_grey_box_result(const std::string& path, const GreyBoxResult& result,
+                           const GreyBoxParametrization& param, const GreyBoxOptions& options,
+                           const Record& record, const std::optional<GreyBoxMetrics>& metrics,
+                           const std::string& version);  // atomic
 
 // What `bomhe report` needs back.
 struct LearnResultFile {
