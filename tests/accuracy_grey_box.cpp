@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 
 #include "bomhe/engine/grey_box_learner.hpp"
 #include "bomhe/engine/reference_study.hpp"
@@ -34,13 +35,14 @@ struct StudyRun {
 
 // k1 and k2 free in [k/2, 2k], k−1 and k−2 fixed; the likelihood objective (−log L of the pass's
 // innovations: the MHE cost J is biased toward slow dynamics here, see docs/learning-from-data.md).
-StudyRun learn_two_constants(std::uint64_t record_seed) {
+StudyRun learn_two_constants(std::uint64_t record_seed,
+                             LearnObjective objective = LearnObjective::likelihood) {
   const ReferenceSystem sys = reactor_system();
   const Record rec = simulate(sys, record_seed);
   const GreyBoxParametrization param(reactor_family(), {{"k1", 0.25, 1.0}, {"k2", 0.1, 0.4}});
   GreyBoxOptions o;
   o.mhe = estimator_options(sys);
-  o.objective = LearnObjective::likelihood;
+  o.objective = objective;
   o.budget = 30;
   o.seed = 1;
   o.refine_evaluations = 100;
@@ -79,24 +81,30 @@ TEST(AccuracyGreyBox, ReactorRateConstantsAreRecoveredWithTheirUncertainty) {
   EXPECT_GE(r.estimates.x_hat.minCoeff(), 0.0);  // the reactor's bounds c >= 0 hold on the new path
 }
 
-// The same over record seeds (BOMHE_GREY_BOX_SEEDS, default 0: skipped): how often the constants
+// The same over record seeds (BOMHE_GREY_BOX_SEEDS, default 0: skipped; BOMHE_GREY_BOX_OBJECTIVE=
+// mhe-cost for the paper's J instead of the likelihood): how often the constants
 // come within 10 %, how often the truth lies within ±2 reported standard deviations, and the
 // spread of the estimates beside the mean reported standard deviation (docs/results.md).
 TEST(AccuracyGreyBox, StudyOverRecordSeeds) {
   const char* env = std::getenv("BOMHE_GREY_BOX_SEEDS");
   const int seeds = env ? std::atoi(env) : 0;
   if (seeds <= 0) GTEST_SKIP() << "set BOMHE_GREY_BOX_SEEDS=n for the study";
-  int within = 0, covered[2] = {0, 0}, with_sd = 0;
+  const char* objective_env = std::getenv("BOMHE_GREY_BOX_OBJECTIVE");
+  const LearnObjective objective = objective_env && std::string(objective_env) == "mhe-cost"
+                                       ? LearnObjective::mhe_cost
+                                       : LearnObjective::likelihood;
+  int within = 0, covered[2] = {0, 0}, with_sd = 0, on_bound[2] = {0, 0};
   double sum[2] = {0, 0}, sum2[2] = {0, 0}, sd[2] = {0, 0}, ratio = 0;
   for (int seed = 1; seed <= seeds; ++seed) {
     const Record rec = simulate(reactor_system(), static_cast<std::uint64_t>(seed));
-    const StudyRun run = learn_two_constants(static_cast<std::uint64_t>(seed));
+    const StudyRun run = learn_two_constants(static_cast<std::uint64_t>(seed), objective);
     const GreyBoxResult& r = run.result;
     bool ok = true;
     for (int i = 0; i < 2; ++i) {
       ok &= std::abs(r.theta[i] - run.truth[i]) < 0.1 * run.truth[i];
       sum[i] += r.theta[i];
       sum2[i] += r.theta[i] * r.theta[i];
+      on_bound[i] += r.theta[i] <= 0.5 * run.truth[i] + 1e-9 || r.theta[i] >= 2.0 * run.truth[i] - 1e-9;
       if (r.hessian_spd) {
         sd[i] += r.std_dev[i];
         covered[i] += std::abs(r.theta[i] - run.truth[i]) <= 2.0 * r.std_dev[i];
@@ -112,13 +120,19 @@ TEST(AccuracyGreyBox, StudyOverRecordSeeds) {
     const double mean = sum[i] / seeds;
     std::printf(
         "%s: mean %.4f, spread (std over seeds) %.4f, mean reported std dev %.4f, truth within ±2 sd "
-        "in %d of %d\n",
+        "in %d of %d; on a bound of its box in %d\n",
         i == 0 ? "k1" : "k2", mean, std::sqrt(std::max(0.0, sum2[i] / seeds - mean * mean)),
-        with_sd ? sd[i] / with_sd : NAN, covered[i], with_sd);
+        with_sd ? sd[i] / with_sd : NAN, covered[i], with_sd, on_bound[i]);
   }
   std::printf("both within 10 %%: %d of %d seeds; mean MAE ratio learned / true %.3f\n", within, seeds,
               ratio / seeds);
-  EXPECT_GT(within, 0);
+  // The likelihood objective is unbiased here: the mean of the estimates is within 5 % of the truth
+  // (20 seeds: +1.6 % and −0.9 %; the MHE cost J gives +13 % and −38 %).
+  if (objective == LearnObjective::likelihood && seeds >= 10) {
+    const Vec truth =
+        GreyBoxParametrization(reactor_family(), {{"k1", 0.25, 1.0}, {"k2", 0.1, 0.4}}).nominal_theta();
+    for (int i = 0; i < 2; ++i) EXPECT_LT(std::abs(sum[i] / seeds - truth[i]), 0.05 * truth[i]) << i;
+  }
 }
 
 }  // namespace

@@ -19,8 +19,8 @@
 // Either is an approximation (a local quadratic model of the objective; for J also the log-det term
 // and the nonlinearity of the window costs neglected) and needs H positive definite: a θ on a bound
 // of its box or in a flat valley gets no covariance (reported). On the reactor the MHE cost J gives
-// biased constants (20 seeds, k1 and k2 free: mean k1 +12 %, mean k2 −39 %, k2 on its lower bound
-// in 9); the likelihood objective does not (mean errors +2 % and −1 %; docs/results.md).
+// biased constants (20 seeds, k1 and k2 free: mean k1 +13 %, mean k2 −38 %, k2 on its lower bound
+// in 9); the likelihood objective does not (mean errors +1.6 % and −0.9 %; docs/results.md).
 
 #include <cstdint>
 #include <functional>
