@@ -66,9 +66,10 @@ class GreyBoxParametrization {
 
 struct GreyBoxOptions {
   MheOptions mhe;  // Q, R, P0, x0, N and the state bounds of the passes (solver: automatic)
-  // mhe_cost: the paper's J(θ) = Σ_t J'_t (default); likelihood: −log L = Σ_k ½(e_kᵀS_k⁻¹e_k +
-  // log det S_k) of the same pass's one-step innovations (cov ≈ H⁻¹ with no scaling).
-  LearnObjective objective = LearnObjective::mhe_cost;
+  // likelihood (default): −log L = Σ_k ½(e_kᵀS_k⁻¹e_k + log det S_k) of the pass's one-step
+  // innovations (cov ≈ H⁻¹ with no scaling); mhe_cost: the paper's J(θ) = Σ_t J'_t, which has no
+  // log det S term and biases physical constants (docs/learning-from-data.md).
+  LearnObjective objective = LearnObjective::likelihood;
   int budget = 40;                 // BO evaluations, the initial design included
   int initial_points = -1;         // -1: max(10, d+1) Latin-hypercube points
   std::vector<Vec> initial_theta;  // user-supplied θ, first in the design
@@ -86,7 +87,7 @@ struct GreyBoxOptions {
 };
 
 struct GreyBoxResult {
-  LearnObjective objective = LearnObjective::mhe_cost;
+  LearnObjective objective = LearnObjective::likelihood;
   std::vector<std::string> names;  // of the free parameters, θ's order
   Vec bo_theta;                    // best θ of the BO phase
   double bo_value = 0.0;
