@@ -12,7 +12,8 @@
 //   bench_bo --regret [--seeds=11] [--hartmann-budget=150] [--problem=Hartmann]  prints simple regret versus
 //   evaluations (median over seeds) on
 //                                  Branin, Hartmann-6 and the leak J(θ) for BO, random search and
-//                                  NLopt's GN_CRS2_LM, LN_BOBYQA, GN_DIRECT_L at equal budgets.
+//                                  NLopt's GN_CRS2_LM, LN_BOBYQA, GN_DIRECT_L at equal budgets; BO
+//                                  with the defaults (global GP-EI) and with the trust-region strategy.
 
 #include <benchmark/benchmark.h>
 
@@ -326,8 +327,10 @@ class Recorder {
   Trace trace_;
 };
 
-Trace run_bo(const Problem& p, std::uint64_t seed) {
+Trace run_bo(const Problem& p, std::uint64_t seed,
+             BayesOptOptions::Strategy strategy = BayesOptOptions::Strategy::global) {
   BayesOptOptions o;
+  o.strategy = strategy;
   o.budget = p.budget;
   o.seed = seed;
   o.transform = p.log_transform ? BayesOptOptions::Transform::log : BayesOptOptions::Transform::none;
@@ -406,7 +409,9 @@ int run_regret(int seeds, int hartmann_budget, const std::string& only) {
     std::function<Trace(const Problem&, std::uint64_t)> run;
   };
   const std::vector<Method> methods = {
-      {"BO (GP-EI)", run_bo},
+      {"BO (GP-EI)", [](const Problem& p, std::uint64_t s) { return run_bo(p, s); }},
+      {"BO (GP-EI), trust region",
+       [](const Problem& p, std::uint64_t s) { return run_bo(p, s, BayesOptOptions::Strategy::trust_region); }},
       {"random search", run_random},
       {"NLopt GN_CRS2_LM",
        [](const Problem& p, std::uint64_t s) { return run_nlopt(p, nlopt::GN_CRS2_LM, s); }},

@@ -48,9 +48,11 @@ struct BayesOptOptions {
   // (−1: max(3, ⌈d/4 / batch⌉); TuRBO's max(4, d) suits budgets of thousands, not hundreds) halve it;
   // below tr_length_min the run restarts with a fresh Latin hypercube of max(10, d+1) points and a
   // fresh GP. The state is a function of the recorded values, so resume is exact.
-  // automatic: trust region when d > trust_region_threshold. The default is global: at budgets of a
-  // few hundred evaluations the trust region has not yet beaten global GP-EI in d = 20
-  // (tests/accuracy_trust_region.cpp, docs/performance.md), so it is opt-in.
+  // automatic: trust region when d > trust_region_threshold. The default is global (SPEC §4–5: the
+  // paper's GP-EI loop): at budgets of a few hundred evaluations the trust region has not yet beaten
+  // global GP-EI in d = 20 (tests/accuracy_trust_region.cpp), and inside the learner it gives worse
+  // BO-only leak estimates; on Hartmann-6 it is far better (it restarts out of the second-best basin
+  // where global EI stays; docs/performance.md), so it is opt-in.
   enum class Strategy { automatic, global, trust_region } strategy = Strategy::global;
   int trust_region_threshold = 12;
   double tr_length_init = 0.8, tr_length_min = 0.0078125, tr_length_max = 1.6;
