@@ -9,6 +9,8 @@ See docs/python.md.
 import json as _json
 import os as _os
 
+import numpy as _np
+
 from . import _bomhe
 from ._bomhe import (  # noqa: F401  (re-exported)
     EstimateResult,
@@ -55,12 +57,13 @@ def _bounds_kwargs(bounds):
     return {"x_lo": lo, "x_hi": hi}
 
 
-def _from_mat(path, columns=""):
+def _from_mat(path, columns="", Ts=None):
     """A record from a MATLAB file (v5 or v7.3), e.g. ``Record.from_mat("d.mat", "u=uEst,y=yEst")``.
 
     ``columns`` names the variables as the CLI's ``--columns`` does (role=variable, roles t, u, y,
     x; u, y, x may repeat); a dict ``{"u": "uEst", "y": ["y1", "y2"]}`` is accepted too. Without
-    it, the variables named t, u, y, x are read.
+    it, the variables named t, u, y, x are read. Without a t variable the time is 0, 1, 2, ...;
+    ``Ts`` (the sample time, as iddata's) makes it 0, Ts, 2 Ts, ... (not allowed with a t variable).
     """
     if isinstance(columns, dict):
         parts = []
@@ -70,7 +73,19 @@ def _from_mat(path, columns=""):
         columns = ",".join(parts)
     if not str(path).endswith(".mat"):
         raise ValueError("%s: not a .mat file" % path)
-    return read_record(str(path), columns)
+    if Ts is not None:
+        try:
+            Ts = float(Ts)
+        except (TypeError, ValueError):
+            raise ValueError("Ts: expected a positive number, got %r" % (Ts,)) from None
+        if not (Ts > 0 and Ts < float("inf")):
+            raise ValueError("Ts: expected a positive finite number, got %r" % Ts)
+    rec = read_record(str(path), columns)
+    if Ts is None:
+        return rec
+    if rec.samples > 1 and not _np.array_equal(rec.t, _np.arange(rec.samples, dtype=float)):
+        raise ValueError("Ts: the file's t variable gives the time already")
+    return Record(_np.arange(rec.samples) * Ts, rec.u if rec.nu else None, rec.y, rec.x)
 
 
 Record.from_mat = staticmethod(_from_mat)

@@ -28,6 +28,14 @@ def test_cascaded_tanks_mat_equals_csv():
     np.testing.assert_array_equal(est.t, np.arange(1024.0))
     both = bomhe.Record.from_mat(MAT, "u=uEst,u=uVal,y=yEst")
     assert both.u.shape == (1024, 2)
+    # The benchmark's sample time (4 s), as iddata's Ts.
+    timed = bomhe.Record.from_mat(MAT, "u=uEst,y=yEst", Ts=4.0)
+    np.testing.assert_array_equal(timed.t, 4.0 * np.arange(1024.0))
+    np.testing.assert_array_equal(timed.y, est.y)
+    np.testing.assert_array_equal(timed.u, est.u)
+    for bad in (0.0, -1.0, float("nan"), "x"):
+        with pytest.raises(ValueError, match="Ts"):
+            bomhe.Record.from_mat(MAT, "u=uEst,y=yEst", Ts=bad)
 
 
 def test_mat_errors_name_the_variable():
