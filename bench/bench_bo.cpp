@@ -42,6 +42,7 @@
 #include "bomhe/solvers/bo/bayesian_optimizer.hpp"
 #include "bomhe/solvers/bo/gaussian_process.hpp"
 #include "bomhe/solvers/bo/test_functions.hpp"
+#include "tests/support/plant24.hpp"
 
 namespace {
 
@@ -188,50 +189,7 @@ void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed) {
 // 0.9 ± 0.2i and two real ones, 0.7 and 0.5, in a fixed non-modal basis), T = 200, every entry of A
 // and B free in [−1.5, 1.5] (d = 24), the likelihood objective, BO only (the gradient refinement is
 // branch learn's). Reported: the BO's best −log L against the true model's.
-struct Plant24 {
-  ReferenceSystem sys;
-  Record record;
-  ModelParametrization param = ModelParametrization::general(4, 2, Mat::Identity(2, 4), -1.5, 1.5);
-  Plant24() {
-    Mat Am(4, 4);
-    Am << 0.9, -0.2, 0, 0,  //
-        0.2, 0.9, 0, 0,     //
-        0, 0, 0.7, 0,       //
-        0, 0, 0, 0.5;
-    Mat T(4, 4);
-    T << 1, 0.3, 0, 0.2,  //
-        0, 1, 0.4, 0,     //
-        0.1, 0, 1, 0.3,   //
-        0, 0.2, 0, 1;
-    const Mat A = T * Am * T.inverse();
-    Mat B(4, 2);
-    B << 0.5, 0, 0, 0.4, 0.3, 0.2, 0, 0.6;
-    Mat C(2, 4);
-    C << 1, 0, 0.5, 0, 0, 1, 0, 0.5;
-    auto lin = std::make_shared<LinearModel>(A, B, C);
-    sys.name = "plant24";
-    sys.model = lin;
-    sys.linear = lin;
-    sys.steps = 200;
-    sys.x0 = Vec::Zero(4);
-    sys.process_noise = 0.01 * Mat::Identity(4, 4);
-    sys.measurement_noise = 0.04 * Mat::Identity(2, 2);
-    sys.input_law = [](int k) {
-      return (Vec(2) << std::sin(0.07 * k) + (k / 25 % 2 ? 0.5 : -0.5), std::cos(0.13 * k)).finished();
-    };
-    sys.Q = 0.01 * Mat::Identity(4, 4);
-    sys.R = 0.04 * Mat::Identity(2, 2);
-    sys.P0 = Mat::Identity(4, 4);
-    sys.x0_prior = Vec::Zero(4);
-    sys.horizon = 10;
-    sys.mae_states = {0, 1, 2, 3};
-    sys.theta_lo = -1.5;
-    sys.theta_hi = 1.5;
-    sys.inputs = tabulate_inputs(sys, sys.steps);
-    record = simulate(sys, 3);
-    param = ModelParametrization(LinearModel(Mat::Zero(4, 4), Mat::Zero(4, 2), C), param.free_entries());
-  }
-};
+using test::Plant24;  // tests/support/plant24.hpp
 
 void BM_Plant24(benchmark::State& state, BayesOptOptions::Strategy strategy) {
   static const Plant24 p;
@@ -411,7 +369,9 @@ int run_regret(int seeds, int hartmann_budget, const std::string& only) {
   const std::vector<Method> methods = {
       {"BO (GP-EI)", [](const Problem& p, std::uint64_t s) { return run_bo(p, s); }},
       {"BO (GP-EI), trust region",
-       [](const Problem& p, std::uint64_t s) { return run_bo(p, s, BayesOptOptions::Strategy::trust_region); }},
+       [](const Problem& p, std::uint64_t s) {
+         return run_bo(p, s, BayesOptOptions::Strategy::trust_region);
+       }},
       {"random search", run_random},
       {"NLopt GN_CRS2_LM",
        [](const Problem& p, std::uint64_t s) { return run_nlopt(p, nlopt::GN_CRS2_LM, s); }},

@@ -15,6 +15,10 @@
 
 namespace bomhe::io {
 
+#ifdef BOMHE_HAVE_MATIO
+
+bool mat_files_supported() { return true; }
+
 namespace {
 
 struct Role {
@@ -31,14 +35,6 @@ std::vector<Role> roles_of(const ColumnMap& map) {
   for (const std::string& v : map.x) roles.push_back(Role{'x', v});
   return roles;
 }
-
-}  // namespace
-
-#ifdef BOMHE_HAVE_MATIO
-
-bool mat_files_supported() { return true; }
-
-namespace {
 
 // A real numeric MATLAB array as a dense column-major matrix.
 class MatFile {
