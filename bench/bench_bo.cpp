@@ -5,6 +5,7 @@
 //   bo/acquisition/d:<d>/n:<n>     log-EI maximisation (DIRECT-L + LBFGS polish)
 //   bo/leak_study/refine:<0|1>/seed:<1..5>  the full leak BOMHE study, 200 evaluations, d = 9, one core
 //   bo/plant24_likelihood/strategy:<global|trust_region>  2x2, 4-state plant, d = 24, −log L, BO only
+//   bo/plant24_learn/likelihood     the same plant, the whole learner (BO + gradient refinement)
 //
 // Synthetic GP data: n seeded uniform points in [0, 1]^d with a smooth multimodal target plus small
 // noise, so the fitted length scales are moderate, as on a real J(θ) surface.
@@ -216,6 +217,26 @@ void BM_Plant24(benchmark::State& state, BayesOptOptions::Strategy strategy) {
   state.counters["tr_restarts"] = r.trust_region_restarts;
 }
 
+// The whole learner on the 24-parameter plant (BO 200 evaluations + the L-BFGS/SLSQP refinement with
+// analytic gradients), likelihood objective: tests/accuracy_plant24.cpp checks its accuracy; this
+// times it (target: ≤ 60 s on one core).
+void BM_Plant24Learn(benchmark::State& state) {
+  static const Plant24 p;
+  LearnerOptions o;
+  o.mhe = estimator_options(p.sys);
+  o.objective = LearnObjective::likelihood;
+  o.budget = 200;
+  o.seed = 1;
+  LearnResult r;
+  for (auto _ : state) r = BomheLearner(p.param, o).learn(p.record);
+  state.counters["d"] = p.param.dimension();
+  state.counters["bo_nll"] = r.bo_value;
+  state.counters["refined_nll"] = r.value;
+  state.counters["true_nll"] = LinearMhePass(p.record, o.mhe).evaluate(*p.sys.linear).neg_log_likelihood;
+  state.counters["bo_s"] = r.bo_seconds;
+  state.counters["refine_s"] = r.refine_seconds;
+}
+
 void register_benchmarks() {
   for (int d : {9, 18})
     for (int n : {50, 100, 200, 400}) {
@@ -234,6 +255,10 @@ void register_benchmarks() {
         ->Unit(benchmark::kSecond)
         ->Iterations(1)
         ->Repetitions(1);
+  benchmark::RegisterBenchmark("bo/plant24_learn/likelihood", BM_Plant24Learn)
+      ->Unit(benchmark::kSecond)
+      ->Iterations(1)
+      ->Repetitions(1);
   // Seeds 1..5 of the BO (the record is the same): the J median over seeds is the quality check.
   for (int refine : {0, 1})
     for (std::uint64_t seed = 1; seed <= 5; ++seed)
