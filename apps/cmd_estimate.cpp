@@ -1,4 +1,5 @@
 // bomhe estimate: MHE (or a Kalman filter) over a CSV record with a model file.
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -19,6 +20,34 @@
 namespace bomhe::cli {
 
 namespace {
+
+// True when the RTS smoother for x0 costs enough (about T · n³ flops beyond 1e10, seconds on one
+// core) to announce it.
+bool slow_initial_state(int nx, int samples) {
+  const double n = nx;
+  return samples * n * n * n > 1e10;
+}
+
+// "bomhe estimate: 120 of 2000 samples (6 s elapsed, about 94 s left)" on stderr, first after 2 s,
+// then every 5 s: silence only for passes that end quickly.
+class SampleProgress {
+ public:
+  explicit SampleProgress(int total) : total_(total), start_(Clock::now()) {}
+  void done(int k) {
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    if (elapsed < next_ || k >= total_) return;
+    next_ = elapsed + 5.0;
+    std::fprintf(stderr, "bomhe estimate: %d of %d samples (%.0f s elapsed, about %.0f s left)\n", k, total_,
+                 elapsed, elapsed / k * (total_ - k));
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  int total_;
+  Clock::time_point start_;
+  double next_ = 2.0;
+};
+
 struct EstimateArgs {
   std::string record, model, output, method = "mhe", bounds, mae_states, columns, solver;
   int horizon = 0;
@@ -80,6 +109,9 @@ Command add_estimate(CLI::App& parent) {
           throw InvalidInput("--smooth: the full-information smoother of --method mhe takes no bounds");
         const InitialCondition ic = resolve_initial_condition(a->initial, m, record, a->model);
         m.mhe.P0 = ic.P0;
+        if (ic.x0.size() == 0 && slow_initial_state(model.nx(), record.samples()))
+          std::cerr << "bomhe estimate: estimating x0 for the record (RTS smoother, n = " << model.nx()
+                    << ", " << record.samples() << " samples); this takes a while (--x0 model skips it)\n";
         m.mhe.x0 = ic.x0.size() ? ic.x0 : smoothed_initial_state(model, record.u, record.y, m.mhe.Q, m.mhe.R);
         io::claim_output(a->output, "-o");
         std::cout << ic.describe() << "\n";
@@ -92,7 +124,14 @@ Command add_estimate(CLI::App& parent) {
           // file and the options that changed it.
           MheResult r;
           try {
-            r = MovingHorizonEstimator(m.model, m.mhe).run(record);
+            // Window by window, so that a long pass (a large model) says how far it is.
+            MovingHorizonEstimator mhe(m.model, m.mhe);
+            SampleProgress progress(record.samples());
+            for (int k = 0; k < record.samples(); ++k) {
+              mhe.step(record.y.col(k), model.nu() > 0 ? Vec(record.u.col(k)) : Vec());
+              progress.done(k + 1);
+            }
+            r = mhe.result();
           } catch (const InvalidInput& e) {
             throw InvalidInput(a->model + (a->bounds.empty() ? "" : " with --bounds") +
                                (a->horizon > 0 ? " with --horizon" : "") +

@@ -171,28 +171,13 @@ LearnResult BomheLearner::learn(const Record& record) {
     if (progress_) progress_(e, best);
   };
   auto to_learn = [&](const BayesOptEvaluation& b) {
-    LearnEvaluation e;
-    e.iteration = b.iteration;
-    e.theta = b.x;
-    e.value = b.value;
-    e.finite = b.finite;
+    LearnEvaluation e = learner_support::learn_evaluation<LearnEvaluation>(b);
     e.feasible = feasible(b.x);
-    e.fit_seconds = b.fit_seconds;
-    e.acquisition_seconds = b.acquisition_seconds;
-    e.evaluation_seconds = b.evaluation_seconds;
     return e;
   };
 
   // Bayesian optimisation (paper §3–4), checkpointed after every evaluation.
-  BayesOptOptions bo;
-  bo.budget = options_.budget;
-  bo.initial_points = options_.initial_points;
-  bo.initial_design = options_.initial_theta;
-  bo.xi = options_.xi;
-  bo.transform = options_.log_transform ? BayesOptOptions::Transform::log : BayesOptOptions::Transform::none;
-  bo.seed = options_.seed;
-  bo.batch_size = threads;
-  bo.threads = threads;
+  BayesOptOptions bo = learner_support::bo_options(options_, threads);
   // The GP sees an infeasible θ at the worst feasible value plus its excess spectral radius times
   // the spread of the feasible values: the surrogate slopes toward the stable set (most of a box
   // can be unstable: 99.995 % of the leak study's [0, 5]^9).

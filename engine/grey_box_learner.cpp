@@ -164,26 +164,10 @@ GreyBoxResult GreyBoxLearner::learn(const Record& record) {
     if (progress_) progress_(e, best);
   };
   auto to_learn = [](const BayesOptEvaluation& b) {
-    LearnEvaluation e;
-    e.iteration = b.iteration;
-    e.theta = b.x;
-    e.value = b.value;
-    e.finite = b.finite;
-    e.fit_seconds = b.fit_seconds;
-    e.acquisition_seconds = b.acquisition_seconds;
-    e.evaluation_seconds = b.evaluation_seconds;
-    return e;
+    return learner_support::learn_evaluation<LearnEvaluation>(b);
   };
 
-  BayesOptOptions bo;
-  bo.budget = options_.budget;
-  bo.initial_points = options_.initial_points;
-  bo.initial_design = options_.initial_theta;
-  bo.xi = options_.xi;
-  bo.transform = options_.log_transform ? BayesOptOptions::Transform::log : BayesOptOptions::Transform::none;
-  bo.seed = options_.seed;
-  bo.batch_size = options_.threads;
-  bo.threads = options_.threads;
+  BayesOptOptions bo = learner_support::bo_options(options_, options_.threads);
 
   // The run a checkpoint belongs to: the record, the estimator settings, the family at its nominal
   // values, the free parameters and boxes, and the BO settings.

@@ -101,4 +101,34 @@ void refinement_schedule(const std::vector<Vec>& starts, int budget, int d,
                          const std::function<std::pair<Vec, double>()>& best,
                          const std::function<void()>& before_polish = {});
 
+// The BO settings both learners take from their options (budget, design, ξ, transform, seed; a batch
+// of `threads` proposals evaluated on `threads` threads).
+template <class Options>
+BayesOptOptions bo_options(const Options& o, int threads) {
+  BayesOptOptions bo;
+  bo.budget = o.budget;
+  bo.initial_points = o.initial_points;
+  bo.initial_design = o.initial_theta;
+  bo.xi = o.xi;
+  bo.transform = o.log_transform ? BayesOptOptions::Transform::log : BayesOptOptions::Transform::none;
+  bo.seed = o.seed;
+  bo.batch_size = threads;
+  bo.threads = threads;
+  return bo;
+}
+
+// A BO record as the learners report it (iteration, θ, value, timings; feasible left true).
+template <class Evaluation>
+Evaluation learn_evaluation(const BayesOptEvaluation& b) {
+  Evaluation e;
+  e.iteration = b.iteration;
+  e.theta = b.x;
+  e.value = b.value;
+  e.finite = b.finite;
+  e.fit_seconds = b.fit_seconds;
+  e.acquisition_seconds = b.acquisition_seconds;
+  e.evaluation_seconds = b.evaluation_seconds;
+  return e;
+}
+
 }  // namespace bomhe::learner_support

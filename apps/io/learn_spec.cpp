@@ -119,6 +119,41 @@ ColumnMap column_map(const JsonFields& in, const json& j, const std::string& fil
   return columns;
 }
 
+// The search settings both learners share (LearnerOptions, GreyBoxOptions): budget, seed, the
+// objective, the refinement's starts and budget, threads, the initial design, ξ, the log transform.
+template <class Options>
+void read_search_options(const JsonFields& in, const json& j, Options& o) {
+  if (const json* v = in.member(j, "budget", "")) o.budget = bounded_int(in, *v, "budget", 1, 100000);
+  if (const json* v = in.member(j, "seed", "")) {
+    if (!v->is_number_unsigned()) in.fail("seed", "expected a non-negative integer");
+    o.seed = v->get<std::uint64_t>();
+  }
+  if (const json* v = in.member(j, "objective", "")) {
+    const std::string s = in.string(*v, "objective");
+    if (s == "mhe-cost")
+      o.objective = LearnObjective::mhe_cost;
+    else if (s == "likelihood")
+      o.objective = LearnObjective::likelihood;
+    else
+      in.fail("objective", "expected \"mhe-cost\" or \"likelihood\", got \"" + s + "\"");
+  }
+  if (const json* v = in.member(j, "refine", "")) o.refine = in.boolean(*v, "refine");
+  if (const json* v = in.member(j, "refine_starts", ""))
+    o.refine_starts = bounded_int(in, *v, "refine_starts", 1, 1000);
+  if (const json* v = in.member(j, "refine_evaluations", ""))
+    o.refine_evaluations = bounded_int(in, *v, "refine_evaluations", 0, 10000000);
+  if (const json* v = in.member(j, "threads", "")) o.threads = bounded_int(in, *v, "threads", 1, kMaxThreads);
+  if (const json* v = in.member(j, "initial_points", "")) {
+    o.initial_points = bounded_int(in, *v, "initial_points", -1, 100000);
+    if (o.initial_points == 0) in.fail("initial_points", "must be -1 (automatic) or at least 1");
+  }
+  if (const json* v = in.member(j, "xi", "")) {
+    o.xi = in.number(*v, "xi");
+    if (o.xi < 0) in.fail("xi", "must be non-negative");
+  }
+  if (const json* v = in.member(j, "log_transform", "")) o.log_transform = in.boolean(*v, "log_transform");
+}
+
 }  // namespace
 
 LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
@@ -263,35 +298,7 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
   }
 
   LearnerOptions& o = spec.options;
-  if (const json* v = in.member(j, "budget", "")) o.budget = bounded_int(in, *v, "budget", 1, 100000);
-  if (const json* v = in.member(j, "seed", "")) {
-    if (!v->is_number_unsigned()) in.fail("seed", "expected a non-negative integer");
-    o.seed = v->get<std::uint64_t>();
-  }
-  if (const json* v = in.member(j, "objective", "")) {
-    const std::string s = in.string(*v, "objective");
-    if (s == "mhe-cost")
-      o.objective = LearnObjective::mhe_cost;
-    else if (s == "likelihood")
-      o.objective = LearnObjective::likelihood;
-    else
-      in.fail("objective", "expected \"mhe-cost\" or \"likelihood\", got \"" + s + "\"");
-  }
-  if (const json* v = in.member(j, "refine", "")) o.refine = in.boolean(*v, "refine");
-  if (const json* v = in.member(j, "refine_starts", ""))
-    o.refine_starts = bounded_int(in, *v, "refine_starts", 1, 1000);
-  if (const json* v = in.member(j, "refine_evaluations", ""))
-    o.refine_evaluations = bounded_int(in, *v, "refine_evaluations", 0, 10000000);
-  if (const json* v = in.member(j, "threads", "")) o.threads = bounded_int(in, *v, "threads", 1, kMaxThreads);
-  if (const json* v = in.member(j, "initial_points", "")) {
-    o.initial_points = bounded_int(in, *v, "initial_points", -1, 100000);
-    if (o.initial_points == 0) in.fail("initial_points", "must be -1 (automatic) or at least 1");
-  }
-  if (const json* v = in.member(j, "xi", "")) {
-    o.xi = in.number(*v, "xi");
-    if (o.xi < 0) in.fail("xi", "must be non-negative");
-  }
-  if (const json* v = in.member(j, "log_transform", "")) o.log_transform = in.boolean(*v, "log_transform");
+  read_search_options(in, j, o);
   if (const json* v = in.member(j, "refine_method", "")) {
     const std::string s = in.string(*v, "refine_method");
     if (s == "lbfgs")
@@ -422,35 +429,7 @@ GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file
   if (const json* v = in.member(j, "state_bounds", ""))
     if (!in.boolean(*v, "state_bounds")) mhe.bounds = Bounds();
 
-  if (const json* v = in.member(j, "budget", "")) o.budget = bounded_int(in, *v, "budget", 1, 100000);
-  if (const json* v = in.member(j, "seed", "")) {
-    if (!v->is_number_unsigned()) in.fail("seed", "expected a non-negative integer");
-    o.seed = v->get<std::uint64_t>();
-  }
-  if (const json* v = in.member(j, "refine", "")) o.refine = in.boolean(*v, "refine");
-  if (const json* v = in.member(j, "refine_starts", ""))
-    o.refine_starts = bounded_int(in, *v, "refine_starts", 1, 1000);
-  if (const json* v = in.member(j, "refine_evaluations", ""))
-    o.refine_evaluations = bounded_int(in, *v, "refine_evaluations", 0, 10000000);
-  if (const json* v = in.member(j, "threads", "")) o.threads = bounded_int(in, *v, "threads", 1, kMaxThreads);
-  if (const json* v = in.member(j, "initial_points", "")) {
-    o.initial_points = bounded_int(in, *v, "initial_points", -1, 100000);
-    if (o.initial_points == 0) in.fail("initial_points", "must be -1 (automatic) or at least 1");
-  }
-  if (const json* v = in.member(j, "xi", "")) {
-    o.xi = in.number(*v, "xi");
-    if (o.xi < 0) in.fail("xi", "must be non-negative");
-  }
-  if (const json* v = in.member(j, "log_transform", "")) o.log_transform = in.boolean(*v, "log_transform");
-  if (const json* v = in.member(j, "objective", "")) {
-    const std::string s = in.string(*v, "objective");
-    if (s == "mhe-cost")
-      o.objective = LearnObjective::mhe_cost;
-    else if (s == "likelihood")
-      o.objective = LearnObjective::likelihood;
-    else
-      in.fail("objective", "expected \"mhe-cost\" or \"likelihood\", got \"" + s + "\"");
-  }
+  read_search_options(in, j, o);
   if (const json* v = in.member(j, "hessian_step", "")) {
     o.hessian_step = in.number(*v, "hessian_step");
     if (!(o.hessian_step > 0.0 && o.hessian_step <= 0.1))
