@@ -18,50 +18,28 @@
 #include <sstream>
 #include <string>
 
+#include "support/cli_run.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-#ifdef BOMHE_CLI_PATH
-const char* kCli = BOMHE_CLI_PATH;
-#else
-const char* kCli = "";
-#endif
+const char* const kCli = bomhe::test::kCliPath;  // support/cli_run.hpp
 
 const fs::path kData = fs::path(BOMHE_SOURCE_DIR "/../shared/data/real");
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
-
-fs::path work_dir() {
-  static const fs::path dir = [] {
-    const fs::path d = fs::path(BOMHE_BINARY_DIR) / ("accuracy_real_data." + std::to_string(::getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
-  static const struct Cleanup {
-    ~Cleanup() { fs::remove_all(dir); }
-  } cleanup;
-  return dir;
-}
+fs::path work_dir() { return bomhe::test::process_work_dir(BOMHE_BINARY_DIR, "accuracy_real_data"); }
 
 // Runs the bomhe command in the work directory; fails the test (with its stderr) on a non-zero exit.
 std::string bomhe(const std::string& args) {
-  const fs::path dir = work_dir();
-  const std::string cmd =
-      "cd '" + dir.string() + "' && '" + kCli + "' " + args + " > stdout.txt 2> stderr.txt";
-  const int rc = std::system(cmd.c_str());
-  const int status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  EXPECT_EQ(status, 0) << "bomhe " << args << "\n" << slurp(dir / "stderr.txt");
-  return slurp(dir / "stdout.txt");
+  const bomhe::test::CliOutcome r = bomhe::test::run_cli(kCli, work_dir(), args);
+  EXPECT_EQ(r.status, 0) << "bomhe " << args << "\n" << r.err;
+  return r.out;
 }
 
-nlohmann::json read_json(const std::string& name) { return nlohmann::json::parse(slurp(work_dir() / name)); }
+nlohmann::json read_json(const std::string& name) {
+  return nlohmann::json::parse(bomhe::test::slurp(work_dir() / name));
+}
 
 struct Metrics {
   double fit = 0.0, simulation_rms = 0.0, one_step_rms = 0.0;

@@ -23,11 +23,7 @@ namespace {
 namespace fs = std::filesystem;
 using namespace bomhe;
 
-#ifdef BOMHE_CLI_PATH
-const char* kCli = BOMHE_CLI_PATH;
-#else
-const char* kCli = "";
-#endif
+const char* const kCli = bomhe::test::kCliPath;  // support/cli_run.hpp
 
 using Outcome = bomhe::test::CliOutcome;
 using bomhe::test::slurp;

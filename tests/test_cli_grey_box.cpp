@@ -14,11 +14,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-#ifdef BOMHE_CLI_PATH
-const char* kCli = BOMHE_CLI_PATH;
-#else
-const char* kCli = "";
-#endif
+const char* const kCli = bomhe::test::kCliPath;  // support/cli_run.hpp
 
 fs::path work_dir() { return bomhe::test::process_work_dir(BOMHE_BINARY_DIR, "test_cli_grey_box"); }
 bomhe::test::CliOutcome bomhe(const std::string& args) {

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "io/record_csv.hpp"
+#include "support/cli_run.hpp"
 
 #ifdef BOMHE_TEST_HAVE_MATIO
 #include <matio.h>
@@ -20,31 +21,15 @@ namespace {
 
 namespace fs = std::filesystem;
 
-#ifdef BOMHE_CLI_PATH
-const char* kCli = BOMHE_CLI_PATH;
-#else
-const char* kCli = "";
-#endif
+const char* const kCli = bomhe::test::kCliPath;  // support/cli_run.hpp
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
-
+// A work directory of this test process and the CLI run in it (support/cli_run.hpp).
 struct Work {
-  fs::path dir = fs::path(BOMHE_BINARY_DIR) / ("test_cli_mat." + std::to_string(::getpid()));
-  Work() {
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~Work() { fs::remove_all(dir); }
+  fs::path dir = bomhe::test::process_work_dir(BOMHE_BINARY_DIR, "test_cli_mat");
   int run(const std::string& args, std::string* err = nullptr) const {
-    const std::string cmd = "cd '" + dir.string() + "' && '" + kCli + "' " + args + " > out.txt 2> err.txt";
-    const int rc = std::system(cmd.c_str());
-    if (err) *err = slurp(dir / "err.txt");
-    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+    const bomhe::test::CliOutcome r = bomhe::test::run_cli(kCli, dir, args);
+    if (err) *err = r.err;
+    return r.status;
   }
 };
 
@@ -84,7 +69,7 @@ TEST(CliMat, EstimateFromMatEqualsCsv) {
   std::string err;
   ASSERT_EQ(w.run("estimate --record rec.mat --columns u=uIn,y=yOut --model m.json -o mat.csv", &err), 0)
       << err;
-  EXPECT_EQ(slurp(w.dir / "mat.csv"), slurp(w.dir / "csv.csv"));
+  EXPECT_EQ(bomhe::test::slurp(w.dir / "mat.csv"), bomhe::test::slurp(w.dir / "csv.csv"));
 
   EXPECT_EQ(w.run("estimate --record rec.mat --columns u=uIn,y=nothing --model m.json -o x.csv", &err), 2);
   EXPECT_EQ(err, "bomhe estimate: rec.mat: field 'nothing': no such variable in the file\n");

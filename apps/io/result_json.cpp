@@ -28,6 +28,18 @@ json states_json(const std::vector<int>& states) {
   return a;
 }
 
+// The record and the estimates for figures: t (0..T−1 when the record has none), y, x (with a
+// truth) and x_hat.
+json trajectory(const Record& record, const Mat& x_hat) {
+  json tr;
+  tr["t"] = record.t.size() ? to_json(record.t)
+                            : to_json(Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1)));
+  tr["y"] = to_json(record.y);
+  if (record.has_truth()) tr["x"] = to_json(record.x);
+  tr["x_hat"] = to_json(x_hat);
+  return tr;
+}
+
 }  // namespace
 
 std::string format_learn_result(const LearnResult& result, const LearnerOptions& options,
@@ -79,12 +91,7 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
                  {"refinement", e.refinement},
                  {"feasible", e.feasible}});
   j["history"] = std::move(h);
-  json tr;
-  tr["t"] = record.t.size() ? to_json(record.t)
-                            : to_json(Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1)));
-  tr["y"] = to_json(record.y);
-  if (record.has_truth()) tr["x"] = to_json(record.x);
-  tr["x_hat"] = to_json(result.estimates.x_hat);
+  json tr = trajectory(record, result.estimates.x_hat);
   tr["C"] = to_json(result.model->C());
   j["trajectory"] = std::move(tr);
   return j.dump(1) + "\n";
@@ -157,13 +164,7 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
                  {"value", e.finite ? finite_or_null(e.value) : json(nullptr)},
                  {"refinement", e.refinement}});
   j["history"] = std::move(h);
-  json tr;
-  tr["t"] = record.t.size() ? to_json(record.t)
-                            : to_json(Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1)));
-  tr["y"] = to_json(record.y);
-  if (record.has_truth()) tr["x"] = to_json(record.x);
-  tr["x_hat"] = to_json(result.estimates.x_hat);
-  j["trajectory"] = std::move(tr);
+  j["trajectory"] = trajectory(record, result.estimates.x_hat);
   return j.dump(1) + "\n";
 }
 

@@ -13,6 +13,13 @@
 
 namespace bomhe::test {
 
+// The built `bomhe` binary (the test target's BOMHE_CLI_PATH), "" when the target has none.
+#ifdef BOMHE_CLI_PATH
+inline constexpr const char* kCliPath = BOMHE_CLI_PATH;
+#else
+inline constexpr const char* kCliPath = "";
+#endif
+
 struct CliOutcome {
   int status = -1;  // exit status, -1 when the command did not exit normally
   std::string out, err;
