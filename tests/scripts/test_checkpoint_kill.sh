@@ -17,18 +17,24 @@ cat > spec.json <<'JSON'
           {"matrix": "A", "row": 3, "col": 3, "lo": 0, "hi": 1}]}
 JSON
 strip() { grep -v seconds "$1"; }
+start=$(date +%s%N)
 "$cli" learn --record rec.csv --spec spec.json -o ref.json -q >/dev/null
+# The kill moments are drawn within the first 60 % of an uninterrupted run's time on this machine,
+# so that they land inside a run on a fast machine as on a slow one.
+run_ms=$(( ($(date +%s%N) - start) / 1000000 ))
+span_ms=$(( run_ms * 6 / 10 > 20 ? run_ms * 6 / 10 : 20 ))
 
-RANDOM=20261215  # seeded: the same kill moments on every run of the test
+RANDOM=20261215  # seeded: the same sequence of kill moments on every run of the test
 kills=0 attempts=0
-while [ "$kills" -lt 12 ] && [ "$attempts" -lt 60 ]; do
+while [ "$kills" -lt 12 ] && [ "$attempts" -lt 120 ]; do
   attempts=$((attempts + 1))
   resume=()
   [ -s run.jsonl ] && resume=(--resume)
   "$cli" learn --record rec.csv --spec spec.json -o out.json --checkpoint run.jsonl "${resume[@]}" -q \
     >/dev/null 2>err.txt &
   pid=$!
-  sleep "0.$(printf '%03d' $((30 + RANDOM % 400)))"
+  delay_ms=$((5 + RANDOM % span_ms))
+  sleep "$((delay_ms / 1000)).$(printf '%03d' $((delay_ms % 1000)))"
   if kill -KILL "$pid" 2>/dev/null; then
     wait "$pid" 2>/dev/null || true
     kills=$((kills + 1))
@@ -40,7 +46,7 @@ while [ "$kills" -lt 12 ] && [ "$attempts" -lt 60 ]; do
     head -n "$keep" run.jsonl > cut.jsonl && mv cut.jsonl run.jsonl
   fi
 done
-[ "$kills" -ge 10 ] || { echo "FAIL: only $kills kills hit a running learn"; exit 1; }
+[ "$kills" -ge 10 ] || { echo "FAIL: only $kills kills hit a running learn (an uninterrupted run takes $run_ms ms)"; exit 1; }
 "$cli" learn --record rec.csv --spec spec.json -o out.json --checkpoint run.jsonl --resume -q >/dev/null
 if ! diff <(strip ref.json) <(strip out.json) >/dev/null; then
   echo "FAIL: the resumed result differs from the uninterrupted one"
@@ -48,4 +54,4 @@ if ! diff <(strip ref.json) <(strip out.json) >/dev/null; then
   exit 1
 fi
 [ ! -e run.jsonl.pid ] || { echo "FAIL: the lock sidecar was left behind by a normal end"; exit 1; }
-echo "checkpoint kill test: ok ($kills kills in $attempts attempts, result identical)"
+echo "checkpoint kill test: ok ($kills kills in $attempts attempts within ${span_ms} ms of a ${run_ms} ms run, result identical)"
