@@ -4,6 +4,7 @@
 //   bo/gp_fit_warm/d:<d>/n:<n>     refit from the previous optimum only (what most iterations do)
 //   bo/acquisition/d:<d>/n:<n>     log-EI maximisation (DIRECT-L + LBFGS polish)
 //   bo/leak_study/refine:<0|1>/seed:<1..5>  the full leak BOMHE study, 200 evaluations, d = 9, one core
+//   bo/leak_study_unconstrained/refine:0/seed:<1..5>  the same with allow_unstable (every θ evaluated)
 //   bo/plant24_likelihood/strategy:<global|trust_region>  2x2, 4-state plant, d = 24, −log L, BO only
 //   bo/plant24_learn/likelihood     the same plant, the whole learner (BO + gradient refinement)
 //
@@ -154,7 +155,7 @@ const LeakStudy& leak_study() {
   return study;
 }
 
-void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed) {
+void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed, bool allow_unstable) {
   const LeakStudy& s = leak_study();
   LearnerOptions o;
   o.mhe = s.mhe();
@@ -162,6 +163,7 @@ void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed) {
   o.refine = refine;
   o.seed = seed;
   o.threads = 1;
+  o.allow_unstable = allow_unstable;
   LearnResult r;
   for (auto _ : state) r = BomheLearner(s.param, o).learn(s.record);
   double fit = 0, acq = 0, bo_eval = 0, refine_eval = 0;
@@ -260,15 +262,21 @@ void register_benchmarks() {
       ->Iterations(1)
       ->Repetitions(1);
   // Seeds 1..5 of the BO (the record is the same): the J median over seeds is the quality check.
+  // leak_study: the learner's defaults (unstable A infeasible); leak_study_unconstrained: every θ of
+  // the box evaluated (allow_unstable), the problem as the BO saw it before the stability constraint,
+  // so that GP and acquisition changes compare like for like with older binaries.
   for (int refine : {0, 1})
     for (std::uint64_t seed = 1; seed <= 5; ++seed)
-      benchmark::RegisterBenchmark(
-          ("bo/leak_study/refine:" + std::to_string(refine) + "/seed:" + std::to_string(seed)).c_str(),
-          BM_LeakStudy, refine == 1, seed)
-          ->Unit(benchmark::kSecond)
-          ->Iterations(1)
-          ->Repetitions(1)
-          ->UseRealTime();
+      for (bool unconstrained : {false, true}) {
+        if (unconstrained && refine == 1) continue;
+        const std::string name = std::string("bo/leak_study") + (unconstrained ? "_unconstrained" : "") +
+                                 "/refine:" + std::to_string(refine) + "/seed:" + std::to_string(seed);
+        benchmark::RegisterBenchmark(name.c_str(), BM_LeakStudy, refine == 1, seed, unconstrained)
+            ->Unit(benchmark::kSecond)
+            ->Iterations(1)
+            ->Repetitions(1)
+            ->UseRealTime();
+      }
 }
 
 // ---- simple regret ---------------------------------------------------------------------------------

@@ -27,4 +27,10 @@ Vec LinearModel::f(const Vec& x, const Vec& u) const {
   return next;
 }
 
+void LinearModel::f_into(const Vec& x, const Vec& u, Vec& out) const {
+  out.noalias() = A_ * x;
+  out += c_;
+  if (nu() > 0) out.noalias() += B_ * u;
+}
+
 }  // namespace bomhe

@@ -61,7 +61,13 @@ TEST(BomheLearner, ResumeAfterAKillGivesTheIdenticalResult) {
   const std::string path = temp_path("resume.jsonl");
 
   LearnerOptions full = leak_options(sys, 24);
+  // Most of this box is unstable (infeasible θ are recorded as +inf and must replay as such); the
+  // true θ in the initial design keeps the run from ending without any finite value.
+  full.initial_theta = {p.theta(*sys.linear)};
   const LearnResult reference = BomheLearner(p, full).learn(rec);
+  int infeasible = 0;
+  for (const LearnEvaluation& e : reference.history) infeasible += e.feasible ? 0 : 1;
+  EXPECT_GT(infeasible, 5);
 
   // A run killed after 15 evaluations: keep the header and the first 15 lines, plus a torn line.
   LearnerOptions o = full;

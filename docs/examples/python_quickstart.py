@@ -17,12 +17,13 @@ leak = bomhe.reference_system("leak")
 record = bomhe.simulate("leak", seed=1)
 print(record, "version", bomhe.__version__)
 
-# 2. Learn the 9 non-zero entries of A by Bayesian optimisation (a short budget for the example).
+# 2. Learn the 9 non-zero entries of A by Bayesian optimisation (a short budget for the example; most
+#    of the box [0, 5] gives an unstable A, so some 30 of the 40 proposals are infeasible).
 spec = {
     "base": leak["model"],                 # the structure (and C = I) comes from the base model
     "free": "nonzeros_of_A", "bounds": [0, 5],
     "Q": leak["Q"], "R": leak["R"], "P0": leak["P0"], "horizon": leak["horizon"],
-    "budget": 25, "refine_evaluations": 100, "seed": 1,
+    "budget": 40, "refine_evaluations": 100, "seed": 1,
 }
 learned = bomhe.learn(record, spec, progress=False)
 print(learned.brief_report())

@@ -8,6 +8,8 @@
 #include <sstream>
 #include <vector>
 
+#include "bomhe/solvers/bo/cholesky_inverse.hpp"
+
 namespace bomhe {
 
 namespace {
@@ -92,12 +94,14 @@ GaussianProcess::GaussianProcess(int dim, GpTargetOptions targets)
   if (!std::isfinite(targets.mean)) throw InvalidInput("GpTargetOptions.mean must be finite");
   kernel_.set_log_parameters(default_log_parameters(dim));
   X_.resize(dim, 0);
+  Xt_.resize(0, dim);
 }
 GaussianProcess::~GaussianProcess() = default;
 GaussianProcess::GaussianProcess(const GaussianProcess& o)
     : kernel_(o.kernel_),
       targets_(o.targets_),
       X_(o.X_),
+      Xt_(o.Xt_),
       y_raw_(o.y_raw_),
       y_std_(o.y_std_),
       y_mean_(o.y_mean_),
@@ -161,6 +165,7 @@ void GaussianProcess::set_data(const Mat& X, const Vec& y) {
   if (!X.allFinite()) throw InvalidInput("GaussianProcess::set_data: X must be finite");
   if (!y.allFinite()) throw InvalidInput("GaussianProcess::set_data: y must be finite");
   X_ = X;
+  Xt_ = X.transpose();
   y_raw_ = y;
   ws_->sqdiff_n = -1;
   standardise();
@@ -235,7 +240,7 @@ void GaussianProcess::add_point(const Vec& x, double y) {
   }
   // Rank-1 extension: L_new = [L 0; lᵀ λ] with l = L⁻¹k, λ² = k(x,x) + σ_n² + jitter − lᵀl.
   Workspace& w = *ws_;
-  kernel_.cross(x, X_, w.k);
+  kernel_.cross_rows(x, Xt_, w.k);
   w.v = w.k;
   L_.triangularView<Eigen::Lower>().solveInPlace(w.v);
   const Vec& l = w.v;
@@ -243,6 +248,8 @@ void GaussianProcess::add_point(const Vec& x, double y) {
   const double lambda2 = diag - l.squaredNorm();
   X_.conservativeResize(Eigen::NoChange, n + 1);
   X_.col(n) = x;
+  Xt_.conservativeResize(n + 1, Eigen::NoChange);
+  Xt_.row(n) = x.transpose();
   y_raw_.conservativeResize(n + 1);
   y_raw_[n] = y;
   standardise();
@@ -274,7 +281,7 @@ GpPrediction GaussianProcess::predict(const Vec& x, bool gradients) const {
     return out;
   }
   Workspace& w = *ws_;
-  kernel_.cross(x, X_, w.k, gradients ? &w.dk : nullptr);
+  kernel_.cross_rows(x, Xt_, w.k, gradients ? &w.dk : nullptr);
   out.mean = w.k.dot(alpha_);  // μ = k*ᵀ (K + σ_n² I)⁻¹ y   (eq. 13)
   w.v = w.k;
   L_.triangularView<Eigen::Lower>().solveInPlace(w.v);  // v = L⁻¹ k*
@@ -322,10 +329,7 @@ double GaussianProcess::log_marginal_likelihood(const Vec& p, Vec* gradient) con
   // ∂lml/∂p_j = ½ tr((ααᵀ − K⁻¹) ∂K/∂p_j)  (Rasmussen & Williams eq. 5.9). K⁻¹ = L⁻ᵀL⁻¹ is formed only
   // here, for the traces; predictions never use it. W = ααᵀ − K⁻¹ is symmetric: the off-diagonal sums
   // run over the packed lower triangle and count twice.
-  w.M.setIdentity(n, n);
-  w.L.triangularView<Eigen::Lower>().solveInPlace(w.M);  // L⁻¹ (lower)
-  w.Kinv.setZero(n, n);
-  w.Kinv.selfadjointView<Eigen::Lower>().rankUpdate(w.M.transpose());  // L⁻ᵀL⁻¹, lower triangle
+  inverse_from_cholesky(w.L, w.Kinv, w.M);  // lower triangle of L⁻ᵀL⁻¹, about n³ · 2/3 flops
   double trace_W = 0.0;
   w.m.resize(w.kp.size());
   for (Eigen::Index a = 0; a < n; ++a) {

@@ -30,24 +30,17 @@ double SquaredExponentialArd::operator()(const Vec& a, const Vec& b) const {
   return signal_variance_ * std::exp(-0.5 * ((a - b).array().square() * inv_sq_lengths_.array()).sum());
 }
 
-void SquaredExponentialArd::cross(const Vec& x, const Mat& X, Vec& k, Mat* dk) const {
-  const Eigen::Index n = X.cols();
-  k.resize(n);
-  if (dk != nullptr) dk->resize(dim_, n);
-  // Weighted squared distances first, then one vectorised exp over the n entries (no temporaries).
-  for (Eigen::Index j = 0; j < n; ++j) {
-    double r = 0.0;
-    for (int i = 0; i < dim_; ++i) {
-      const double diff = x[i] - X(i, j);
-      r += diff * diff * inv_sq_lengths_[i];
-    }
-    k[j] = r;
-  }
+void SquaredExponentialArd::cross_rows(const Vec& x, const Mat& Xt, Vec& k, Mat* dk) const {
+  const Eigen::Index n = Xt.rows();
+  // Weighted squared distances, one dimension at a time over all n points, then one vectorised exp.
+  k.setZero(n);
+  for (int i = 0; i < dim_; ++i) k.array() += (x[i] - Xt.col(i).array()).square() * inv_sq_lengths_[i];
   k = signal_variance_ * (-0.5 * k.array()).exp();
   if (dk != nullptr) {
     // ∂k/∂x_i = −k (x_i − x'_i) / ℓ_i²
-    for (Eigen::Index j = 0; j < n; ++j)
-      for (int i = 0; i < dim_; ++i) (*dk)(i, j) = -k[j] * (x[i] - X(i, j)) * inv_sq_lengths_[i];
+    dk->resize(dim_, n);
+    for (int i = 0; i < dim_; ++i)
+      dk->row(i) = ((-k.array()) * (x[i] - Xt.col(i).array()) * inv_sq_lengths_[i]).transpose();
   }
 }
 

@@ -42,23 +42,34 @@ struct GaussNewtonSqp::Impl {
   std::vector<Vec> f, ft;  // f(x_j, u_j) at the iterate and at the trial point
   std::vector<Vec> h, ht;
   std::vector<Mat> F, H;
+  // Scratch of one window length (sized on first use; nothing is allocated afterwards).
+  Vec xj, uj, rx, ry, tx, ty, ty2;
   SqpStatus last = SqpStatus::solved;
   int qp_iterations = 0;
   int rejected = 0;
 
   explicit Impl(const QpIpmOptions& o) : qp(o) {}
 
-  static Vec input(const WindowProblem& p, int j) { return p.u->rows() > 0 ? Vec(p.u->col(p.s + j)) : Vec(); }
+  // x_j and u_j into xj / uj (the Model interface takes vectors, not matrix columns).
+  void point(const WindowProblem& p, const Mat& Xs, int j) {
+    xj = Xs.col(j);
+    if (p.u->rows() > 0)
+      uj = p.u->col(p.s + j);
+    else
+      uj.resize(0);
+  }
 
-  // f and h at X (values only); false when any is non-finite.
-  static bool values(const WindowProblem& p, const Mat& X, std::vector<Vec>& fv, std::vector<Vec>& hv) {
+  // f and h at Xs (values only); false when any is non-finite.
+  bool values(const WindowProblem& p, const Mat& Xs, std::vector<Vec>& fv, std::vector<Vec>& hv) {
     const int L = p.length();
     for (int j = 0; j < L; ++j) {
-      hv[static_cast<std::size_t>(j)] = p.model->h(X.col(j));
-      if (!finite(hv[static_cast<std::size_t>(j)])) return false;
+      const std::size_t u = static_cast<std::size_t>(j);
+      point(p, Xs, j);
+      p.model->h_into(xj, hv[u]);
+      if (!finite(hv[u])) return false;
       if (j + 1 < L) {
-        fv[static_cast<std::size_t>(j)] = p.model->f(X.col(j), input(p, j));
-        if (!finite(fv[static_cast<std::size_t>(j)])) return false;
+        p.model->f_into(xj, uj, fv[u]);
+        if (!finite(fv[u])) return false;
       }
     }
     return true;
@@ -68,10 +79,11 @@ struct GaussNewtonSqp::Impl {
     const int L = p.length();
     for (int j = 0; j < L; ++j) {
       const std::size_t u = static_cast<std::size_t>(j);
-      H[u] = p.model->h_jacobian(X.col(j));
+      point(p, X, j);
+      p.model->h_jacobian_into(xj, H[u]);
       if (!finite(H[u])) return false;
       if (j + 1 < L) {
-        F[u] = p.model->f_jacobian(X.col(j), input(p, j));
+        p.model->f_jacobian_into(xj, uj, F[u]);
         if (!finite(F[u])) return false;
       }
     }
@@ -79,37 +91,48 @@ struct GaussNewtonSqp::Impl {
   }
 
   // The window cost and the ℓ1 violation of the w bounds, from stored values.
-  static double cost(const WindowProblem& p, const Mat& X, const std::vector<Vec>& fv,
-                     const std::vector<Vec>& hv, double& violation) {
+  double cost(const WindowProblem& p, const Mat& Xs, const std::vector<Vec>& fv, const std::vector<Vec>& hv,
+              double& violation) {
     const int L = p.length();
     double c = 0.0;
     violation = 0.0;
-    const Vec d0 = X.col(0) - p.x_prior;
-    c += d0.dot(p.P_prior_inv * d0);
+    rx = Xs.col(0) - p.x_prior;
+    tx.noalias() = p.P_prior_inv * rx;
+    c += rx.dot(tx);
     for (int j = 0; j < L; ++j) {
-      const Vec r = p.meas->y.col(p.s + j) - hv[static_cast<std::size_t>(j)];
-      c += r.dot(p.meas->weight(p.s + j) * r);
+      const std::size_t u = static_cast<std::size_t>(j);
+      ry = p.meas->y.col(p.s + j) - hv[u];
+      ty.noalias() = p.meas->weight(p.s + j) * ry;
+      c += ry.dot(ty);
       if (j + 1 < L) {
-        const Vec w = X.col(j + 1) - fv[static_cast<std::size_t>(j)];
-        c += w.dot(*p.Q_inv * w);
+        rx = Xs.col(j + 1) - fv[u];
+        tx.noalias() = *p.Q_inv * rx;
+        c += rx.dot(tx);
         if (p.bounds.w_lo.size() > 0)
-          violation += (p.bounds.w_lo - w).cwiseMax(0.0).sum() + (w - p.bounds.w_hi).cwiseMax(0.0).sum();
+          violation += (p.bounds.w_lo - rx).cwiseMax(0.0).sum() + (rx - p.bounds.w_hi).cwiseMax(0.0).sum();
       }
     }
     return c;
   }
 
   // Directional derivative of the cost at X along P (exact gradient from the Jacobians).
-  double slope(const WindowProblem& p) const {
+  double slope(const WindowProblem& p) {
     const int L = p.length();
-    double s = 2.0 * (X.col(0) - p.x_prior).dot(p.P_prior_inv * P.col(0));
+    rx = X.col(0) - p.x_prior;
+    tx.noalias() = p.P_prior_inv * P.col(0);
+    double s = 2.0 * rx.dot(tx);
     for (int j = 0; j < L; ++j) {
       const std::size_t u = static_cast<std::size_t>(j);
-      const Vec r = p.meas->y.col(p.s + j) - h[u];
-      s -= 2.0 * (p.meas->weight(p.s + j) * r).dot(H[u] * P.col(j));
+      ry = p.meas->y.col(p.s + j) - h[u];
+      ty.noalias() = p.meas->weight(p.s + j) * ry;  // W r
+      ty2.noalias() = H[u] * P.col(j);
+      s -= 2.0 * ty.dot(ty2);
       if (j + 1 < L) {
-        const Vec w = X.col(j + 1) - f[u];
-        s += 2.0 * (*p.Q_inv * w).dot(P.col(j + 1) - F[u] * P.col(j));
+        rx = X.col(j + 1) - f[u];
+        tx.noalias() = *p.Q_inv * rx;  // Q⁻¹ w
+        xj.noalias() = F[u] * P.col(j);
+        xj = P.col(j + 1) - xj;
+        s += 2.0 * tx.dot(xj);
       }
     }
     return s;
@@ -129,11 +152,13 @@ struct GaussNewtonSqp::Impl {
     for (int j = 0; j < L; ++j) {
       const std::size_t u = static_cast<std::size_t>(j);
       data.C[u] = H[u];
-      data.e[u] = p.meas->y.col(p.s + j) - h[u] + H[u] * X.col(j);
+      ty2.noalias() = H[u] * X.col(j);
+      data.e[u] = p.meas->y.col(p.s + j) - h[u] + ty2;
       data.W[u] = &p.meas->weight(p.s + j);
       if (j + 1 < L) {
         data.A[u] = F[u];
-        data.d[u] = f[u] - F[u] * X.col(j);
+        rx.noalias() = F[u] * X.col(j);
+        data.d[u] = f[u] - rx;
       }
     }
     data.x_prior = p.x_prior;
@@ -181,7 +206,11 @@ void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, 
   } else {
     X.resize(nx, L);
     X.col(0) = p.x_prior;
-    for (int j = 0; j + 1 < L; ++j) X.col(j + 1) = p.model->f(X.col(j), Impl::input(p, j));
+    for (int j = 0; j + 1 < L; ++j) {
+      im.point(p, X, j);
+      p.model->f_into(im.xj, im.uj, im.rx);
+      X.col(j + 1) = im.rx;
+    }
   }
   const bool xb = p.bounds.x_lo.size() > 0;
   if (xb)
@@ -190,8 +219,8 @@ void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, 
   SqpStatus status = SqpStatus::max_iterations;
   int iterations = 0;
   double violation = 0.0, nu = 0.0;
-  bool ok = X.allFinite() && Impl::values(p, X, im.f, im.h) && im.jacobians(p);
-  double merit_cost = ok ? Impl::cost(p, X, im.f, im.h, violation) : 0.0;
+  bool ok = X.allFinite() && im.values(p, X, im.f, im.h) && im.jacobians(p);
+  double merit_cost = ok ? im.cost(p, X, im.f, im.h, violation) : 0.0;
   if (!ok || !std::isfinite(merit_cost)) {
     status = SqpStatus::non_finite_start;
   } else {
@@ -227,13 +256,13 @@ void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, 
         if (xb)  // rounding only: X and X_qp satisfy the bounds
           for (int j = 0; j < L; ++j)
             im.Xt.col(j) = im.Xt.col(j).cwiseMax(p.bounds.x_lo).cwiseMin(p.bounds.x_hi);
-        if (!Impl::values(p, im.Xt, im.ft, im.ht)) {
+        if (!im.values(p, im.Xt, im.ft, im.ht)) {
           ++im.rejected;
           alpha *= 0.5;
           continue;
         }
         double vt = 0.0;
-        const double ct = Impl::cost(p, im.Xt, im.ft, im.ht, vt);
+        const double ct = im.cost(p, im.Xt, im.ft, im.ht, vt);
         if (!std::isfinite(ct)) {
           ++im.rejected;
           alpha *= 0.5;

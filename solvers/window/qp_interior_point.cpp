@@ -225,6 +225,7 @@ class Core final : public CoreBase {
     Lf_.resize(n, zN);
     M_.resize(n, zN);
     QA_.resize(n, zN);
+    AtQA_.resize(n, zN);
     C_.resize(n, MatYN::Zero(ny_, nx_));
     W_.resize(n, MatY::Zero(ny_, ny_));
     e_.resize(n, VecY::Zero(ny_));
@@ -235,6 +236,8 @@ class Core final : public CoreBase {
   }
 
   void set_bounds(const Bounds& b) {
+    products_ready_ = false;
+    w_free_ = true;
     active_groups_ = 0;
     active_count_ = 0;
     const Vec* lo[2] = {&b.x_lo, &b.w_lo};
@@ -253,6 +256,7 @@ class Core final : public CoreBase {
           }
         const int c = static_cast<int>(mask_[g].sum());
         if (c > 0) ++active_groups_;
+        if (c > 0 && k == 1) w_free_ = false;
         active_count_ += c * (k == 0 ? L_ : L_ - 1);
       }
     }
@@ -331,10 +335,13 @@ class Core final : public CoreBase {
         S_.diagonal() += Dw_[j - 1];
       }
       if (j + 1 < L) {
-        Qj_ = Qi_;
-        Qj_.diagonal() += Dw_[j];
-        QA_[j].noalias() = Qj_ * A_[j];
-        S_.noalias() += A_[j].transpose() * QA_[j];
+        if (!products_ready_) {
+          Qj_ = Qi_;
+          Qj_.diagonal() += Dw_[j];
+          QA_[j].noalias() = Qj_ * A_[j];
+          AtQA_[j].noalias() = A_[j].transpose() * QA_[j];
+        }
+        S_ += AtQA_[j];
       }
       if (j > 0) {
         // M_j L_{j−1}ᵀ = K_{j,j−1} = −(Q⁻¹ + D_w) A_{j−1}.
@@ -344,6 +351,7 @@ class Core final : public CoreBase {
       }
       if (!cholesky(S_, Lf_[j])) return false;
     }
+    products_ready_ = w_free_;
     return true;
   }
 
@@ -369,13 +377,14 @@ class Core final : public CoreBase {
       bx_[j] =
           -((rc_[0][j] + l_[0][j].cwiseProduct(rp_[0][j])).cwiseQuotient(s_[0][j])).cwiseProduct(mask_[0]) +
           ((rc_[1][j] + l_[1][j].cwiseProduct(rp_[1][j])).cwiseQuotient(s_[1][j])).cwiseProduct(mask_[1]);
-      if (j + 1 < L)
+      if (j + 1 < L && !w_free_)
         bw_[j] =
             -((rc_[2][j] + l_[2][j].cwiseProduct(rp_[2][j])).cwiseQuotient(s_[2][j])).cwiseProduct(mask_[2]) +
             ((rc_[3][j] + l_[3][j].cwiseProduct(rp_[3][j])).cwiseQuotient(s_[3][j])).cwiseProduct(mask_[3]);
     }
     for (int j = 0; j < L; ++j) {
       rhs_[j] = bx_[j] - rd_[j];
+      if (w_free_) continue;  // b_w = 0
       if (j + 1 < L) rhs_[j].noalias() -= A_[j].transpose() * bw_[j];
       if (j > 0) rhs_[j] += bw_[j - 1];
     }
@@ -547,7 +556,10 @@ class Core final : public CoreBase {
   VecN xbar_, v_, t1_;
   VecY ey_, wy_;
   std::array<VecN, 4> mask_, bound_;
-  Vector<MatN> A_, CtWC_, Lf_, M_, QA_, wCtWC_;
+  Vector<MatN> A_, CtWC_, Lf_, M_, QA_, AtQA_, wCtWC_;
+  // Without w bounds D_w = 0, so (Q⁻¹ + D_w) A_j and its Aᵀ· product are the same in every Newton
+  // system of a solve: computed by the first factor() of run(), reused by the others.
+  bool w_free_ = true, products_ready_ = false;
   Vector<MatYN> C_;
   Vector<MatY> W_, wW_;
   Vector<VecY> e_;

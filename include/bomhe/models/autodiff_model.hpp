@@ -10,6 +10,17 @@
 //     template <class S> bomhe::VecT<S> h(const bomhe::VecT<S>& x) const;
 //   };
 //
+// Optionally, for allocation-free evaluation (the SQP calls the model at every stage of every window),
+// the functor also provides the same maps written into a caller-owned vector, with the same arithmetic:
+//
+//     template <class S>
+//     void f_into(const bomhe::VecT<S>& x, const bomhe::Vec& u, bomhe::VecT<S>& out) const;
+//     template <class S>
+//     void h_into(const bomhe::VecT<S>& x, bomhe::VecT<S>& out) const;
+//
+// With them (and nx <= ad::kBoundedSize), Model::f_into / h_into / f_jacobian_into / h_jacobian_into
+// allocate nothing after their first call on a thread; without them they still work, allocating.
+//
 // S is double (values) or one of the ad:: scalars below (Jacobians, contracted Hessians). Constants may
 // be plain doubles, also at matrix level (0.5 * x, A * x with a double matrix A); use unqualified
 // sin/exp/... after `using std::sin;` so argument-dependent lookup finds the AutoDiff overloads; make
@@ -18,6 +29,7 @@
 #include <Eigen/Core>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <unsupported/Eigen/AutoDiff>
 #include <utility>
 
@@ -89,14 +101,58 @@ VecT<Second> seed_second(const Vec& x) {
   return s;
 }
 
-// Jacobian (m x n) of first-order outputs. An output that does not depend on x carries an empty
-// derivative vector, which is a zero row here.
+// seed_first into existing storage (no allocation once s has n entries and First is bounded).
 template <class First>
-Mat jacobian(const VecT<First>& y, int n) {
-  Mat J = Mat::Zero(y.size(), n);
+void seed_first_into(const Vec& x, VecT<First>& s) {
+  const int n = static_cast<int>(x.size());
+  s.resize(n);
+  for (int i = 0; i < n; ++i) s[i] = First(x[i], n, i);
+}
+
+// Jacobian (m x n) of first-order outputs, into J. An output that does not depend on x carries an
+// empty derivative vector, which is a zero row here.
+template <class First>
+void jacobian_into(const VecT<First>& y, int n, Mat& J) {
+  J.setZero(y.size(), n);
   for (Eigen::Index i = 0; i < y.size(); ++i)
     if (y[i].derivatives().size() == n) J.row(i) = y[i].derivatives().transpose();
+}
+template <class First>
+Mat jacobian(const VecT<First>& y, int n) {
+  Mat J;
+  jacobian_into(y, n, J);
   return J;
+}
+
+// Whether a functor provides the in-place forms (see the top of this file).
+template <class F, class S, class = void>
+struct has_f_into : std::false_type {};
+template <class F, class S>
+struct has_f_into<F, S,
+                  std::void_t<decltype(std::declval<const F&>().template f_into<S>(
+                      std::declval<const VecT<S>&>(), std::declval<const Vec&>(), std::declval<VecT<S>&>()))>>
+    : std::true_type {};
+template <class F, class S, class = void>
+struct has_h_into : std::false_type {};
+template <class F, class S>
+struct has_h_into<F, S,
+                  std::void_t<decltype(std::declval<const F&>().template h_into<S>(
+                      std::declval<const VecT<S>&>(), std::declval<VecT<S>&>()))>> : std::true_type {};
+
+// out = fn.f(x, u) / fn.h(x), in place when the functor can.
+template <class S, class F>
+void call_f(const F& fn, const VecT<S>& x, const Vec& u, VecT<S>& out) {
+  if constexpr (has_f_into<F, S>::value)
+    fn.template f_into<S>(x, u, out);
+  else
+    out = fn.template f<S>(x, u);
+}
+template <class S, class F>
+void call_h(const F& fn, const VecT<S>& x, VecT<S>& out) {
+  if constexpr (has_h_into<F, S>::value)
+    fn.template h_into<S>(x, out);
+  else
+    out = fn.template h<S>(x);
 }
 
 // Σ_i w_i ∇²y_i (n x n), symmetrised (the two orders of differentiation agree up to rounding).
@@ -155,6 +211,42 @@ class AutoDiffModel final : public Model {
     return bounded() ? h_hessian_as<ad::BoundedSecond>(x, mu) : h_hessian_as<ad::Second>(x, mu);
   }
 
+  void f_into(const Vec& x, const Vec& u, Vec& out) const override {
+    check_xu(x, u);
+    ad::call_f<double>(fn_, x, u, out);
+    check_result(out.size(), fn_.nx, "f");
+  }
+  void h_into(const Vec& x, Vec& out) const override {
+    check_x(x);
+    ad::call_h<double>(fn_, x, out);
+    check_result(out.size(), fn_.ny, "h");
+  }
+  void f_jacobian_into(const Vec& x, const Vec& u, Mat& out) const override {
+    check_xu(x, u);
+    if (!bounded()) {
+      out = f_jacobian_as<ad::First>(x, u);
+      return;
+    }
+    // Per-thread buffers (the model is shared by estimators on several threads).
+    static thread_local VecT<ad::BoundedFirst> seeds, y;
+    ad::seed_first_into(x, seeds);
+    ad::call_f<ad::BoundedFirst>(fn_, seeds, u, y);
+    check_result(y.size(), fn_.nx, "f");
+    ad::jacobian_into(y, fn_.nx, out);
+  }
+  void h_jacobian_into(const Vec& x, Mat& out) const override {
+    check_x(x);
+    if (!bounded()) {
+      out = h_jacobian_as<ad::First>(x);
+      return;
+    }
+    static thread_local VecT<ad::BoundedFirst> seeds, y;
+    ad::seed_first_into(x, seeds);
+    ad::call_h<ad::BoundedFirst>(fn_, seeds, y);
+    check_result(y.size(), fn_.ny, "h");
+    ad::jacobian_into(y, fn_.nx, out);
+  }
+
   const F& functor() const { return fn_; }
 
  private:
@@ -189,11 +281,14 @@ class AutoDiffModel final : public Model {
     check_x(x);
     check_size(u, fn_.nu, "input u");
   }
+  static void check_result(Eigen::Index size, int n, const char* which) {
+    if (size != n)
+      throw InvalidInput(std::string("AutoDiffModel: functor ") + which + " returned size " +
+                         std::to_string(size) + ", expected " + std::to_string(n));
+  }
   template <class V>
   static V checked(V y, int n, const char* which) {
-    if (y.size() != n)
-      throw InvalidInput(std::string("AutoDiffModel: functor ") + which + " returned size " +
-                         std::to_string(y.size()) + ", expected " + std::to_string(n));
+    check_result(y.size(), n, which);
     return y;
   }
 

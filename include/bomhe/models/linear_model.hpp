@@ -21,6 +21,10 @@ class LinearModel final : public Model {
   Mat h_jacobian(const Vec&) const override { return C_; }
   Mat f_hessian(const Vec&, const Vec&, const Vec&) const override { return Mat::Zero(nx(), nx()); }
   Mat h_hessian(const Vec&, const Vec&) const override { return Mat::Zero(nx(), nx()); }
+  void f_into(const Vec& x, const Vec& u, Vec& out) const override;
+  void h_into(const Vec& x, Vec& out) const override { out.noalias() = C_ * x; }
+  void f_jacobian_into(const Vec&, const Vec&, Mat& out) const override { out = A_; }
+  void h_jacobian_into(const Vec&, Mat& out) const override { out = C_; }
   const LinearModel* as_linear() const override { return this; }
 
   const Mat& A() const { return A_; }

@@ -25,6 +25,15 @@ class Model {
   virtual Mat f_hessian(const Vec& x, const Vec& u, const Vec& lambda) const = 0;
   virtual Mat h_hessian(const Vec& x, const Vec& mu) const = 0;
 
+  // The same values written into caller-owned storage. Solvers that run every window (the SQP) call
+  // these: a model that overrides them (LinearModel; AutoDiffModel whose functor provides f_into /
+  // h_into, see autodiff_model.hpp) allocates nothing once `out` has its size. The defaults forward
+  // to the functions above. `out` must not alias x or u.
+  virtual void f_into(const Vec& x, const Vec& u, Vec& out) const { out = f(x, u); }
+  virtual void h_into(const Vec& x, Vec& out) const { out = h(x); }
+  virtual void f_jacobian_into(const Vec& x, const Vec& u, Mat& out) const { out = f_jacobian(x, u); }
+  virtual void h_jacobian_into(const Vec& x, Mat& out) const { out = h_jacobian(x); }
+
   // Non-null exactly when f and h are affine; lets the engine take the CHOLMOD path.
   virtual const LinearModel* as_linear() const { return nullptr; }
 };

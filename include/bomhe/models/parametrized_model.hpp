@@ -28,6 +28,32 @@ namespace bomhe {
 // A family functor with p bound: the AutoDiffModel functor of one member of the family.
 template <class P>
 struct WithParameters {
+  template <class S, class Q = P>
+  static constexpr auto has_family_f_into(int)
+      -> decltype(std::declval<const Q&>().template f_into<S>(std::declval<const VecT<S>&>(),
+                                                              std::declval<const Vec&>(),
+                                                              std::declval<const Vec&>(),
+                                                              std::declval<VecT<S>&>()),
+                  bool()) {
+    return true;
+  }
+  template <class S>
+  static constexpr bool has_family_f_into(long) {
+    return false;
+  }
+  template <class S, class Q = P>
+  static constexpr auto has_family_h_into(int)
+      -> decltype(std::declval<const Q&>().template h_into<S>(std::declval<const VecT<S>&>(),
+                                                              std::declval<const Vec&>(),
+                                                              std::declval<VecT<S>&>()),
+                  bool()) {
+    return true;
+  }
+  template <class S>
+  static constexpr bool has_family_h_into(long) {
+    return false;
+  }
+
   WithParameters(P fam, Vec values)
       : family(std::move(fam)), p(std::move(values)), nx(family.nx), nu(family.nu), ny(family.ny) {}
 
@@ -38,6 +64,21 @@ struct WithParameters {
   template <class S>
   VecT<S> h(const VecT<S>& x) const {
     return family.template h<S>(x, p);
+  }
+  // In place when the family provides f_into(x, u, p, out) / h_into(x, p, out) (see autodiff_model.hpp).
+  template <class S>
+  void f_into(const VecT<S>& x, const Vec& u, VecT<S>& out) const {
+    if constexpr (has_family_f_into<S>(0))
+      family.template f_into<S>(x, u, p, out);
+    else
+      out = family.template f<S>(x, u, p);
+  }
+  template <class S>
+  void h_into(const VecT<S>& x, VecT<S>& out) const {
+    if constexpr (has_family_h_into<S>(0))
+      family.template h_into<S>(x, p, out);
+    else
+      out = family.template h<S>(x, p);
   }
 
   P family;

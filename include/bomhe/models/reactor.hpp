@@ -23,17 +23,27 @@ struct ReactorOde {
   double k1 = reactor::kK1, km1 = reactor::kKm1, k2 = reactor::kK2, km2 = reactor::kKm2;
 
   template <class S>
-  VecT<S> rhs(const VecT<S>& c, const Vec&) const {
+  void rhs_into(const VecT<S>& c, const Vec&, VecT<S>& d) const {
     const S r1 = k1 * c[0] - km1 * c[1] * c[2];
     const S r2 = k2 * c[1] * c[1] - km2 * c[2];
-    VecT<S> d(3);
+    d.resize(3);
     d << -r1, r1 - 2.0 * r2, r1 + r2;
+  }
+  template <class S>
+  void h_into(const VecT<S>& c, VecT<S>& y) const {
+    y.resize(1);
+    y[0] = reactor::kRT * (c[0] + c[1] + c[2]);
+  }
+  template <class S>
+  VecT<S> rhs(const VecT<S>& c, const Vec& u) const {
+    VecT<S> d;
+    rhs_into<S>(c, u, d);
     return d;
   }
   template <class S>
   VecT<S> h(const VecT<S>& c) const {
-    VecT<S> y(1);
-    y[0] = reactor::kRT * (c[0] + c[1] + c[2]);
+    VecT<S> y;
+    h_into<S>(c, y);
     return y;
   }
 };
@@ -57,6 +67,14 @@ struct ReactorFamily {
   template <class S>
   VecT<S> h(const VecT<S>& x, const Vec& p) const {
     return ode(p).template h<S>(x);
+  }
+  template <class S>
+  void f_into(const VecT<S>& x, const Vec& u, const Vec& p, VecT<S>& out) const {
+    rk4_integrate_into<S>(ode(p), x, u, reactor::kDt, reactor::kSubsteps, out);
+  }
+  template <class S>
+  void h_into(const VecT<S>& x, const Vec& p, VecT<S>& out) const {
+    ode(p).template h_into<S>(x, out);
   }
 };
 

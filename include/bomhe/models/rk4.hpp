@@ -9,29 +9,71 @@
 //   int nx, nu, ny;
 //   template <class S> VecT<S> rhs(const VecT<S>& x, const Vec& u) const;   // dx/dt
 //   template <class S> VecT<S> h(const VecT<S>& x) const;                    // y
-// with the same rules for S as in autodiff_model.hpp.
+// with the same rules for S as in autodiff_model.hpp, and optionally the in-place forms
+//   template <class S> void rhs_into(const VecT<S>& x, const Vec& u, VecT<S>& out) const;
+//   template <class S> void h_into(const VecT<S>& x, VecT<S>& out) const;
+// with which the sampled model evaluates without allocating (Rk4Discretisation::f_into).
 
 #include <cmath>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <utility>
 
 #include "bomhe/models/autodiff_model.hpp"
 
 namespace bomhe {
 
-// x(t0 + dt) by `substeps` RK4 steps of length dt / substeps for dx/dt = system.rhs(x, u).
+namespace detail {
+template <class C, class S, class = void>
+struct has_rhs_into : std::false_type {};
+template <class C, class S>
+struct has_rhs_into<
+    C, S,
+    std::void_t<decltype(std::declval<const C&>().template rhs_into<S>(
+        std::declval<const VecT<S>&>(), std::declval<const Vec&>(), std::declval<VecT<S>&>()))>>
+    : std::true_type {};
+
+template <class S, class C>
+void rhs_into(const C& system, const VecT<S>& x, const Vec& u, VecT<S>& out) {
+  if constexpr (has_rhs_into<C, S>::value)
+    system.template rhs_into<S>(x, u, out);
+  else
+    out = system.template rhs<S>(x, u);
+}
+
+// The stages of one integration, kept per thread and scalar type (sized on first use).
+template <class S>
+struct Rk4Stages {
+  VecT<S> k1, k2, k3, k4, point;
+};
+}  // namespace detail
+
+// x := x(t0 + dt) from x0 by `substeps` RK4 steps of length dt / substeps for dx/dt = system.rhs(x, u).
+// With an in-place rhs_into nothing is allocated after the first call on a thread. x may be x0.
+template <class S, class C>
+void rk4_integrate_into(const C& system, const VecT<S>& x0, const Vec& u, double dt, int substeps,
+                        VecT<S>& x) {
+  static thread_local detail::Rk4Stages<S> st;
+  const double h = dt / substeps;
+  x = x0;
+  for (int m = 0; m < substeps; ++m) {
+    detail::rhs_into<S>(system, x, u, st.k1);
+    st.point = x + (0.5 * h) * st.k1;
+    detail::rhs_into<S>(system, st.point, u, st.k2);
+    st.point = x + (0.5 * h) * st.k2;
+    detail::rhs_into<S>(system, st.point, u, st.k3);
+    st.point = x + h * st.k3;
+    detail::rhs_into<S>(system, st.point, u, st.k4);
+    x += (h / 6.0) * (st.k1 + 2.0 * st.k2 + 2.0 * st.k3 + st.k4);
+  }
+}
+
+// x(t0 + dt), returned.
 template <class S, class C>
 VecT<S> rk4_integrate(const C& system, const VecT<S>& x0, const Vec& u, double dt, int substeps) {
-  const double h = dt / substeps;
-  VecT<S> x = x0;
-  for (int m = 0; m < substeps; ++m) {
-    const VecT<S> k1 = system.template rhs<S>(x, u);
-    const VecT<S> k2 = system.template rhs<S>(VecT<S>(x + (0.5 * h) * k1), u);
-    const VecT<S> k3 = system.template rhs<S>(VecT<S>(x + (0.5 * h) * k2), u);
-    const VecT<S> k4 = system.template rhs<S>(VecT<S>(x + h * k3), u);
-    x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-  }
+  VecT<S> x;
+  rk4_integrate_into<S>(system, x0, u, dt, substeps, x);
   return x;
 }
 
@@ -60,6 +102,17 @@ struct Rk4Discretisation {
   template <class S>
   VecT<S> h(const VecT<S>& x) const {
     return system.template h<S>(x);
+  }
+  template <class S>
+  void f_into(const VecT<S>& x, const Vec& u, VecT<S>& out) const {
+    rk4_integrate_into<S>(system, x, u, dt, substeps, out);
+  }
+  template <class S>
+  void h_into(const VecT<S>& x, VecT<S>& out) const {
+    if constexpr (ad::has_h_into<C, S>::value)
+      system.template h_into<S>(x, out);
+    else
+      out = system.template h<S>(x);
   }
 
   C system;

@@ -138,6 +138,7 @@ class GaussianProcess {
   SquaredExponentialArd kernel_;
   GpTargetOptions targets_;
   Mat X_;
+  Mat Xt_;  // X_ transposed (n x d): the kernel vector k(x, X) is then vectorised over the n points
   Vec y_raw_, y_std_;
   double y_mean_ = 0.0, y_scale_ = 1.0;
   Mat L_;      // lower Cholesky factor of K + (σ_n² + jitter) I

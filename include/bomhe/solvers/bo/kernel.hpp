@@ -26,8 +26,9 @@ class SquaredExponentialArd {
 
   // Noise-free k(a, b).
   double operator()(const Vec& a, const Vec& b) const;
-  // k_j = k(x, X.col(j)) for every column of X (d x n); when dk is given, dk.col(j) = ∂k_j/∂x.
-  void cross(const Vec& x, const Mat& X, Vec& k, Mat* dk = nullptr) const;
+  // k_j = k(x, Xt.row(j)) for every row of Xt (n x d: one point per row, so that the work is
+  // vectorised over the points); when dk is given (d x n), dk.col(j) = ∂k_j/∂x.
+  void cross_rows(const Vec& x, const Mat& Xt, Vec& k, Mat* dk = nullptr) const;
 
  private:
   int dim_;
