@@ -32,6 +32,14 @@ Mat drop_columns(const Mat& m, int n) { return m.rightCols(m.cols() - n); }
 
 }  // namespace
 
+struct MovingHorizonEstimator::Scratch {
+  KalmanWorkspace kalman;
+  Vec x_prior, x_filtered, u, hx, fx, y, uk;
+  Mat H, F, P_filtered;
+  Eigen::LLT<Mat> llt;
+  std::vector<Mat> spare;  // P⁻ matrices dropped by compact(), reused by advance_riccati()
+};
+
 MovingHorizonEstimator::MovingHorizonEstimator(std::shared_ptr<const Model> model, MheOptions options)
     : model_(std::move(model)), options_(std::move(options)) {
   if (!model_) throw InvalidInput("MovingHorizonEstimator: model is null");
@@ -56,6 +64,7 @@ MovingHorizonEstimator::MovingHorizonEstimator(std::shared_ptr<const Model> mode
   if (options_.solver == SolverChoice::qp && !model_->as_linear() && !options_.linearize)
     throw InvalidInput("MHE solver 'qp' needs a linear model or linearize (use 'automatic' or 'ipopt')");
   Q_inv_ = spd_inverse(options_.Q);
+  scratch_ = std::make_unique<Scratch>();
   ipopt_ = std::make_unique<IpoptWindowSolver>(options_.ipopt);
   cholmod_ = std::make_unique<CholmodWindowSolver>();
   qp_ = std::make_unique<QpInteriorPointSolver>(options_.qp);
@@ -95,7 +104,8 @@ void MovingHorizonEstimator::reset() {
 
 Vec MovingHorizonEstimator::step(const Vec& y, const Vec& u) {
   const int nu = model_->nu();
-  require_size(y, model_->ny(), "measurement y at sample " + std::to_string(t_));
+  if (y.size() != model_->ny())
+    require_size(y, model_->ny(), "measurement y at sample " + std::to_string(t_));
   if (!(u.size() == nu || (u.size() == 0 && nu == 0)))
     throw InvalidInput("input u at sample " + std::to_string(t_) + ": expected size " + std::to_string(nu) +
                        ", got " + std::to_string(u.size()));
@@ -121,7 +131,7 @@ Vec MovingHorizonEstimator::step(const Vec& y, const Vec& u) {
     var_hist_.conservativeResize(model_->nx(), cap);
   }
   solve_window();
-  advance_riccati(x_hat_.col(t_));
+  advance_riccati();
   ++t_;
   compact();
   return x_hat_.col(t_ - 1);
@@ -146,7 +156,10 @@ void MovingHorizonEstimator::fill_guess(int s) {
     const int p = k - previous_s_;  // stage in the previous window
     const bool had_x = previous_valid_ && p >= 0 && k <= t - 1;
     const bool had_w = had_x && j < L - 1 && k <= t - 2;
-    guess_.x.col(j) = had_x ? Vec(previous_.x.col(p)) : Vec(x_pred_.col(k - offset_));
+    if (had_x)
+      guess_.x.col(j) = previous_.x.col(p);
+    else
+      guess_.x.col(j) = x_pred_.col(k - offset_);
     if (had_w) guess_.w.col(j) = previous_.w.col(p);
     if (!duals) continue;
     if (had_x) {
@@ -172,10 +185,16 @@ void MovingHorizonEstimator::solve_window() {
     problem_.x_prior = options_.x0;
   } else {
     const bool smooth = options_.arrival == ArrivalUpdate::smoothing && previous_valid_;
-    problem_.x_prior = smooth ? Vec(previous_.x.col(s - previous_s_)) : Vec(x_pred_.col(j_s));
+    if (smooth)
+      problem_.x_prior = previous_.x.col(s - previous_s_);
+    else
+      problem_.x_prior = x_pred_.col(j_s);
     if (options_.arrival != ArrivalUpdate::fixed) P = &P_pred_[static_cast<std::size_t>(j_s)];
   }
-  problem_.P_prior_inv = spd_inverse(*P);
+  // P⁻¹ of the arrival cost, in place (the factor and the inverse keep their storage).
+  scratch_->llt.compute(*P);
+  problem_.P_prior_inv.setIdentity(P->rows(), P->cols());
+  scratch_->llt.solveInPlace(problem_.P_prior_inv);
   problem_.s = j_s;
   problem_.t = t - offset_;
 
@@ -279,22 +298,38 @@ void MovingHorizonEstimator::solve_window() {
   stats_.push_back(st);
 }
 
-void MovingHorizonEstimator::advance_riccati(const Vec& x_filtered) {
+void MovingHorizonEstimator::advance_riccati() {
+  Scratch& sc = *scratch_;
   const int j = t_ - offset_;
-  const std::vector<int> obs = observed_indices(y_last_raw_);
-  const Vec x_prior = x_pred_.col(j);
+  std::vector<int>& obs = sc.kalman.obs;
+  observed_indices_into(y_last_raw_, obs);
+  sc.x_prior = x_pred_.col(j);
+  sc.x_filtered = x_hat_.col(t_);
   const Mat& P_prior = P_pred_[static_cast<std::size_t>(j)];
   // One-step innovations of this pass, for the likelihood objective (SPEC §5).
-  nll_ +=
-      innovation_nll(y_last_raw_, model_->h(x_prior), model_->h_jacobian(x_prior), P_prior, options_.R, obs);
+  model_->h_into(sc.x_prior, sc.hx);
+  model_->h_jacobian_into(sc.x_prior, sc.H);
+  nll_ += innovation_nll(sc.kalman, y_last_raw_, sc.hx, sc.H, P_prior, options_.R, obs);
+  y_pred_hist_.col(t_) = sc.hx;
   // Riccati recursion at the estimator's own filtered estimate (SPEC §2).
-  const Mat P_filtered = covariance_update(P_prior, model_->h_jacobian(x_filtered), options_.R, obs);
-  y_pred_hist_.col(t_) = model_->h(x_prior);
-  var_hist_.col(t_) = P_filtered.diagonal();
-  const Vec u = model_->nu() > 0 ? Vec(u_.col(j)) : Vec();
-  P_pred_.push_back(covariance_predict(P_filtered, model_->f_jacobian(x_filtered, u), options_.Q));
+  model_->h_jacobian_into(sc.x_filtered, sc.H);
+  covariance_update_into(sc.kalman, P_prior, sc.H, options_.R, obs, sc.P_filtered);
+  var_hist_.col(t_) = sc.P_filtered.diagonal();
+  if (model_->nu() > 0)
+    sc.u = u_.col(j);
+  else
+    sc.u.resize(0);
+  model_->f_jacobian_into(sc.x_filtered, sc.u, sc.F);
+  if (sc.spare.empty()) {
+    P_pred_.emplace_back();
+  } else {
+    P_pred_.push_back(std::move(sc.spare.back()));
+    sc.spare.pop_back();
+  }
+  covariance_predict_into(sc.kalman, sc.P_filtered, sc.F, options_.Q, P_pred_.back());
+  model_->f_into(sc.x_filtered, sc.u, sc.fx);
   x_pred_.conservativeResize(Eigen::NoChange, x_pred_.cols() + 1);
-  x_pred_.col(x_pred_.cols() - 1) = model_->f(x_filtered, u);
+  x_pred_.col(x_pred_.cols() - 1) = sc.fx;
 }
 
 void MovingHorizonEstimator::compact() {
@@ -307,6 +342,7 @@ void MovingHorizonEstimator::compact() {
   drop_front(meas_.observed, drop);
   u_ = drop_columns(u_, drop);
   x_pred_ = drop_columns(x_pred_, drop);
+  for (int i = 0; i < drop; ++i) scratch_->spare.push_back(std::move(P_pred_[static_cast<std::size_t>(i)]));
   drop_front(P_pred_, drop);
   offset_ += drop;
 }
@@ -326,7 +362,13 @@ MheResult MovingHorizonEstimator::run(const Record& record) {
   y_pred_hist_.resize(model_->ny(), n);
   var_hist_.resize(model_->nx(), n);
   stats_.reserve(static_cast<std::size_t>(n));
-  for (int k = 0; k < n; ++k) step(record.y.col(k), model_->nu() > 0 ? Vec(record.u.col(k)) : Vec());
+  Scratch& sc = *scratch_;
+  sc.uk.resize(0);
+  for (int k = 0; k < n; ++k) {
+    sc.y = record.y.col(k);
+    if (model_->nu() > 0) sc.uk = record.u.col(k);
+    step(sc.y, sc.uk);
+  }
   return result();
 }
 

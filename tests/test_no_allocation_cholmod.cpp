@@ -1,4 +1,5 @@
-// Proves that CholmodWindowSolver::solve allocates nothing once a window length has been seen.
+// Proves that CholmodWindowSolver::solve (and the QP interior point and the Gauss–Newton SQP)
+// allocates nothing once a window length has been seen.
 // Three counters, each able to see what the others cannot:
 //   - global operator new/delete replaced (C++ allocations);
 //   - malloc/calloc/realloc interposed over glibc's (Eigen's dynamic storage uses malloc directly);
@@ -14,8 +15,11 @@
 #include <vector>
 
 #include "bomhe/engine/linear_mhe_pass.hpp"
+#include "bomhe/models/reference_systems.hpp"
+#include "bomhe/models/simulate.hpp"
 #include "bomhe/solvers/window/cholmod_window_solver.hpp"
 #include "bomhe/solvers/window/full_information.hpp"
+#include "bomhe/solvers/window/gauss_newton_sqp.hpp"
 #include "bomhe/solvers/window/qp_interior_point.hpp"
 #include "test_cholmod_window_systems.hpp"
 
@@ -305,6 +309,47 @@ TEST_F(NoAllocation, QpInteriorPointLeakWindows) {
 TEST_F(NoAllocation, QpInteriorPointRandomSystemWindows) {
   Rng rng(13);
   expect_qp_windows_allocate_nothing(ts::random_system(rng), 14);
+}
+
+// The Gauss–Newton SQP on the nonlinear reactor (issue 11): sliding windows with the bound x ≥ 0,
+// each warm-started from the previous solution of its length; after the first pass (which sizes the
+// solver's buffers and the model's per-thread AutoDiff/RK4 stages) full-length windows allocate
+// nothing, model evaluations and Jacobians included.
+TEST_F(NoAllocation, SqpReactorWindows) {
+  const bomhe::ReferenceSystem sys = bomhe::reactor_system();
+  const bomhe::Record rec = bomhe::simulate(sys, 3);
+  const MeasurementData meas = MeasurementData::build(rec.y, sys.R);
+  const Mat Q_inv = sys.Q.inverse();
+  WindowProblem p =
+      bomhe::full_information_problem(*sys.model, meas, rec.u, sys.x0_prior, sys.P0.inverse(), Q_inv, 0);
+  p.bounds.x_lo = sys.x_lo;
+  p.bounds.x_hi = sys.x_hi;
+  const int T = static_cast<int>(rec.y.cols()) - 1, N = sys.horizon;
+  bomhe::GaussNewtonSqp solver;
+  std::vector<WindowSolution> outs(static_cast<std::size_t>(N + 1));
+  auto pass = [&](int first, bool& all_ok) {
+    for (int t = first; t <= T; ++t) {
+      p.s = std::max(0, t - N);
+      p.t = t;
+      p.x_prior = rec.x.col(p.s);
+      WindowSolution& out = outs[static_cast<std::size_t>(p.length() - 1)];
+      solver.solve(p, out.x.cols() == p.length() ? &out : nullptr, out);
+      all_ok = all_ok && out.success;
+    }
+  };
+  bool first_ok = true;
+  pass(0, first_ok);
+  ASSERT_TRUE(first_ok);
+  // Again, as a running estimator sees them: full-length windows (the length of every window after
+  // the first N); the shorter ones of a new start would resize the window matrices.
+  bool all_ok = true;
+  const Counts c = now();
+  pass(N, all_ok);
+  pass(N, all_ok);
+  const Counts used = since(c);
+  EXPECT_TRUE(all_ok);
+  EXPECT_EQ(used.total(), 0) << "new " << used.news << ", malloc " << used.mallocs << ", SuiteSparse "
+                             << used.suitesparse;
 }
 
 }  // namespace

@@ -73,37 +73,103 @@ Vec input_at(const Mat& u, int nu, Eigen::Index k) { return nu > 0 ? Vec(u.col(k
 
 }  // namespace
 
-std::vector<int> observed_indices(const Vec& y) {
-  std::vector<int> idx;
+void observed_indices_into(const Vec& y, std::vector<int>& idx) {
+  idx.clear();
   for (Eigen::Index i = 0; i < y.size(); ++i)
     if (std::isfinite(y[i])) idx.push_back(static_cast<int>(i));
+}
+
+std::vector<int> observed_indices(const Vec& y) {
+  std::vector<int> idx;
+  observed_indices_into(y, idx);
   return idx;
 }
 
-Mat covariance_update(const Mat& P_pred, const Mat& H, const Mat& R, const std::vector<int>& obs) {
-  if (obs.empty()) return P_pred;
-  const Mat Ho = rows_of(H, obs);
-  const Mat S = innovation_covariance(Ho, P_pred, R, obs);
+namespace {
+
+// ws.Ho = rows obs of H, ws.Ro = R_oo, ws.S = sym(H_o P⁻ H_oᵀ + R_oo) and its factor in ws.llt.
+void factor_innovation_covariance(KalmanWorkspace& ws, const Mat& P_pred, const Mat& H, const Mat& R,
+                                  const std::vector<int>& obs, const char* what) {
+  const auto m = static_cast<Eigen::Index>(obs.size());
+  ws.Ho.resize(m, H.cols());
+  ws.Ro.resize(m, m);
+  for (Eigen::Index a = 0; a < m; ++a) {
+    ws.Ho.row(a) = H.row(obs[static_cast<std::size_t>(a)]);
+    for (Eigen::Index b = 0; b < m; ++b)
+      ws.Ro(a, b) = R(obs[static_cast<std::size_t>(a)], obs[static_cast<std::size_t>(b)]);
+  }
+  ws.HP.noalias() = ws.Ho * P_pred;
+  ws.T1.noalias() = ws.HP * ws.Ho.transpose();
+  ws.T1 += ws.Ro;
+  ws.S = 0.5 * (ws.T1 + ws.T1.transpose());
+  ws.llt.compute(ws.S);
+  if (ws.llt.info() != Eigen::Success) throw InvalidInput(std::string(what) + ": not positive definite");
+}
+
+}  // namespace
+
+void covariance_update_into(KalmanWorkspace& ws, const Mat& P_pred, const Mat& H, const Mat& R,
+                            const std::vector<int>& obs, Mat& out) {
+  if (obs.empty()) {
+    out = P_pred;
+    return;
+  }
+  factor_innovation_covariance(ws, P_pred, H, R, obs, "covariance_update: innovation covariance");
   // K = P⁻H_oᵀS⁻¹, computed as (S⁻¹ H_o P⁻)ᵀ since S and P⁻ are symmetric.
-  const Mat K = factor_spd(S, "covariance_update: innovation covariance").solve(Ho * P_pred).transpose();
-  const Mat IKH = Mat::Identity(P_pred.rows(), P_pred.cols()) - K * Ho;
-  return symmetrised(IKH * P_pred * IKH.transpose() + K * sub_square(R, obs) * K.transpose());
+  ws.T1 = ws.HP;
+  ws.llt.solveInPlace(ws.T1);
+  ws.K = ws.T1.transpose();
+  ws.IKH.setIdentity(P_pred.rows(), P_pred.cols());
+  ws.IKH.noalias() -= ws.K * ws.Ho;
+  // Joseph form: (I − KH) P⁻ (I − KH)ᵀ + K R_oo Kᵀ, symmetrised.
+  ws.T1.noalias() = ws.IKH * P_pred;
+  ws.T2.noalias() = ws.T1 * ws.IKH.transpose();
+  ws.T1.noalias() = ws.K * ws.Ro;
+  ws.T2.noalias() += ws.T1 * ws.K.transpose();
+  out = 0.5 * (ws.T2 + ws.T2.transpose());
+}
+
+void covariance_predict_into(KalmanWorkspace& ws, const Mat& P_filt, const Mat& F, const Mat& Q, Mat& out) {
+  ws.T1.noalias() = F * P_filt;
+  ws.T2.noalias() = ws.T1 * F.transpose();
+  ws.T2 += Q;
+  out = 0.5 * (ws.T2 + ws.T2.transpose());
+}
+
+double innovation_nll(KalmanWorkspace& ws, const Vec& y, const Vec& h_pred, const Mat& H, const Mat& P_pred,
+                      const Mat& R, const std::vector<int>& obs) {
+  if (obs.empty()) return 0.0;
+  factor_innovation_covariance(ws, P_pred, H, R, obs, "innovation_nll: innovation covariance");
+  const auto m = static_cast<Eigen::Index>(obs.size());
+  ws.e.resize(m);
+  for (Eigen::Index a = 0; a < m; ++a) {
+    const int i = obs[static_cast<std::size_t>(a)];
+    ws.e[a] = y[i] - h_pred[i];
+  }
+  ws.z = ws.e;
+  ws.llt.matrixL().solveInPlace(ws.z);  // eᵀS⁻¹e = ‖L⁻¹e‖²
+  const double log_det = 2.0 * ws.llt.matrixLLT().diagonal().array().log().sum();
+  return 0.5 * (ws.z.squaredNorm() + log_det);
+}
+
+Mat covariance_update(const Mat& P_pred, const Mat& H, const Mat& R, const std::vector<int>& obs) {
+  KalmanWorkspace ws;
+  Mat out;
+  covariance_update_into(ws, P_pred, H, R, obs, out);
+  return out;
 }
 
 Mat covariance_predict(const Mat& P_filt, const Mat& F, const Mat& Q) {
-  return symmetrised(F * P_filt * F.transpose() + Q);
+  KalmanWorkspace ws;
+  Mat out;
+  covariance_predict_into(ws, P_filt, F, Q, out);
+  return out;
 }
 
 double innovation_nll(const Vec& y, const Vec& h_pred, const Mat& H, const Mat& P_pred, const Mat& R,
                       const std::vector<int>& obs) {
-  if (obs.empty()) return 0.0;
-  const Mat Ho = rows_of(H, obs);
-  const Eigen::LLT<Mat> llt =
-      factor_spd(innovation_covariance(Ho, P_pred, R, obs), "innovation_nll: innovation covariance");
-  const Vec e = entries_of(y, obs) - entries_of(h_pred, obs);
-  const Vec z = llt.matrixL().solve(e);  // eᵀS⁻¹e = ‖L⁻¹e‖²
-  const double log_det = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
-  return 0.5 * (z.squaredNorm() + log_det);
+  KalmanWorkspace ws;
+  return innovation_nll(ws, y, h_pred, H, P_pred, R, obs);
 }
 
 KalmanResult kalman_filter(const Model& model, const Mat& u, const Mat& y, const KalmanOptions& opt) {

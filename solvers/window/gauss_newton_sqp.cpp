@@ -189,13 +189,12 @@ void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, 
     throw InvalidInput("GaussNewtonSqp: prior or weights of the wrong size");
   const auto start = std::chrono::steady_clock::now();
   Impl& im = *impl_;
+  // Per-stage storage only grows (entries beyond L are kept for longer windows).
   const std::size_t n = static_cast<std::size_t>(L);
-  im.f.resize(n);
-  im.ft.resize(n);
-  im.h.resize(n);
-  im.ht.resize(n);
-  im.F.resize(n);
-  im.H.resize(n);
+  for (auto* v : {&im.f, &im.ft, &im.h, &im.ht})
+    if (v->size() < n) v->resize(n);
+  for (auto* m : {&im.F, &im.H})
+    if (m->size() < n) m->resize(n);
   im.qp_iterations = 0;
   im.rejected = 0;
 

@@ -248,6 +248,7 @@ class Core final : public CoreBase {
         const Vec& v = side == 0 ? *lo[k] : *hi[k];
         mask_[g].setZero();
         bound_[g].setZero();
+        on_[g] = false;
         if (v.size() == 0) continue;
         for (int i = 0; i < nx_; ++i)
           if (std::isfinite(v[i])) {
@@ -255,9 +256,18 @@ class Core final : public CoreBase {
             bound_[g][i] = v[i];
           }
         const int c = static_cast<int>(mask_[g].sum());
+        on_[g] = c > 0;
         if (c > 0) ++active_groups_;
         if (c > 0 && k == 1) w_free_ = false;
         active_count_ += c * (k == 0 ? L_ : L_ - 1);
+      }
+    }
+    for (int g = 0; g < 4; ++g) {
+      if (on_[g]) continue;
+      for (int j = 0; j < L_; ++j) {
+        s_[g][j].setOnes();
+        for (auto* v : {&l_[g][j], &ds_[g][j], &dl_[g][j], &rp_[g][j], &rc_[g][j], &sa_[g][j], &la_[g][j]})
+          v->setZero();
       }
     }
   }
@@ -278,9 +288,10 @@ class Core final : public CoreBase {
       r_[j].noalias() -= A_[j] * x_[j];
     }
     for (int g = 0; g < 4; ++g)
-      for (int j = 0; j < stages(g); ++j)
-        for (int i = 0; i < nx_; ++i)
-          if (mask_[g][i] > 0.0 && kSign[g] * (value(g, j)[i] - bound_[g][i]) < 0.0) return false;
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j)
+          for (int i = 0; i < nx_; ++i)
+            if (mask_[g][i] > 0.0 && kSign[g] * (value(g, j)[i] - bound_[g][i]) < 0.0) return false;
     return true;
   }
 
@@ -312,8 +323,9 @@ class Core final : public CoreBase {
       rd_[j] -= (l_[0][j].cwiseProduct(mask_[0]) - l_[1][j].cwiseProduct(mask_[1]));
     }
     for (int g = 0; g < 4; ++g)
-      for (int j = 0; j < stages(g); ++j)
-        rp_[g][j] = (kSign[g] * (value(g, j) - bound_[g]) - s_[g][j]).cwiseProduct(mask_[g]);
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j)
+          rp_[g][j] = (kSign[g] * (value(g, j) - bound_[g]) - s_[g][j]).cwiseProduct(mask_[g]);
   }
 
   // K = H + diag(D_x) + Eᵀ diag(D_w) E, D = λ/s per group; block Cholesky.
@@ -394,29 +406,32 @@ class Core final : public CoreBase {
       dr_[j].noalias() -= A_[j] * dx_[j];
     }
     for (int g = 0; g < 4; ++g)
-      for (int j = 0; j < stages(g); ++j) {
-        ds_[g][j] = (kSign[g] * delta(g, j) + rp_[g][j]).cwiseProduct(mask_[g]);
-        dl_[g][j] =
-            (-(rc_[g][j] + l_[g][j].cwiseProduct(ds_[g][j])).cwiseQuotient(s_[g][j])).cwiseProduct(mask_[g]);
-      }
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j) {
+          ds_[g][j] = (kSign[g] * delta(g, j) + rp_[g][j]).cwiseProduct(mask_[g]);
+          dl_[g][j] = (-(rc_[g][j] + l_[g][j].cwiseProduct(ds_[g][j])).cwiseQuotient(s_[g][j]))
+                          .cwiseProduct(mask_[g]);
+        }
   }
 
   double max_step(double fraction) const {
     double a = 1.0;
     for (int g = 0; g < 4; ++g)
-      for (int j = 0; j < stages(g); ++j)
-        for (int i = 0; i < nx_; ++i) {
-          if (mask_[g][i] == 0.0) continue;
-          if (ds_[g][j][i] < 0.0) a = std::min(a, -fraction * s_[g][j][i] / ds_[g][j][i]);
-          if (dl_[g][j][i] < 0.0) a = std::min(a, -fraction * l_[g][j][i] / dl_[g][j][i]);
-        }
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j)
+          for (int i = 0; i < nx_; ++i) {
+            if (mask_[g][i] == 0.0) continue;
+            if (ds_[g][j][i] < 0.0) a = std::min(a, -fraction * s_[g][j][i] / ds_[g][j][i]);
+            if (dl_[g][j][i] < 0.0) a = std::min(a, -fraction * l_[g][j][i] / dl_[g][j][i]);
+          }
     return a;
   }
 
   double complementarity() const {
     double sum = 0.0;
     for (int g = 0; g < 4; ++g)
-      for (int j = 0; j < stages(g); ++j) sum += s_[g][j].cwiseProduct(l_[g][j]).dot(mask_[g]);
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j) sum += s_[g][j].cwiseProduct(l_[g][j]).dot(mask_[g]);
     return sum / active_count_;
   }
 
@@ -429,13 +444,14 @@ class Core final : public CoreBase {
     const double delta = 1e-2 * scale_p;
     const double l0 = std::max(1.0, 1e-2 * scale_d / scale_p);
     for (int g = 0; g < 4; ++g)
-      for (int j = 0; j < stages(g); ++j)
-        for (int i = 0; i < nx_; ++i) {
-          const bool on = mask_[g][i] > 0.0;
-          const double c = kSign[g] * (value(g, j)[i] - bound_[g][i]);
-          s_[g][j][i] = on ? std::max(c, delta) : 1.0;
-          l_[g][j][i] = on ? l0 : 0.0;
-        }
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j)
+          for (int i = 0; i < nx_; ++i) {
+            const bool on = mask_[g][i] > 0.0;
+            const double c = kSign[g] * (value(g, j)[i] - bound_[g][i]);
+            s_[g][j][i] = on ? std::max(c, delta) : 1.0;
+            l_[g][j][i] = on ? l0 : 0.0;
+          }
     const double tol = o.tol;
     // Mehrotra's second-order correction can make the iteration cycle: μ rises again and again while
     // one component's direction, much larger than its box, keeps the step short (a known failure of
@@ -449,7 +465,8 @@ class Core final : public CoreBase {
       double res_d = 0.0, res_p = 0.0;
       for (int j = 0; j < L; ++j) res_d = std::max(res_d, rd_[j].cwiseAbs().maxCoeff());
       for (int g = 0; g < 4; ++g)
-        for (int j = 0; j < stages(g); ++j) res_p = std::max(res_p, rp_[g][j].cwiseAbs().maxCoeff());
+        if (on_[g])
+          for (int j = 0; j < stages(g); ++j) res_p = std::max(res_p, rp_[g][j].cwiseAbs().maxCoeff());
       if (!std::isfinite(mu) || !std::isfinite(res_d) || !std::isfinite(res_p)) return QpStatus::non_finite;
       if (res_d <= tol * scale_d && res_p <= tol * scale_p && mu <= 1e-3 * tol * scale_d)
         return QpStatus::solved;
@@ -460,41 +477,45 @@ class Core final : public CoreBase {
       if (!factor()) return QpStatus::not_positive_definite;
       // Predictor (affine scaling): rc = s∘λ.
       for (int g = 0; g < 4; ++g)
-        for (int j = 0; j < stages(g); ++j)
-          rc_[g][j] = s_[g][j].cwiseProduct(l_[g][j]).cwiseProduct(mask_[g]);
+        if (on_[g])
+          for (int j = 0; j < stages(g); ++j)
+            rc_[g][j] = s_[g][j].cwiseProduct(l_[g][j]).cwiseProduct(mask_[g]);
       direction();
       const double a_aff = max_step(1.0);
       double mu_aff = 0.0;
       for (int g = 0; g < 4; ++g)
-        for (int j = 0; j < stages(g); ++j) {
-          mu_aff += (s_[g][j] + a_aff * ds_[g][j]).cwiseProduct(l_[g][j] + a_aff * dl_[g][j]).dot(mask_[g]);
-          sa_[g][j] = ds_[g][j];
-          la_[g][j] = dl_[g][j];
-        }
+        if (on_[g])
+          for (int j = 0; j < stages(g); ++j) {
+            mu_aff += (s_[g][j] + a_aff * ds_[g][j]).cwiseProduct(l_[g][j] + a_aff * dl_[g][j]).dot(mask_[g]);
+            sa_[g][j] = ds_[g][j];
+            la_[g][j] = dl_[g][j];
+          }
       mu_aff /= active_count_;
       const double ratio = mu_aff / mu;
       const double sigma = mehrotra ? std::min(1.0, ratio * ratio * ratio) : 0.1;
       const double second_order = mehrotra ? 1.0 : 0.0;
       // Corrector: rc = s∘λ + Δs_aff∘Δλ_aff − σμ.
       for (int g = 0; g < 4; ++g)
-        for (int j = 0; j < stages(g); ++j)
-          rc_[g][j] = (s_[g][j].cwiseProduct(l_[g][j]) + second_order * sa_[g][j].cwiseProduct(la_[g][j]) -
-                       VecN::Constant(nx_, sigma * mu))
-                          .cwiseProduct(mask_[g]);
+        if (on_[g])
+          for (int j = 0; j < stages(g); ++j)
+            rc_[g][j] = (s_[g][j].cwiseProduct(l_[g][j]) + second_order * sa_[g][j].cwiseProduct(la_[g][j]) -
+                         VecN::Constant(nx_, sigma * mu))
+                            .cwiseProduct(mask_[g]);
       direction();
       const double a = max_step(o.step_fraction);
       if (!(a > 1e-14)) return QpStatus::step_failure;
       for (int j = 0; j < L; ++j) x_[j] += a * dx_[j];
       for (int g = 0; g < 4; ++g)
-        for (int j = 0; j < stages(g); ++j) {
-          s_[g][j] += a * ds_[g][j];
-          l_[g][j] += a * dl_[g][j];
-          for (int i = 0; i < nx_; ++i)
-            if (mask_[g][i] == 0.0) {
-              s_[g][j][i] = 1.0;
-              l_[g][j][i] = 0.0;
-            }
-        }
+        if (on_[g])
+          for (int j = 0; j < stages(g); ++j) {
+            s_[g][j] += a * ds_[g][j];
+            l_[g][j] += a * dl_[g][j];
+            for (int i = 0; i < nx_; ++i)
+              if (mask_[g][i] == 0.0) {
+                s_[g][j][i] = 1.0;
+                l_[g][j][i] = 0.0;
+              }
+          }
     }
     return QpStatus::max_iterations;
   }
@@ -560,6 +581,9 @@ class Core final : public CoreBase {
   // Without w bounds D_w = 0, so (Q⁻¹ + D_w) A_j and its Aᵀ· product are the same in every Newton
   // system of a solve: computed by the first factor() of run(), reused by the others.
   bool w_free_ = true, products_ready_ = false;
+  // Groups (x_lo, x_hi, w_lo, w_hi) with at least one finite bound; the others hold s = 1, λ = 0 and
+  // zero residuals and steps, and the iteration skips them (their terms are exact zeros).
+  std::array<bool, 4> on_{};
   Vector<MatYN> C_;
   Vector<MatY> W_, wW_;
   Vector<VecY> e_;

@@ -49,19 +49,19 @@ void MeasurementData::add_sample(const Vec& y_raw, const Mat& R, Eigen::Index k)
   const int ny = static_cast<int>(y_raw.size());
   if (weights.empty())
     weights.push_back(masked_inverse(R, std::vector<bool>(static_cast<std::size_t>(ny), true)));
-  std::vector<bool> mask(static_cast<std::size_t>(ny));
   int count = 0;
   for (int i = 0; i < ny; ++i) {
     const bool ok = std::isfinite(y_raw[i]);
-    mask[static_cast<std::size_t>(i)] = ok;
     y(i, k) = ok ? y_raw[i] : 0.0;
     count += ok;
   }
   observed.push_back(count);
-  if (count == ny) {
+  if (count == ny) {  // the common case: no mask, no allocation
     weight_of.push_back(0);
     return;
   }
+  std::vector<bool> mask(static_cast<std::size_t>(ny));
+  for (int i = 0; i < ny; ++i) mask[static_cast<std::size_t>(i)] = std::isfinite(y_raw[i]);
   Mat W = masked_inverse(R, mask);
   for (std::size_t j = 1; j < weights.size(); ++j) {
     if (weights[j] == W) {

@@ -123,7 +123,7 @@ class MovingHorizonEstimator {
 
  private:
   void solve_window();
-  void advance_riccati(const Vec& x_filtered);
+  void advance_riccati();  // from x̂_{t|t} = x_hat_.col(t_)
   void compact();
   void fill_guess(int s);
 
@@ -157,6 +157,10 @@ class MovingHorizonEstimator {
   double total_cost_ = 0.0, nll_ = 0.0;
   std::vector<WindowStats> stats_;
   MheSummary summary_;
+  // Per-sample scratch (Riccati step, arrival weight, model evaluations): sized once, reused, so
+  // that a step allocates next to nothing (moving_horizon_estimator.cpp).
+  struct Scratch;
+  std::unique_ptr<Scratch> scratch_;
 };
 
 // Mean absolute error over t = 1..T and the selected states (SPEC §2; empty = all states).

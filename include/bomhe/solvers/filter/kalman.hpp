@@ -5,6 +5,7 @@
 //   predict: x⁻_{k+1} = f(x⁺_k, u_k), P⁻_{k+1} = F P⁺ Fᵀ + Q with F = ∂f/∂x at x⁺_k.
 // Missing components of y_k (NaN) are left out of the update (rows of H, R dropped).
 
+#include <Eigen/Cholesky>
 #include <vector>
 
 #include "bomhe/models/model.hpp"
@@ -23,6 +24,22 @@ Mat covariance_predict(const Mat& P_filt, const Mat& F, const Mat& Q);
 // over the observed components only (0 when none is observed).
 double innovation_nll(const Vec& y, const Vec& h_pred, const Mat& H, const Mat& P_pred, const Mat& R,
                       const std::vector<int>& obs);
+
+// The same three steps on caller-owned scratch, for estimators that run them at every sample: once
+// the workspace (and `out`) have their sizes nothing is allocated. The functions above are these,
+// with a fresh workspace. obs must not be ws.obs unless stated.
+struct KalmanWorkspace {
+  std::vector<int> obs;  // observed_indices_into's output, reusable as the obs argument below
+  Mat Ho, Ro, S, HP, K, IKH, T1, T2;
+  Vec e, z;
+  Eigen::LLT<Mat> llt;
+};
+void observed_indices_into(const Vec& y, std::vector<int>& idx);
+void covariance_update_into(KalmanWorkspace& ws, const Mat& P_pred, const Mat& H, const Mat& R,
+                            const std::vector<int>& obs, Mat& out);
+void covariance_predict_into(KalmanWorkspace& ws, const Mat& P_filt, const Mat& F, const Mat& Q, Mat& out);
+double innovation_nll(KalmanWorkspace& ws, const Vec& y, const Vec& h_pred, const Mat& H, const Mat& P_pred,
+                      const Mat& R, const std::vector<int>& obs);
 
 struct KalmanOptions {
   Mat Q, R, P0;  // covariances (SPD)
