@@ -43,7 +43,7 @@ void Progress::update(const LearnEvaluation& e, double best) {
   if (e.resumed)
     eta_.replayed(e.iteration, e.refinement);
   else
-    eta_.observe(e.iteration, e.refinement, e.acquisition_seconds > 0.0, e.evaluation_seconds);
+    eta_.observe(e.iteration, e.refinement, e.acquisition_seconds > 0.0, e.evaluation_seconds, e.fit_seconds);
   if (!header_) {
     header_ = true;
     std::fprintf(stream_, "learning: %d BO evaluations", budget_);

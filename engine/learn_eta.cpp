@@ -22,9 +22,10 @@ LearnEta::LearnEta(int bo_budget, int refine_budget, Clock clock)
 
 double LearnEta::elapsed() const { return clock_() - start_; }
 
-void LearnEta::observe(int iteration, bool refinement, bool model_based, double objective_seconds) {
+void LearnEta::observe(int iteration, bool refinement, bool model_based, double objective_seconds,
+                       double fit_seconds) {
   const double now = clock_();
-  const double dt = std::max(0.0, now - last_);
+  double dt = std::max(0.0, now - last_);
   last_ = now;
   if (refinement) {
     refine_done_ = std::max(refine_done_, iteration + 1 - bo_budget_);
@@ -41,6 +42,13 @@ void LearnEta::observe(int iteration, bool refinement, bool model_based, double 
     design_sum_ += dt;
     ++design_count_;
     return;
+  }
+  if (std::isfinite(fit_seconds) && fit_seconds > 0.0 && iteration > 0) {
+    fit_seconds = std::min(fit_seconds, dt);
+    dt -= fit_seconds;
+    fit_n_.push_back(iteration);
+    fit_t_.push_back(fit_seconds);
+    fit_cost_model();
   }
   n_.push_back(iteration);
   t_.push_back(dt);
@@ -80,8 +88,39 @@ void LearnEta::replayed(int iteration, bool refinement) {
     bo_done_ = std::max(bo_done_, iteration + 1);
 }
 
+void LearnEta::fit_cost_model() {
+  // Exponent: 2.75 (bench_bo measures 2.6–2.9 for warm and restarted fits) until six fits spanning a
+  // factor 3 in n are measured, then log t = log c + p log n by least squares, p within [2, 3].
+  const std::size_t m = fit_n_.size();
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, lo = fit_n_[0], hi = fit_n_[0];
+  for (std::size_t i = 0; i < m; ++i) {
+    const double x = std::log(fit_n_[i]), y = std::log(std::max(fit_t_[i], 1e-12));
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+    lo = std::min(lo, fit_n_[i]);
+    hi = std::max(hi, fit_n_[i]);
+  }
+  const double dm = static_cast<double>(m);
+  const double det = dm * sxx - sx * sx;
+  fit_p_ = 2.75;
+  if (m >= 6 && hi >= 3.0 * lo && det > 1e-12) fit_p_ = std::clamp((dm * sxy - sx * sy) / det, 2.0, 3.0);
+  // Scale: the mean of t_i / n_i^p, every fit weighted alike (a schedule of cheap warm fits and dear
+  // restarted ones then averages to its mix, whatever n the dear ones happened at).
+  double sum = 0.0;
+  for (std::size_t i = 0; i < m; ++i) sum += fit_t_[i] / std::pow(fit_n_[i], fit_p_);
+  fit_c_ = sum / dm;
+}
+
 double LearnEta::iteration_seconds(int n) const {
   return a_ + b_ * static_cast<double>(n) * static_cast<double>(n);
+}
+
+double LearnEta::fit_seconds(int n) const { return fit_c_ * std::pow(static_cast<double>(n), fit_p_); }
+
+double LearnEta::fits_per_iteration() const {
+  return n_.empty() ? 0.0 : static_cast<double>(fit_n_.size()) / static_cast<double>(n_.size());
 }
 
 double LearnEta::remaining_bo() const {
@@ -91,8 +130,9 @@ double LearnEta::remaining_bo() const {
     if (design_count_ == 0) return kNaN;
     return design_sum_ / design_count_ * (bo_budget_ - bo_done_);
   }
+  const double rate = fits_per_iteration();
   double s = 0.0;
-  for (int n = bo_done_; n < bo_budget_; ++n) s += iteration_seconds(n);
+  for (int n = bo_done_; n < bo_budget_; ++n) s += iteration_seconds(n) + rate * fit_seconds(n);
   return s;
 }
 

@@ -67,6 +67,33 @@ TEST(LearnEta, NoisyTimesGiveAnEstimateCloseToTheTruth) {
   EXPECT_NEAR(eta.remaining(), truth, 0.15 * truth);
 }
 
+// The schedule of a real run: a hyperparameter fit every 10th point whose cost grows as n^2.8 (and a
+// random-restart fit, 4x dearer, every third one), the rest of an iteration as 0.004 + 1e−7 n². At
+// iteration 40, with only three fits measured, the fit-aware estimate is within 25 % of the truth;
+// folding the bursts into one t = a + b n² fit (the fit times not given) is off by more than 2x there.
+TEST(LearnEta, HyperparameterFitsArePricedByTheirOwnGrowth) {
+  auto fit_cost = [](int n) {
+    if (n < 10 || n % 10 != 0) return 0.0;
+    return (n % 30 == 0 ? 4.0 : 1.0) * 2e-7 * std::pow(n, 2.8);
+  };
+  auto other = [](int n) { return 0.004 + 1e-7 * n * n; };
+  const int budget = 200, at = 40;
+  double truth = 0.0;
+  for (int n = at; n < budget; ++n) truth += other(n) + fit_cost(n);
+  for (bool given : {true, false}) {
+    FakeClock clock;
+    LearnEta eta(budget, 0, clock.fn());
+    for (int n = 0; n < at; ++n) {
+      clock.now += other(n) + fit_cost(n);
+      eta.observe(n, false, n >= 10, 0.003, given ? fit_cost(n) : 0.0);
+    }
+    if (given)
+      EXPECT_NEAR(eta.remaining_bo(), truth, 0.25 * truth);
+    else
+      EXPECT_LT(eta.remaining_bo(), 0.5 * truth);
+  }
+}
+
 TEST(LearnEta, ResumedRunCountsOnlyItsOwnTimes) {
   FakeClock clock;
   LearnEta eta(20, 0, clock.fn());

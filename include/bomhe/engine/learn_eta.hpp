@@ -1,14 +1,17 @@
 #pragma once
 // Remaining time of a learning run from measured iteration times (no guess from a rate constant).
 //
-// BO phase: the wall time of each model-based iteration (GP update or fit + acquisition + objective)
-// grows with the number n of points the GP holds. The measured durations t_n of this process are fitted
-// by least squares with t(n) = a + b·n² (a, b ≥ 0; the n² term is the O(n²) append, prediction and
-// amortised refit cost), and the remaining BO time is Σ_{n = done}^{budget − 1} t(n). Design points
-// (no model) cost their mean measured duration. Refinement: the remaining refinement evaluations times
-// the mean measured refinement evaluation, or, before the first ones, the mean measured objective time
-// of the BO phase; the refinement budget is an upper bound (the local search may stop earlier), so the
-// refinement share of the ETA is one too.
+// BO phase: the wall time of each model-based iteration grows with the number n of points the GP
+// holds, in two parts that grow differently. Without the hyperparameter fit (GP append, acquisition,
+// objective) the measured durations are fitted by least squares with t(n) = a + b·n² (a, b ≥ 0). The
+// fits come in bursts (every few points, some with random restarts) and cost about c·n^p each: p is
+// 2.75 until six fits spanning a factor 3 in n give it by log-log least squares (clamped to [2, 3]),
+// c is the mean of the measured t_i / n_i^p, and the measured fits per iteration give their rate. The
+// remaining BO time is Σ_{n = done}^{budget − 1} t(n) + rate · c·n^p. Design points (no model) cost their
+// mean measured duration. Refinement: the remaining refinement evaluations times the mean measured refinement
+// evaluation, or, before the first ones, the mean measured objective time of the BO phase; the refinement
+// budget is an upper bound (the local search may stop earlier), so the refinement share of the ETA is one
+// too.
 //
 // The clock is injectable (seconds, monotone) so the estimate can be tested deterministically.
 
@@ -25,8 +28,10 @@ class LearnEta {
   LearnEta(int bo_budget, int refine_budget, Clock clock = {});
 
   // An evaluation finished now. iteration: 0-based index in the run (BO iterations first);
-  // model_based: a GP proposal (false for design points); objective_seconds: its objective's share.
-  void observe(int iteration, bool refinement, bool model_based, double objective_seconds);
+  // model_based: a GP proposal (false for design points); objective_seconds: its objective's share;
+  // fit_seconds: the hyperparameter fit this iteration ran (0: none).
+  void observe(int iteration, bool refinement, bool model_based, double objective_seconds,
+               double fit_seconds = 0.0);
   // A record replayed from a checkpoint: counted as done, not timed (the clock restarts from now).
   void replayed(int iteration, bool refinement);
 
@@ -37,8 +42,12 @@ class LearnEta {
   double remaining_bo() const;
   double remaining_refinement() const;  // an upper bound (see above)
   double remaining() const { return remaining_bo() + remaining_refinement(); }
-  // The fitted t(n) = a + b·n² (a = mean, b = 0 with fewer than three model-based iterations).
+  // The fitted t(n) = a + b·n² (a = mean, b = 0 with fewer than three model-based iterations),
+  // without the hyperparameter fits; fit_seconds(n) = c·n^p is one fit at n, fits_per_iteration() their
+  // measured rate.
   double iteration_seconds(int n) const;
+  double fit_seconds(int n) const;
+  double fits_per_iteration() const;
 
  private:
   Clock clock_;
@@ -53,6 +62,9 @@ class LearnEta {
   double refine_sum_ = 0.0;
   int refine_count_ = 0;
   double a_ = 0.0, b_ = 0.0;
+  void fit_cost_model();
+  std::vector<double> fit_n_, fit_t_;  // hyperparameter fits of this process: n and duration
+  double fit_c_ = 0.0, fit_p_ = 3.0;
 };
 
 }  // namespace bomhe
