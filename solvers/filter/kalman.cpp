@@ -10,33 +10,7 @@ namespace bomhe {
 
 namespace {
 
-Mat rows_of(const Mat& M, const std::vector<int>& idx) {
-  Mat out(static_cast<Eigen::Index>(idx.size()), M.cols());
-  for (std::size_t a = 0; a < idx.size(); ++a) out.row(static_cast<Eigen::Index>(a)) = M.row(idx[a]);
-  return out;
-}
-
-Mat sub_square(const Mat& M, const std::vector<int>& idx) {
-  const auto m = static_cast<Eigen::Index>(idx.size());
-  Mat out(m, m);
-  for (Eigen::Index a = 0; a < m; ++a)
-    for (Eigen::Index b = 0; b < m; ++b)
-      out(a, b) = M(idx[static_cast<std::size_t>(a)], idx[static_cast<std::size_t>(b)]);
-  return out;
-}
-
-Vec entries_of(const Vec& v, const std::vector<int>& idx) {
-  Vec out(static_cast<Eigen::Index>(idx.size()));
-  for (std::size_t a = 0; a < idx.size(); ++a) out[static_cast<Eigen::Index>(a)] = v[idx[a]];
-  return out;
-}
-
 Mat symmetrised(const Mat& M) { return 0.5 * (M + M.transpose()); }
-
-// S = H_o P⁻ H_oᵀ + R_oo, the innovation covariance over the observed components.
-Mat innovation_covariance(const Mat& Ho, const Mat& P_pred, const Mat& R, const std::vector<int>& obs) {
-  return symmetrised(Ho * P_pred * Ho.transpose() + sub_square(R, obs));
-}
 
 Eigen::LLT<Mat> factor_spd(const Mat& S, const char* what) {
   Eigen::LLT<Mat> llt(S);
@@ -109,12 +83,12 @@ void factor_innovation_covariance(KalmanWorkspace& ws, const Mat& P_pred, const 
 }  // namespace
 
 void covariance_update_into(KalmanWorkspace& ws, const Mat& P_pred, const Mat& H, const Mat& R,
-                            const std::vector<int>& obs, Mat& out) {
+                            const std::vector<int>& obs, Mat& out, const char* what) {
   if (obs.empty()) {
     out = P_pred;
     return;
   }
-  factor_innovation_covariance(ws, P_pred, H, R, obs, "covariance_update: innovation covariance");
+  factor_innovation_covariance(ws, P_pred, H, R, obs, what);
   // K = P⁻H_oᵀS⁻¹, computed as (S⁻¹ H_o P⁻)ᵀ since S and P⁻ are symmetric.
   ws.T1 = ws.HP;
   ws.llt.solveInPlace(ws.T1);
@@ -136,20 +110,34 @@ void covariance_predict_into(KalmanWorkspace& ws, const Mat& P_filt, const Mat& 
   out = 0.5 * (ws.T2 + ws.T2.transpose());
 }
 
-double innovation_nll(KalmanWorkspace& ws, const Vec& y, const Vec& h_pred, const Mat& H, const Mat& P_pred,
-                      const Mat& R, const std::vector<int>& obs) {
-  if (obs.empty()) return 0.0;
-  factor_innovation_covariance(ws, P_pred, H, R, obs, "innovation_nll: innovation covariance");
+namespace {
+
+// ws.e = the observed innovation y_o − h_o.
+void observed_innovation(KalmanWorkspace& ws, const Vec& y, const Vec& h_pred, const std::vector<int>& obs) {
   const auto m = static_cast<Eigen::Index>(obs.size());
   ws.e.resize(m);
   for (Eigen::Index a = 0; a < m; ++a) {
     const int i = obs[static_cast<std::size_t>(a)];
     ws.e[a] = y[i] - h_pred[i];
   }
+}
+
+// ½(eᵀS⁻¹e + log det S) from the factor of S in ws.llt and the innovation in ws.e.
+double nll_from_factor(KalmanWorkspace& ws) {
   ws.z = ws.e;
   ws.llt.matrixL().solveInPlace(ws.z);  // eᵀS⁻¹e = ‖L⁻¹e‖²
   const double log_det = 2.0 * ws.llt.matrixLLT().diagonal().array().log().sum();
   return 0.5 * (ws.z.squaredNorm() + log_det);
+}
+
+}  // namespace
+
+double innovation_nll(KalmanWorkspace& ws, const Vec& y, const Vec& h_pred, const Mat& H, const Mat& P_pred,
+                      const Mat& R, const std::vector<int>& obs) {
+  if (obs.empty()) return 0.0;
+  factor_innovation_covariance(ws, P_pred, H, R, obs, "innovation_nll: innovation covariance");
+  observed_innovation(ws, y, h_pred, obs);
+  return nll_from_factor(ws);
 }
 
 Mat covariance_update(const Mat& P_pred, const Mat& H, const Mat& R, const std::vector<int>& obs) {
@@ -184,6 +172,7 @@ KalmanResult kalman_filter(const Model& model, const Mat& u, const Mat& y, const
 
   Vec x_pred = opt.x0;
   Mat P_pred = opt.P0;
+  KalmanWorkspace ws;
   for (Eigen::Index k = 0; k < n; ++k) {
     if (k > 0) {
       // Predict from the previous filtered estimate; EKF: F = ∂f/∂x at x̂_{k-1|k-1}.
@@ -202,16 +191,16 @@ KalmanResult kalman_filter(const Model& model, const Mat& u, const Mat& y, const
       res.P_filtered.push_back(P_pred);
       continue;
     }
-    // EKF: H = ∂h/∂x at the prediction x̂_{k|k-1}.
+    // EKF: H = ∂h/∂x at the prediction x̂_{k|k-1}. One factorisation of S serves the covariance
+    // update, the gain (left in ws.K) and the innovation likelihood.
     const Mat H = model.h_jacobian(x_pred);
     const Vec h_pred = model.h(x_pred);
-    const Mat Ho = rows_of(H, obs);
-    const Eigen::LLT<Mat> llt =
-        factor_spd(innovation_covariance(Ho, P_pred, opt.R, obs), "kalman_filter: innovation covariance");
-    const Mat K = llt.solve(Ho * P_pred).transpose();
-    res.x_filtered.col(k) = x_pred + K * (entries_of(yk, obs) - entries_of(h_pred, obs));
-    res.P_filtered.push_back(covariance_update(P_pred, H, opt.R, obs));
-    res.neg_log_likelihood += innovation_nll(yk, h_pred, H, P_pred, opt.R, obs);
+    res.P_filtered.emplace_back();
+    covariance_update_into(ws, P_pred, H, opt.R, obs, res.P_filtered.back(),
+                           "kalman_filter: innovation covariance");
+    observed_innovation(ws, yk, h_pred, obs);
+    res.x_filtered.col(k) = x_pred + ws.K * ws.e;
+    res.neg_log_likelihood += nll_from_factor(ws);
   }
   return res;
 }

@@ -237,7 +237,6 @@ class Core final : public CoreBase {
 
   void set_bounds(const Bounds& b) {
     products_ready_ = false;
-    w_free_ = true;
     active_groups_ = 0;
     active_count_ = 0;
     const Vec* lo[2] = {&b.x_lo, &b.w_lo};
@@ -258,7 +257,6 @@ class Core final : public CoreBase {
         const int c = static_cast<int>(mask_[g].sum());
         on_[g] = c > 0;
         if (c > 0) ++active_groups_;
-        if (c > 0 && k == 1) w_free_ = false;
         active_count_ += c * (k == 0 ? L_ : L_ - 1);
       }
     }
@@ -363,7 +361,7 @@ class Core final : public CoreBase {
       }
       if (!cholesky(S_, Lf_[j])) return false;
     }
-    products_ready_ = w_free_;
+    products_ready_ = w_free();
     return true;
   }
 
@@ -389,14 +387,14 @@ class Core final : public CoreBase {
       bx_[j] =
           -((rc_[0][j] + l_[0][j].cwiseProduct(rp_[0][j])).cwiseQuotient(s_[0][j])).cwiseProduct(mask_[0]) +
           ((rc_[1][j] + l_[1][j].cwiseProduct(rp_[1][j])).cwiseQuotient(s_[1][j])).cwiseProduct(mask_[1]);
-      if (j + 1 < L && !w_free_)
+      if (j + 1 < L && !w_free())
         bw_[j] =
             -((rc_[2][j] + l_[2][j].cwiseProduct(rp_[2][j])).cwiseQuotient(s_[2][j])).cwiseProduct(mask_[2]) +
             ((rc_[3][j] + l_[3][j].cwiseProduct(rp_[3][j])).cwiseQuotient(s_[3][j])).cwiseProduct(mask_[3]);
     }
     for (int j = 0; j < L; ++j) {
       rhs_[j] = bx_[j] - rd_[j];
-      if (w_free_) continue;  // b_w = 0
+      if (w_free()) continue;  // b_w = 0
       if (j + 1 < L) rhs_[j].noalias() -= A_[j].transpose() * bw_[j];
       if (j > 0) rhs_[j] += bw_[j - 1];
     }
@@ -580,10 +578,11 @@ class Core final : public CoreBase {
   Vector<MatN> A_, CtWC_, Lf_, M_, QA_, AtQA_, wCtWC_;
   // Without w bounds D_w = 0, so (Q⁻¹ + D_w) A_j and its Aᵀ· product are the same in every Newton
   // system of a solve: computed by the first factor() of run(), reused by the others.
-  bool w_free_ = true, products_ready_ = false;
+  bool products_ready_ = false;
   // Groups (x_lo, x_hi, w_lo, w_hi) with at least one finite bound; the others hold s = 1, λ = 0 and
   // zero residuals and steps, and the iteration skips them (their terms are exact zeros).
   std::array<bool, 4> on_{};
+  bool w_free() const { return !on_[2] && !on_[3]; }
   Vector<MatYN> C_;
   Vector<MatY> W_, wW_;
   Vector<VecY> e_;

@@ -193,12 +193,14 @@ class AutoDiffModel final : public Model {
     return checked(fn_.template h<double>(x), fn_.ny, "h");
   }
   Mat f_jacobian(const Vec& x, const Vec& u) const override {
-    check_xu(x, u);
-    return bounded() ? f_jacobian_as<ad::BoundedFirst>(x, u) : f_jacobian_as<ad::First>(x, u);
+    Mat J;
+    f_jacobian_into(x, u, J);
+    return J;
   }
   Mat h_jacobian(const Vec& x) const override {
-    check_x(x);
-    return bounded() ? h_jacobian_as<ad::BoundedFirst>(x) : h_jacobian_as<ad::First>(x);
+    Mat J;
+    h_jacobian_into(x, J);
+    return J;
   }
   Mat f_hessian(const Vec& x, const Vec& u, const Vec& lambda) const override {
     check_xu(x, u);
@@ -223,28 +225,23 @@ class AutoDiffModel final : public Model {
   }
   void f_jacobian_into(const Vec& x, const Vec& u, Mat& out) const override {
     check_xu(x, u);
-    if (!bounded()) {
-      out = f_jacobian_as<ad::First>(x, u);
-      return;
-    }
-    // Per-thread buffers (the model is shared by estimators on several threads).
-    static thread_local VecT<ad::BoundedFirst> seeds, y;
-    ad::seed_first_into(x, seeds);
-    ad::call_f<ad::BoundedFirst>(fn_, seeds, u, y);
-    check_result(y.size(), fn_.nx, "f");
-    ad::jacobian_into(y, fn_.nx, out);
+    auto f = [&](const auto& seeds, auto& y) {
+      ad::call_f<typename std::decay_t<decltype(y)>::Scalar>(fn_, seeds, u, y);
+    };
+    if (bounded())
+      jacobian_as<ad::BoundedFirst>(x, f, fn_.nx, "f", out);
+    else
+      jacobian_as<ad::First>(x, f, fn_.nx, "f", out);
   }
   void h_jacobian_into(const Vec& x, Mat& out) const override {
     check_x(x);
-    if (!bounded()) {
-      out = h_jacobian_as<ad::First>(x);
-      return;
-    }
-    static thread_local VecT<ad::BoundedFirst> seeds, y;
-    ad::seed_first_into(x, seeds);
-    ad::call_h<ad::BoundedFirst>(fn_, seeds, y);
-    check_result(y.size(), fn_.ny, "h");
-    ad::jacobian_into(y, fn_.nx, out);
+    auto h = [&](const auto& seeds, auto& y) {
+      ad::call_h<typename std::decay_t<decltype(y)>::Scalar>(fn_, seeds, y);
+    };
+    if (bounded())
+      jacobian_as<ad::BoundedFirst>(x, h, fn_.ny, "h", out);
+    else
+      jacobian_as<ad::First>(x, h, fn_.ny, "h", out);
   }
 
   const F& functor() const { return fn_; }
@@ -252,13 +249,15 @@ class AutoDiffModel final : public Model {
  private:
   bool bounded() const { return fn_.nx <= ad::kBoundedSize; }
 
-  template <class First>
-  Mat f_jacobian_as(const Vec& x, const Vec& u) const {
-    return ad::jacobian(checked(fn_.template f<First>(ad::seed_first<First>(x), u), fn_.nx, "f"), fn_.nx);
-  }
-  template <class First>
-  Mat h_jacobian_as(const Vec& x) const {
-    return ad::jacobian(checked(fn_.template h<First>(ad::seed_first<First>(x)), fn_.ny, "h"), fn_.nx);
+  // Jacobian (m x nx) of eval: seeds -> outputs, on per-thread buffers (the model is shared by
+  // estimators on several threads; with bounded scalars nothing is allocated after the first call).
+  template <class First, class Eval>
+  void jacobian_as(const Vec& x, const Eval& eval, int m, const char* which, Mat& out) const {
+    static thread_local VecT<First> seeds, y;
+    ad::seed_first_into(x, seeds);
+    eval(seeds, y);
+    check_result(y.size(), m, which);
+    ad::jacobian_into(y, fn_.nx, out);
   }
   template <class Second>
   Mat f_hessian_as(const Vec& x, const Vec& u, const Vec& lambda) const {

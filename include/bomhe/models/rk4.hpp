@@ -109,10 +109,7 @@ struct Rk4Discretisation {
   }
   template <class S>
   void h_into(const VecT<S>& x, VecT<S>& out) const {
-    if constexpr (ad::has_h_into<C, S>::value)
-      system.template h_into<S>(x, out);
-    else
-      out = system.template h<S>(x);
+    ad::call_h<S>(system, x, out);
   }
 
   C system;

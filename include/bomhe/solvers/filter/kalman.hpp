@@ -27,7 +27,7 @@ double innovation_nll(const Vec& y, const Vec& h_pred, const Mat& H, const Mat& 
 
 // The same three steps on caller-owned scratch, for estimators that run them at every sample: once
 // the workspace (and `out`) have their sizes nothing is allocated. The functions above are these,
-// with a fresh workspace. obs must not be ws.obs unless stated.
+// with a fresh workspace. obs may be ws.obs (only observed_indices_into writes it).
 struct KalmanWorkspace {
   std::vector<int> obs;  // observed_indices_into's output, reusable as the obs argument below
   Mat Ho, Ro, S, HP, K, IKH, T1, T2;
@@ -35,8 +35,11 @@ struct KalmanWorkspace {
   Eigen::LLT<Mat> llt;
 };
 void observed_indices_into(const Vec& y, std::vector<int>& idx);
+// Also leaves the gain K = P⁻H_oᵀS⁻¹ in ws.K and the factor of S in ws.llt. `what` names S in the
+// error thrown when it is not positive definite.
 void covariance_update_into(KalmanWorkspace& ws, const Mat& P_pred, const Mat& H, const Mat& R,
-                            const std::vector<int>& obs, Mat& out);
+                            const std::vector<int>& obs, Mat& out,
+                            const char* what = "covariance_update: innovation covariance");
 void covariance_predict_into(KalmanWorkspace& ws, const Mat& P_filt, const Mat& F, const Mat& Q, Mat& out);
 double innovation_nll(KalmanWorkspace& ws, const Vec& y, const Vec& h_pred, const Mat& H, const Mat& P_pred,
                       const Mat& R, const std::vector<int>& obs);
