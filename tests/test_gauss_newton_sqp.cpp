@@ -124,14 +124,48 @@ TEST(SqpEqualsIpopt, TwoTankSqrtOutflowEveryWindowNoFailure) {
   for (std::uint64_t seed : {1u, 2u}) {
     const Case c = two_tank_case(seed);
     const std::string what = "two tanks seed " + std::to_string(seed);
-    // Known limit: on one window per record (t = 11, the first with the EKF arrival cost) Gauss–
-    // Newton's linear rate does not reach the tolerance in 100 iterations; Ipopt serves it.
-    expect_sqp_equals_ipopt(c, what.c_str(), 1);
+    // Every window by SQP: on t = 11 (the first with the EKF arrival cost) Gauss–Newton alone
+    // converges only linearly (see ExactHessianTurnsTheTwoTankWindowQuadratic); the exact-Hessian
+    // steps after the eighth iteration finish it.
+    expect_sqp_equals_ipopt(c, what.c_str(), 0);
     const MheResult a = run_with(c, SolverChoice::automatic);
-    EXPECT_LE(a.summary.fallback_windows, 1);
+    EXPECT_EQ(a.summary.fallback_windows, 0);
     EXPECT_EQ(a.summary.failed_windows, 0);
     for (const std::string& f : a.summary.failures) EXPECT_NE(f.find("SQP: "), std::string::npos) << f;
     EXPECT_GE(a.x_hat.minCoeff(), 0.0);
+  }
+}
+
+// Gauss–Newton alone converges only linearly on the two-tank window t = 11 (large Q⁻¹-weighted
+// residuals through the curved √h outflow): 100 iterations are not enough and Ipopt serves it. With
+// the exact Hessian after the eighth step every window converges (in at most 21 iterations).
+TEST(Sqp, ExactHessianTurnsTheTwoTankWindowQuadratic) {
+  const Case c = two_tank_case(1);
+  MheOptions gn = c.options, exact = c.options;
+  gn.solver = exact.solver = SolverChoice::sqp;
+  gn.sqp.exact_hessian_after = -1;
+  const MheResult a = MovingHorizonEstimator(c.model, gn).run(c.record);
+  const MheResult b = MovingHorizonEstimator(c.model, exact).run(c.record);
+  EXPECT_GE(a.summary.fallback_windows, 1) << a.summary.full_report();
+  EXPECT_EQ(b.summary.fallback_windows, 0) << b.summary.full_report();
+  EXPECT_EQ(b.summary.sqp_windows, c.record.samples());
+  // From the first iteration on (exact_hessian_after = 0) the pendulum windows converge as well,
+  // to Ipopt's solution, in no more iterations than Gauss–Newton.
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    auto wc = bomhe::testing::pendulum_case(seed, 20, 4, 15, seed % 2 ? 0.1 : 0.0);
+    SqpOptions o;
+    o.exact_hessian_after = 0;
+    GaussNewtonSqp newton(o), gauss_newton;
+    IpoptWindowSolver ipopt;
+    WindowSolution x, y, z;
+    newton.solve(wc->problem, nullptr, x);
+    gauss_newton.solve(wc->problem, nullptr, y);
+    ipopt.solve(wc->problem, nullptr, z);
+    ASSERT_TRUE(x.success) << sqp_status_name(newton.last_status());
+    EXPECT_GT(newton.last_exact_hessian_steps(), 0);
+    EXPECT_LE(x.iterations, y.iterations) << "seed " << seed;
+    EXPECT_LT(rel_diff(x.x, z.x), 1e-6);
+    EXPECT_NEAR(x.cost, z.cost, 1e-6 * std::max(1.0, z.cost));
   }
 }
 
@@ -239,6 +273,9 @@ TEST(Sqp, BadOptionsAreRejected) {
   EXPECT_THROW(GaussNewtonSqp{o}, InvalidInput);
   o = SqpOptions();
   o.real_time_iterations = -1;
+  EXPECT_THROW(GaussNewtonSqp{o}, InvalidInput);
+  o = SqpOptions();
+  o.exact_hessian_after = -2;
   EXPECT_THROW(GaussNewtonSqp{o}, InvalidInput);
 }
 

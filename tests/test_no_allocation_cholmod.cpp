@@ -327,6 +327,7 @@ TEST_F(NoAllocation, SqpReactorWindows) {
   const int T = static_cast<int>(rec.y.cols()) - 1, N = sys.horizon;
   bomhe::GaussNewtonSqp solver;
   std::vector<WindowSolution> outs(static_cast<std::size_t>(N + 1));
+  int exact_steps = 0;
   auto pass = [&](int first, bool& all_ok) {
     for (int t = first; t <= T; ++t) {
       p.s = std::max(0, t - N);
@@ -335,11 +336,15 @@ TEST_F(NoAllocation, SqpReactorWindows) {
       WindowSolution& out = outs[static_cast<std::size_t>(p.length() - 1)];
       solver.solve(p, out.x.cols() == p.length() ? &out : nullptr, out);
       all_ok = all_ok && out.success;
+      exact_steps += solver.last_exact_hessian_steps();
     }
   };
   bool first_ok = true;
   pass(0, first_ok);
   ASSERT_TRUE(first_ok);
+  // Some of these windows (the guess is not shifted) take more than eight steps: their last steps
+  // use the exact Hessian (f_hessian_into / h_hessian_into), which must not allocate either.
+  ASSERT_GT(exact_steps, 0);
   // Again, as a running estimator sees them: full-length windows (the length of every window after
   // the first N); the shorter ones of a new start would resize the window matrices.
   bool all_ok = true;

@@ -42,11 +42,15 @@ struct GaussNewtonSqp::Impl {
   std::vector<Vec> f, ft;  // f(x_j, u_j) at the iterate and at the trial point
   std::vector<Vec> h, ht;
   std::vector<Mat> F, H;
+  std::vector<Mat> G;  // second-order terms of the Lagrangian per stage (exact-Hessian steps)
+  std::vector<Vec> g;  // G_j X_j
+  Mat Hf;              // scratch: the f part of G_j
   // Scratch of one window length (sized on first use; nothing is allocated afterwards).
   Vec xj, uj, rx, ry, tx, ty, ty2;
   SqpStatus last = SqpStatus::solved;
   int qp_iterations = 0;
   int rejected = 0;
+  int exact_steps = 0;
 
   explicit Impl(const QpIpmOptions& o) : qp(o) {}
 
@@ -138,6 +142,38 @@ struct GaussNewtonSqp::Impl {
     return s;
   }
 
+  // The Lagrangian's second-order terms at X (the multipliers of the eliminated dynamics are Q⁻¹w,
+  // those of the measurement residuals W r_y): G_j = −∇²h·(W r_y) − ∇²f·(Q⁻¹ r_w), symmetrised,
+  // and g_j = G_j X_j, so that the QP's x_jᵀ G_j x_j − 2 g_jᵀ x_j is (x_j − X_j)ᵀ G_j (x_j − X_j)
+  // up to a constant. False when any is non-finite.
+  bool curvature(const WindowProblem& p) {
+    const int L = p.length();
+    const std::size_t n = static_cast<std::size_t>(L);
+    if (G.size() < n) G.resize(n);
+    if (g.size() < n) g.resize(n);
+    for (int j = 0; j < L; ++j) {
+      const std::size_t u = static_cast<std::size_t>(j);
+      point(p, X, j);
+      ry = p.meas->y.col(p.s + j) - h[u];
+      ty.noalias() = p.meas->weight(p.s + j) * ry;
+      Mat& Gj = G[u];
+      p.model->h_hessian_into(xj, ty, Gj);
+      if (j + 1 < L) {
+        rx = X.col(j + 1) - f[u];
+        tx.noalias() = *p.Q_inv * rx;
+        p.model->f_hessian_into(xj, uj, tx, Hf);
+        Gj += Hf;
+      }
+      for (int r = 0; r < Gj.rows(); ++r) {  // −½ (G + Gᵀ) in place
+        Gj(r, r) = -Gj(r, r);
+        for (int c = r + 1; c < Gj.cols(); ++c) Gj(r, c) = Gj(c, r) = -0.5 * (Gj(r, c) + Gj(c, r));
+      }
+      g[u].noalias() = Gj * X.col(j);
+      if (!finite(G[u]) || !finite(g[u])) return false;
+    }
+    return true;
+  }
+
   void build_qp(const WindowProblem& p) {
     const int L = p.length(), nx = p.model->nx();
     data.nx = nx;
@@ -165,19 +201,25 @@ struct GaussNewtonSqp::Impl {
     data.P_prior_inv = &p.P_prior_inv;
     data.Q_inv = p.Q_inv;
     data.bounds = p.bounds;
+    data.G = nullptr;
+    data.g = nullptr;
   }
 };
 
 GaussNewtonSqp::GaussNewtonSqp(SqpOptions options)
     : options_(options), impl_(std::make_unique<Impl>(options.qp)) {
-  if (!(options_.tol > 0.0) || options_.max_iterations < 1 || options_.real_time_iterations < 0)
-    throw InvalidInput("SqpOptions: tol > 0, max_iterations >= 1 and real_time_iterations >= 0 required");
+  if (!(options_.tol > 0.0) || options_.max_iterations < 1 || options_.real_time_iterations < 0 ||
+      options_.exact_hessian_after < -1)
+    throw InvalidInput(
+        "SqpOptions: tol > 0, max_iterations >= 1, real_time_iterations >= 0 and exact_hessian_after >= -1 "
+        "required");
 }
 GaussNewtonSqp::~GaussNewtonSqp() = default;
 
 SqpStatus GaussNewtonSqp::last_status() const { return impl_->last; }
 int GaussNewtonSqp::last_qp_iterations() const { return impl_->qp_iterations; }
 int GaussNewtonSqp::last_rejected_non_finite() const { return impl_->rejected; }
+int GaussNewtonSqp::last_exact_hessian_steps() const { return impl_->exact_steps; }
 
 void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, WindowSolution& out) {
   if (!p.model || !p.meas || !p.Q_inv || !p.u)
@@ -197,6 +239,7 @@ void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, 
     if (m->size() < n) m->resize(n);
   im.qp_iterations = 0;
   im.rejected = 0;
+  im.exact_steps = 0;
 
   // Start: the guess, or the prior propagated through f; projected onto the x bounds.
   Mat& X = im.X;
@@ -227,8 +270,22 @@ void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, 
         options_.real_time_iterations > 0 ? options_.real_time_iterations : options_.max_iterations;
     for (int it = 0; it < max_it; ++it) {
       im.build_qp(p);
+      const bool exact = options_.exact_hessian_after >= 0 && it >= options_.exact_hessian_after &&
+                         options_.real_time_iterations == 0 && im.curvature(p);
+      if (exact) {
+        im.data.G = &im.G;
+        im.data.g = &im.g;
+      }
       im.qp.solve(im.data, im.qp_out);
       im.qp_iterations += im.qp_out.iterations;
+      if (exact && !im.qp_out.success) {  // indefinite: the Gauss–Newton step instead
+        im.data.G = nullptr;
+        im.data.g = nullptr;
+        im.qp.solve(im.data, im.qp_out);
+        im.qp_iterations += im.qp_out.iterations;
+      } else if (exact) {
+        ++im.exact_steps;
+      }
       if (!im.qp_out.success) {
         status = SqpStatus::qp_failed;
         break;

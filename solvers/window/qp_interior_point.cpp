@@ -177,6 +177,10 @@ class Core final : public CoreBase {
       CtWC_[j].noalias() = CtW_ * C_[j];
       wy_.noalias() = W_[j] * e_[j];
       CtWe_[j].noalias() = C_[j].transpose() * wy_;
+      if (q.G) {
+        CtWC_[j] += (*q.G)[u];
+        CtWe_[j] += (*q.g)[u];
+      }
     }
     Pi_ = *q.P_prior_inv;
     Qi_ = *q.Q_inv;
@@ -651,7 +655,8 @@ void QpInteriorPointSolver::solve(const WindowProblem& p, WindowSolution& out) {
 void QpInteriorPointSolver::solve(const WindowQp& q, WindowSolution& out) {
   const std::size_t L = static_cast<std::size_t>(q.length);
   if (q.length < 1 || q.A.size() + 1 < L || q.d.size() + 1 < L || q.C.size() < L || q.e.size() < L ||
-      q.W.size() < L || !q.P_prior_inv || !q.Q_inv || q.x_prior.size() != q.nx)
+      q.W.size() < L || !q.P_prior_inv || !q.Q_inv || q.x_prior.size() != q.nx || !q.G != !q.g ||
+      (q.G && (q.G->size() < L || q.g->size() < L)))
     throw InvalidInput("QpInteriorPointSolver: inconsistent WindowQp");
   check_bounds(q.bounds, q.nx);
   CoreBase& core = impl_->core_for(q.nx, q.ny);

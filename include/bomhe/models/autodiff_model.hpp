@@ -88,19 +88,6 @@ VecT<First> seed_first(const Vec& x) {
 }
 
 // x as second-order variables: unit first derivatives at both levels, zero second derivatives.
-template <class Second>
-VecT<Second> seed_second(const Vec& x) {
-  using First = typename Second::Scalar;
-  const int n = static_cast<int>(x.size());
-  VecT<Second> s(n);
-  for (int i = 0; i < n; ++i) {
-    s[i].value() = First(x[i], n, i);
-    s[i].derivatives().resize(n);
-    for (int j = 0; j < n; ++j) s[i].derivatives()[j] = First(i == j ? 1.0 : 0.0, First::DerType::Zero(n));
-  }
-  return s;
-}
-
 // seed_first into existing storage (no allocation once s has n entries and First is bounded).
 template <class First>
 void seed_first_into(const Vec& x, VecT<First>& s) {
@@ -155,10 +142,11 @@ void call_h(const F& fn, const VecT<S>& x, VecT<S>& out) {
     out = fn.template h<S>(x);
 }
 
-// Σ_i w_i ∇²y_i (n x n), symmetrised (the two orders of differentiation agree up to rounding).
+// Σ_i w_i ∇²y_i (n x n) into H, symmetrised (the two orders of differentiation agree up to
+// rounding); nothing is allocated once H has its size.
 template <class Second>
-Mat contracted_hessian(const VecT<Second>& y, const Vec& w, int n) {
-  Mat H = Mat::Zero(n, n);
+void contracted_hessian_into(const VecT<Second>& y, const Vec& w, int n, Mat& H) {
+  H.setZero(n, n);
   for (Eigen::Index i = 0; i < y.size(); ++i) {
     if (w[i] == 0.0 || y[i].derivatives().size() != n) continue;
     for (int j = 0; j < n; ++j) {
@@ -166,7 +154,25 @@ Mat contracted_hessian(const VecT<Second>& y, const Vec& w, int n) {
       if (row.size() == n) H.row(j) += w[i] * row.transpose();
     }
   }
-  return 0.5 * (H + H.transpose());
+  for (int r = 0; r < n; ++r)
+    for (int c = r + 1; c < n; ++c) H(r, c) = H(c, r) = 0.5 * (H(r, c) + H(c, r));
+}
+
+// Seeds for second derivatives (value x_i, gradient e_i, Hessian 0) into s; with bounded scalars
+// nothing is allocated once s has its size.
+template <class Second>
+void seed_second_into(const Vec& x, VecT<Second>& s) {
+  using First = typename Second::Scalar;
+  const int n = static_cast<int>(x.size());
+  s.resize(n);
+  for (int i = 0; i < n; ++i) {
+    s[i].value() = First(x[i], n, i);
+    s[i].derivatives().resize(n);
+    for (int j = 0; j < n; ++j) {
+      s[i].derivatives()[j].value() = i == j ? 1.0 : 0.0;
+      s[i].derivatives()[j].derivatives().setZero(n);
+    }
+  }
 }
 }  // namespace ad
 
@@ -203,14 +209,36 @@ class AutoDiffModel final : public Model {
     return J;
   }
   Mat f_hessian(const Vec& x, const Vec& u, const Vec& lambda) const override {
-    check_xu(x, u);
-    check_size(lambda, fn_.nx, "f_hessian: lambda");
-    return bounded() ? f_hessian_as<ad::BoundedSecond>(x, u, lambda) : f_hessian_as<ad::Second>(x, u, lambda);
+    Mat H;
+    f_hessian_into(x, u, lambda, H);
+    return H;
   }
   Mat h_hessian(const Vec& x, const Vec& mu) const override {
+    Mat H;
+    h_hessian_into(x, mu, H);
+    return H;
+  }
+  void f_hessian_into(const Vec& x, const Vec& u, const Vec& lambda, Mat& out) const override {
+    check_xu(x, u);
+    check_size(lambda, fn_.nx, "f_hessian: lambda");
+    auto f = [&](const auto& seeds, auto& y) {
+      ad::call_f<typename std::decay_t<decltype(y)>::Scalar>(fn_, seeds, u, y);
+    };
+    if (bounded())
+      hessian_as<ad::BoundedSecond>(x, f, lambda, fn_.nx, "f", out);
+    else
+      hessian_as<ad::Second>(x, f, lambda, fn_.nx, "f", out);
+  }
+  void h_hessian_into(const Vec& x, const Vec& mu, Mat& out) const override {
     check_x(x);
     check_size(mu, fn_.ny, "h_hessian: mu");
-    return bounded() ? h_hessian_as<ad::BoundedSecond>(x, mu) : h_hessian_as<ad::Second>(x, mu);
+    auto h = [&](const auto& seeds, auto& y) {
+      ad::call_h<typename std::decay_t<decltype(y)>::Scalar>(fn_, seeds, y);
+    };
+    if (bounded())
+      hessian_as<ad::BoundedSecond>(x, h, mu, fn_.ny, "h", out);
+    else
+      hessian_as<ad::Second>(x, h, mu, fn_.ny, "h", out);
   }
 
   void f_into(const Vec& x, const Vec& u, Vec& out) const override {
@@ -259,15 +287,14 @@ class AutoDiffModel final : public Model {
     check_result(y.size(), m, which);
     ad::jacobian_into(y, fn_.nx, out);
   }
-  template <class Second>
-  Mat f_hessian_as(const Vec& x, const Vec& u, const Vec& lambda) const {
-    return ad::contracted_hessian(checked(fn_.template f<Second>(ad::seed_second<Second>(x), u), fn_.nx, "f"),
-                                  lambda, fn_.nx);
-  }
-  template <class Second>
-  Mat h_hessian_as(const Vec& x, const Vec& mu) const {
-    return ad::contracted_hessian(checked(fn_.template h<Second>(ad::seed_second<Second>(x)), fn_.ny, "h"),
-                                  mu, fn_.nx);
+  // Σ_i w_i ∇²(eval)_i (nx x nx) on per-thread buffers, as jacobian_as.
+  template <class Second, class Eval>
+  void hessian_as(const Vec& x, const Eval& eval, const Vec& w, int m, const char* which, Mat& out) const {
+    static thread_local VecT<Second> seeds, y;
+    ad::seed_second_into(x, seeds);
+    eval(seeds, y);
+    check_result(y.size(), m, which);
+    ad::contracted_hessian_into(y, w, fn_.nx, out);
   }
 
   static void check_size(const Vec& v, int n, const char* what) {

@@ -33,6 +33,10 @@ class Model {
   virtual void h_into(const Vec& x, Vec& out) const { out = h(x); }
   virtual void f_jacobian_into(const Vec& x, const Vec& u, Mat& out) const { out = f_jacobian(x, u); }
   virtual void h_jacobian_into(const Vec& x, Mat& out) const { out = h_jacobian(x); }
+  virtual void f_hessian_into(const Vec& x, const Vec& u, const Vec& lambda, Mat& out) const {
+    out = f_hessian(x, u, lambda);
+  }
+  virtual void h_hessian_into(const Vec& x, const Vec& mu, Mat& out) const { out = h_hessian(x, mu); }
 
   // Non-null exactly when f and h are affine; lets the engine take the CHOLMOD path.
   virtual const LinearModel* as_linear() const { return nullptr; }

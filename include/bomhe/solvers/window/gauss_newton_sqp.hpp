@@ -4,7 +4,8 @@
 // nonlinear least-squares problem in X = (x_s..x_t) with simple bounds on x and nonlinear
 // inequalities w_lo ≤ x_{j+1} − f(x_j) ≤ w_hi. Each iteration linearises f and h at the iterate
 // (F_j = ∂f/∂x, H_j = ∂h/∂x), which gives exactly the structured window QP of
-// qp_interior_point.hpp (Gauss–Newton Hessian: the exact gradient, no second derivatives), solves
+// qp_interior_point.hpp (Gauss–Newton Hessian: the exact gradient, no second derivatives; after
+// `exact_hessian_after` iterations the exact Hessian of the Lagrangian, see SqpOptions), solves
 // it with the QP interior point, and globalises the step X_qp − X by a backtracking (Armijo) line
 // search on the exact ℓ1 penalty merit  cost(X) + ν Σ_j ‖violation of the w bounds at X‖₁
 // (ν above the largest w-bound multiplier). Every iterate satisfies the x bounds (the QP keeps
@@ -34,6 +35,14 @@ struct SqpOptions {
   double tol = 1e-8;             // step tolerance (relative), see above
   int max_iterations = 100;      // SQP iterations
   int real_time_iterations = 0;  // > 0: real-time iteration mode with this many steps per window
+  // Gauss–Newton steps before the exact Hessian: from iteration k on (0 = from the start) the QP
+  // also carries the Lagrangian's second-order terms −Σ (W r_y)ᵢ ∇²hᵢ − Σ (Q⁻¹w)ᵢ ∇²fᵢ (the
+  // model's h_hessian / f_hessian) in its stage blocks, which turns Gauss–Newton's linear rate on
+  // windows with large residuals or strong curvature into Newton's quadratic one. An iteration
+  // whose exact-Hessian QP is not positive definite (or fails) takes the Gauss–Newton step.
+  // −1: Gauss–Newton only. Through the model's f_hessian_into / h_hessian_into these steps allocate
+  // nothing either (AutoDiffModel with nx ≤ 8 and a functor with f_into / h_into).
+  int exact_hessian_after = 8;
   QpIpmOptions qp;               // the QP subproblem's options
 };
 
@@ -64,6 +73,7 @@ class GaussNewtonSqp {
   SqpStatus last_status() const;
   int last_qp_iterations() const;        // QP interior-point iterations of the last solve
   int last_rejected_non_finite() const;  // trial points rejected because the model gave NaN/inf
+  int last_exact_hessian_steps() const;  // iterations of the last solve that used the exact Hessian
   const SqpOptions& options() const { return options_; }
 
  private:

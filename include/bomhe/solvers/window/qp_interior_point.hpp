@@ -28,7 +28,10 @@ struct QpIpmOptions {
 };
 
 // The window QP as stage data (the linearised window of the Gauss–Newton SQP). Sizes: A, d have
-// length−1 entries, C, e, W have `length`.
+// length−1 entries, C, e, W have `length`. G, g are optional (null: none; else ≥ `length` entries):
+// xⱼᵀ Gⱼ xⱼ − 2 gⱼᵀ xⱼ is added to the objective (Gⱼ symmetric; the SQP's second-order terms). The
+// Newton systems then need H + Σ Gⱼ positive definite, else the solve ends not_positive_definite;
+// out.cost leaves these terms out.
 struct WindowQp {
   int nx = 0, ny = 0, length = 0;
   std::vector<Mat> A;         // nx×nx
@@ -36,6 +39,8 @@ struct WindowQp {
   std::vector<Mat> C;         // ny×nx
   std::vector<Vec> e;         // ny
   std::vector<const Mat*> W;  // ny×ny weights
+  const std::vector<Mat>* G = nullptr;  // nx×nx per stage, optional
+  const std::vector<Vec>* g = nullptr;  // nx per stage, with G
   Vec x_prior;                // x̄
   const Mat* P_prior_inv = nullptr;
   const Mat* Q_inv = nullptr;
