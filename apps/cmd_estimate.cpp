@@ -8,11 +8,13 @@
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "bomhe/solvers/window/full_information.hpp"
+#include "cmd_estimate_grey_box.hpp"
 #include "commands.hpp"
 #include "initial_condition.hpp"
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
+#include "io/result_json.hpp"
 #include "io/run_files.hpp"
 #include "io/table_csv.hpp"
 #include "support.hpp"
@@ -48,12 +50,6 @@ class SampleProgress {
   double next_ = 2.0;
 };
 
-struct EstimateArgs {
-  std::string record, model, output, method = "mhe", bounds, mae_states, columns, solver;
-  int horizon = 0;
-  bool smooth = false;
-  InitialOptions initial;
-};
 }  // namespace
 
 Command add_estimate(CLI::App& parent) {
@@ -87,8 +83,11 @@ Command add_estimate(CLI::App& parent) {
 
   return {
       app, [a]() {
+        // A grey-box learn result names a built-in nonlinear system: MHE with its learned constants.
+        const std::string model_text = io::read_text_file(a->model);
+        if (io::is_grey_box_result(model_text)) return estimate_grey_box(*a, model_text);
         const Record record = read_record(a->record, a->columns);
-        io::ModelFile m = io::read_model_json(a->model);
+        io::ModelFile m = io::parse_model_json(model_text, a->model);
         const LinearModel& model = *m.model;
         check_record_fits(record, a->record, model, a->model);
         if (a->horizon > 0) m.mhe.horizon = a->horizon;

@@ -1,6 +1,7 @@
 // bomhe identify: subspace identification (SLICOT) of a linear model from a record, written as a
 // model file that `bomhe estimate` reads and `bomhe learn` accepts as its base.
 #include <Eigen/Eigenvalues>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -102,9 +103,19 @@ Command add_identify(CLI::App& parent) {
         std::printf("\n");
         if (r.order_bic.size()) {
           std::printf("BIC of the one-step prediction errors by order:");
-          for (Eigen::Index i = 0; i < r.order_bic.size(); ++i)
-            std::printf(" %d: %.6g", static_cast<int>(i + 1), r.order_bic(i));
+          bool skipped = false;
+          for (Eigen::Index i = 0; i < r.order_bic.size(); ++i) {
+            const double b = r.order_bic(i);
+            skipped = skipped || std::isnan(b);
+            if (std::isnan(b))
+              std::printf(" %d: -", static_cast<int>(i + 1));
+            else
+              std::printf(" %d: %.6g", static_cast<int>(i + 1), b);
+          }
           std::printf("\n");
+          if (skipped)
+            std::printf(
+                "(-: SLICOT could not identify a model of that order from these data; not a candidate)\n");
         }
         std::printf("order n = %d (%s)\n", n, opt.order > 0 ? "given" : "auto: smallest BIC, n < s");
         std::printf("spectral radius of A %.6g%s\n", spectral_radius(r.A),

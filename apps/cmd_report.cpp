@@ -45,11 +45,37 @@ Command add_report(CLI::App& parent) {
             const bool likelihood = r.objective == "likelihood";
             std::printf("objective %s, %zu evaluations; %s: BO %.6g, final %.6g\n", r.objective.c_str(),
                         r.values.size(), likelihood ? "-log L" : "J(θ)", r.bo_value, r.value);
-            for (std::size_t i = 0; i < r.theta_names.size(); ++i)
-              std::printf("  %-10s %.6g\n", r.theta_names[i].c_str(), r.theta[static_cast<Eigen::Index>(i)]);
-            if (r.metrics)
-              std::printf("MAE %.6g (BO phase %.6g)  RMSE %.6g  output MAE %.6g\n", r.metrics->mae,
-                          r.metrics->bo_mae, r.metrics->rmse, r.metrics->output_mae);
+            if (r.system.empty()) {
+              for (std::size_t i = 0; i < r.theta_names.size(); ++i)
+                std::printf("  %-10s %.6g\n", r.theta_names[i].c_str(),
+                            r.theta[static_cast<Eigen::Index>(i)]);
+            } else {
+              // Grey box: the learned constants with their standard deviations (cov ≈ c·H⁻¹), then
+              // the fixed ones.
+              std::printf("grey box, system %s\n  %-10s %14s %14s\n", r.system.c_str(), "constant", "value",
+                          "std dev");
+              auto print = [](const io::GreyBoxConstant& c) {
+                if (!c.free)
+                  std::printf("  %-10s %14.6g %14s\n", c.name.c_str(), c.value, "(fixed)");
+                else if (std::isfinite(c.std_dev))
+                  std::printf("  %-10s %14.6g %14.6g\n", c.name.c_str(), c.value, c.std_dev);
+                else
+                  std::printf("  %-10s %14.6g %14s\n", c.name.c_str(), c.value, "n/a");
+              };
+              for (const std::string& name : r.theta_names)
+                for (const io::GreyBoxConstant& c : r.constants)
+                  if (c.free && c.name == name) print(c);
+              for (const io::GreyBoxConstant& c : r.constants)
+                if (!c.free) print(c);
+            }
+            if (r.metrics) {
+              std::printf("MAE %.6g", r.metrics->mae);
+              if (std::isfinite(r.metrics->bo_mae)) std::printf(" (BO phase %.6g)", r.metrics->bo_mae);
+              std::printf("  RMSE %.6g", r.metrics->rmse);
+              if (std::isfinite(r.metrics->output_mae))
+                std::printf("  output MAE %.6g", r.metrics->output_mae);
+              std::printf("\n");
+            }
             io::TrajectoryFigure fig;
             fig.title = "Learned estimator: estimates vs truth vs measurement";
             fig.t = r.t;

@@ -40,10 +40,15 @@ void add_initial_options(CLI::App* app, InitialOptions& o) {
 
 InitialCondition resolve_initial_condition(const InitialOptions& o, const io::ModelFile& m,
                                            const Record& record, const std::string& model_file) {
-  const int nx = m.model->nx();
+  return resolve_initial_condition(o, m.model->nx(), m.mhe, m.P0_diffuse, record, model_file);
+}
+
+InitialCondition resolve_initial_condition(const InitialOptions& o, int nx, const MheOptions& mhe,
+                                           bool P0_diffuse, const Record& record,
+                                           const std::string& model_file) {
   InitialCondition ic;
   if (o.x0 == "model") {
-    ic.x0 = m.mhe.x0.size() ? m.mhe.x0 : Vec::Zero(nx);
+    ic.x0 = mhe.x0.size() ? mhe.x0 : Vec::Zero(nx);
   } else if (o.x0 != "estimate") {
     const auto v = numbers(o.x0, "--x0");
     if (static_cast<int>(v.size()) != nx)
@@ -51,11 +56,11 @@ InitialCondition resolve_initial_condition(const InitialOptions& o, const io::Mo
                          "), got " + std::to_string(v.size()));
     ic.x0 = Eigen::Map<const Vec>(v.data(), nx);
   }
-  if (o.P0 == "diffuse" || (o.P0 == "model" && m.P0_diffuse)) {
+  if (o.P0 == "diffuse" || (o.P0 == "model" && P0_diffuse)) {
     ic.P0 = diffuse_covariance(nx, record.y);
     ic.P0_diffuse = true;
   } else if (o.P0 == "model") {
-    ic.P0 = m.mhe.P0;
+    ic.P0 = mhe.P0;
   } else {
     const auto v = numbers(o.P0, "--P0");
     if (v.size() == 1) {

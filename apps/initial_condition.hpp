@@ -31,5 +31,9 @@ struct InitialCondition {
 // sizes a diffuse P0 from the record.
 InitialCondition resolve_initial_condition(const InitialOptions& o, const io::ModelFile& m,
                                            const Record& record, const std::string& model_file);
+// The same for a model of nx states whose file holds `mhe` (x0, P0) and P0_diffuse.
+InitialCondition resolve_initial_condition(const InitialOptions& o, int nx, const MheOptions& mhe,
+                                           bool P0_diffuse, const Record& record,
+                                           const std::string& model_file);
 
 }  // namespace bomhe::cli

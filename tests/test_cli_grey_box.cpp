@@ -1,12 +1,17 @@
 // bomhe learn with a grey-box spec ("system": "reactor", named free constants), end to end: a good
-// spec runs and writes the constants with their standard deviations; bad names and boxes exit 2 with
-// a message naming the field and leave no output. Skipped while the binary is not built.
+// spec runs and writes the constants with their standard deviations, which `report` and `estimate`
+// read; bad names and boxes exit 2 with a message naming the field and leave no output. Skipped while
+// the binary is not built.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "support/cli_run.hpp"
 
@@ -66,6 +71,65 @@ TEST_F(CliGreyBox, ReactorSpecLearnsNamedConstantsWithStandardDeviations) {
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j2 = nlohmann::json::parse(bomhe::test::slurp(work_dir() / "result2.json"));
   for (int i = 0; i < 12; ++i) EXPECT_EQ(j2["history"][i]["theta"], j["history"][i]["theta"]) << i;
+}
+
+// The result goes on as the linear learner's does: `report` prints the constants with their
+// standard deviations and draws the figures; `estimate --model` runs MHE with the learned constants
+// and the learn run's estimator settings on another record; what needs a linear model exits 2.
+TEST_F(CliGreyBox, ReportAndEstimateReadTheResult) {
+  write("spec_re.json", R"({"system": "reactor", "free": {"k1": [0.25, 1.0], "k2": [0.1, 0.4]},
+    "budget": 10, "refine_evaluations": 20, "seed": 2})");
+  auto r = bomhe("learn --quiet --record rec.csv --spec spec_re.json -o re.json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(bomhe::test::slurp(work_dir() / "re.json"));
+  ASSERT_TRUE(j.contains("estimator_settings"));
+  EXPECT_EQ(j["estimator_settings"]["horizon"], 10);
+
+  r = bomhe("report re.json --out re_figures");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("grey box, system reactor"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("(fixed)"), std::string::npos) << r.out;
+  char k1_line[64];
+  std::snprintf(k1_line, sizeof k1_line, "%.6g", j["constants"]["k1"]["std_dev"].get<double>());
+  EXPECT_NE(r.out.find(k1_line), std::string::npos) << r.out;  // the standard deviation is reported
+  EXPECT_TRUE(fs::exists(work_dir() / "re_figures" / "estimates.svg"));
+
+  // On the learn record with its prior: the same estimates as the learn run's final pass.
+  r = bomhe("estimate --record rec.csv --model re.json -o re_est.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("k1 = "), std::string::npos) << r.out;
+  const std::string csv = bomhe::test::slurp(work_dir() / "re_est.csv");
+  EXPECT_EQ(csv.rfind("t,xhat1,xhat2,xhat3,yhat1,ypred1,var_x1,var_x2,var_x3,window_cost", 0), 0u)
+      << csv.substr(0, 80);
+  const double learned_first = j["trajectory"]["x_hat"][2][5].get<double>();
+  std::istringstream rows(csv);
+  std::string line;
+  for (int i = 0; i <= 6; ++i) std::getline(rows, line);  // header + samples 0..5
+  std::vector<double> v;
+  std::istringstream cells(line);
+  for (std::string c; std::getline(cells, c, ',');) v.push_back(std::stod(c));
+  ASSERT_GE(v.size(), 4u);
+  EXPECT_NEAR(v[3], learned_first, 1e-9 * std::max(1.0, std::abs(learned_first)));  // x̂3 at sample 5
+  // Another record, another x0.
+  ASSERT_EQ(bomhe("simulate --system reactor --seed 4 -o rec4.csv").status, 0);
+  r = bomhe("estimate --record rec4.csv --model re.json --x0 0.5,0.05,0 --solver ipopt -o re_est4.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("MAE"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Ipopt"), std::string::npos) << r.out;
+
+  for (const char* bad : {"--method kf", "--smooth", "--x0 1,2"}) {
+    r = bomhe(std::string("estimate --record rec.csv --model re.json -o re_bad.csv ") + bad);
+    EXPECT_EQ(r.status, 2) << bad << "\n" << r.err;
+    EXPECT_FALSE(fs::exists(work_dir() / "re_bad.csv")) << bad;
+  }
+  // A result without its estimator settings (an older or edited file) is refused by name.
+  nlohmann::json edited = j;
+  edited.erase("estimator_settings");
+  write("re_edited.json", edited.dump());
+  r = bomhe("estimate --record rec.csv --model re_edited.json -o re_bad.csv");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("estimator_settings"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(work_dir() / "re_bad.csv"));
 }
 
 TEST_F(CliGreyBox, BadSpecsExitTwoNamingTheField) {

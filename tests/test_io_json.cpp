@@ -360,7 +360,22 @@ TEST(ResultJson, RoundTripAndModelIsLoadable) {
 TEST(ResultJson, RejectsOtherFiles) {
   EXPECT_EQ(error_of([] { parse_learn_result(kModel, "m.json"); }), "m.json: field 'format': missing");
   EXPECT_EQ(error_of([] { parse_learn_result(R"({"format": "x"})", "r.json"); }),
-            "r.json: field 'format': expected \"bomhe-learn-result\" (is this a `bomhe learn` result?)");
+            "r.json: field 'format': expected \"bomhe-learn-result\" or \"bomhe-grey-box-result\" (is this a "
+            "`bomhe learn` result?)");
+  // A grey-box result without what `estimate` needs: named fields.
+  EXPECT_EQ(error_of([] { parse_grey_box_model(R"({"format": "bomhe-grey-box-result"})", "g.json"); }),
+            "g.json: field 'system': missing");
+  EXPECT_EQ(error_of([] {
+              parse_grey_box_model(R"({"system": "leak", "constants": {}})", "g.json");
+            }).rfind("g.json: field 'system': no grey-box", 0),
+            0u);
+  EXPECT_EQ(error_of([] {
+              parse_grey_box_model(R"({"system": "reactor", "constants": {"k1": {"value": 1}}})", "g.json");
+            }),
+            "g.json: field 'constants.km1': missing (every constant of reactor is recorded)");
+  EXPECT_FALSE(is_grey_box_result(kModel));
+  EXPECT_FALSE(is_grey_box_result("not json"));
+  EXPECT_TRUE(is_grey_box_result(R"({"format": "bomhe-grey-box-result"})"));
 }
 
 }  // namespace

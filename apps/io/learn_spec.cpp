@@ -368,12 +368,6 @@ const std::vector<std::string> kGreyBoxKeys = {"system",
                                                "description",
                                                "objective"};
 
-// The parametrised families grey-box learning knows, by system name.
-ModelFamily grey_box_family(const JsonFields& in, const std::string& system) {
-  if (system == "reactor") return reactor_family();
-  in.fail("system", "no grey-box (parametrised) form of \"" + system + "\"; known: \"reactor\"");
-}
-
 std::string names_list(const std::vector<std::string>& names) {
   std::string s;
   for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
@@ -381,6 +375,11 @@ std::string names_list(const std::vector<std::string>& names) {
 }
 
 }  // namespace
+
+ModelFamily grey_box_family(const JsonFields& in, const std::string& system) {
+  if (system == "reactor") return reactor_family();
+  in.fail("system", "no grey-box (parametrised) form of \"" + system + "\"; known: \"reactor\"");
+}
 
 GreyBoxParametrization GreyBoxSpec::parametrization() const { return GreyBoxParametrization(family, free); }
 

@@ -40,6 +40,7 @@
 #include "bomhe/engine/grey_box_learner.hpp"
 #include "bomhe/engine/model_parametrization.hpp"
 #include "bomhe/models/observable_canonical.hpp"
+#include "io/json_fields.hpp"
 #include "io/record_csv.hpp"
 
 namespace bomhe::io {
@@ -98,6 +99,8 @@ struct GreyBoxSpec {
 // True when the spec text is a JSON object with a "system" member (a grey-box spec); false for
 // anything else (parse_learn_spec then reports what is wrong).
 bool is_grey_box_spec(const std::string& text);
+// The parametrised families grey-box learning knows, by system name (in.fail names "system" else).
+ModelFamily grey_box_family(const JsonFields& in, const std::string& system);
 GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file);
 
 // The parametrization the spec describes. Defined inline: it is the only part of the spec that

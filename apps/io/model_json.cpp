@@ -44,33 +44,9 @@ void read_bounds(const JsonFields& in, const json& j, const std::string& path, c
 
 }  // namespace
 
-ModelFile model_from_json(const json& j, const std::string& file, const std::string& path,
-                          bool weights_required) {
+void estimator_from_json(const json& j, const std::string& file, const std::string& path, int nx, int ny,
+                         bool weights_required, ModelFile& out) {
   const JsonFields in(file);
-  in.only_keys(j, kModelKeys, path);
-
-  const Mat A = in.matrix(in.required(j, "A", path), join_path(path, "A"));
-  const int nx = static_cast<int>(A.rows());
-  if (nx == 0) in.fail(join_path(path, "A"), "must have at least one row");
-  if (A.cols() != nx)
-    in.fail(join_path(path, "A"),
-            "must be square, got " + std::to_string(A.rows()) + "x" + std::to_string(A.cols()));
-
-  Mat B(nx, 0);
-  if (const json* jb = in.member(j, "B", path); jb && !(jb->is_array() && jb->empty()))
-    B = in.matrix(*jb, join_path(path, "B"), nx);
-  const Mat C = in.matrix(in.required(j, "C", path), join_path(path, "C"));
-  if (C.rows() == 0) in.fail(join_path(path, "C"), "must have at least one row");
-  if (C.cols() != nx)
-    in.fail(join_path(path, "C"),
-            "expected " + std::to_string(nx) + " columns (the size of A), got " + std::to_string(C.cols()));
-  const int ny = static_cast<int>(C.rows());
-  Vec c;
-  if (const json* jc = in.member(j, "c", path)) c = in.vector(*jc, join_path(path, "c"), nx);
-
-  ModelFile out;
-  out.model = std::make_shared<const LinearModel>(A, B, C, c);
-
   auto weight = [&](const char* key, int n, Mat& M) {
     const json* jw = in.member(j, key, path);
     if (!jw) {
@@ -103,6 +79,35 @@ ModelFile model_from_json(const json& j, const std::string& file, const std::str
   }
   read_bounds(in, j, path, "x_lo", "x_hi", nx, out.mhe.bounds.x_lo, out.mhe.bounds.x_hi, false);
   read_bounds(in, j, path, "w_lo", "w_hi", nx, out.mhe.bounds.w_lo, out.mhe.bounds.w_hi, true);
+}
+
+ModelFile model_from_json(const json& j, const std::string& file, const std::string& path,
+                          bool weights_required) {
+  const JsonFields in(file);
+  in.only_keys(j, kModelKeys, path);
+
+  const Mat A = in.matrix(in.required(j, "A", path), join_path(path, "A"));
+  const int nx = static_cast<int>(A.rows());
+  if (nx == 0) in.fail(join_path(path, "A"), "must have at least one row");
+  if (A.cols() != nx)
+    in.fail(join_path(path, "A"),
+            "must be square, got " + std::to_string(A.rows()) + "x" + std::to_string(A.cols()));
+
+  Mat B(nx, 0);
+  if (const json* jb = in.member(j, "B", path); jb && !(jb->is_array() && jb->empty()))
+    B = in.matrix(*jb, join_path(path, "B"), nx);
+  const Mat C = in.matrix(in.required(j, "C", path), join_path(path, "C"));
+  if (C.rows() == 0) in.fail(join_path(path, "C"), "must have at least one row");
+  if (C.cols() != nx)
+    in.fail(join_path(path, "C"),
+            "expected " + std::to_string(nx) + " columns (the size of A), got " + std::to_string(C.cols()));
+  const int ny = static_cast<int>(C.rows());
+  Vec c;
+  if (const json* jc = in.member(j, "c", path)) c = in.vector(*jc, join_path(path, "c"), nx);
+
+  ModelFile out;
+  out.model = std::make_shared<const LinearModel>(A, B, C, c);
+  estimator_from_json(j, file, path, nx, ny, weights_required, out);
   return out;
 }
 
@@ -116,12 +121,7 @@ ModelFile parse_model_json(const std::string& text, const std::string& file) {
 
 ModelFile read_model_json(const std::string& path) { return parse_model_json(read_text_file(path), path); }
 
-json model_to_json(const LinearModel& model, const MheOptions& mhe) {
-  json j;
-  j["A"] = to_json(model.A());
-  if (model.nu() > 0) j["B"] = to_json(model.B());
-  j["C"] = to_json(model.C());
-  if (!model.c().isZero(0.0)) j["c"] = to_json(model.c());
+void estimator_to_json(const MheOptions& mhe, json& j) {
   if (mhe.Q.size()) j["Q"] = to_json(mhe.Q);
   if (mhe.R.size()) j["R"] = to_json(mhe.R);
   if (mhe.P0.size()) j["P0"] = to_json(mhe.P0);
@@ -135,6 +135,15 @@ json model_to_json(const LinearModel& model, const MheOptions& mhe) {
     j["w_lo"] = bound_to_json(mhe.bounds.w_lo);
     j["w_hi"] = bound_to_json(mhe.bounds.w_hi);
   }
+}
+
+json model_to_json(const LinearModel& model, const MheOptions& mhe) {
+  json j;
+  j["A"] = to_json(model.A());
+  if (model.nu() > 0) j["B"] = to_json(model.B());
+  j["C"] = to_json(model.C());
+  if (!model.c().isZero(0.0)) j["c"] = to_json(model.c());
+  estimator_to_json(mhe, j);
   return j;
 }
 

@@ -34,6 +34,11 @@ ModelFile read_model_json(const std::string& path);
 ModelFile model_from_json(const nlohmann::json& j, const std::string& file, const std::string& path,
                           bool weights_required = true);
 
+// The estimator part of a model object (Q, R, P0, x0, horizon, bounds) for a model of nx states and ny
+// outputs, read into out.mhe / out.P0_diffuse and written from mhe; grey-box results keep theirs so.
+void estimator_from_json(const nlohmann::json& j, const std::string& file, const std::string& path, int nx,
+                         int ny, bool weights_required, ModelFile& out);
+void estimator_to_json(const MheOptions& mhe, nlohmann::json& j);
 // The inverse of parse_model_json (what `bomhe learn` writes for the learned model).
 nlohmann::json model_to_json(const LinearModel& model, const MheOptions& mhe);
 void write_model_json(const std::string& path, const LinearModel& model, const MheOptions& mhe);  // atomic

@@ -6,6 +6,7 @@
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
 #include "io/json_fields.hpp"
+#include "io/learn_spec.hpp"
 #include "io/model_json.hpp"
 
 namespace bomhe::io {
@@ -15,6 +16,7 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kFormat = "bomhe-learn-result";
+constexpr const char* kGreyBoxFormat = "bomhe-grey-box-result";
 
 json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
@@ -108,7 +110,7 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
                                    const std::optional<GreyBoxMetrics>& metrics, const std::string& version) {
   if (!result.model) throw InvalidInput("grey-box result: no model");
   json j;
-  j["format"] = "bomhe-grey-box-result";
+  j["format"] = kGreyBoxFormat;
   j["version"] = version;
   j["system"] = param.family().name;
   const bool likelihood = options.objective == LearnObjective::likelihood;
@@ -157,6 +159,9 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
   j["settings"] = {{"budget", options.budget},       {"seed", options.seed},
                    {"refine", options.refine},       {"threads", options.threads},
                    {"horizon", options.mhe.horizon}, {"hessian_step", options.hessian_step}};
+  json est = json::object();
+  estimator_to_json(options.mhe, est);
+  j["estimator_settings"] = std::move(est);
   json h = json::array();
   for (const auto& e : result.history)
     h.push_back({{"iteration", e.iteration},
@@ -179,10 +184,27 @@ LearnResultFile parse_learn_result(const std::string& text, const std::string& f
   const json j = parse_json_text(text, file);
   const JsonFields in(file);
   const json& fmt = in.required(j, "format", "");
-  if (!fmt.is_string() || fmt.get<std::string>() != kFormat)
-    in.fail("format", std::string("expected \"") + kFormat + "\" (is this a `bomhe learn` result?)");
+  const bool grey = fmt.is_string() && fmt.get<std::string>() == kGreyBoxFormat;
+  if (!fmt.is_string() || (fmt.get<std::string>() != kFormat && !grey))
+    in.fail("format", std::string("expected \"") + kFormat + "\" or \"" + kGreyBoxFormat +
+                          "\" (is this a `bomhe learn` result?)");
   LearnResultFile r;
   r.objective = in.string(in.required(j, "objective", ""), "objective");
+  if (grey) {
+    r.system = in.string(in.required(j, "system", ""), "system");
+    const json& cs = in.required(j, "constants", "");
+    if (!cs.is_object()) in.fail("constants", "expected an object of named constants");
+    for (auto it = cs.begin(); it != cs.end(); ++it) {
+      const std::string p = "constants." + it.key();
+      GreyBoxConstant c;
+      c.name = it.key();
+      c.value = in.number(in.required(*it, "value", p), p + ".value");
+      c.free = in.boolean(in.required(*it, "free", p), p + ".free");
+      const json* sd = in.member(*it, "std_dev", p);
+      c.std_dev = sd ? number_or_nan(in, *sd, p + ".std_dev") : std::numeric_limits<double>::quiet_NaN();
+      r.constants.push_back(c);
+    }
+  }
   const json& names = in.required(j, "theta_names", "");
   if (!names.is_array()) in.fail("theta_names", "expected an array of strings");
   for (std::size_t i = 0; i < names.size(); ++i)
@@ -210,16 +232,24 @@ LearnResultFile parse_learn_result(const std::string& text, const std::string& f
   const int T1 = static_cast<int>(r.t.size());
   r.x_hat = in.matrix(in.required(tr, "x_hat", "trajectory"), "trajectory.x_hat", -1, T1);
   const int nx = static_cast<int>(r.x_hat.rows());
-  r.C = in.matrix(in.required(tr, "C", "trajectory"), "trajectory.C", -1, nx);
-  r.y = in.matrix(in.required(tr, "y", "trajectory"), "trajectory.y", static_cast<int>(r.C.rows()), T1, true);
+  if (grey) {
+    r.y = in.matrix(in.required(tr, "y", "trajectory"), "trajectory.y", -1, T1, true);
+    r.C = Mat::Zero(r.y.rows(), nx);
+  } else {
+    r.C = in.matrix(in.required(tr, "C", "trajectory"), "trajectory.C", -1, nx);
+    r.y =
+        in.matrix(in.required(tr, "y", "trajectory"), "trajectory.y", static_cast<int>(r.C.rows()), T1, true);
+  }
   if (const json* x = in.member(tr, "x", "trajectory")) r.x = in.matrix(*x, "trajectory.x", nx, T1);
 
   if (const json* m = in.member(j, "metrics", "")) {
     LearnMetrics lm;
     lm.mae = number_or_nan(in, in.required(*m, "mae", "metrics"), "metrics.mae");
     lm.rmse = number_or_nan(in, in.required(*m, "rmse", "metrics"), "metrics.rmse");
-    lm.output_mae = number_or_nan(in, in.required(*m, "output_mae", "metrics"), "metrics.output_mae");
-    lm.bo_mae = number_or_nan(in, in.required(*m, "bo_mae", "metrics"), "metrics.bo_mae");
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    lm.output_mae =
+        grey ? nan : number_or_nan(in, in.required(*m, "output_mae", "metrics"), "metrics.output_mae");
+    lm.bo_mae = grey ? nan : number_or_nan(in, in.required(*m, "bo_mae", "metrics"), "metrics.bo_mae");
     const json& st = in.required(*m, "mae_states", "metrics");
     if (!st.is_array()) in.fail("metrics.mae_states", "expected an array");
     for (std::size_t i = 0; i < st.size(); ++i) {
@@ -230,6 +260,37 @@ LearnResultFile parse_learn_result(const std::string& text, const std::string& f
     r.metrics = lm;
   }
   return r;
+}
+
+bool is_grey_box_result(const std::string& text) {
+  const json j = json::parse(text, nullptr, false);
+  return j.is_object() && j.contains("format") && j["format"] == kGreyBoxFormat;
+}
+
+GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string& file) {
+  const json j = parse_json_text(text, file);
+  const JsonFields in(file);
+  GreyBoxModelFile g;
+  g.system = in.string(in.required(j, "system", ""), "system");
+  const ModelFamily family = grey_box_family(in, g.system);
+  g.parameter_names = family.parameter_names;
+  g.parameters = family.nominal;
+  const json& cs = in.required(j, "constants", "");
+  if (!cs.is_object()) in.fail("constants", "expected an object of named constants");
+  for (std::size_t i = 0; i < family.parameter_names.size(); ++i) {
+    const std::string& name = family.parameter_names[i];
+    const std::string p = "constants." + name;
+    if (!cs.contains(name)) in.fail(p, "missing (every constant of " + g.system + " is recorded)");
+    g.parameters[static_cast<Eigen::Index>(i)] = in.number(in.required(cs[name], "value", p), p + ".value");
+  }
+  g.model = family.model(g.parameters);
+  ModelFile weights;
+  estimator_from_json(in.required(j, "estimator_settings", ""), file, "estimator_settings", g.model->nx(),
+                      g.model->ny(), true, weights);
+  if (weights.P0_diffuse)
+    in.fail("estimator_settings.P0", "a grey-box result holds a covariance, not \"diffuse\"");
+  g.mhe = weights.mhe;
+  return g;
 }
 
 LearnResultFile read_learn_result(const std::string& path) {

@@ -13,6 +13,7 @@
 //
 // Non-finite numbers are written as null.
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,7 +38,7 @@ void write_learn_result(const std::string& path, const LearnResult& result, cons
                         const std::vector<std::string>& theta_names, const Record& record,
                         const std::optional<LearnMetrics>& metrics, const std::string& version);  // atomic
 
-// The grey-box result (`bomhe learn` with a "system" spec; `bomhe report` does not read it):
+// The grey-box result (`bomhe learn` with a "system" spec; `bomhe report` reads it as well):
 //
 //   { "format": "bomhe-grey-box-result", "version": .., "system": "reactor",
 //     "objective": "mhe-cost" | "likelihood",
@@ -49,7 +50,8 @@ void write_learn_result(const std::string& path, const LearnResult& result, cons
 //                     "windows_per_sample": m, "covariance_scale": c (cov = c H^-1), "scaling": "..",
 //                     "note": ".."},
 //     "estimator": "<the final pass's summary>", "metrics": {"mae": .., "rmse": .., "mae_states": [..]}
-//     (only with the truth), "settings": {..}, "history": [..],
+//     (only with the truth), "settings": {..}, "estimator_settings": {Q, R, P0, x0, horizon, x_lo, ..
+//     as in a model file}, "history": [..],
 //     "trajectory": {"t": [..], "y": [[..]], "x": [[..]] (truth, optional), "x_hat": [[..]]} }
 struct GreyBoxMetrics {
   double mae = 0.0, rmse = 0.0;
@@ -63,8 +65,18 @@ void write_grey_box_result(const std::string& path, const GreyBoxResult& result,
                            const Record& record, const std::optional<GreyBoxMetrics>& metrics,
                            const std::string& version);  // atomic
 
-// What `bomhe report` needs back.
+// What `bomhe report` needs back, from either result: a linear learn result, or a grey-box one
+// (then `system` and `constants` are set, C is zero — h is nonlinear, no output is a state — and
+// the metrics' output_mae and bo_mae are NaN).
+struct GreyBoxConstant {
+  std::string name;
+  double value = 0.0;
+  bool free = false;
+  double std_dev = 0.0;  // NaN when not available (fixed, or the Hessian was not positive definite)
+};
 struct LearnResultFile {
+  std::string system;                      // grey-box results only
+  std::vector<GreyBoxConstant> constants;  // grey-box results only, alphabetical (the JSON object's)
   std::string objective;
   std::vector<std::string> theta_names;
   Vec bo_theta, theta;
@@ -78,6 +90,19 @@ struct LearnResultFile {
 };
 
 LearnResultFile parse_learn_result(const std::string& text, const std::string& file);
+
+// The learned grey-box model and its estimator settings ("estimator_settings": Q, R, P0, x0,
+// horizon, bounds as in a model file), for `bomhe estimate --model`: the system's family at the
+// file's constants. Errors throw FileError naming the file and the field.
+struct GreyBoxModelFile {
+  std::string system;
+  std::vector<std::string> parameter_names;  // the family's order
+  Vec parameters;
+  std::shared_ptr<const Model> model;
+  MheOptions mhe;
+};
+bool is_grey_box_result(const std::string& text);  // a JSON object with "format": "bomhe-grey-box-result"
+GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string& file);
 LearnResultFile read_learn_result(const std::string& path);
 
 }  // namespace bomhe::io

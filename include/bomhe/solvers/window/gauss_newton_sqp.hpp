@@ -43,7 +43,7 @@ struct SqpOptions {
   // −1: Gauss–Newton only. Through the model's f_hessian_into / h_hessian_into these steps allocate
   // nothing either (AutoDiffModel with nx ≤ 8 and a functor with f_into / h_into).
   int exact_hessian_after = 8;
-  QpIpmOptions qp;               // the QP subproblem's options
+  QpIpmOptions qp;  // the QP subproblem's options
 };
 
 enum class SqpStatus {

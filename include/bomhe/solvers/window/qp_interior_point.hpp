@@ -34,14 +34,14 @@ struct QpIpmOptions {
 // out.cost leaves these terms out.
 struct WindowQp {
   int nx = 0, ny = 0, length = 0;
-  std::vector<Mat> A;         // nx×nx
-  std::vector<Vec> d;         // nx
-  std::vector<Mat> C;         // ny×nx
-  std::vector<Vec> e;         // ny
-  std::vector<const Mat*> W;  // ny×ny weights
+  std::vector<Mat> A;                   // nx×nx
+  std::vector<Vec> d;                   // nx
+  std::vector<Mat> C;                   // ny×nx
+  std::vector<Vec> e;                   // ny
+  std::vector<const Mat*> W;            // ny×ny weights
   const std::vector<Mat>* G = nullptr;  // nx×nx per stage, optional
   const std::vector<Vec>* g = nullptr;  // nx per stage, with G
-  Vec x_prior;                // x̄
+  Vec x_prior;                          // x̄
   const Mat* P_prior_inv = nullptr;
   const Mat* Q_inv = nullptr;
   Bounds bounds;

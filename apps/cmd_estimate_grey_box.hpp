@@ -1,0 +1,21 @@
+#pragma once
+// bomhe estimate with a grey-box result as --model: nonlinear MHE with the learned constants of the
+// built-in system (engine/moving_horizon_estimator.hpp; the result file in io/result_json.hpp).
+
+#include <string>
+
+#include "initial_condition.hpp"
+
+namespace bomhe::cli {
+
+struct EstimateArgs {
+  std::string record, model, output, method = "mhe", bounds, mae_states, columns, solver;
+  int horizon = 0;
+  bool smooth = false;
+  InitialOptions initial;
+};
+
+// Runs MHE with the grey-box result `model_text` (the --model file's content); returns the exit status.
+int estimate_grey_box(const EstimateArgs& args, const std::string& model_text);
+
+}  // namespace bomhe::cli
