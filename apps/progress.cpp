@@ -43,7 +43,9 @@ void Progress::update(const LearnEvaluation& e, double best) {
   if (e.resumed)
     eta_.replayed(e.iteration, e.refinement);
   else
-    eta_.observe(e.iteration, e.refinement, e.acquisition_seconds > 0.0, e.evaluation_seconds, e.fit_seconds);
+    // An infeasible θ (unstable A) is not evaluated: its ~0 s says nothing about the objective's cost.
+    eta_.observe(e.iteration, e.refinement, e.acquisition_seconds > 0.0,
+                 e.feasible ? e.evaluation_seconds : std::nan(""), e.fit_seconds);
   if (!header_) {
     header_ = true;
     std::fprintf(stream_, "learning: %d BO evaluations", budget_);
@@ -55,11 +57,13 @@ void Progress::update(const LearnEvaluation& e, double best) {
   std::string eta;
   if (done >= budget_ + refine_budget_ || (done >= budget_ && refine_budget_ == 0)) {
     eta = "done";
+  } else if (refine_budget_ > 0 && std::isfinite(eta_.remaining_bo())) {
+    // The refinement's share is "?" until an objective evaluation has been timed.
+    const double refine = eta_.remaining_refinement();
+    eta = "ETA " + (done < budget_ ? duration(eta_.remaining_bo()) + " + " : std::string()) +
+          (std::isfinite(refine) ? "≤ " + duration(refine) : std::string("?")) + " refinement";
   } else if (!std::isfinite(remaining)) {
     eta = "ETA ?";
-  } else if (refine_budget_ > 0) {
-    eta = "ETA " + (done < budget_ ? duration(eta_.remaining_bo()) + " + " : std::string()) + "≤ " +
-          duration(eta_.remaining_refinement()) + " refinement";
   } else {
     eta = "ETA " + duration(remaining);
   }
