@@ -44,8 +44,9 @@ void Progress::update(const LearnEvaluation& e, double best) {
     eta_.replayed(e.iteration, e.refinement);
   else
     // An infeasible θ (unstable A) is not evaluated: its ~0 s says nothing about the objective's cost.
+    // Only refits are priced as fits (c·n^p); the appends between them stay in the iteration's time.
     eta_.observe(e.iteration, e.refinement, e.acquisition_seconds > 0.0,
-                 e.feasible ? e.evaluation_seconds : std::nan(""), e.fit_seconds);
+                 e.feasible ? e.evaluation_seconds : std::nan(""), e.refit ? e.fit_seconds : 0.0);
   if (!header_) {
     header_ = true;
     std::fprintf(stream_, "learning: %d BO evaluations", budget_);

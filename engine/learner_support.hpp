@@ -126,6 +126,7 @@ Evaluation learn_evaluation(const BayesOptEvaluation& b) {
   e.value = b.value;
   e.finite = b.finite;
   e.fit_seconds = b.fit_seconds;
+  e.refit = b.refit;
   e.acquisition_seconds = b.acquisition_seconds;
   e.evaluation_seconds = b.evaluation_seconds;
   return e;

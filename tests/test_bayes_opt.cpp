@@ -65,6 +65,10 @@ TEST(BayesianOptimizer, ResumeBetweenRefitsReplaysTheSchedule) {
   const BayesOptResult full = BayesianOptimizer(o).minimize(p.f, p.lo, p.hi);
   EXPECT_GE(full.fits, 3);
   EXPECT_LT(full.fits, 30);  // some iterations append instead of refitting
+  // Each refit is flagged on the record it proposed (the ETA prices those alone as fits).
+  int flagged = 0;
+  for (const BayesOptEvaluation& e : full.history) flagged += e.refit;
+  EXPECT_EQ(flagged, full.fits);
   for (int cut : {11, 16, 17, 22, 31}) {
     const std::vector<BayesOptEvaluation> checkpoint(full.history.begin(), full.history.begin() + cut);
     const BayesOptResult resumed = BayesianOptimizer(o).minimize(p.f, p.lo, p.hi, {}, checkpoint);

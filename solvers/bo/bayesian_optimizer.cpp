@@ -377,6 +377,7 @@ BayesOptResult BayesianOptimizer::minimize(
         e.log_ei = p.log_ei;
         e.replaced_duplicate = p.replaced_duplicate;
         e.fit_seconds = j == 0 ? fit_seconds : 0.0;
+        e.refit = j == 0 && refit;
         u = to_unit(e.x);
       }
       existing.conservativeResize(Eigen::NoChange, existing.cols() + 1);

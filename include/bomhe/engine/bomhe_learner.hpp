@@ -57,6 +57,7 @@ struct LearnEvaluation {
   double value = 0.0;  // J(θ) (or the likelihood), NaN/inf when the pass failed
   bool finite = true;
   double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;
+  bool refit = false;       // fit_seconds is a hyperparameter refit (else the O(n²) appends)
   bool refinement = false;  // true for the refinement's evaluations
   bool feasible = true;     // false: A had spectral radius >= 1 − margin, not evaluated
   bool resumed = false;     // replayed from the checkpoint (not evaluated by this process)

@@ -73,7 +73,8 @@ struct BayesOptEvaluation {
   Vec x;               // θ, original units
   double value = 0.0;  // J(θ) as returned (may be non-finite)
   bool finite = true;
-  double fit_seconds = 0.0;          // hyperparameter fit of the batch (on its first record)
+  double fit_seconds = 0.0;          // the batch's GP update (on its first record): a refit or the appends
+  bool refit = false;                // the hyperparameters were refitted for this batch (first record)
   double acquisition_seconds = 0.0;  // proposal of this point
   double evaluation_seconds = 0.0;   // objective call
   int iteration = 0;                 // 0-based index in the run
