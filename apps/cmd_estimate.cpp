@@ -123,14 +123,9 @@ Command add_estimate(CLI::App& parent) {
           // file and the options that changed it.
           MheResult r;
           try {
-            // Window by window, so that a long pass (a large model) says how far it is.
-            MovingHorizonEstimator mhe(m.model, m.mhe);
+            // A long pass (a large model) says how far it is.
             SampleProgress progress(record.samples());
-            for (int k = 0; k < record.samples(); ++k) {
-              mhe.step(record.y.col(k), model.nu() > 0 ? Vec(record.u.col(k)) : Vec());
-              progress.done(k + 1);
-            }
-            r = mhe.result();
+            r = MovingHorizonEstimator(m.model, m.mhe).run(record, [&](int k) { progress.done(k); });
           } catch (const InvalidInput& e) {
             throw InvalidInput(a->model + (a->bounds.empty() ? "" : " with --bounds") +
                                (a->horizon > 0 ? " with --horizon" : "") +

@@ -347,7 +347,7 @@ void MovingHorizonEstimator::compact() {
   offset_ += drop;
 }
 
-MheResult MovingHorizonEstimator::run(const Record& record) {
+MheResult MovingHorizonEstimator::run(const Record& record, const std::function<void(int)>& on_sample) {
   record.validate();
   if (record.ny() != model_->ny())
     throw InvalidInput("record has " + std::to_string(record.ny()) + " outputs, the model " +
@@ -368,6 +368,7 @@ MheResult MovingHorizonEstimator::run(const Record& record) {
     sc.y = record.y.col(k);
     if (model_->nu() > 0) sc.uk = record.u.col(k);
     step(sc.y, sc.uk);
+    if (on_sample) on_sample(k + 1);
   }
   return result();
 }

@@ -1,5 +1,5 @@
-// libFuzzer target: the JSON readers (model file, learn spec, learn result) either succeed or throw
-// InvalidInput (FileError for file content); anything else is a bug.
+// libFuzzer target: the JSON readers (model file, learn spec, learn result, grey-box result) either succeed
+// or throw InvalidInput (FileError for file content); anything else is a bug.
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -23,6 +23,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   try {
     bomhe::io::parse_learn_result(text, "fuzz.json");
+  } catch (const bomhe::InvalidInput&) {
+  }
+  // A grey-box result as `estimate --model` reads it (the reactor family is then evaluated once).
+  try {
+    if (bomhe::io::is_grey_box_result(text)) {
+      const auto g = bomhe::io::parse_grey_box_model(text, "fuzz.json");
+      g.model->f(g.mhe.x0, bomhe::Vec::Zero(g.model->nu()));
+    }
   } catch (const bomhe::InvalidInput&) {
   }
   return 0;

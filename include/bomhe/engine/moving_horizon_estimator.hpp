@@ -10,6 +10,7 @@
 // the fallback when a fast path fails; a window no solver can serve gets the prediction, projected
 // onto the state bounds.
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -113,8 +114,9 @@ class MovingHorizonEstimator {
   void reset();
   int time() const { return t_; }  // number of samples processed
 
-  // The whole record, from a fresh start: x̂_{t|t}, J'_t, J and statistics.
-  MheResult run(const Record& record);
+  // The whole record, from a fresh start: x̂_{t|t}, J'_t, J and statistics. on_sample (optional) is
+  // called after each sample with the number processed (progress display of a long pass).
+  MheResult run(const Record& record, const std::function<void(int)>& on_sample = {});
 
   // Result so far (online use): the same fields run() returns, for the samples processed.
   MheResult result() const;
