@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <nlopt.hpp>
 
@@ -76,16 +77,19 @@ SearchResult long_local_search(const ModelParametrization& p, const Record& rec,
   return best;
 }
 
-// Leak (SPEC §6, paper Table 1), 5 seeds, 200 BO evaluations plus the refinement. The paper's J:
+// Leak (SPEC §6, paper Table 1), 5 seeds (BOMHE_LEAK_SEEDS), 200 BO evaluations plus the refinement. The paper's J:
 // the learner must find J's minimum (within 2% of a long multi-start local search) and estimate
 // like the true model in the median. On some records J's minimum itself lies on the box boundary
 // and estimates worse (seed 3: 1.20x); the learner is then held to the MAE of that minimum, since
 // a better search cannot fix the criterion. The likelihood objective has no such bias.
+// BOMHE_LEAK_SEEDS=20 runs seeds 1..20 (issue 13's study; docs/results.md), about 3 min.
 TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) {
   const ReferenceSystem sys = leak_system();
   const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, sys.theta_lo, sys.theta_hi);
   std::vector<double> ratio_bo, ratio_refined;
-  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+  const char* env = std::getenv("BOMHE_LEAK_SEEDS");
+  const std::uint64_t seeds = env ? static_cast<std::uint64_t>(std::max(1, std::atoi(env))) : 5;
+  for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     const Record rec = simulate(sys, seed);
     const MheOptions mhe = estimator_options(sys);
     LinearMhePass pass(rec, mhe);
