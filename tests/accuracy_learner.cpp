@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <nlopt.hpp>
 
 #include "bomhe/engine/bomhe_learner.hpp"
@@ -77,8 +77,8 @@ SearchResult long_local_search(const ModelParametrization& p, const Record& rec,
   return best;
 }
 
-// Leak (SPEC §6, paper Table 1), 5 seeds (BOMHE_LEAK_SEEDS), 200 BO evaluations plus the refinement. The paper's J:
-// the learner must find J's minimum (within 2% of a long multi-start local search) and estimate
+// Leak (SPEC §6, paper Table 1), 5 seeds (BOMHE_LEAK_SEEDS), 200 BO evaluations plus the refinement. The
+// paper's J: the learner must find J's minimum (within 2% of a long multi-start local search) and estimate
 // like the true model in the median. On some records J's minimum itself lies on the box boundary
 // and estimates worse (seed 3: 1.20x); the learner is then held to the MAE of that minimum, since
 // a better search cannot fix the criterion. The likelihood objective has no such bias.
