@@ -10,7 +10,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
+#include <vector>
 
 #include "bomhe/models/random.hpp"
 #include "io/model_json.hpp"
@@ -109,6 +111,47 @@ TEST_F(CliIdentify, ModelFileForEstimateAndLearn) {
   r = bomhe("learn --quiet --record short.csv --spec learn.json -o result.json");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_TRUE(fs::exists(work_dir() / "result.json"));
+}
+
+// "initial": "subspace": the record's identified model, in canonical form, is the first design point
+// and centres the box. The base gives only the order and shapes, so an unobservable one is fine.
+TEST_F(CliIdentify, LearnStartsFromTheSubspaceModel) {
+  write("rec_s.csv", own_record(400));
+  // A 2-state base whose second state is invisible (C = [1 0], A diagonal): not observable.
+  write("base_s.json", R"({"A": [[0.5, 0], [0, 0.5]], "B": [[1], [0]], "C": [[1, 0]], "Q": 1, "R": 1,
+    "P0": 1, "x0": [0, 0]})");
+  write("spec_s.json", R"({"base": "base_s.json", "free": "observable-canonical", "initial": "subspace",
+    "objective": "likelihood", "offset": true, "budget": 12, "refine": false, "seed": 1,
+    "columns": {"t": "time", "u": ["volts_in"], "y": "level"}})");
+  Outcome r = bomhe("learn --quiet --record rec_s.csv --spec spec_s.json -o res_s.json --checkpoint s.jsonl");
+  ASSERT_EQ(r.status, 0) << r.err;
+  // The first evaluation is the identified model (A's canonical row ≈ the true characteristic
+  // polynomial's (−0.7, 1.5)): feasible, finite, and better than every Latin-hypercube point of the
+  // design around it.
+  std::ifstream cp(work_dir() / "s.jsonl");
+  std::string line;
+  std::getline(cp, line);  // header
+  std::vector<nlohmann::json> records;
+  while (std::getline(cp, line)) records.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(records.size(), 12u);
+  const auto& e0 = records[0];
+  ASSERT_TRUE(e0["finite"].get<bool>()) << e0.dump();
+  EXPECT_NEAR(e0["theta"][0].get<double>(), -0.7, 0.02) << e0.dump();
+  EXPECT_NEAR(e0["theta"][1].get<double>(), 1.5, 0.02) << e0.dump();
+  for (std::size_t i = 1; i < 10; ++i) {
+    if (records[i]["finite"].get<bool>()) {
+      EXPECT_LT(e0["value"].get<double>(), records[i]["value"].get<double>()) << i;
+    }
+  }
+  const auto res = nlohmann::json::parse(slurp(work_dir() / "res_s.json"));
+  EXPECT_LE(res["bo"]["value"].get<double>(), e0["value"].get<double>());
+  // initial_theta cannot go with it: the canonical layout is known only after identification.
+  write("spec_t.json", R"({"base": "base_s.json", "free": "observable-canonical", "initial": "subspace",
+    "objective": "likelihood", "initial_theta": [[0, 0, 0, 0]], "budget": 3})");
+  r = bomhe("learn --quiet --record rec_s.csv " + kColumns + " --spec spec_t.json -o res_t.json");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("'initial_theta'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(work_dir() / "res_t.json"));
 }
 
 TEST_F(CliIdentify, BadInputExitsTwoWithoutOutput) {

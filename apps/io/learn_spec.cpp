@@ -213,7 +213,13 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
       in.fail("free",
               "expected \"nonzeros_of_A\", \"all\", \"observable-canonical\" or a list of entries, got \"" +
                   s + "\"");
-    if (spec.free_set == FreeSet::observable_canonical) {
+    // With "initial": "subspace" the base gives only the order and the shapes: the identified model
+    // replaces it and is put in canonical form (cmd_learn.cpp), so the base need not be observable.
+    const json* ji = in.member(j, "initial", "");
+    const bool from_subspace = ji && ji->is_string() && ji->get<std::string>() == "subspace";
+    if (spec.free_set == FreeSet::observable_canonical && from_subspace) {
+      if (!have_bounds) spec.box_around_initial = true;
+    } else if (spec.free_set == FreeSet::observable_canonical) {
       try {
         const ObservableCanonical oc = observable_canonical(*spec.base);
         spec.base = std::make_shared<const LinearModel>(oc.model);
@@ -317,6 +323,10 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
   if (spec.learn_noise && o.objective != LearnObjective::likelihood)
     in.fail("learn_noise", "needs \"objective\": \"likelihood\" (J(θ) only decreases as the variances grow)");
   if (const json* v = in.member(j, "initial_theta", "")) {
+    if (spec.initial_subspace)
+      in.fail("initial_theta",
+              "not with \"initial\": \"subspace\" (the identified model is the first point, and its "
+              "canonical form, known only after identification, fixes the layout of θ)");
     const Mat T = in.matrix(*v, "initial_theta");
     int d = static_cast<int>(spec.free.size());
     if (spec.free_set == FreeSet::nonzeros_of_A)
