@@ -213,25 +213,8 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
       in.fail("free",
               "expected \"nonzeros_of_A\", \"all\", \"observable-canonical\" or a list of entries, got \"" +
                   s + "\"");
-    // With "initial": "subspace" the base gives only the order and the shapes: the identified model
-    // replaces it and is put in canonical form (cmd_learn.cpp), so the base need not be observable.
-    const json* ji = in.member(j, "initial", "");
-    const bool from_subspace = ji && ji->is_string() && ji->get<std::string>() == "subspace";
-    if (spec.free_set == FreeSet::observable_canonical && from_subspace) {
-      if (!have_bounds) spec.box_around_initial = true;
-    } else if (spec.free_set == FreeSet::observable_canonical) {
-      try {
-        const ObservableCanonical oc = observable_canonical(*spec.base);
-        spec.base = std::make_shared<const LinearModel>(oc.model);
-        spec.canonical_free_A = oc.free_A();
-        spec.canonical_indices = oc.indices;
-        mhe.Q = oc.T * mhe.Q * oc.T.transpose();
-        mhe.P0 = oc.T * mhe.P0 * oc.T.transpose();
-        mhe.x0 = oc.T * mhe.x0;
-      } catch (const InvalidInput& e) {
-        in.fail("free", e.what());
-      }
-      if (!have_bounds) spec.box_around_initial = true;
+    if (spec.free_set == FreeSet::observable_canonical) {
+      if (!have_bounds) spec.box_around_initial = true;  // the base's canonical form: after "initial"
     } else if (!have_bounds) {
       in.fail("bounds", "missing (required with \"free\": \"" + s + "\")");
     }
@@ -295,6 +278,22 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
                 "have coordinates of their own; the canonical form makes them comparable)");
     } else if (s != "none") {
       in.fail("initial", "expected \"none\", \"base\" or \"subspace\", got \"" + s + "\"");
+    }
+  }
+  // "observable-canonical": the base in canonical form, Q, P0, x0 with it. With "initial": "subspace"
+  // the base gives only the order and the shapes (the identified model replaces it and is put in
+  // canonical form, cmd_learn.cpp), so it is not converted and need not be observable.
+  if (spec.free_set == FreeSet::observable_canonical && !spec.initial_subspace) {
+    try {
+      const ObservableCanonical oc = observable_canonical(*spec.base);
+      spec.base = std::make_shared<const LinearModel>(oc.model);
+      spec.canonical_free_A = oc.free_A();
+      spec.canonical_indices = oc.indices;
+      mhe.Q = oc.T * mhe.Q * oc.T.transpose();
+      mhe.P0 = oc.T * mhe.P0 * oc.T.transpose();
+      mhe.x0 = oc.T * mhe.x0;
+    } catch (const InvalidInput& e) {
+      in.fail("free", e.what());
     }
   }
   if (const json* v = in.member(j, "learn_noise", "")) spec.learn_noise = in.boolean(*v, "learn_noise");
