@@ -52,6 +52,29 @@ class SampleProgress {
 
 }  // namespace
 
+MheResult run_estimate_mhe(const EstimateArgs& a, const std::shared_ptr<const Model>& model,
+                           const MheOptions& options, const Record& record) {
+  MheResult r;
+  try {
+    SampleProgress progress(record.samples());
+    r = MovingHorizonEstimator(model, options).run(record, [&](int k) { progress.done(k); });
+  } catch (const InvalidInput& e) {
+    // The library's messages (e.g. a weight the window solver cannot use) concern the model file and
+    // the options that changed it.
+    throw InvalidInput(a.model + (a.bounds.empty() ? "" : " with --bounds") +
+                       (a.horizon > 0 ? " with --horizon" : "") +
+                       (a.solver.empty() ? "" : " with --solver " + a.solver) + ": " + e.what());
+  }
+  std::cout << "MHE, N = " << options.horizon << ", " << record.samples() << " samples: J = " << r.total_cost
+            << "\n"
+            << r.summary.brief_report() << "\n";
+  if (r.summary.failed_windows > 0)
+    std::cerr << "bomhe estimate: warning: " << r.summary.failed_windows << " of " << r.summary.windows
+              << " windows failed (diverged, or a cost that is not finite); their estimates are the "
+              << "prediction and J is nan\n";
+  return r;
+}
+
 Command add_estimate(CLI::App& parent) {
   auto a = std::make_shared<EstimateArgs>();
   CLI::App* app = parent.add_subcommand("estimate", "Estimate the state over a record (MHE, KF or EKF)");
@@ -119,18 +142,7 @@ Command add_estimate(CLI::App& parent) {
         Vec extra;
         if (a->method == "mhe") {
           warn_extreme_values(record, a->record);
-          // The library's messages (e.g. a weight the window solver cannot use) concern the model
-          // file and the options that changed it.
-          MheResult r;
-          try {
-            // A long pass (a large model) says how far it is.
-            SampleProgress progress(record.samples());
-            r = MovingHorizonEstimator(m.model, m.mhe).run(record, [&](int k) { progress.done(k); });
-          } catch (const InvalidInput& e) {
-            throw InvalidInput(a->model + (a->bounds.empty() ? "" : " with --bounds") +
-                               (a->horizon > 0 ? " with --horizon" : "") +
-                               (a->solver.empty() ? "" : " with --solver " + a->solver) + ": " + e.what());
-          }
+          const MheResult r = run_estimate_mhe(*a, m.model, m.mhe, record);
           x_hat = r.x_hat;
           y_pred = r.y_predicted;
           var_x = r.P_filtered_diagonal;
@@ -139,13 +151,6 @@ Command add_estimate(CLI::App& parent) {
             x_smooth = solve_full_information(model, MeasurementData::build(record.y, m.mhe.R), record.u,
                                               m.mhe.x0, m.mhe.P0, m.mhe.Q)
                            .x;
-          std::cout << "MHE, N = " << m.mhe.horizon << ", " << record.samples()
-                    << " samples: J = " << r.total_cost << "\n"
-                    << r.summary.brief_report() << "\n";
-          if (r.summary.failed_windows > 0)
-            std::cerr << "bomhe estimate: warning: " << r.summary.failed_windows << " of "
-                      << r.summary.windows << " windows failed (diverged, or a cost that is not "
-                      << "finite); their estimates are the prediction and J is nan\n";
         } else {
           KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};
           KalmanResult r;
@@ -163,9 +168,7 @@ Command add_estimate(CLI::App& parent) {
           std::cout << (a->method == "kf" ? "Kalman filter" : "EKF") << ", " << record.samples()
                     << " samples: innovation negative log-likelihood = " << r.neg_log_likelihood << "\n";
         }
-        const Vec t =
-            record.t.size() ? record.t : Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1));
-        std::vector<io::CsvBlock> table = {{"t", t.transpose(), false},
+        std::vector<io::CsvBlock> table = {{"t", record.times().transpose(), false},
                                            {"xhat", x_hat},
                                            {"yhat", model.C() * x_hat},
                                            {"ypred", y_pred},

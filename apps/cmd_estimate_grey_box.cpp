@@ -50,24 +50,10 @@ int estimate_grey_box(const EstimateArgs& a, const std::string& model_text) {
             << ", P0 trace " << g.mhe.P0.trace() << "\n";
   warn_extreme_values(record, a.record);
 
-  MheResult r;
-  try {
-    r = MovingHorizonEstimator(g.model, g.mhe).run(record);
-  } catch (const InvalidInput& e) {
-    throw InvalidInput(a.model + (a.bounds.empty() ? "" : " with --bounds") +
-                       (a.horizon > 0 ? " with --horizon" : "") +
-                       (a.solver.empty() ? "" : " with --solver " + a.solver) + ": " + e.what());
-  }
-  std::cout << "MHE, N = " << g.mhe.horizon << ", " << record.samples() << " samples: J = " << r.total_cost
-            << "\n"
-            << r.summary.brief_report() << "\n";
-  if (r.summary.failed_windows > 0)
-    std::cerr << "bomhe estimate: warning: " << r.summary.failed_windows << " of " << r.summary.windows
-              << " windows failed; their estimates are the (projected) prediction and J is nan\n";
+  const MheResult r = run_estimate_mhe(a, g.model, g.mhe, record);
   Mat y_hat(model.ny(), record.samples());
   for (int k = 0; k < record.samples(); ++k) y_hat.col(k) = model.h(r.x_hat.col(k));
-  const Vec t = record.t.size() ? record.t : Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1));
-  const std::vector<io::CsvBlock> table = {{"t", t.transpose(), false},
+  const std::vector<io::CsvBlock> table = {{"t", record.times().transpose(), false},
                                            {"xhat", r.x_hat},
                                            {"yhat", y_hat},
                                            {"ypred", r.y_predicted},

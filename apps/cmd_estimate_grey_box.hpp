@@ -2,8 +2,10 @@
 // bomhe estimate with a grey-box result as --model: nonlinear MHE with the learned constants of the
 // built-in system (engine/moving_horizon_estimator.hpp; the result file in io/result_json.hpp).
 
+#include <memory>
 #include <string>
 
+#include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "initial_condition.hpp"
 
 namespace bomhe::cli {
@@ -17,5 +19,11 @@ struct EstimateArgs {
 
 // Runs MHE with the grey-box result `model_text` (the --model file's content); returns the exit status.
 int estimate_grey_box(const EstimateArgs& args, const std::string& model_text);
+
+// The MHE pass of both forms (cmd_estimate.cpp): a progress line on stderr for a long pass, the
+// library's InvalidInput re-thrown naming the model file and the options that changed its
+// settings, the summary printed and failed windows warned about.
+MheResult run_estimate_mhe(const EstimateArgs& args, const std::shared_ptr<const Model>& model,
+                           const MheOptions& options, const Record& record);
 
 }  // namespace bomhe::cli

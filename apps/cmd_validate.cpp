@@ -88,7 +88,7 @@ Command add_validate(CLI::App& parent) {
         if (!a->figures.empty()) {
           io::TrajectoryFigure fig;
           fig.title = "validation: " + a->model + " on " + a->record;
-          fig.t = record.t.size() ? record.t : Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1));
+          fig.t = record.times();
           fig.y = record.y;
           fig.C = Mat::Identity(record.ny(), record.ny());
           fig.variable = "y";

@@ -5,6 +5,8 @@
 
 namespace bomhe {
 
+Vec Record::times() const { return t.size() ? t : Vec(Vec::LinSpaced(samples(), 0, samples() - 1)); }
+
 void Record::validate() const {
   if (y.cols() == 0 || y.rows() == 0) throw InvalidInput("record: empty (no samples or no outputs)");
   if (t.size() != 0 && t.size() != y.cols())

@@ -34,8 +34,7 @@ json states_json(const std::vector<int>& states) {
 // truth) and x_hat.
 json trajectory(const Record& record, const Mat& x_hat) {
   json tr;
-  tr["t"] = record.t.size() ? to_json(record.t)
-                            : to_json(Vec(Vec::LinSpaced(record.samples(), 0, record.samples() - 1)));
+  tr["t"] = to_json(record.times());
   tr["y"] = to_json(record.y);
   if (record.has_truth()) tr["x"] = to_json(record.x);
   tr["x_hat"] = to_json(x_hat);

@@ -29,6 +29,7 @@ struct Record {
   int nu() const { return static_cast<int>(u.rows()); }
   int ny() const { return static_cast<int>(y.rows()); }
   bool has_truth() const { return x.cols() == y.cols() && x.rows() > 0; }
+  Vec times() const;  // t, or the sample indices 0, 1, …, T when the record has no time stamps
 
   // Throws InvalidInput (naming the field) when the record is empty, the column counts differ,
   // or u, t or x hold a non-finite value.
