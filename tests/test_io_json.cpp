@@ -370,9 +370,15 @@ TEST(ResultJson, RejectsOtherFiles) {
             }).rfind("g.json: field 'system': no grey-box", 0),
             0u);
   EXPECT_EQ(error_of([] {
-              parse_grey_box_model(R"({"system": "reactor", "constants": {"k1": {"value": 1}}})", "g.json");
+              parse_grey_box_model(
+                  R"({"system": "reactor", "constants": {"k1": {"value": 1, "free": true}}})", "g.json");
             }),
             "g.json: field 'constants.km1': missing (every constant of reactor is recorded)");
+  // The constants are read as `report` reads them: each names whether it was free.
+  EXPECT_EQ(error_of([] {
+              parse_grey_box_model(R"({"system": "reactor", "constants": {"k1": {"value": 1}}})", "g.json");
+            }),
+            "g.json: field 'constants.k1.free': missing");
   EXPECT_FALSE(is_grey_box_result(kModel));
   EXPECT_FALSE(is_grey_box_result("not json"));
   EXPECT_TRUE(is_grey_box_result(R"({"format": "bomhe-grey-box-result"})"));

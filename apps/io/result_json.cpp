@@ -1,5 +1,6 @@
 #include "io/result_json.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -39,6 +40,24 @@ json trajectory(const Record& record, const Mat& x_hat) {
   if (record.has_truth()) tr["x"] = to_json(record.x);
   tr["x_hat"] = to_json(x_hat);
   return tr;
+}
+
+// The "constants" object of a grey-box result, in its (alphabetical) order.
+std::vector<GreyBoxConstant> grey_box_constants(const JsonFields& in, const json& j) {
+  const json& cs = in.required(j, "constants", "");
+  if (!cs.is_object()) in.fail("constants", "expected an object of named constants");
+  std::vector<GreyBoxConstant> out;
+  for (auto it = cs.begin(); it != cs.end(); ++it) {
+    const std::string p = "constants." + it.key();
+    GreyBoxConstant c;
+    c.name = it.key();
+    c.value = in.number(in.required(*it, "value", p), p + ".value");
+    c.free = in.boolean(in.required(*it, "free", p), p + ".free");
+    const json* sd = in.member(*it, "std_dev", p);
+    c.std_dev = sd ? number_or_nan(in, *sd, p + ".std_dev") : std::numeric_limits<double>::quiet_NaN();
+    out.push_back(c);
+  }
+  return out;
 }
 
 }  // namespace
@@ -191,18 +210,7 @@ LearnResultFile parse_learn_result(const std::string& text, const std::string& f
   r.objective = in.string(in.required(j, "objective", ""), "objective");
   if (grey) {
     r.system = in.string(in.required(j, "system", ""), "system");
-    const json& cs = in.required(j, "constants", "");
-    if (!cs.is_object()) in.fail("constants", "expected an object of named constants");
-    for (auto it = cs.begin(); it != cs.end(); ++it) {
-      const std::string p = "constants." + it.key();
-      GreyBoxConstant c;
-      c.name = it.key();
-      c.value = in.number(in.required(*it, "value", p), p + ".value");
-      c.free = in.boolean(in.required(*it, "free", p), p + ".free");
-      const json* sd = in.member(*it, "std_dev", p);
-      c.std_dev = sd ? number_or_nan(in, *sd, p + ".std_dev") : std::numeric_limits<double>::quiet_NaN();
-      r.constants.push_back(c);
-    }
+    r.constants = grey_box_constants(in, j);
   }
   const json& names = in.required(j, "theta_names", "");
   if (!names.is_array()) in.fail("theta_names", "expected an array of strings");
@@ -274,13 +282,14 @@ GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string
   const ModelFamily family = grey_box_family(in, g.system);
   g.parameter_names = family.parameter_names;
   g.parameters = family.nominal;
-  const json& cs = in.required(j, "constants", "");
-  if (!cs.is_object()) in.fail("constants", "expected an object of named constants");
+  const std::vector<GreyBoxConstant> constants = grey_box_constants(in, j);
   for (std::size_t i = 0; i < family.parameter_names.size(); ++i) {
     const std::string& name = family.parameter_names[i];
-    const std::string p = "constants." + name;
-    if (!cs.contains(name)) in.fail(p, "missing (every constant of " + g.system + " is recorded)");
-    g.parameters[static_cast<Eigen::Index>(i)] = in.number(in.required(cs[name], "value", p), p + ".value");
+    const auto c = std::find_if(constants.begin(), constants.end(),
+                                [&](const GreyBoxConstant& k) { return k.name == name; });
+    if (c == constants.end())
+      in.fail("constants." + name, "missing (every constant of " + g.system + " is recorded)");
+    g.parameters[static_cast<Eigen::Index>(i)] = c->value;
   }
   g.model = family.model(g.parameters);
   ModelFile weights;
