@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <variant>
 
 #include "bomhe/engine/initial_state.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
@@ -107,10 +108,10 @@ Command add_estimate(CLI::App& parent) {
   return {
       app, [a]() {
         // A grey-box learn result names a built-in nonlinear system: MHE with its learned constants.
-        const std::string model_text = io::read_text_file(a->model);
-        if (io::is_grey_box_result(model_text)) return estimate_grey_box(*a, model_text);
+        auto file = io::parse_estimate_model(io::read_text_file(a->model), a->model);
+        if (auto* g = std::get_if<io::GreyBoxModelFile>(&file)) return estimate_grey_box(*a, std::move(*g));
         const Record record = read_record(a->record, a->columns);
-        io::ModelFile m = io::parse_model_json(model_text, a->model);
+        io::ModelFile& m = std::get<io::ModelFile>(file);
         const LinearModel& model = *m.model;
         check_record_fits(record, a->record, model, a->model);
         if (a->horizon > 0) m.mhe.horizon = a->horizon;

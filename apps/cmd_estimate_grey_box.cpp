@@ -13,8 +13,7 @@
 
 namespace bomhe::cli {
 
-int estimate_grey_box(const EstimateArgs& a, const std::string& model_text) {
-  io::GreyBoxModelFile g = io::parse_grey_box_model(model_text, a.model);
+int estimate_grey_box(const EstimateArgs& a, io::GreyBoxModelFile g) {
   // What needs a linear model (Kalman filter, RTS smoother, x0 estimated by it) says so.
   if (a.method != "mhe")
     throw InvalidInput("--method " + a.method + ": " + a.model + " is a grey-box result (nonlinear " +

@@ -7,6 +7,7 @@
 
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "initial_condition.hpp"
+#include "io/result_json.hpp"
 
 namespace bomhe::cli {
 
@@ -17,8 +18,8 @@ struct EstimateArgs {
   InitialOptions initial;
 };
 
-// Runs MHE with the grey-box result `model_text` (the --model file's content); returns the exit status.
-int estimate_grey_box(const EstimateArgs& args, const std::string& model_text);
+// Runs MHE with the grey-box result read from the --model file; returns the exit status.
+int estimate_grey_box(const EstimateArgs& args, io::GreyBoxModelFile model);
 
 // The MHE pass of both forms (cmd_estimate.cpp): a progress line on stderr for a long pass, the
 // library's InvalidInput re-thrown naming the model file and the options that changed its

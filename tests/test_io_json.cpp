@@ -7,6 +7,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <variant>
 
 #include "io/file_error.hpp"
 #include "io/learn_spec.hpp"
@@ -351,7 +352,7 @@ TEST(ResultJson, RoundTripAndModelIsLoadable) {
   EXPECT_EQ(back.metrics->mae_states, std::vector<int>{1});
 
   // `bomhe estimate --model result.json` reads the learned model from the result.
-  const ModelFile model = parse_model_json(text, "result.json");
+  const ModelFile model = std::get<ModelFile>(parse_estimate_model(text, "result.json"));
   EXPECT_EQ(model.model->A(), r.model->A());
   EXPECT_EQ(model.mhe.R, o.mhe.R);
   EXPECT_EQ(model.mhe.horizon, 5);
@@ -379,9 +380,12 @@ TEST(ResultJson, RejectsOtherFiles) {
               parse_grey_box_model(R"({"system": "reactor", "constants": {"k1": {"value": 1}}})", "g.json");
             }),
             "g.json: field 'constants.k1.free': missing");
-  EXPECT_FALSE(is_grey_box_result(kModel));
-  EXPECT_FALSE(is_grey_box_result("not json"));
-  EXPECT_TRUE(is_grey_box_result(R"({"format": "bomhe-grey-box-result"})"));
+  // `estimate --model` tells the kinds apart by "format" in one parse; a grey-box result is then held
+  // to the grey-box reader, anything else to the model-file reader.
+  EXPECT_TRUE(std::holds_alternative<ModelFile>(parse_estimate_model(kModel, "m.json")));
+  EXPECT_EQ(error_of([] { parse_estimate_model(R"({"format": "bomhe-grey-box-result"})", "g.json"); }),
+            "g.json: field 'system': missing");
+  EXPECT_EQ(error_of([] { parse_estimate_model("not json", "x.json"); }).rfind("x.json:1:", 0), 0u);
 }
 
 }  // namespace

@@ -112,7 +112,10 @@ ModelFile model_from_json(const json& j, const std::string& file, const std::str
 }
 
 ModelFile parse_model_json(const std::string& text, const std::string& file) {
-  const json j = parse_json_text(text, file);
+  return model_file_from_json(parse_json_text(text, file), file);
+}
+
+ModelFile model_file_from_json(const json& j, const std::string& file) {
   // A learn-result file carries the learned model under "model".
   if (j.is_object() && !j.contains("A") && j.contains("model"))
     return model_from_json(j["model"], file, "model");

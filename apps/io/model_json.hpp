@@ -27,6 +27,7 @@ struct ModelFile {
 };
 
 ModelFile parse_model_json(const std::string& text, const std::string& file);
+ModelFile model_file_from_json(const nlohmann::json& document, const std::string& file);  // parsed text
 ModelFile read_model_json(const std::string& path);
 
 // Reads a model object at JSON path `path` ("" for the top level). With weights_required = false

@@ -269,13 +269,13 @@ LearnResultFile parse_learn_result(const std::string& text, const std::string& f
   return r;
 }
 
-bool is_grey_box_result(const std::string& text) {
-  const json j = json::parse(text, nullptr, false);
+namespace {
+
+bool has_grey_box_format(const json& j) {
   return j.is_object() && j.contains("format") && j["format"] == kGreyBoxFormat;
 }
 
-GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string& file) {
-  const json j = parse_json_text(text, file);
+GreyBoxModelFile grey_box_model_from_json(const json& j, const std::string& file) {
   const JsonFields in(file);
   GreyBoxModelFile g;
   g.system = in.string(in.required(j, "system", ""), "system");
@@ -299,6 +299,19 @@ GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string
     in.fail("estimator_settings.P0", "a grey-box result holds a covariance, not \"diffuse\"");
   g.mhe = weights.mhe;
   return g;
+}
+
+}  // namespace
+
+GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string& file) {
+  return grey_box_model_from_json(parse_json_text(text, file), file);
+}
+
+std::variant<ModelFile, GreyBoxModelFile> parse_estimate_model(const std::string& text,
+                                                               const std::string& file) {
+  const json j = parse_json_text(text, file);
+  if (has_grey_box_format(j)) return grey_box_model_from_json(j, file);
+  return model_file_from_json(j, file);
 }
 
 LearnResultFile read_learn_result(const std::string& path) {

@@ -16,10 +16,12 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "bomhe/engine/bomhe_learner.hpp"
 #include "bomhe/engine/grey_box_learner.hpp"
+#include "io/model_json.hpp"
 
 namespace bomhe::io {
 
@@ -101,8 +103,11 @@ struct GreyBoxModelFile {
   std::shared_ptr<const Model> model;
   MheOptions mhe;
 };
-bool is_grey_box_result(const std::string& text);  // a JSON object with "format": "bomhe-grey-box-result"
 GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string& file);
+// `bomhe estimate --model`: a grey-box result, or else a model file or linear learn result
+// (parse_model_json), told apart by "format" in one parse of the text.
+std::variant<ModelFile, GreyBoxModelFile> parse_estimate_model(const std::string& text,
+                                                               const std::string& file);
 LearnResultFile read_learn_result(const std::string& path);
 
 }  // namespace bomhe::io

@@ -25,12 +25,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     bomhe::io::parse_learn_result(text, "fuzz.json");
   } catch (const bomhe::InvalidInput&) {
   }
-  // A grey-box result as `estimate --model` reads it (the reactor family is then evaluated once).
+  // Any file as `estimate --model` reads it; a grey-box result's reactor family is evaluated once.
   try {
-    if (bomhe::io::is_grey_box_result(text)) {
-      const auto g = bomhe::io::parse_grey_box_model(text, "fuzz.json");
-      g.model->f(g.mhe.x0, bomhe::Vec::Zero(g.model->nu()));
-    }
+    const auto file = bomhe::io::parse_estimate_model(text, "fuzz.json");
+    if (const auto* g = std::get_if<bomhe::io::GreyBoxModelFile>(&file))
+      g->model->f(g->mhe.x0, bomhe::Vec::Zero(g->model->nu()));
   } catch (const bomhe::InvalidInput&) {
   }
   return 0;
