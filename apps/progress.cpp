@@ -12,7 +12,9 @@ namespace {
 std::string duration(double seconds) {
   if (!std::isfinite(seconds)) return "?";
   char buf[32];
-  if (seconds < 60)
+  if (seconds < 9.95)  // short runs: tenths, so a study of a second or two does not read "0 s"
+    std::snprintf(buf, sizeof buf, "%.1f s", seconds);
+  else if (seconds < 59.5)
     std::snprintf(buf, sizeof buf, "%.0f s", seconds);
   else if (seconds < 3600)
     std::snprintf(buf, sizeof buf, "%d min %02d s", static_cast<int>(seconds) / 60,

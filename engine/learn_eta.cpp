@@ -11,14 +11,15 @@ namespace {
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 }
 
-LearnEta::LearnEta(int bo_budget, int refine_budget, Clock clock)
+LearnEta::LearnEta(int bo_budget, int refine_budget, Clock clock, int refit_every)
     : clock_(clock ? std::move(clock) : Clock([] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
       })),
       start_(clock_()),
       last_(start_),
       bo_budget_(std::max(bo_budget, 0)),
-      refine_budget_(std::max(refine_budget, 0)) {}
+      refine_budget_(std::max(refine_budget, 0)),
+      refit_every_(std::max(refit_every, 0)) {}
 
 double LearnEta::elapsed() const { return clock_() - start_; }
 
@@ -38,11 +39,7 @@ void LearnEta::observe(int iteration, bool refinement, bool model_based, double 
     objective_sum_ += objective_seconds;
     ++objective_count_;
   }
-  if (!model_based) {
-    design_sum_ += dt;
-    ++design_count_;
-    return;
-  }
+  if (!model_based) return;
   if (std::isfinite(fit_seconds) && fit_seconds > 0.0 && iteration > 0) {
     fit_seconds = std::min(fit_seconds, dt);
     dt -= fit_seconds;
@@ -89,8 +86,10 @@ void LearnEta::replayed(int iteration, bool refinement) {
 }
 
 void LearnEta::fit_cost_model() {
-  // Exponent: 2.75 (bench_bo measures 2.6–2.9 for warm and restarted fits) until six fits spanning a
-  // factor 3 in n are measured, then log t = log c + p log n by least squares, p within [2, 3].
+  // Exponent: 2.75 (an n³ factorisation with overheads) until four fits spanning a factor 2 in n are
+  // measured, then log t = log c + p log n by least squares, p within [2, 3]. (The leak study's fits
+  // at n = 10–200 grow as about n², so the prior is an upper bound there; the early surprise refits
+  // at n = 10–20 already give the measured exponent at iteration 20.)
   const std::size_t m = fit_n_.size();
   double sx = 0, sy = 0, sxx = 0, sxy = 0, lo = fit_n_[0], hi = fit_n_[0];
   for (std::size_t i = 0; i < m; ++i) {
@@ -105,7 +104,7 @@ void LearnEta::fit_cost_model() {
   const double dm = static_cast<double>(m);
   const double det = dm * sxx - sx * sx;
   fit_p_ = 2.75;
-  if (m >= 6 && hi >= 3.0 * lo && det > 1e-12) fit_p_ = std::clamp((dm * sxy - sx * sy) / det, 2.0, 3.0);
+  if (m >= 4 && hi >= 2.0 * lo && det > 1e-12) fit_p_ = std::clamp((dm * sxy - sx * sy) / det, 2.0, 3.0);
   // Scale: the mean of t_i / n_i^p, every fit weighted alike (a schedule of cheap warm fits and dear
   // restarted ones then averages to its mix, whatever n the dear ones happened at).
   double sum = 0.0;
@@ -120,15 +119,16 @@ double LearnEta::iteration_seconds(int n) const {
 double LearnEta::fit_seconds(int n) const { return fit_c_ * std::pow(static_cast<double>(n), fit_p_); }
 
 double LearnEta::fits_per_iteration() const {
-  return n_.empty() ? 0.0 : static_cast<double>(fit_n_.size()) / static_cast<double>(n_.size());
+  if (n_.empty()) return 0.0;
+  if (refit_every_ > 0) return 1.0 / refit_every_;
+  return static_cast<double>(fit_n_.size()) / static_cast<double>(n_.size());
 }
 
 double LearnEta::remaining_bo() const {
   if (bo_done_ >= bo_budget_) return 0.0;
   if (n_.empty()) {
-    // Still in the initial design (or resumed into it): only the design's rate is known.
-    if (design_count_ == 0) return kNaN;
-    return design_sum_ / design_count_ * (bo_budget_ - bo_done_);
+    // Still in the initial design (or resumed into it): no model-based iteration timed yet.
+    return kNaN;
   }
   const double rate = fits_per_iteration();
   double s = 0.0;

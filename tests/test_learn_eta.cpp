@@ -30,6 +30,10 @@ TEST(LearnEta, RecoversQuadraticIterationTimesAndPredictsTheRemainder) {
     clock.now += cost(n);
     spent += cost(n);
     eta.observe(n, false, n >= n0, 0.04);
+    // The design's durations say nothing about the model-based iterations: unknown until one is timed.
+    if (n == n0 - 1) {
+      EXPECT_TRUE(std::isnan(eta.remaining_bo()));
+    }
   }
   EXPECT_NEAR(eta.iteration_seconds(50), cost(50), 1e-9);
   EXPECT_NEAR(eta.remaining_bo(), total_bo - spent, 1e-9);
@@ -91,6 +95,37 @@ TEST(LearnEta, HyperparameterFitsArePricedByTheirOwnGrowth) {
       EXPECT_NEAR(eta.remaining_bo(), truth, 0.25 * truth);
     else
       EXPECT_LT(eta.remaining_bo(), 0.5 * truth);
+  }
+}
+
+// A young GP refits at almost every iteration (surprising points), then the schedule takes over: at
+// iteration 20 of the leak study 9 of its 11 model-based iterations had refitted. Priced at the
+// schedule's rate (one per 10 points, as BayesOptOptions::refit_every) the estimate at iteration 20
+// is within a factor 1.5 of the truth; priced at the rate measured so far it is 5x too high.
+TEST(LearnEta, EarlySurpriseRefitsDoNotSetTheRateOfTheRest) {
+  auto fit_cost = [](int n) {
+    const bool fit = (n >= 10 && n <= 20 && n % 5 != 2) || (n > 20 && n % 10 == 0);
+    return fit ? 2e-7 * std::pow(n, 2.8) : 0.0;
+  };
+  auto other = [](int n) { return 0.004 + 1e-7 * n * n; };
+  const int budget = 200, at = 21;
+  double truth = 0.0;
+  for (int n = at; n < budget; ++n) truth += other(n) + fit_cost(n);
+  for (int every : {10, 0}) {
+    FakeClock clock;
+    LearnEta eta(budget, 0, clock.fn(), every);
+    for (int n = 0; n < at; ++n) {
+      clock.now += other(n) + fit_cost(n);
+      eta.observe(n, false, n >= 10, 0.003, fit_cost(n));
+    }
+    if (every > 0) {
+      EXPECT_DOUBLE_EQ(eta.fits_per_iteration(), 0.1);
+      EXPECT_LT(eta.remaining_bo(), 1.5 * truth);
+      EXPECT_GT(eta.remaining_bo(), truth / 1.5);
+    } else {
+      EXPECT_GT(eta.fits_per_iteration(), 0.7);  // 9 of 11
+      EXPECT_GT(eta.remaining_bo(), 5.0 * truth);
+    }
   }
 }
 
