@@ -401,7 +401,7 @@ int run_regret(int seeds, int hartmann_budget, const std::string& only) {
   };
   const std::vector<Method> methods = {
       {"BO (GP-EI)", [](const Problem& p, std::uint64_t s) { return run_bo(p, s); }},
-      {"BO (GP-EI), trust region",
+      {"BO, trust region (Thompson sampling)",
        [](const Problem& p, std::uint64_t s) {
          return run_bo(p, s, BayesOptOptions::Strategy::trust_region);
        }},

@@ -181,10 +181,12 @@ LearnResult BomheLearner::learn(const Record& record) {
   // The GP sees an infeasible θ at the worst feasible value plus its excess spectral radius times
   // the spread of the feasible values: the surrogate slopes toward the stable set (most of a box
   // can be unstable: 99.995 % of the leak study's [0, 5]^9).
-  if (!options_.allow_unstable)
+  if (!options_.allow_unstable) {
     bo.violation = [&](const Vec& theta) {
       return std::max(0.0, spectral_radius(param_.model(theta).A()) - (1.0 - options_.stability_margin));
     };
+    bo.known_feasible = feasible;  // the trust region proposes stable θ when it can
+  }
 
   Fingerprint fp;
   fp.add(record.y);
@@ -210,6 +212,9 @@ LearnResult BomheLearner::learn(const Record& record) {
   for (const Vec& v : options_.initial_theta) fp.add(v);
   fp.add_value(options_.xi);
   fp.add_value(options_.log_transform);
+  // The strategy only when the trust region runs: global runs keep the fingerprints they had before
+  // the option existed, so their checkpoints still resume.
+  if (runs_trust_region(bo, param_.dimension())) fp.add(std::string("trust-region"));
   fp.add_value(options_.seed);
   fp.add_value(threads);
   fp.add_value(options_.stability_margin);
@@ -249,6 +254,8 @@ LearnResult BomheLearner::learn(const Record& record) {
   result.acquisition_seconds = bo_result.acquisition_seconds;
   result.evaluation_seconds = bo_result.evaluation_seconds;
   result.gp_fits = bo_result.fits;
+  result.trust_region = bo_result.trust_region;
+  result.trust_region_restarts = bo_result.trust_region_restarts;
   for (const BayesOptEvaluation& b : bo_result.history) result.history.push_back(to_learn(b));
   if (bo_result.best_x.size() == 0) {
     int infeasible = 0;
@@ -425,9 +432,11 @@ std::string LearnResult::brief_report() const {
   const auto bo_evals =
       std::count_if(history.begin(), history.end(), [](const LearnEvaluation& e) { return !e.refinement; });
   os << "BOMHE (" << objective_name(objective) << "): BO best " << std::setprecision(6) << bo_value
-     << " after " << bo_evals << " evaluations (" << std::setprecision(3) << bo_seconds << " s); refined "
-     << std::setprecision(6) << value << " (" << (history.size() - static_cast<std::size_t>(bo_evals))
-     << " evaluations, " << std::setprecision(3) << refine_seconds << " s)";
+     << " after " << bo_evals << " evaluations (" << std::setprecision(3) << bo_seconds << " s";
+  if (trust_region) os << ", trust region, " << trust_region_restarts << " restarts";
+  os << "); refined " << std::setprecision(6) << value << " ("
+     << (history.size() - static_cast<std::size_t>(bo_evals)) << " evaluations, " << std::setprecision(3)
+     << refine_seconds << " s)";
   if (bo_infeasible + refine_infeasible > 0)
     os << "; " << bo_infeasible << " BO proposals and " << refine_infeasible
        << " refinement points infeasible (unstable A)";

@@ -193,6 +193,7 @@ GreyBoxResult GreyBoxLearner::learn(const Record& record) {
   for (const Vec& v : options_.initial_theta) fp.add(v);
   fp.add_value(options_.xi);
   fp.add_value(options_.log_transform);
+  if (runs_trust_region(bo, param_.dimension())) fp.add(std::string("trust-region"));  // as BomheLearner
   fp.add_value(options_.seed);
   fp.add_value(options_.threads);
   fp.add_value(static_cast<int>(options_.objective));

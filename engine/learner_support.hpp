@@ -112,6 +112,7 @@ BayesOptOptions bo_options(const Options& o, int threads) {
   bo.xi = o.xi;
   bo.transform = o.log_transform ? BayesOptOptions::Transform::log : BayesOptOptions::Transform::none;
   bo.seed = o.seed;
+  bo.strategy = o.bo_strategy;
   bo.batch_size = threads;
   bo.threads = threads;
   return bo;

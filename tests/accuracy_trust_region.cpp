@@ -1,6 +1,6 @@
-// Trust-region BO (TuRBO-style, automatic above d = 12) on a 20-dimensional problem, budget 120, 5
-// seeds: it must beat random search clearly and stay within 1.5x of global GP-EI's median simple
-// regret (it does not beat it at this budget: see docs/performance.md), at less CPU (reported).
+// Trust-region BO (TuRBO-1: Thompson sampling in a box around the incumbent; the default above d = 16)
+// on a 20-dimensional problem, budget 120, 5 seeds: its median simple regret must be below global
+// GP-EI's and below half of random search's (CPU time reported, not asserted; docs/performance.md).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -45,7 +45,7 @@ double bo_regret(BayesOptOptions::Strategy strategy, std::uint64_t seed, double&
   return r.best_value - kMinimum;
 }
 
-TEST(TrustRegionAccuracy, BeatsRandomSearchNearGlobalBoIn20Dimensions) {
+TEST(TrustRegionAccuracy, ThompsonTrustRegionBeatsGlobalBoIn20Dimensions) {
   std::vector<double> trust, global, random;
   double t_trust = 0, t_global = 0;
   int restarts = 0, unused = 0;
@@ -70,12 +70,12 @@ TEST(TrustRegionAccuracy, BeatsRandomSearchNearGlobalBoIn20Dimensions) {
     std::printf("  seed %d: trust region %.3g, global %.3g, random %.3g\n", i + 1,
                 trust[static_cast<std::size_t>(i)], global[static_cast<std::size_t>(i)],
                 random[static_cast<std::size_t>(i)]);
-  // At 120 evaluations in d = 20 the regrets of all three are large and their order moves with the
-  // rounding of the GP fits (3 seeds once gave 1.58 / 1.89 / 2.7, after a change of the K⁻¹
-  // arithmetic 1.93 / 1.25 / 2.7); what holds across such changes is asserted: clearly better than
-  // random search and near global BO (the time is reported, not asserted).
-  EXPECT_LT(median(trust), 0.8 * median(random));
-  EXPECT_LT(median(trust), 1.5 * median(global));
+  // At 120 evaluations in d = 20 the regrets are large and move with the rounding of the GP fits. With
+  // the EI maximiser in the box the trust region did not beat global GP-EI here (5 seeds: 1.71 against
+  // 1.25); with Thompson sampling it does on seeds 1–5, 6–10 and 11–15 alike (medians 0.80 / 1.25,
+  // 1.02 / 1.19, 0.75 / 1.26; random search 2.39, 2.53, 2.18).
+  EXPECT_LT(median(trust), median(global));
+  EXPECT_LT(median(trust), 0.5 * median(random));
 }
 
 }  // namespace

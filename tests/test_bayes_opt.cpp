@@ -80,31 +80,34 @@ TEST(BayesianOptimizer, ResumeBetweenRefitsReplaysTheSchedule) {
 // Trust region: restarts (a small failure tolerance collapses it quickly) and resume replay the same
 // sequence; the automatic strategy switches on above the threshold.
 TEST(BayesianOptimizer, TrustRegionRestartsAndResumesExactly) {
-  const int d = 14;
+  const int d = 18;  // above the default threshold (16): the default strategy runs the trust region
   auto f = [](const Vec& x) { return (x.array() - 0.37).square().sum() + 0.1 * std::sin(9.0 * x[0]); };
-  BayesOptOptions o = small_options(60);
-  o.strategy = BayesOptOptions::Strategy::automatic;
-  o.tr_failure_tolerance = 1;
-  o.tr_candidates = 300;
-  o.refit_every = 5;
-  const Vec lo = Vec::Zero(d), hi = Vec::Ones(d);
-  const BayesOptResult full = BayesianOptimizer(o).minimize(f, lo, hi);
-  ASSERT_TRUE(full.trust_region);
-  EXPECT_GE(full.trust_region_restarts, 1);
-  ASSERT_EQ(full.history.size(), 60u);
-  // A restart's design points carry no hyperparameters, model proposals do.
-  int design_after_start = 0;
-  for (std::size_t i = 15; i < full.history.size(); ++i)
-    design_after_start += full.history[i].hyperparameters.size() == 0;
-  EXPECT_GE(design_after_start, 15);
-  for (int cut : {20, 33, 47}) {
-    const std::vector<BayesOptEvaluation> checkpoint(full.history.begin(), full.history.begin() + cut);
-    const BayesOptResult resumed = BayesianOptimizer(o).minimize(f, lo, hi, {}, checkpoint);
-    expect_same_history(resumed.history, full.history);
-    EXPECT_EQ(resumed.trust_region_restarts, full.trust_region_restarts);
+  for (auto selection : {BayesOptOptions::TrustRegionSelection::thompson,
+                         BayesOptOptions::TrustRegionSelection::expected_improvement}) {
+    BayesOptOptions o = small_options(60);
+    o.tr_selection = selection;
+    o.tr_failure_tolerance = 1;
+    o.tr_candidates = 300;
+    o.refit_every = 5;
+    const Vec lo = Vec::Zero(d), hi = Vec::Ones(d);
+    const BayesOptResult full = BayesianOptimizer(o).minimize(f, lo, hi);
+    ASSERT_TRUE(full.trust_region);
+    EXPECT_GE(full.trust_region_restarts, 1);
+    ASSERT_EQ(full.history.size(), 60u);
+    // A restart's design points carry no hyperparameters, model proposals do.
+    int design_after_start = 0;
+    for (std::size_t i = 19; i < full.history.size(); ++i)
+      design_after_start += full.history[i].hyperparameters.size() == 0;
+    EXPECT_GE(design_after_start, 19);
+    for (int cut : {20, 33, 47}) {
+      const std::vector<BayesOptEvaluation> checkpoint(full.history.begin(), full.history.begin() + cut);
+      const BayesOptResult resumed = BayesianOptimizer(o).minimize(f, lo, hi, {}, checkpoint);
+      expect_same_history(resumed.history, full.history);
+      EXPECT_EQ(resumed.trust_region_restarts, full.trust_region_restarts);
+    }
+    o.trust_region_threshold = d;  // d is not above it: global
+    EXPECT_FALSE(BayesianOptimizer(o).minimize(f, lo, hi).trust_region);
   }
-  o.trust_region_threshold = d;  // d is not above it: global
-  EXPECT_FALSE(BayesianOptimizer(o).minimize(f, lo, hi).trust_region);
 }
 
 TEST(BayesianOptimizer, ResumeInsideTheInitialDesignAndInsideABatch) {

@@ -99,6 +99,59 @@ TEST(GaussianProcess, PosteriorAndLikelihoodMatchDenseClosedForm) {
   EXPECT_NEAR(gp.predict(Vec::Constant(d, 50.0)).variance, s2, 1e-12);
 }
 
+// Thompson sampling's joint posterior draws (pathwise conditioning on random Fourier features): over
+// many draws, the sample mean and covariance at three points equal the posterior's, computed here by
+// the dense closed form (the features are redrawn with every sample, so the moments are exact; the
+// tolerances are 5 Monte Carlo standard errors).
+TEST(GaussianProcess, PosteriorSamplesHaveThePosteriorMeanAndCovariance) {
+  Rng rng(21);
+  const int d = 2, n = 9;
+  const Mat X = random_inputs(d, n, rng);
+  const Vec y = smooth_targets(X);
+  Vec ell(d);
+  ell << 0.35, 0.6;
+  const double s2 = 1.3, noise = 1e-2;
+  GaussianProcess gp(d);
+  gp.set_log_parameters(params(s2, ell, noise));
+  gp.set_data(X, y);
+  const Dense D = dense_reference(X, y, s2, ell, noise);
+  const Eigen::PartialPivLU<Mat> lu(D.K);
+  Mat P(d, 3);
+  P.col(0) = X.col(2) + Vec::Constant(d, 0.02);  // next to a data point: small variance
+  P.col(1) << 0.5, 0.5;
+  P.col(2) << 1.6, -0.4;  // outside the data: about the prior
+  Vec mean(3);
+  Mat cov(3, 3), Ks(n, 3);
+  for (int a = 0; a < 3; ++a)
+    for (int j = 0; j < n; ++j) Ks(j, a) = D.k(P.col(a), X.col(j));
+  mean = Ks.transpose() * lu.solve(D.ystd);
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) cov(a, b) = D.k(P.col(a), P.col(b)) - Ks.col(a).dot(lu.solve(Ks.col(b)));
+
+  const int draws = 20000;
+  Vec sum = Vec::Zero(3);
+  Mat sum2 = Mat::Zero(3, 3);
+  Rng draw(7);
+  for (int t = 0; t < draws; ++t) {
+    const Vec f = posterior_sample(gp, P, draw, 64);
+    sum += f;
+    sum2 += f * f.transpose();
+  }
+  const Vec m = sum / draws;
+  const Mat c = sum2 / draws - m * m.transpose();
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(m[a], mean[a], 5.0 * std::sqrt(cov(a, a) / draws)) << "point " << a;
+    for (int b = 0; b < 3; ++b)
+      EXPECT_NEAR(c(a, b), cov(a, b),
+                  5.0 * std::sqrt((cov(a, a) * cov(b, b) + cov(a, b) * cov(a, b)) / draws))
+          << "points " << a << ", " << b;
+  }
+  // The draws vary: the posterior is not the mean (the near point's variance is small but not zero).
+  EXPECT_GT(c(2, 2), 0.5 * s2);
+  EXPECT_LT(c(0, 0), 0.1 * s2);
+  EXPECT_THROW(posterior_sample(gp, Mat::Zero(d + 1, 2), draw), InvalidInput);
+}
+
 TEST(GaussianProcess, LikelihoodGradientMatchesFiniteDifferences) {
   Rng rng(5);
   const int d = 4, n = 30;

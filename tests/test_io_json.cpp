@@ -191,9 +191,10 @@ const char* kLeakLikeBase =
 TEST(LearnSpec, NonzerosOfAWithSettings) {
   const LearnSpec s = parse_learn_spec(std::string("{") + kLeakLikeBase + R"(, "free": "nonzeros_of_A",
     "bounds": [0, 5], "budget": 40, "seed": 7, "objective": "likelihood", "refine": false, "threads": 2,
-    "initial_points": 12, "horizon": 6, "mae_states": [1, 3], "x0": [1, 2, 3]})",
+    "initial_points": 12, "horizon": 6, "mae_states": [1, 3], "x0": [1, 2, 3], "bo_strategy": "trust-region"})",
                                        "learn.json");
   EXPECT_EQ(s.free_set, FreeSet::nonzeros_of_A);
+  EXPECT_EQ(s.options.bo_strategy, BayesOptOptions::Strategy::trust_region);
   EXPECT_EQ(s.lo, 0.0);
   EXPECT_EQ(s.hi, 5.0);
   EXPECT_EQ(s.base->nx(), 3);
@@ -245,6 +246,9 @@ TEST(LearnSpec, BaseFromAModelFileRelativeToTheSpec) {
 
 TEST(LearnSpec, BadInput) {
   const std::string b = std::string("{") + kLeakLikeBase + ", ";
+  EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "bo_strategy": "turbo"})"),
+            "learn.json: field 'bo_strategy': expected \"automatic\", \"global\" or \"trust-region\", got "
+            "\"turbo\"");
   EXPECT_EQ(spec_error(b + R"("free": "nonzeros_of_A"})"),
             "learn.json: field 'bounds': missing (required with \"free\": \"nonzeros_of_A\")");
   EXPECT_EQ(spec_error(b + R"("free": "some", "bounds": [0, 1]})"),

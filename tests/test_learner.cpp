@@ -101,16 +101,27 @@ TEST(BomheLearner, ResumeAfterAKillGivesTheIdenticalResult) {
   const LearnResult again = BomheLearner(p, o).learn(rec);
   EXPECT_EQ(again.theta, reference.theta);
 
-  // A checkpoint from a different spec is refused with a clear message.
+  // A checkpoint from a different spec is refused with a clear message: another seed, or the trust
+  // region where the checkpoint's run was global (d = 9: automatic is global here).
+  EXPECT_FALSE(reference.trust_region);
   LearnerOptions other = o;
   other.seed = 99;
-  try {
-    BomheLearner(p, other).learn(rec);
-    ADD_FAILURE() << "expected a fingerprint mismatch";
-  } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("different run"), std::string::npos) << e.what();
+  LearnerOptions trust = o;
+  trust.bo_strategy = BayesOptOptions::Strategy::trust_region;
+  for (const LearnerOptions& changed : {other, trust}) {
+    try {
+      BomheLearner(p, changed).learn(rec);
+      ADD_FAILURE() << "expected a fingerprint mismatch";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find("different run"), std::string::npos) << e.what();
+    }
   }
   std::filesystem::remove(path);
+  trust.checkpoint.clear();
+  trust.resume = false;
+  const LearnResult tr = BomheLearner(p, trust).learn(rec);
+  EXPECT_TRUE(tr.trust_region);
+  EXPECT_EQ(tr.history.size(), reference.history.size());
 }
 
 TEST(BomheLearner, TwoThreadsAreDeterministic) {

@@ -40,6 +40,7 @@ const std::vector<std::string> kSpecKeys = {"base",
                                             "initial_theta",
                                             "xi",
                                             "log_transform",
+                                            "bo_strategy",
                                             "mae_states",
                                             "columns",
                                             "refine_method",
@@ -120,7 +121,8 @@ ColumnMap column_map(const JsonFields& in, const json& j, const std::string& fil
 }
 
 // The search settings both learners share (LearnerOptions, GreyBoxOptions): budget, seed, the
-// objective, the refinement's starts and budget, threads, the initial design, ξ, the log transform.
+// objective, the refinement's starts and budget, threads, the initial design, ξ, the log transform,
+// the BO strategy.
 template <class Options>
 void read_search_options(const JsonFields& in, const json& j, Options& o) {
   if (const json* v = in.member(j, "budget", "")) o.budget = bounded_int(in, *v, "budget", 1, 100000);
@@ -152,6 +154,17 @@ void read_search_options(const JsonFields& in, const json& j, Options& o) {
     if (o.xi < 0) in.fail("xi", "must be non-negative");
   }
   if (const json* v = in.member(j, "log_transform", "")) o.log_transform = in.boolean(*v, "log_transform");
+  if (const json* v = in.member(j, "bo_strategy", "")) {
+    const std::string s = in.string(*v, "bo_strategy");
+    if (s == "automatic")
+      o.bo_strategy = BayesOptOptions::Strategy::automatic;
+    else if (s == "global")
+      o.bo_strategy = BayesOptOptions::Strategy::global;
+    else if (s == "trust-region")
+      o.bo_strategy = BayesOptOptions::Strategy::trust_region;
+    else
+      in.fail("bo_strategy", "expected \"automatic\", \"global\" or \"trust-region\", got \"" + s + "\"");
+  }
 }
 
 }  // namespace
@@ -371,6 +384,7 @@ const std::vector<std::string> kGreyBoxKeys = {"system",
                                                "initial_theta",
                                                "xi",
                                                "log_transform",
+                                               "bo_strategy",
                                                "hessian_step",
                                                "mae_states",
                                                "columns",

@@ -82,7 +82,9 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
              {"fit_seconds", result.fit_seconds},
              {"acquisition_seconds", result.acquisition_seconds},
              {"evaluation_seconds", result.evaluation_seconds},
-             {"gp_fits", result.gp_fits}};
+             {"gp_fits", result.gp_fits},
+             {"strategy", result.trust_region ? "trust-region" : "global"},
+             {"trust_region_restarts", result.trust_region_restarts}};
   j["final"] = {{"theta", to_json(result.theta)},
                 {"value", finite_or_null(result.value)},
                 {"refined", result.theta.size() == result.bo_theta.size() && result.theta != result.bo_theta},

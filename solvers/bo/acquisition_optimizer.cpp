@@ -41,6 +41,25 @@ double negative_log_ei(const std::vector<double>& x, std::vector<double>& grad, 
   return f;
 }
 
+// A trust-region candidate (TuRBO): the centre with each coordinate resampled uniformly in [lo, hi]
+// with probability min(1, 20/d), at least one coordinate.
+Vec perturbed_centre(const Vec& center, const Vec& lo, const Vec& hi, Rng& rng) {
+  const int d = static_cast<int>(center.size());
+  const double p = std::min(1.0, 20.0 / d);
+  Vec x = center;
+  bool any = false;
+  for (int i = 0; i < d; ++i)
+    if (rng.uniform() < p) {
+      x[i] = rng.uniform(lo[i], hi[i]);
+      any = true;
+    }
+  if (!any) {
+    const int i = std::min(d - 1, static_cast<int>(rng.uniform() * d));
+    x[i] = rng.uniform(lo[i], hi[i]);
+  }
+  return x;
+}
+
 void run(nlopt::opt& opt, const Vec& start) {
   std::vector<double> x(start.data(), start.data() + start.size());
   double f = 0.0;
@@ -75,20 +94,9 @@ AcquisitionProposal maximize_acquisition_in_box(const ExpectedImprovement& acq, 
   std::vector<Candidate> all;
   all.reserve(static_cast<std::size_t>(candidates + polish_evaluations + 1));
   SearchState state{&acq, &all, Vec(d), Vec(d), 0};
-  const double p = std::min(1.0, 20.0 / d);
   std::vector<double> unused;
   for (int c = 0; c < candidates; ++c) {
-    Vec x = center;
-    bool any = false;
-    for (int i = 0; i < d; ++i)
-      if (rng.uniform() < p) {
-        x[i] = rng.uniform(lo[i], hi[i]);
-        any = true;
-      }
-    if (!any) {
-      const int i = std::min(d - 1, static_cast<int>(rng.uniform() * d));
-      x[i] = rng.uniform(lo[i], hi[i]);
-    }
+    const Vec x = perturbed_centre(center, lo, hi, rng);
     negative_log_ei(std::vector<double>(x.data(), x.data() + d), unused, &state);
   }
   // Polish starts: the three best candidates and two small perturbations of the centre (the local
@@ -131,6 +139,49 @@ AcquisitionProposal maximize_acquisition_in_box(const ExpectedImprovement& acq, 
   } while (is_near_duplicate(out.x, existing, duplicate_tolerance) && duplicate_tolerance > 0.0);
   out.log_ei = acq.log_value(out.x);
   ++out.evaluations;
+  return out;
+}
+
+AcquisitionProposal thompson_in_box(const GaussianProcess& gp, const Vec& lo, const Vec& hi,
+                                    const Vec& center, const Mat& existing, Rng& rng, int candidates,
+                                    int features, double duplicate_tolerance,
+                                    const std::function<bool(const Vec&)>& feasible) {
+  const int d = gp.dim();
+  if (lo.size() != d || hi.size() != d || center.size() != d || (existing.cols() > 0 && existing.rows() != d))
+    throw InvalidInput("thompson_in_box: box, centre and points must have d = " + std::to_string(d) +
+                       " entries");
+  if (candidates < 1 || features < 1 || gp.size() < 1)
+    throw InvalidInput("thompson_in_box: need candidates, features and data");
+  Mat C(d, candidates);
+  for (int c = 0; c < candidates; ++c) C.col(c) = perturbed_centre(center, lo, hi, rng);
+  const Vec f = posterior_sample(gp, C, rng, features);
+  // Candidates by increasing sample value: the first that is no duplicate (and feasible, when the
+  // constraint is known and some candidate satisfies it).
+  std::vector<int> order(static_cast<std::size_t>(candidates));
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return f[a] < f[b]; });
+  int best = -1, best_any = -1;
+  for (int c : order) {
+    if (is_near_duplicate(C.col(c), existing, duplicate_tolerance)) continue;
+    if (best_any < 0) best_any = c;
+    if (!feasible || feasible(C.col(c))) {
+      best = c;
+      break;
+    }
+  }
+  if (best < 0) best = best_any;
+  AcquisitionProposal out;
+  out.evaluations = candidates;
+  if (best < 0) {
+    out.replaced_duplicate = true;
+    out.x.resize(d);
+    do {
+      for (int i = 0; i < d; ++i) out.x[i] = rng.uniform(lo[i], hi[i]);
+    } while (is_near_duplicate(out.x, existing, duplicate_tolerance) && duplicate_tolerance > 0.0);
+  } else {
+    out.x = C.col(best);
+  }
+  out.log_ei = ExpectedImprovement(gp, 0.0).log_value(out.x);
   return out;
 }
 

@@ -123,11 +123,17 @@ void validate(const BayesOptOptions& o, const Vec& lo, const Vec& hi) {
     throw InvalidInput("BayesOptOptions: need 0 < tr_length_min <= tr_length_init <= tr_length_max");
   if (o.tr_success_tolerance < 1) throw InvalidInput("BayesOptOptions.tr_success_tolerance must be >= 1");
   if (o.trust_region_threshold < 0) throw InvalidInput("BayesOptOptions.trust_region_threshold must be >= 0");
+  if (o.tr_features < 1) throw InvalidInput("BayesOptOptions.tr_features must be >= 1");
   if (o.batch_size < 1) throw InvalidInput("BayesOptOptions.batch_size must be >= 1");
   if (o.threads < 1) throw InvalidInput("BayesOptOptions.threads must be >= 1");
 }
 
 }  // namespace
+
+bool runs_trust_region(const BayesOptOptions& o, int d) {
+  return o.strategy == BayesOptOptions::Strategy::trust_region ||
+         (o.strategy == BayesOptOptions::Strategy::automatic && d > o.trust_region_threshold);
+}
 
 std::uint64_t iteration_seed(std::uint64_t seed, std::uint64_t iteration, std::uint64_t stream) {
   return splitmix64(splitmix64(seed) ^ splitmix64(3 * iteration + stream + 0x5bd1e995ULL));
@@ -230,12 +236,14 @@ BayesOptResult BayesianOptimizer::minimize(
   GaussianProcess gp(d);
   // Trust region (TuRBO-1, Eriksson et al. 2019): its state is a function of the recorded values only,
   // rebuilt record by record, so a resumed run takes the same path.
-  const bool tr = o.strategy == BayesOptOptions::Strategy::trust_region ||
-                  (o.strategy == BayesOptOptions::Strategy::automatic && d > o.trust_region_threshold);
+  const bool tr = runs_trust_region(o, d);
+  std::function<bool(const Vec&)> unit_feasible;
+  if (o.known_feasible) unit_feasible = [&](const Vec& u) { return o.known_feasible(to_box(u)); };
   result.trust_region = tr;
   const int tr_fail_tol = o.tr_failure_tolerance > 0 ? o.tr_failure_tolerance
                                                      : std::max(3, (d / 4 + o.batch_size - 1) / o.batch_size);
   double tr_length = o.tr_length_init, tr_best = std::numeric_limits<double>::infinity();
+  double tr_best_violation = std::numeric_limits<double>::infinity();
   int tr_success = 0, tr_failure = 0, tr_processed = 0;
   int first = 0;  // first record of the current trust-region run (0 without trust region)
   Mat tr_design;  // a restart's Latin hypercube (unit cube), proposed before the model resumes
@@ -247,8 +255,16 @@ BayesOptResult BayesianOptimizer::minimize(
       for (; tr_processed < b; ++tr_processed) {
         const BayesOptEvaluation& e = result.history[static_cast<std::size_t>(tr_processed)];
         const double v = e.finite ? e.value : std::numeric_limits<double>::infinity();
+        // A non-finite value with a constraint violation is judged by the violation while the run has
+        // no finite value yet: getting closer to the feasible set is progress (on a box that is
+        // mostly infeasible, the region would otherwise only ever shrink and restart).
+        const double violation =
+            e.finite || !o.violation ? std::numeric_limits<double>::infinity() : o.violation(e.x);
         if (tr_processed >= first && e.hyperparameters.size() != 0) {
-          if (v < tr_best - 1e-3 * std::abs(tr_best)) {
+          const bool better = std::isfinite(v)
+                                  ? !std::isfinite(tr_best) || v < tr_best - 1e-3 * std::abs(tr_best)
+                                  : !std::isfinite(tr_best) && violation < tr_best_violation * (1.0 - 1e-3);
+          if (better) {
             ++tr_success;
             tr_failure = 0;
           } else {
@@ -263,14 +279,17 @@ BayesOptResult BayesianOptimizer::minimize(
             tr_failure = 0;
           }
         }
-        if (tr_processed >= first) tr_best = std::min(tr_best, v);
+        if (tr_processed >= first) {
+          tr_best = std::min(tr_best, v);
+          tr_best_violation = std::min(tr_best_violation, violation);
+        }
       }
       if (tr_length < o.tr_length_min) {  // collapsed: restart with a fresh design in the whole cube
         ++result.trust_region_restarts;
         first = b;
         tr_length = o.tr_length_init;
         tr_success = tr_failure = 0;
-        tr_best = std::numeric_limits<double>::infinity();
+        tr_best = tr_best_violation = std::numeric_limits<double>::infinity();
         Rng rng(iteration_seed(o.seed, static_cast<std::uint64_t>(b), kDesign));
         tr_design = latin_hypercube(std::min(std::max(10, d + 1), budget - b), d, rng);
         tr_design_next = 0;
@@ -366,11 +385,15 @@ BayesOptResult BayesianOptimizer::minimize(
         Rng rng(iteration_seed(o.seed, static_cast<std::uint64_t>(idx), kAcquisition));
         const ExpectedImprovement acq(believer ? *believer : gp, o.xi);
         const AcquisitionProposal p =
-            tr ? maximize_acquisition_in_box(acq, tr_lo, tr_hi, tr_center, existing, rng,
-                                             o.tr_candidates > 0 ? o.tr_candidates : std::min(5000, 100 * d),
-                                             o.acquisition.polish_evaluations,
-                                             o.acquisition.duplicate_tolerance)
-               : maximize_acquisition(acq, existing, incumbents, rng, o.acquisition);
+            (tr && o.tr_selection == BayesOptOptions::TrustRegionSelection::thompson)
+                ? thompson_in_box(believer ? *believer : gp, tr_lo, tr_hi, tr_center, existing, rng,
+                                  o.tr_candidates > 0 ? o.tr_candidates : std::min(5000, 100 * d),
+                                  o.tr_features, o.acquisition.duplicate_tolerance, unit_feasible)
+            : tr ? maximize_acquisition_in_box(
+                       acq, tr_lo, tr_hi, tr_center, existing, rng,
+                       o.tr_candidates > 0 ? o.tr_candidates : std::min(5000, 100 * d),
+                       o.acquisition.polish_evaluations, o.acquisition.duplicate_tolerance)
+                 : maximize_acquisition(acq, existing, incumbents, rng, o.acquisition);
         e.x = to_box(p.x);
         e.iteration = idx;
         e.hyperparameters = h;

@@ -430,4 +430,50 @@ GpFitResult GaussianProcess::fit(const GpFitOptions& options, const Vec& warm_st
   return result;
 }
 
+Vec posterior_sample(const GaussianProcess& gp, const Mat& points, Rng& rng, int features) {
+  const int d = gp.dim();
+  if (points.rows() != d)
+    throw InvalidInput("posterior_sample: points must have d = " + std::to_string(d) + " rows");
+  if (features < 1) throw InvalidInput("posterior_sample: features must be >= 1");
+  const SquaredExponentialArd& k = gp.kernel();
+  // Prior sample f(x) = √(2σ²/M) Σ_j w_j cos(ω_jᵀx + b_j): E f(x)f(x') = k(x, x') over the draws.
+  Mat W(features, d);
+  Vec b(features), w(features);
+  for (int j = 0; j < features; ++j) {
+    for (int i = 0; i < d; ++i) W(j, i) = rng.normal() / k.length_scales()[i];
+    b[j] = rng.uniform(0.0, 2.0 * M_PI);
+    w[j] = rng.normal();
+  }
+  const double scale = std::sqrt(2.0 * k.signal_variance() / features);
+  Mat Z;
+  auto prior = [&](const Mat& P) {  // in blocks of 128 points: the feature matrix stays small
+    Vec out(P.cols());
+    for (Eigen::Index c0 = 0; c0 < P.cols(); c0 += 128) {
+      const Eigen::Index m = std::min<Eigen::Index>(128, P.cols() - c0);
+      Z.noalias() = W * P.middleCols(c0, m);
+      Z.colwise() += b;
+      Z = Z.array().cos();
+      out.segment(c0, m).noalias() = scale * (Z.transpose() * w);
+    }
+    return out;
+  };
+  Vec f = prior(points);
+  const int n = gp.size();
+  if (n == 0) return f;
+  // Matheron's update through the factor of K + (σ_n² + jitter) I.
+  Vec r = gp.standardised_targets() - prior(gp.inputs());
+  const double noise_sd = std::sqrt(k.noise_variance() + gp.jitter());
+  for (int i = 0; i < n; ++i) r[i] -= noise_sd * rng.normal();
+  const Mat& L = gp.cholesky_factor();
+  L.triangularView<Eigen::Lower>().solveInPlace(r);
+  L.triangularView<Eigen::Lower>().transpose().solveInPlace(r);
+  const Mat Xt = gp.inputs().transpose();
+  Vec kv;
+  for (Eigen::Index c = 0; c < points.cols(); ++c) {
+    k.cross_rows(points.col(c), Xt, kv, nullptr);
+    f[c] += kv.dot(r);
+  }
+  return f;
+}
+
 }  // namespace bomhe

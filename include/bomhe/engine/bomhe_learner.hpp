@@ -10,6 +10,7 @@
 
 #include "bomhe/engine/model_parametrization.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
+#include "bomhe/solvers/bo/bayesian_optimizer.hpp"
 
 namespace bomhe {
 
@@ -33,6 +34,9 @@ struct LearnerOptions {
   std::vector<Vec> initial_theta;  // user-supplied θ (the paper's D = {θ_0, J(θ_0)})
   double xi = 0.01;                // EI exploration in standardised units
   bool log_transform = true;       // fit the GP to log(J − J_min + ε)
+  // Global GP-EI (the paper's loop) or the trust region; automatic: the trust region when d > 16
+  // (BayesOptOptions::trust_region_threshold).
+  BayesOptOptions::Strategy bo_strategy = BayesOptOptions::Strategy::automatic;
   std::uint64_t seed = 1;
   int threads = 1;     // 2: batches of 2 proposals evaluated on two threads
   bool refine = true;  // local refinement from the best BO points after the budget
@@ -85,6 +89,8 @@ struct LearnResult {
   // Split of the BO phase (this process): GP hyperparameter fits, acquisition maximisation, objective.
   double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;
   int gp_fits = 0;  // hyperparameter fits of the BO phase (the refit schedule, bayesian_optimizer.hpp)
+  bool trust_region = false;      // the BO phase ran the trust-region strategy (bo_strategy)
+  int trust_region_restarts = 0;  // its collapsed regions restarted
   std::string brief_report() const;
   std::string full_report() const;
 };

@@ -75,6 +75,7 @@ struct GreyBoxOptions {
   std::vector<Vec> initial_theta;  // user-supplied θ, first in the design
   double xi = 0.01;
   bool log_transform = true;
+  BayesOptOptions::Strategy bo_strategy = BayesOptOptions::Strategy::automatic;  // as LearnerOptions
   std::uint64_t seed = 1;
   int threads = 1;     // BO batches of `threads` proposals evaluated concurrently
   bool refine = true;  // BOBYQA from the best BO points after the budget

@@ -3,9 +3,12 @@
 // with d, then an LD_LBFGS polish (analytic gradient) from the best few distinct DIRECT points and from
 // perturbations of the best observed points. Near-duplicates of existing points are never proposed.
 
+#include <functional>
+
 #include "bomhe/models/random.hpp"
 #include "bomhe/models/types.hpp"
 #include "bomhe/solvers/bo/acquisition.hpp"
+#include "bomhe/solvers/bo/gaussian_process.hpp"
 
 namespace bomhe {
 
@@ -45,5 +48,16 @@ AcquisitionProposal maximize_acquisition_in_box(const ExpectedImprovement& acq, 
                                                 const Vec& center, const Mat& existing, Rng& rng,
                                                 int candidates, int polish_evaluations = 40,
                                                 double duplicate_tolerance = 1e-6);
+
+// Thompson sampling in a trust region (TuRBO-1's selection): `candidates` TuRBO-style perturbations of
+// `center` in [lo, hi]; one joint posterior sample drawn at all of them (posterior_sample,
+// gaussian_process.hpp, from `features` random Fourier features); the candidate where the sample is
+// smallest is proposed, or with `feasible` (a known, cheap constraint on unit-cube points) the
+// smallest among the feasible candidates when there is one. Near-duplicates of `existing` are never
+// proposed. log_ei of the result is the EI there (for the records).
+AcquisitionProposal thompson_in_box(const GaussianProcess& gp, const Vec& lo, const Vec& hi,
+                                    const Vec& center, const Mat& existing, Rng& rng, int candidates,
+                                    int features = 256, double duplicate_tolerance = 1e-6,
+                                    const std::function<bool(const Vec&)>& feasible = {});
 
 }  // namespace bomhe

@@ -1,7 +1,8 @@
 #pragma once
 // Bayesian optimisation of a black-box objective on a box (SPEC §4): seeded Latin-hypercube (or user)
 // initial design, then GP (SE-ARD, standardised targets) + expected improvement maximised by DIRECT-L
-// and an LBFGS polish, one or a batch of proposals per iteration.
+// and an LBFGS polish, one or a batch of proposals per iteration; above d = 16 free entries, by
+// default, a trust region with Thompson sampling (TuRBO-1, below).
 //
 // Determinism and resume: every random draw of iteration i comes from an Rng seeded from (seed, i), and
 // the only state carried between iterations — the GP hyperparameters used as the next fit's warm start —
@@ -40,21 +41,32 @@ struct BayesOptOptions {
   // iteration (the schedule before this option).
   int refit_every = 10;
   double refit_surprise = 4.0;
-  // Many free parameters: a trust-region BO in the spirit of TuRBO-1 (Eriksson et al., NeurIPS 2019).
-  // The GP holds the points of the current run; proposals maximise EI inside a box around the run's
-  // best point (side tr_length·ℓ_i/geomean(ℓ), in the unit cube) over tr_candidates TuRBO-style
-  // perturbations of the centre plus an LBFGS polish. tr_success_tolerance improvements in a row
-  // (by 1e−3 relative) double the side (up to tr_length_max), tr_failure_tolerance misses in a row
-  // (−1: max(3, ⌈d/4 / batch⌉); TuRBO's max(4, d) suits budgets of thousands, not hundreds) halve it;
-  // below tr_length_min the run restarts with a fresh Latin hypercube of max(10, d+1) points and a
-  // fresh GP. The state is a function of the recorded values, so resume is exact.
-  // automatic: trust region when d > trust_region_threshold. The default is global (SPEC §4–5: the
-  // paper's GP-EI loop): at budgets of a few hundred evaluations the trust region has not yet beaten
-  // global GP-EI in d = 20 (tests/accuracy_trust_region.cpp), and inside the learner it gives worse
-  // BO-only leak estimates; on Hartmann-6 it is far better (it restarts out of the second-best basin
-  // where global EI stays; docs/performance.md), so it is opt-in.
-  enum class Strategy { automatic, global, trust_region } strategy = Strategy::global;
-  int trust_region_threshold = 12;
+  // Many free parameters: a trust-region BO, TuRBO-1 (Eriksson et al., NeurIPS 2019). The GP holds
+  // the points of the current run; each proposal is chosen inside a box around the run's best point
+  // (side tr_length·ℓ_i/geomean(ℓ), in the unit cube) among tr_candidates TuRBO-style perturbations
+  // of the centre, by Thompson sampling (tr_selection). tr_success_tolerance improvements in a row
+  // (by 1e−3 relative; while the run has no finite value, a smaller constraint violation) double the
+  // side (up to tr_length_max), tr_failure_tolerance misses in a row (−1: max(3, ⌈d/4 / batch⌉);
+  // TuRBO's max(4, d) suits budgets of thousands, not hundreds) halve it; below tr_length_min the run
+  // restarts with a fresh Latin hypercube of max(10, d+1) points and a fresh GP. The state is a
+  // function of the recorded values, so resume is exact.
+  // automatic (the default): the trust region when d > trust_region_threshold, else global GP-EI
+  // (SPEC §4–5, the paper's loop). Measured (docs/performance.md): in d = 20 and on the 24-parameter
+  // plant the trust region beats global GP-EI; at d ≤ 15 (the leak and heat studies) global GP-EI
+  // spreads the points over the basins the refinement then starts from, so it stays the default
+  // there; trust_region forces it at any d (on Hartmann-6 it leaves the second-best basin where
+  // global EI stays).
+  enum class Strategy { automatic, global, trust_region } strategy = Strategy::automatic;
+  int trust_region_threshold = 16;
+  // How a trust-region proposal is chosen: Thompson sampling (TuRBO-1's rule: the smallest value of
+  // one joint posterior sample over the candidates, drawn from tr_features random Fourier features
+  // and conditioned on the data, thompson_in_box; the best feasible candidate under known_feasible)
+  // or the EI maximiser inside the box with an LBFGS polish (the rule before Thompson sampling).
+  enum class TrustRegionSelection {
+    thompson,
+    expected_improvement
+  } tr_selection = TrustRegionSelection::thompson;
+  int tr_features = 256;
   double tr_length_init = 0.8, tr_length_min = 0.0078125, tr_length_max = 1.6;
   int tr_success_tolerance = 3;
   int tr_failure_tolerance = -1;
@@ -67,6 +79,10 @@ struct BayesOptOptions {
   // unstable θ): the GP then sees it at worst + violation · (worst − best) (span 1 when there is no
   // finite spread) instead of at the worst finite value, so the surrogate slopes toward the feasible set.
   std::function<double(const Vec&)> violation;
+  // Optional known constraint, cheap to evaluate (the learner's stability of A, original units): the
+  // trust region's Thompson sampling proposes the best feasible candidate when it has one (the
+  // global strategy does not use it: the paper's loop is unchanged).
+  std::function<bool(const Vec&)> known_feasible;
 };
 
 struct BayesOptEvaluation {
@@ -117,6 +133,9 @@ class BayesianOptimizer {
  private:
   BayesOptOptions options_;
 };
+
+// Whether a run of these options on a d-dimensional box uses the trust region (strategy, threshold).
+bool runs_trust_region(const BayesOptOptions& options, int d);
 
 // Seed of the random stream `stream` at iteration `iteration` (splitmix64 mixing): independent of
 // everything else the run does, so iterations can be replayed in isolation.

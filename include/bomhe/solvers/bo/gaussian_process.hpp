@@ -148,4 +148,12 @@ class GaussianProcess {
   std::unique_ptr<Workspace> ws_;
 };
 
+// One joint sample of the GP posterior (the latent function, standardised units) at the columns of
+// `points` (d x m), by pathwise conditioning (Wilson et al., ICML 2020): a prior sample f from
+// `features` random Fourier features of the SE-ARD kernel (frequencies ω ~ N(0, diag ℓ⁻²), phases
+// U(0, 2π), weights N(0, 1), all drawn from rng), then f*(x) = f(x) + k(x, X)(K + σ_n² I)⁻¹(y − f(X) − ε)
+// with ε ~ N(0, σ_n² I). Its mean and covariance over the draws are the posterior's (eq. 13) exactly;
+// the features only make the prior non-Gaussian. O(m·(features + n)·d).
+Vec posterior_sample(const GaussianProcess& gp, const Mat& points, Rng& rng, int features = 256);
+
 }  // namespace bomhe
