@@ -40,6 +40,7 @@ CheckpointedBo run_checkpointed_bo(
 
 std::vector<Vec> refinement_starts(const std::vector<BayesOptEvaluation>& history, const Vec& width,
                                    int count) {
+  if (history.empty()) return {};
   std::vector<int> order(history.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
   auto value_of = [&](int i) {
@@ -48,6 +49,23 @@ std::vector<Vec> refinement_starts(const std::vector<BayesOptEvaluation>& histor
   };
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return value_of(a) < value_of(b); });
   std::vector<Vec> starts;
+  // A trust-region history consists of runs, each starting with a design block (records without
+  // hyperparameters) after model-based records: the best point of each run comes first, best runs
+  // first, so the starts cover the basins the runs explored.
+  std::vector<int> run_of(history.size(), 0);
+  for (std::size_t i = 1; i < history.size(); ++i)
+    run_of[i] = run_of[i - 1] +
+                (history[i].hyperparameters.size() == 0 && history[i - 1].hyperparameters.size() != 0);
+  if (run_of.back() > 0) {
+    std::vector<bool> seen(static_cast<std::size_t>(run_of.back() + 1), false);
+    for (int i : order) {
+      if (static_cast<int>(starts.size()) >= count || !std::isfinite(value_of(i))) break;
+      const std::size_t r = static_cast<std::size_t>(run_of[static_cast<std::size_t>(i)]);
+      if (seen[r]) continue;
+      seen[r] = true;
+      starts.push_back(history[static_cast<std::size_t>(i)].x);
+    }
+  }
   for (int i : order) {
     if (static_cast<int>(starts.size()) >= count || !std::isfinite(value_of(i))) break;
     const Vec& x = history[static_cast<std::size_t>(i)].x;

@@ -78,15 +78,17 @@ SearchResult long_local_search(const ModelParametrization& p, const Record& rec,
 }
 
 // Leak (SPEC §6, paper Table 1), 5 seeds (BOMHE_LEAK_SEEDS), 200 BO evaluations plus the refinement. The
-// paper's J: the learner must find J's minimum (within 2% of a long multi-start local search) and estimate
-// like the true model in the median. On some records J's minimum itself lies on the box boundary
-// and estimates worse (seed 3: 1.20x); the learner is then held to the MAE of that minimum, since
-// a better search cannot fix the criterion. The likelihood objective has no such bias.
-// BOMHE_LEAK_SEEDS=20 runs seeds 1..20 (issue 13's study; docs/results.md), about 3 min.
+// paper's J: the learner must find J's minimum (within 0.5 % of a long multi-start local search) and
+// estimate like the true model in the median, with the paper's global BO loop (the default at d = 9) and
+// with the trust region as its BO phase, whose BO-only median must also be within 1.05 of MHE-TRUE. On some
+// records J's minimum itself lies on the box boundary and estimates worse (seed 3: 1.20x); the learner is
+// then held to the MAE of that minimum, since a better search cannot fix the criterion. The likelihood
+// objective has no such bias. BOMHE_LEAK_SEEDS=20 runs seeds 1..20 (issue 13's study; docs/results.md), about
+// 3 min.
 TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) {
   const ReferenceSystem sys = leak_system();
   const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, sys.theta_lo, sys.theta_hi);
-  std::vector<double> ratio_bo, ratio_refined;
+  std::vector<double> ratio_bo, ratio_refined, ratio_bo_tr, ratio_refined_tr;
   const char* env = std::getenv("BOMHE_LEAK_SEEDS");
   const std::uint64_t seeds = env ? static_cast<std::uint64_t>(std::max(1, std::atoi(env))) : 5;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
@@ -102,8 +104,13 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
     const LearnResult r = BomheLearner(p, o).learn(rec);
     const double mae_bo = mean_absolute_error(rec.x, r.bo_estimates.x_hat, sys.mae_states);
     const double mae = mean_absolute_error(rec.x, r.estimates.x_hat, sys.mae_states);
+    // The same record with the trust region as the BO phase ("bo_strategy": "trust-region").
+    LearnerOptions o_tr = o;
+    o_tr.bo_strategy = BayesOptOptions::Strategy::trust_region;
+    const LearnResult r_tr = BomheLearner(p, o_tr).learn(rec);
     SearchResult ref = long_local_search(p, rec, mhe, p.theta(*sys.linear), 8, 1500);
     if (r.value < ref.value) ref = {r.value, r.theta};
+    if (r_tr.value < ref.value) ref = {r_tr.value, r_tr.theta};
     const double mae_at_min =
         mean_absolute_error(rec.x, pass.evaluate(p.model(ref.theta)).x_hat, sys.mae_states);
     std::printf(
@@ -114,16 +121,38 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
         mae / mae_true, r.value, j_true, ref.value, mae_at_min / mae_true, r.bo_seconds, r.refine_seconds);
     ratio_bo.push_back(mae_bo / mae_true);
     ratio_refined.push_back(mae / mae_true);
+    const double mae_bo_tr = mean_absolute_error(rec.x, r_tr.bo_estimates.x_hat, sys.mae_states);
+    const double mae_tr = mean_absolute_error(rec.x, r_tr.estimates.x_hat, sys.mae_states);
+    std::printf(
+        "  trust region: BO(200) %.3f (x%.3f), J %.1f | refined %.3f (x%.3f), J %.1f | BO %.2f s, "
+        "refine %.2f s, %d restarts\n",
+        mae_bo_tr, mae_bo_tr / mae_true, r_tr.bo_value, mae_tr, mae_tr / mae_true, r_tr.value,
+        r_tr.bo_seconds, r_tr.refine_seconds, r_tr.trust_region_restarts);
+    ratio_bo_tr.push_back(mae_bo_tr / mae_true);
+    ratio_refined_tr.push_back(mae_tr / mae_true);
     // Issue 13: within 0.5 % of the long multi-start minimum (the refinement is SLSQP with analytic
-    // gradients and the stability constraint; the minimum found by the unconstrained search is stable).
+    // gradients and the stability constraint; the minimum found by the unconstrained search is stable),
+    // from either BO phase (the trust region's refinement starts from the best point of each of its
+    // runs, so it covers the basins they found).
     EXPECT_LE(r.value, 1.005 * ref.value) << "seed " << seed;
+    EXPECT_TRUE(r_tr.trust_region);
+    EXPECT_LE(r_tr.value, 1.005 * ref.value) << "seed " << seed << ", trust region";
+    EXPECT_LT(r_tr.spectral_radius, 1.0 - o.stability_margin) << "seed " << seed << ", trust region";
     EXPECT_LT(r.spectral_radius, 1.0 - o.stability_margin) << "seed " << seed;
     EXPECT_LE(mae / mae_true, std::max(1.15, 1.01 * mae_at_min / mae_true)) << "seed " << seed;
   }
   std::printf("leak, paper's J: median MAE ratio BO only %.3f, refined %.3f; worst refined %.3f\n",
               median(ratio_bo), median(ratio_refined),
               *std::max_element(ratio_refined.begin(), ratio_refined.end()));
+  std::printf(
+      "leak, paper's J, trust region: median MAE ratio BO only %.3f, refined %.3f; worst refined %.3f\n",
+      median(ratio_bo_tr), median(ratio_refined_tr),
+      *std::max_element(ratio_refined_tr.begin(), ratio_refined_tr.end()));
   EXPECT_LE(median(ratio_refined), 1.05);
+  EXPECT_LE(median(ratio_refined_tr), 1.05);
+  // Issue 13's BO-only target: met by the trust region (seeds 1–5: 1.033; 1–20: 1.016), not by the
+  // paper's global loop (1.098; 1.099), which the refinement then corrects (docs/results.md).
+  EXPECT_LE(median(ratio_bo_tr), 1.05);
 }
 
 TEST(AccuracyLearnerLeak, LikelihoodObjectiveEstimatesLikeTheTrueModelOnEverySeed) {

@@ -13,6 +13,7 @@
 #include "bomhe/engine/checkpoint.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
+#include "engine/learner_support.hpp"
 
 using namespace bomhe;
 
@@ -122,6 +123,41 @@ TEST(BomheLearner, ResumeAfterAKillGivesTheIdenticalResult) {
   const LearnResult tr = BomheLearner(p, trust).learn(rec);
   EXPECT_TRUE(tr.trust_region);
   EXPECT_EQ(tr.history.size(), reference.history.size());
+}
+
+// The refinement's starts from a trust-region history: the best point of every run (a run begins with
+// a design block, records without hyperparameters), then the best distinct points. A global history
+// (one design block) keeps the plain rule: the best distinct points.
+TEST(RefinementStarts, CoverEveryTrustRegionRunThenTheBestPoints) {
+  auto record = [](double x, double value, bool model) {
+    BayesOptEvaluation e;
+    e.x = Vec::Constant(1, x);
+    e.value = value;
+    e.finite = std::isfinite(value);
+    if (model) e.hyperparameters = Vec::Zero(3);
+    return e;
+  };
+  const double inf = std::numeric_limits<double>::infinity();
+  // Run 1 (design at 0.0, 0.1; model points near 0.5, all good), run 2 (design 0.9; model near 0.8,
+  // worse), run 3 (design only, infeasible).
+  const std::vector<BayesOptEvaluation> tr = {
+      record(0.0, 9.0, false), record(0.1, 8.0, false), record(0.50, 1.0, true),
+      record(0.52, 1.1, true), record(0.6, 1.2, true),  record(0.9, 7.0, false),
+      record(0.80, 3.0, true), record(0.82, 3.5, true), record(0.3, inf, false)};
+  const Vec width = Vec::Ones(1);
+  const std::vector<Vec> starts = learner_support::refinement_starts(tr, width, 3);
+  ASSERT_EQ(starts.size(), 3u);
+  EXPECT_EQ(starts[0][0], 0.50);  // best of run 1
+  EXPECT_EQ(starts[1][0], 0.80);  // best of run 2, although 0.52 and 0.6 are better
+  EXPECT_EQ(starts[2][0], 0.6);   // then the best point more than 5 % from both (0.52 is not)
+  // One design block: the best distinct points by value.
+  const std::vector<BayesOptEvaluation> global(tr.begin(), tr.begin() + 5);
+  const std::vector<Vec> g = learner_support::refinement_starts(global, width, 3);
+  ASSERT_EQ(g.size(), 3u);
+  EXPECT_EQ(g[0][0], 0.50);
+  EXPECT_EQ(g[1][0], 0.6);
+  EXPECT_EQ(g[2][0], 0.1);
+  EXPECT_TRUE(learner_support::refinement_starts({}, width, 3).empty());
 }
 
 TEST(BomheLearner, TwoThreadsAreDeterministic) {
