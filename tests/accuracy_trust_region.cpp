@@ -50,7 +50,7 @@ TEST(TrustRegionAccuracy, ThompsonTrustRegionBeatsGlobalBoIn20Dimensions) {
   double t_trust = 0, t_global = 0;
   int restarts = 0, unused = 0;
   for (std::uint64_t seed = 1; seed <= kSeeds; ++seed) {
-    trust.push_back(bo_regret(BayesOptOptions::Strategy::automatic, seed, t_trust, restarts));  // d > 12
+    trust.push_back(bo_regret(BayesOptOptions::Strategy::automatic, seed, t_trust, restarts));  // d > 16
     global.push_back(bo_regret(BayesOptOptions::Strategy::global, seed, t_global, unused));
     Rng rng(100 + seed);
     double best = INFINITY;
