@@ -5,6 +5,7 @@
 //   bo/acquisition/d:<d>/n:<n>     log-EI maximisation (DIRECT-L + LBFGS polish)
 //   bo/leak_study/refine:<0|1>/seed:<1..5>  the full leak BOMHE study, 200 evaluations, d = 9, one core
 //   bo/leak_study_unconstrained/refine:0/seed:<1..5>  the same with allow_unstable (every θ evaluated)
+//   bo/leak_study_trust_region/refine:<0|1>/seed:<1..5>  the learner's defaults with the trust region
 //   bo/plant24_likelihood/strategy:<global|trust_region>  2x2, 4-state plant, d = 24, −log L, BO only
 //   bo/plant24_learn/likelihood     the same plant, the whole learner (BO + gradient refinement)
 //
@@ -155,7 +156,8 @@ const LeakStudy& leak_study() {
   return study;
 }
 
-void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed, bool allow_unstable) {
+void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed, bool allow_unstable,
+                  BayesOptOptions::Strategy strategy) {
   const LeakStudy& s = leak_study();
   LearnerOptions o;
   o.mhe = s.mhe();
@@ -164,6 +166,7 @@ void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed, bool
   o.seed = seed;
   o.threads = 1;
   o.allow_unstable = allow_unstable;
+  o.bo_strategy = strategy;
   LearnResult r;
   for (auto _ : state) r = BomheLearner(s.param, o).learn(s.record);
   double fit = 0, acq = 0, bo_eval = 0, refine_eval = 0;
@@ -264,14 +267,19 @@ void register_benchmarks() {
   // Seeds 1..5 of the BO (the record is the same): the J median over seeds is the quality check.
   // leak_study: the learner's defaults (unstable A infeasible); leak_study_unconstrained: every θ of
   // the box evaluated (allow_unstable), the problem as the BO saw it before the stability constraint,
-  // so that GP and acquisition changes compare like for like with older binaries.
+  // so that GP and acquisition changes compare like for like with older binaries;
+  // leak_study_trust_region: the learner's defaults with "bo_strategy": "trust-region".
   for (int refine : {0, 1})
     for (std::uint64_t seed = 1; seed <= 5; ++seed)
-      for (bool unconstrained : {false, true}) {
+      for (const char* variant : {"", "_unconstrained", "_trust_region"}) {
+        const bool unconstrained = std::string(variant) == "_unconstrained";
+        const bool trust = std::string(variant) == "_trust_region";
         if (unconstrained && refine == 1) continue;
-        const std::string name = std::string("bo/leak_study") + (unconstrained ? "_unconstrained" : "") +
+        const std::string name = std::string("bo/leak_study") + variant +
                                  "/refine:" + std::to_string(refine) + "/seed:" + std::to_string(seed);
-        benchmark::RegisterBenchmark(name.c_str(), BM_LeakStudy, refine == 1, seed, unconstrained)
+        benchmark::RegisterBenchmark(
+            name.c_str(), BM_LeakStudy, refine == 1, seed, unconstrained,
+            trust ? BayesOptOptions::Strategy::trust_region : BayesOptOptions::Strategy::global)
             ->Unit(benchmark::kSecond)
             ->Iterations(1)
             ->Repetitions(1)
