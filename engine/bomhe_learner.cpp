@@ -389,10 +389,31 @@ LearnResult BomheLearner::learn(const Record& record) {
         });
     result.refine_seconds = seconds_since(refine_start);
   }
-  // The local-minimum check at the final θ: the projected gradient on the box.
+  // The local-minimum check at the final θ: the projected gradient on the box, of the Lagrangian
+  // ∇f + μ∇ρ when the stability constraint is active there (μ ≥ 0 the least-squares multiplier on
+  // the entries strictly inside their bounds), so that a minimum on the constraint reads small too.
   {
     Vec g;
     const double v = value_and_gradient(result.theta, g);
+    Mat gA;
+    const double rho = spectral_radius_gradient(param_.model(result.theta).A(), gA);
+    if (!options_.allow_unstable && std::isfinite(v) && rho > 1.0 - options_.stability_margin - 1e-6) {
+      const auto& fe = param_.free_entries();
+      Vec grho = Vec::Zero(d);
+      for (int i = 0; i < d; ++i) {
+        const auto& e = fe[static_cast<std::size_t>(i)];
+        if (e.matrix == 'A') grho[i] = gA(e.row, e.col);
+      }
+      double num = 0.0, den = 0.0;
+      for (int i = 0; i < d; ++i) {
+        const double tol = 1e-12 * (hi[i] - lo[i]);
+        if (result.theta[i] > lo[i] + tol && result.theta[i] < hi[i] - tol) {
+          num += g[i] * grho[i];
+          den += grho[i] * grho[i];
+        }
+      }
+      if (den > 0.0) g += std::max(0.0, -num / den) * grho;
+    }
     const Vec step = (result.theta - g).cwiseMax(lo).cwiseMin(hi);
     result.projected_gradient = std::isfinite(v) ? (result.theta - step).cwiseAbs().maxCoeff()
                                                  : std::numeric_limits<double>::quiet_NaN();

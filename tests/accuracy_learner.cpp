@@ -135,6 +135,10 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
     // from either BO phase (the trust region's refinement starts from the best point of each of its
     // runs, so it covers the basins they found).
     EXPECT_LE(r.value, 1.005 * ref.value) << "seed " << seed;
+    // A local minimum, on the stability constraint or not: the projected gradient of the Lagrangian.
+    std::printf("  final θ of the first line: projected gradient %.2e, spectral radius %.6f\n",
+                r.projected_gradient, r.spectral_radius);
+    EXPECT_LT(r.projected_gradient, 1e-5 * std::abs(r.value)) << "seed " << seed;
     EXPECT_TRUE(r_tr.trust_region);
     EXPECT_LE(r_tr.value, 1.005 * ref.value) << "seed " << seed << ", trust region";
     EXPECT_LT(r_tr.spectral_radius, 1.0 - o.stability_margin) << "seed " << seed << ", trust region";

@@ -80,8 +80,10 @@ struct LearnResult {
   double bo_seconds = 0.0, refine_seconds = 0.0;
   int bo_infeasible = 0, refine_infeasible = 0;  // proposals rejected by the stability constraint
   double spectral_radius = 0.0;                  // of the final model's A
-  // ‖x − Π(x − ∇f(x))‖∞ at the final θ (Π: projection on the box), the local-minimum check;
-  // NaN when the objective is not finite there (computed with or without the refinement).
+  // ‖x − Π(x − g)‖∞ at the final θ (Π: projection on the box), the local-minimum check, with g = ∇f,
+  // or ∇f + μ∇ρ(A) when the stability constraint is active there (μ ≥ 0, least squares over the
+  // entries inside their bounds); NaN when the objective is not finite there (computed with or
+  // without the refinement).
   double projected_gradient = 0.0;
   std::string refine_method;        // "L-BFGS (analytic gradient)", "BOBYQA" or "" (no refinement)
   bool similarity_freedom = false;  // the parametrization leaves a change of state coordinates free
