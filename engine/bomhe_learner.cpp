@@ -286,6 +286,18 @@ LearnResult BomheLearner::learn(const Record& record) {
     g = objective == LearnObjective::mhe_cost ? out.dJ : out.dnll;
     return objective == LearnObjective::mhe_cost ? out.J : out.nll;
   };
+  // ρ(A) at θ and its gradient with respect to θ (zero for the entries outside A).
+  auto rho_and_gradient = [&](const Vec& x, Vec& g) -> double {
+    Mat gA;
+    const double rho = spectral_radius_gradient(param_.model(x).A(), gA);
+    const auto& fe = param_.free_entries();
+    g = Vec::Zero(d);
+    for (int i = 0; i < d; ++i) {
+      const auto& e = fe[static_cast<std::size_t>(i)];
+      if (e.matrix == 'A') g[i] = gA(e.row, e.col);
+    }
+    return rho;
+  };
   if (options_.refine) {
     const auto refine_start = Clock::now();
     result.refine_method =
@@ -360,17 +372,9 @@ LearnResult BomheLearner::learn(const Record& record) {
       };
       const learner_support::LocalFunction stability = [&](const std::vector<double>& xv,
                                                            std::vector<double>& grad) {
-        const Vec x = Eigen::Map<const Vec>(xv.data(), d);
-        Mat gA;
-        const double rho = spectral_radius_gradient(param_.model(x).A(), gA);
-        if (!grad.empty()) {
-          const auto& fe = param_.free_entries();
-          for (int i = 0; i < d; ++i)
-            grad[static_cast<std::size_t>(i)] =
-                fe[static_cast<std::size_t>(i)].matrix == 'A'
-                    ? gA(fe[static_cast<std::size_t>(i)].row, fe[static_cast<std::size_t>(i)].col)
-                    : 0.0;
-        }
+        Vec g;
+        const double rho = rho_and_gradient(Eigen::Map<const Vec>(xv.data(), d), g);
+        if (!grad.empty()) std::copy(g.data(), g.data() + d, grad.begin());
         // A small safety margin inside the feasible set: SLSQP's iterates may overshoot slightly.
         return std::isfinite(rho) ? rho - (1.0 - options_.stability_margin) + 1e-9 : 1.0;
       };
@@ -395,15 +399,9 @@ LearnResult BomheLearner::learn(const Record& record) {
   {
     Vec g;
     const double v = value_and_gradient(result.theta, g);
-    Mat gA;
-    const double rho = spectral_radius_gradient(param_.model(result.theta).A(), gA);
-    if (!options_.allow_unstable && std::isfinite(v) && rho > 1.0 - options_.stability_margin - 1e-6) {
-      const auto& fe = param_.free_entries();
-      Vec grho = Vec::Zero(d);
-      for (int i = 0; i < d; ++i) {
-        const auto& e = fe[static_cast<std::size_t>(i)];
-        if (e.matrix == 'A') grho[i] = gA(e.row, e.col);
-      }
+    Vec grho;
+    if (!options_.allow_unstable && std::isfinite(v) &&
+        rho_and_gradient(result.theta, grho) > 1.0 - options_.stability_margin - 1e-6) {
       double num = 0.0, den = 0.0;
       for (int i = 0; i < d; ++i) {
         const double tol = 1e-12 * (hi[i] - lo[i]);

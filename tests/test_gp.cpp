@@ -60,6 +60,14 @@ Dense dense_reference(const Mat& X, const Vec& y, double s2, const Vec& ell, dou
   return D;
 }
 
+// A GP on (X, y) at fixed hyperparameters.
+GaussianProcess fixed_gp(const Mat& X, const Vec& y, double s2, const Vec& ell, double noise) {
+  GaussianProcess gp(static_cast<int>(X.rows()));
+  gp.set_log_parameters(params(s2, ell, noise));
+  gp.set_data(X, y);
+  return gp;
+}
+
 TEST(GaussianProcess, PosteriorAndLikelihoodMatchDenseClosedForm) {
   Rng rng(11);
   const int d = 3, n = 25;
@@ -68,9 +76,7 @@ TEST(GaussianProcess, PosteriorAndLikelihoodMatchDenseClosedForm) {
   Vec ell(d);
   ell << 0.3, 0.7, 1.2;
   const double s2 = 1.7, noise = 1e-3;
-  GaussianProcess gp(d);
-  gp.set_log_parameters(params(s2, ell, noise));
-  gp.set_data(X, y);
+  const GaussianProcess gp = fixed_gp(X, y, s2, ell, noise);
   const Dense D = dense_reference(X, y, s2, ell, noise);
   EXPECT_NEAR(gp.target_mean(), y.mean(), 1e-12);
   EXPECT_LT(scaled_error(gp.standardised_targets(), D.ystd), 1e-12);
@@ -111,9 +117,7 @@ TEST(GaussianProcess, PosteriorSamplesHaveThePosteriorMeanAndCovariance) {
   Vec ell(d);
   ell << 0.35, 0.6;
   const double s2 = 1.3, noise = 1e-2;
-  GaussianProcess gp(d);
-  gp.set_log_parameters(params(s2, ell, noise));
-  gp.set_data(X, y);
+  const GaussianProcess gp = fixed_gp(X, y, s2, ell, noise);
   const Dense D = dense_reference(X, y, s2, ell, noise);
   const Eigen::PartialPivLU<Mat> lu(D.K);
   Mat P(d, 3);

@@ -22,6 +22,8 @@
 #include <functional>
 #include <vector>
 
+#include "bomhe/solvers/bo/bayesian_optimizer.hpp"
+
 namespace bomhe {
 
 class LearnEta {
@@ -30,7 +32,8 @@ class LearnEta {
   // bo_budget: BO evaluations (design included); refine_budget: at most this many refinement
   // evaluations (0: no refinement). clock: empty = std::chrono::steady_clock. Timing starts here.
   // refit_every: the BO's hyperparameter refit schedule (0: price the fits at their measured rate).
-  LearnEta(int bo_budget, int refine_budget, Clock clock = {}, int refit_every = 10);
+  LearnEta(int bo_budget, int refine_budget, Clock clock = {},
+           int refit_every = BayesOptOptions{}.refit_every);  // the learners use the BO's default
 
   // An evaluation finished now. iteration: 0-based index in the run (BO iterations first);
   // model_based: a GP proposal (false for design points); objective_seconds: its objective's share;
