@@ -82,6 +82,9 @@ Command add_demo(CLI::App& parent) {
         // The paper's study has no stability constraint, and 99.995 % of its box [0, 5]^9 is
         // unstable: a short demo budget would find no stable θ at all.
         options.allow_unstable = true;
+        // The paper's search, global GP-EI, rather than the learner's default trust region: the demo
+        // reproduces the paper's Table 1 (SPEC §5: the GP-EI loop stays available as such).
+        options.bo_strategy = BayesOptOptions::Strategy::global;
         BomheLearner learner(param, options);
         const LearnResult result = learn_with_progress(learner, record, a->quiet);
         const double mae_bomhe = mean_absolute_error(record.x, result.estimates.x_hat, sys.mae_states);

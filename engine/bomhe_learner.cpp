@@ -394,14 +394,16 @@ LearnResult BomheLearner::learn(const Record& record) {
     result.refine_seconds = seconds_since(refine_start);
   }
   // The local-minimum check at the final θ: the projected gradient on the box, of the Lagrangian
-  // ∇f + μ∇ρ when the stability constraint is active there (μ ≥ 0 the least-squares multiplier on
-  // the entries strictly inside their bounds), so that a minimum on the constraint reads small too.
+  // ∇f + μ∇ρ with the stability constraint linearised, ρ + ∇ρ·s <= 1 − margin. μ >= 0 is what puts
+  // the step −(∇f + μ∇ρ) on the linearised constraint when the plain step −∇f would cross it (on
+  // the entries strictly inside their bounds; on the constraint it is the least-squares multiplier),
+  // so a minimum on the constraint reads small, and a point just inside it reads its distance to it.
   {
     Vec g;
     const double v = value_and_gradient(result.theta, g);
     Vec grho;
-    if (!options_.allow_unstable && std::isfinite(v) &&
-        rho_and_gradient(result.theta, grho) > 1.0 - options_.stability_margin - 1e-6) {
+    if (!options_.allow_unstable && std::isfinite(v)) {
+      const double slack = 1.0 - options_.stability_margin - rho_and_gradient(result.theta, grho);
       double num = 0.0, den = 0.0;
       for (int i = 0; i < d; ++i) {
         const double tol = 1e-12 * (hi[i] - lo[i]);
@@ -410,7 +412,7 @@ LearnResult BomheLearner::learn(const Record& record) {
           den += grho[i] * grho[i];
         }
       }
-      if (den > 0.0) g += std::max(0.0, -num / den) * grho;
+      if (den > 0.0 && std::isfinite(slack)) g += std::max(0.0, -(num + slack) / den) * grho;
     }
     const Vec step = (result.theta - g).cwiseMax(lo).cwiseMin(hi);
     result.projected_gradient = std::isfinite(v) ? (result.theta - step).cwiseAbs().maxCoeff()
@@ -452,7 +454,9 @@ std::string LearnResult::brief_report() const {
       std::count_if(history.begin(), history.end(), [](const LearnEvaluation& e) { return !e.refinement; });
   os << "BOMHE (" << objective_name(objective) << "): BO best " << std::setprecision(6) << bo_value
      << " after " << bo_evals << " evaluations (" << std::setprecision(3) << bo_seconds << " s";
-  if (trust_region) os << ", trust region, " << trust_region_restarts << " restarts";
+  if (trust_region)
+    os << ", trust region, " << trust_region_restarts
+       << (trust_region_restarts == 1 ? " restart" : " restarts");
   os << "); refined " << std::setprecision(6) << value << " ("
      << (history.size() - static_cast<std::size_t>(bo_evals)) << " evaluations, " << std::setprecision(3)
      << refine_seconds << " s)";

@@ -209,6 +209,8 @@ GreyBoxResult GreyBoxLearner::learn(const Record& record) {
   const BayesOptResult& bo_result = bo_phase.result;
   result.bo_seconds = bo_phase.seconds;
   result.gp_fits = bo_result.fits;
+  result.trust_region = bo_result.trust_region;
+  result.trust_region_restarts = bo_result.trust_region_restarts;
   for (const BayesOptEvaluation& b : bo_result.history) result.history.push_back(to_learn(b));
   if (bo_result.best_x.size() == 0)
     throw InvalidInput("grey-box learner: no θ in the box gave a finite J (" +
@@ -332,7 +334,11 @@ std::string GreyBoxResult::full_report() const {
   const bool likelihood = objective == LearnObjective::likelihood;
   os << "Grey-box learner summary\n"
      << "  objective               " << (likelihood ? "likelihood (−log L)" : "mhe-cost (J)") << "\n"
-     << std::setprecision(8) << "  BO best value           " << bo_value << "\n"
+     << std::setprecision(8) << "  BO best value           " << bo_value
+     << (trust_region ? " (trust region, " + std::to_string(trust_region_restarts) +
+                            (trust_region_restarts == 1 ? " restart)" : " restarts)")
+                      : std::string(" (global GP-EI)"))
+     << "\n"
      << "  final value             " << value << (value < bo_value ? " (refined, BOBYQA)" : "") << "\n"
      << "  evaluations             " << history.size() << " (" << refinement << " refinement, " << non_finite
      << " non-finite)\n"

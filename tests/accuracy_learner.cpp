@@ -79,8 +79,8 @@ SearchResult long_local_search(const ModelParametrization& p, const Record& rec,
 
 // Leak (SPEC §6, paper Table 1), 5 seeds (BOMHE_LEAK_SEEDS), 200 BO evaluations plus the refinement. The
 // paper's J: the learner must find J's minimum (within 0.5 % of a long multi-start local search) and
-// estimate like the true model in the median, with the paper's global BO loop (the default at d = 9) and
-// with the trust region as its BO phase, whose BO-only median must also be within 1.05 of MHE-TRUE. On some
+// estimate like the true model in the median, with the default BO phase (the trust region), whose BO-only
+// median must also be within 1.05 of MHE-TRUE, and with the paper's global GP-EI loop. On some
 // records J's minimum itself lies on the box boundary and estimates worse (seed 3: 1.20x); the learner is
 // then held to the MAE of that minimum, since a better search cannot fix the criterion. The likelihood
 // objective has no such bias. BOMHE_LEAK_SEEDS=20 runs seeds 1..20 (issue 13's study; docs/results.md), about
@@ -88,7 +88,7 @@ SearchResult long_local_search(const ModelParametrization& p, const Record& rec,
 TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) {
   const ReferenceSystem sys = leak_system();
   const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, sys.theta_lo, sys.theta_hi);
-  std::vector<double> ratio_bo, ratio_refined, ratio_bo_tr, ratio_refined_tr;
+  std::vector<double> ratio_bo, ratio_refined, ratio_bo_g, ratio_refined_g;
   const char* env = std::getenv("BOMHE_LEAK_SEEDS");
   const std::uint64_t seeds = env ? static_cast<std::uint64_t>(std::max(1, std::atoi(env))) : 5;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
@@ -104,32 +104,33 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
     const LearnResult r = BomheLearner(p, o).learn(rec);
     const double mae_bo = mean_absolute_error(rec.x, r.bo_estimates.x_hat, sys.mae_states);
     const double mae = mean_absolute_error(rec.x, r.estimates.x_hat, sys.mae_states);
-    // The same record with the trust region as the BO phase ("bo_strategy": "trust-region").
-    LearnerOptions o_tr = o;
-    o_tr.bo_strategy = BayesOptOptions::Strategy::trust_region;
-    const LearnResult r_tr = BomheLearner(p, o_tr).learn(rec);
+    // The same record with the paper's global GP-EI loop as the BO phase ("bo_strategy": "global").
+    LearnerOptions o_g = o;
+    o_g.bo_strategy = BayesOptOptions::Strategy::global;
+    const LearnResult r_g = BomheLearner(p, o_g).learn(rec);
     SearchResult ref = long_local_search(p, rec, mhe, p.theta(*sys.linear), 8, 1500);
     if (r.value < ref.value) ref = {r.value, r.theta};
-    if (r_tr.value < ref.value) ref = {r_tr.value, r_tr.theta};
+    if (r_g.value < ref.value) ref = {r_g.value, r_g.theta};
     const double mae_at_min =
         mean_absolute_error(rec.x, pass.evaluate(p.model(ref.theta)).x_hat, sys.mae_states);
     std::printf(
         "leak seed %llu: MAE(x3,x5) MHE-TRUE %.3f | BO(200) %.3f (x%.3f), J %.1f | refined %.3f (x%.3f), J "
         "%.1f | "
-        "J(A_true) %.1f, local-search min J %.1f (MAE x%.3f) | BO %.2f s, refine %.2f s\n",
+        "J(A_true) %.1f, local-search min J %.1f (MAE x%.3f) | BO %.2f s, refine %.2f s, %d restarts\n",
         static_cast<unsigned long long>(seed), mae_true, mae_bo, mae_bo / mae_true, r.bo_value, mae,
-        mae / mae_true, r.value, j_true, ref.value, mae_at_min / mae_true, r.bo_seconds, r.refine_seconds);
+        mae / mae_true, r.value, j_true, ref.value, mae_at_min / mae_true, r.bo_seconds, r.refine_seconds,
+        r.trust_region_restarts);
     ratio_bo.push_back(mae_bo / mae_true);
     ratio_refined.push_back(mae / mae_true);
-    const double mae_bo_tr = mean_absolute_error(rec.x, r_tr.bo_estimates.x_hat, sys.mae_states);
-    const double mae_tr = mean_absolute_error(rec.x, r_tr.estimates.x_hat, sys.mae_states);
+    const double mae_bo_g = mean_absolute_error(rec.x, r_g.bo_estimates.x_hat, sys.mae_states);
+    const double mae_g = mean_absolute_error(rec.x, r_g.estimates.x_hat, sys.mae_states);
     std::printf(
-        "  trust region: BO(200) %.3f (x%.3f), J %.1f | refined %.3f (x%.3f), J %.1f | BO %.2f s, "
-        "refine %.2f s, %d restarts\n",
-        mae_bo_tr, mae_bo_tr / mae_true, r_tr.bo_value, mae_tr, mae_tr / mae_true, r_tr.value,
-        r_tr.bo_seconds, r_tr.refine_seconds, r_tr.trust_region_restarts);
-    ratio_bo_tr.push_back(mae_bo_tr / mae_true);
-    ratio_refined_tr.push_back(mae_tr / mae_true);
+        "  global GP-EI (the paper's loop): BO(200) %.3f (x%.3f), J %.1f | refined %.3f (x%.3f), J %.1f | BO "
+        "%.2f s, refine %.2f s\n",
+        mae_bo_g, mae_bo_g / mae_true, r_g.bo_value, mae_g, mae_g / mae_true, r_g.value, r_g.bo_seconds,
+        r_g.refine_seconds);
+    ratio_bo_g.push_back(mae_bo_g / mae_true);
+    ratio_refined_g.push_back(mae_g / mae_true);
     // Issue 13: within 0.5 % of the long multi-start minimum (the refinement is SLSQP with analytic
     // gradients and the stability constraint; the minimum found by the unconstrained search is stable),
     // from either BO phase (the trust region's refinement starts from the best point of each of its
@@ -139,9 +140,10 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
     std::printf("  final θ of the first line: projected gradient %.2e, spectral radius %.6f\n",
                 r.projected_gradient, r.spectral_radius);
     EXPECT_LT(r.projected_gradient, 1e-5 * std::abs(r.value)) << "seed " << seed;
-    EXPECT_TRUE(r_tr.trust_region);
-    EXPECT_LE(r_tr.value, 1.005 * ref.value) << "seed " << seed << ", trust region";
-    EXPECT_LT(r_tr.spectral_radius, 1.0 - o.stability_margin) << "seed " << seed << ", trust region";
+    EXPECT_TRUE(r.trust_region);
+    EXPECT_FALSE(r_g.trust_region);
+    EXPECT_LE(r_g.value, 1.005 * ref.value) << "seed " << seed << ", global";
+    EXPECT_LT(r_g.spectral_radius, 1.0 - o.stability_margin) << "seed " << seed << ", global";
     EXPECT_LT(r.spectral_radius, 1.0 - o.stability_margin) << "seed " << seed;
     EXPECT_LE(mae / mae_true, std::max(1.15, 1.01 * mae_at_min / mae_true)) << "seed " << seed;
   }
@@ -149,14 +151,14 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
               median(ratio_bo), median(ratio_refined),
               *std::max_element(ratio_refined.begin(), ratio_refined.end()));
   std::printf(
-      "leak, paper's J, trust region: median MAE ratio BO only %.3f, refined %.3f; worst refined %.3f\n",
-      median(ratio_bo_tr), median(ratio_refined_tr),
-      *std::max_element(ratio_refined_tr.begin(), ratio_refined_tr.end()));
+      "leak, paper's J, global GP-EI: median MAE ratio BO only %.3f, refined %.3f; worst refined %.3f\n",
+      median(ratio_bo_g), median(ratio_refined_g),
+      *std::max_element(ratio_refined_g.begin(), ratio_refined_g.end()));
   EXPECT_LE(median(ratio_refined), 1.05);
-  EXPECT_LE(median(ratio_refined_tr), 1.05);
-  // Issue 13's BO-only target: met by the trust region (seeds 1–5: 1.033; 1–20: 1.016), not by the
-  // paper's global loop (1.098; 1.099), which the refinement then corrects (docs/results.md).
-  EXPECT_LE(median(ratio_bo_tr), 1.05);
+  EXPECT_LE(median(ratio_refined_g), 1.05);
+  // Issue 13's BO-only target, met by the default trust region; not by the paper's global loop (seeds
+  // 1–5: 1.098; 1–20: 1.099), which the refinement then corrects (docs/results.md).
+  EXPECT_LE(median(ratio_bo), 1.05);
 }
 
 TEST(AccuracyLearnerLeak, LikelihoodObjectiveEstimatesLikeTheTrueModelOnEverySeed) {

@@ -1,4 +1,4 @@
-// Trust-region BO (TuRBO-1: Thompson sampling in a box around the incumbent; the default above d = 16)
+// Trust-region BO (TuRBO-1: Thompson sampling in a box around the incumbent; the default strategy)
 // on a 20-dimensional problem, budget 120, 5 seeds: its median simple regret must be below global
 // GP-EI's and below half of random search's (CPU time reported, not asserted; docs/performance.md).
 #include <gtest/gtest.h>
@@ -50,7 +50,7 @@ TEST(TrustRegionAccuracy, ThompsonTrustRegionBeatsGlobalBoIn20Dimensions) {
   double t_trust = 0, t_global = 0;
   int restarts = 0, unused = 0;
   for (std::uint64_t seed = 1; seed <= kSeeds; ++seed) {
-    trust.push_back(bo_regret(BayesOptOptions::Strategy::automatic, seed, t_trust, restarts));  // d > 16
+    trust.push_back(bo_regret(BayesOptOptions::Strategy::automatic, seed, t_trust, restarts));  // the default
     global.push_back(bo_regret(BayesOptOptions::Strategy::global, seed, t_global, unused));
     Rng rng(100 + seed);
     double best = INFINITY;

@@ -63,6 +63,34 @@ TEST(AcquisitionOptimizer, ReplacesNearDuplicateProposal) {
   EXPECT_LE(second.log_ei, first.log_ei + 1e-12);
 }
 
+// Thompson sampling with a known constraint: the proposal is feasible when some candidate is, and
+// otherwise the candidate of least violation (every candidate's violation is then computed: the
+// proposal's must be the smallest of them).
+TEST(ThompsonInBox, TakesAFeasibleCandidateElseTheLeastViolating) {
+  const GaussianProcess gp = branin_like_gp(12, 3);
+  const Vec lo = Vec::Constant(2, 0.2), hi = Vec::Constant(2, 0.8), centre = Vec::Constant(2, 0.5);
+  const auto propose = [&](double limit, double& least_seen) {
+    least_seen = INFINITY;
+    Rng rng(4);
+    return thompson_in_box(gp, lo, hi, centre, gp.inputs(), rng, 500, 64, 1e-6, [&](const Vec& u) {
+      const double v = std::max(0.0, u[0] - limit);
+      least_seen = std::min(least_seen, v);
+      return v;
+    });
+  };
+  double least = 0.0;
+  const AcquisitionProposal some = propose(0.3, least);  // feasible: u0 <= 0.3, a sixth of the box
+  EXPECT_LE(some.x[0], 0.3);
+  EXPECT_TRUE((some.x.array() >= lo.array()).all() && (some.x.array() <= hi.array()).all());
+  const AcquisitionProposal none = propose(0.1, least);  // u0 >= 0.2 > 0.1 everywhere in the box
+  EXPECT_EQ(none.x[0] - 0.1, least);
+  EXPECT_LT(none.x[0], 0.21);  // the smallest u0 of 500 uniform draws in [0.2, 0.8]
+  // Without a constraint the sample's minimiser, which here is not the least-violating point.
+  Rng rng(4);
+  const AcquisitionProposal free = thompson_in_box(gp, lo, hi, centre, gp.inputs(), rng, 500, 64);
+  EXPECT_NE(free.x, none.x);
+}
+
 TEST(AcquisitionOptimizer, IsNearDuplicate) {
   Mat P(2, 2);
   P << 0.1, 0.5, 0.2, 0.5;

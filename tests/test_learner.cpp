@@ -65,9 +65,10 @@ TEST(BomheLearner, ResumeAfterAKillGivesTheIdenticalResult) {
   // Most of this box is unstable (infeasible θ are recorded as +inf and must replay as such); the
   // true θ in the initial design keeps the run from ending without any finite value.
   full.initial_theta = {p.theta(*sys.linear)};
+  full.initial_points = 10;  // and 9 Latin-hypercube points, almost all unstable
   const LearnResult reference = BomheLearner(p, full).learn(rec);
-  int infeasible = 0;
-  for (const LearnEvaluation& e : reference.history) infeasible += e.feasible ? 0 : 1;
+  int infeasible = 0;  // among the 15 evaluations replayed below
+  for (std::size_t i = 0; i < 15; ++i) infeasible += reference.history[i].feasible ? 0 : 1;
   EXPECT_GT(infeasible, 5);
 
   // A run killed after 15 evaluations: keep the header and the first 15 lines, plus a torn line.
@@ -102,14 +103,14 @@ TEST(BomheLearner, ResumeAfterAKillGivesTheIdenticalResult) {
   const LearnResult again = BomheLearner(p, o).learn(rec);
   EXPECT_EQ(again.theta, reference.theta);
 
-  // A checkpoint from a different spec is refused with a clear message: another seed, or the trust
-  // region where the checkpoint's run was global (d = 9: automatic is global here).
-  EXPECT_FALSE(reference.trust_region);
+  // A checkpoint from a different spec is refused with a clear message: another seed, or the global
+  // loop where the checkpoint's run was the trust region (automatic, the default).
+  EXPECT_TRUE(reference.trust_region);
   LearnerOptions other = o;
   other.seed = 99;
-  LearnerOptions trust = o;
-  trust.bo_strategy = BayesOptOptions::Strategy::trust_region;
-  for (const LearnerOptions& changed : {other, trust}) {
+  LearnerOptions global = o;
+  global.bo_strategy = BayesOptOptions::Strategy::global;
+  for (const LearnerOptions& changed : {other, global}) {
     try {
       BomheLearner(p, changed).learn(rec);
       ADD_FAILURE() << "expected a fingerprint mismatch";
@@ -118,11 +119,11 @@ TEST(BomheLearner, ResumeAfterAKillGivesTheIdenticalResult) {
     }
   }
   std::filesystem::remove(path);
-  trust.checkpoint.clear();
-  trust.resume = false;
-  const LearnResult tr = BomheLearner(p, trust).learn(rec);
-  EXPECT_TRUE(tr.trust_region);
-  EXPECT_EQ(tr.history.size(), reference.history.size());
+  global.checkpoint.clear();
+  global.resume = false;
+  const LearnResult paper = BomheLearner(p, global).learn(rec);
+  EXPECT_FALSE(paper.trust_region);
+  EXPECT_EQ(paper.history.size(), reference.history.size());
 }
 
 // The refinement's starts from a trust-region history: the best point of every run (a run begins with
@@ -180,6 +181,8 @@ TEST(BomheLearner, NonFiniteJDoesNotStopTheRun) {
   // A(5,1)... in a huge range: most θ overflow the pass to inf/NaN.
   ModelParametrization p(*sys.linear, {{'A', 0, 0, 0.0, 1e200}});
   LearnerOptions o = leak_options(sys, 15);
+  o.allow_unstable = true;  // evaluate them: this test is about a pass that overflows, not stability
+  o.initial_theta = {p.theta(*sys.linear)};  // one finite value, so the run has a result
   o.refine = true;
   o.refine_evaluations = 40;
   const LearnResult r = BomheLearner(p, o).learn(rec);
@@ -226,7 +229,7 @@ TEST(BomheLearner, StabilityConstraintOnAMostlyUnstableBox) {
   EXPECT_LT(spectral_radius_of(r.model->A()), 1.0 - o.stability_margin);
   EXPECT_LT(spectral_radius_of(p.model(r.bo_theta).A()), 1.0 - o.stability_margin);
   EXPECT_NEAR(r.spectral_radius, spectral_radius_of(r.model->A()), 1e-12);
-  EXPECT_GT(r.bo_infeasible, 20);
+  EXPECT_GT(r.bo_infeasible, 5);  // most of the design; the trust region then proposes stable θ
   int counted = 0, in_checkpoint = 0;
   for (const LearnEvaluation& e : r.history) {
     const bool stable = spectral_radius_of(p.model(e.theta).A()) < 1.0 - o.stability_margin;

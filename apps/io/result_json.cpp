@@ -157,7 +157,9 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
                   {"total", result.total_seconds}};
   j["bo"] = {{"theta", to_json(result.bo_theta)},
              {"value", finite_or_null(result.bo_value)},
-             {"gp_fits", result.gp_fits}};
+             {"gp_fits", result.gp_fits},
+             {"strategy", result.trust_region ? "trust-region" : "global"},
+             {"trust_region_restarts", result.trust_region_restarts}};
   j["final"] = {{"theta", to_json(result.theta)},
                 {"value", finite_or_null(result.value)},
                 {"refined", result.theta != result.bo_theta}};

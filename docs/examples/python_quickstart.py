@@ -18,7 +18,7 @@ record = bomhe.simulate("leak", seed=1)
 print(record, "version", bomhe.__version__)
 
 # 2. Learn the 9 non-zero entries of A by Bayesian optimisation (a short budget for the example; most
-#    of the box [0, 5] gives an unstable A, so some 30 of the 40 proposals are infeasible).
+#    of the box [0, 5] gives an unstable A, so most of the 40 proposals are infeasible).
 spec = {
     "base": leak["model"],                 # the structure (and C = I) comes from the base model
     "free": "nonzeros_of_A", "bounds": [0, 5],
@@ -28,9 +28,10 @@ spec = {
 learned = bomhe.learn(record, spec, progress=False)
 print(learned.brief_report())
 
-# 3. Estimate with the learned model (MHE, non-negative leaks as state bounds) and with the true one.
+# 3. Estimate with the learned model and with the true one (the same MHE settings; no state bounds:
+#    this simulated system's states take both signs).
 common = dict(Q=leak["Q"], R=leak["R"], P0=leak["P0"], horizon=leak["horizon"])
-est = bomhe.estimate(record, learned.model, bounds=(np.zeros(5), np.full(5, np.inf)), **common)
+est = bomhe.estimate(record, learned.model, **common)
 true = bomhe.estimate(record, leak["model"], **common)
 for name, e in [("learned", est), ("true model", true)]:
     mae = np.mean(np.abs(record.x[1:, [2, 4]] - e.x_hat[1:, [2, 4]]))

@@ -145,7 +145,7 @@ AcquisitionProposal maximize_acquisition_in_box(const ExpectedImprovement& acq, 
 AcquisitionProposal thompson_in_box(const GaussianProcess& gp, const Vec& lo, const Vec& hi,
                                     const Vec& center, const Mat& existing, Rng& rng, int candidates,
                                     int features, double duplicate_tolerance,
-                                    const std::function<bool(const Vec&)>& feasible) {
+                                    const std::function<double(const Vec&)>& violation) {
   const int d = gp.dim();
   if (lo.size() != d || hi.size() != d || center.size() != d || (existing.cols() > 0 && existing.rows() != d))
     throw InvalidInput("thompson_in_box: box, centre and points must have d = " + std::to_string(d) +
@@ -155,21 +155,27 @@ AcquisitionProposal thompson_in_box(const GaussianProcess& gp, const Vec& lo, co
   Mat C(d, candidates);
   for (int c = 0; c < candidates; ++c) C.col(c) = perturbed_centre(center, lo, hi, rng);
   const Vec f = posterior_sample(gp, C, rng, features);
-  // Candidates by increasing sample value: the first that is no duplicate (and feasible, when the
-  // constraint is known and some candidate satisfies it).
+  // Candidates by increasing sample value: the first that is no duplicate and feasible; when the
+  // constraint is known and no candidate satisfies it, the one of least violation (ties: the smaller
+  // sample value, the order of the scan).
   std::vector<int> order(static_cast<std::size_t>(candidates));
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return f[a] < f[b]; });
-  int best = -1, best_any = -1;
+  int best = -1, least_violating = -1;
+  double least_violation = std::numeric_limits<double>::infinity();
   for (int c : order) {
     if (is_near_duplicate(C.col(c), existing, duplicate_tolerance)) continue;
-    if (best_any < 0) best_any = c;
-    if (!feasible || feasible(C.col(c))) {
+    const double v = violation ? violation(C.col(c)) : 0.0;
+    if (!(v > 0.0)) {
       best = c;
       break;
     }
+    if (least_violating < 0 || v < least_violation) {
+      least_violating = c;
+      least_violation = v;
+    }
   }
-  if (best < 0) best = best_any;
+  if (best < 0) best = least_violating;
   AcquisitionProposal out;
   out.evaluations = candidates;
   if (best < 0) {

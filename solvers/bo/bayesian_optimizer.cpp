@@ -237,8 +237,16 @@ BayesOptResult BayesianOptimizer::minimize(
   // Trust region (TuRBO-1, Eriksson et al. 2019): its state is a function of the recorded values only,
   // rebuilt record by record, so a resumed run takes the same path.
   const bool tr = runs_trust_region(o, d);
-  std::function<bool(const Vec&)> unit_feasible;
-  if (o.known_feasible) unit_feasible = [&](const Vec& u) { return o.known_feasible(to_box(u)); };
+  // The known constraint on unit-cube points, as a violation (0: feasible): with o.violation the
+  // trust region moves toward the feasible set while it has no feasible candidate.
+  std::function<double(const Vec&)> unit_violation;
+  if (o.known_feasible)
+    unit_violation = [&](const Vec& u) {
+      const Vec x = to_box(u);
+      if (o.known_feasible(x)) return 0.0;
+      const double v = o.violation ? o.violation(x) : 1.0;
+      return v > 0.0 ? v : std::numeric_limits<double>::min();  // infeasible: never 0
+    };
   result.trust_region = tr;
   const int tr_fail_tol = o.tr_failure_tolerance > 0 ? o.tr_failure_tolerance
                                                      : std::max(3, (d / 4 + o.batch_size - 1) / o.batch_size);
@@ -388,7 +396,7 @@ BayesOptResult BayesianOptimizer::minimize(
             (tr && o.tr_selection == BayesOptOptions::TrustRegionSelection::thompson)
                 ? thompson_in_box(believer ? *believer : gp, tr_lo, tr_hi, tr_center, existing, rng,
                                   o.tr_candidates > 0 ? o.tr_candidates : std::min(5000, 100 * d),
-                                  o.tr_features, o.acquisition.duplicate_tolerance, unit_feasible)
+                                  o.tr_features, o.acquisition.duplicate_tolerance, unit_violation)
             : tr ? maximize_acquisition_in_box(
                        acq, tr_lo, tr_hi, tr_center, existing, rng,
                        o.tr_candidates > 0 ? o.tr_candidates : std::min(5000, 100 * d),

@@ -34,8 +34,8 @@ struct LearnerOptions {
   std::vector<Vec> initial_theta;  // user-supplied θ (the paper's D = {θ_0, J(θ_0)})
   double xi = 0.01;                // EI exploration in standardised units
   bool log_transform = true;       // fit the GP to log(J − J_min + ε)
-  // Global GP-EI (the paper's loop) or the trust region; automatic: the trust region when d > 16
-  // (BayesOptOptions::trust_region_threshold).
+  // Global GP-EI (the paper's loop) or the trust region; automatic: the trust region when d >
+  // BayesOptOptions::trust_region_threshold (default 0: at every d).
   BayesOptOptions::Strategy bo_strategy = BayesOptOptions::Strategy::automatic;
   std::uint64_t seed = 1;
   int threads = 1;     // 2: batches of 2 proposals evaluated on two threads

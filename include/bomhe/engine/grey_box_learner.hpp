@@ -100,6 +100,8 @@ struct GreyBoxResult {
   std::vector<LearnEvaluation> history;
   double bo_seconds = 0.0, refine_seconds = 0.0, hessian_seconds = 0.0, total_seconds = 0.0;
   int gp_fits = 0;
+  bool trust_region = false;  // the BO phase's strategy (BayesOptOptions::Strategy), as LearnResult
+  int trust_region_restarts = 0;
   // Curvature at θ (see the header comment): H of J, whether it is positive definite, the mean number
   // of windows per observed sample m̄, cov ≈ 2 m̄ H⁻¹ and the standard deviations √diag(cov) (NaN when
   // H is not positive definite or not finite). `hessian_note` says why when there is no covariance.

@@ -52,12 +52,14 @@ AcquisitionProposal maximize_acquisition_in_box(const ExpectedImprovement& acq, 
 // Thompson sampling in a trust region (TuRBO-1's selection): `candidates` TuRBO-style perturbations of
 // `center` in [lo, hi]; one joint posterior sample drawn at all of them (posterior_sample,
 // gaussian_process.hpp, from `features` random Fourier features); the candidate where the sample is
-// smallest is proposed, or with `feasible` (a known, cheap constraint on unit-cube points) the
-// smallest among the feasible candidates when there is one. Near-duplicates of `existing` are never
-// proposed. log_ei of the result is the EI there (for the records).
+// smallest is proposed. With `violation` (a known, cheap constraint on unit-cube points: >= 0, and 0
+// exactly when feasible) the smallest among the feasible candidates when there is one, else the
+// candidate of least violation (SCBO's rule, Eriksson & Poloczek 2021, with the constraint known
+// instead of modelled). Near-duplicates of `existing` are never proposed. log_ei of the result is the
+// EI there (for the records).
 AcquisitionProposal thompson_in_box(const GaussianProcess& gp, const Vec& lo, const Vec& hi,
                                     const Vec& center, const Mat& existing, Rng& rng, int candidates,
                                     int features = 256, double duplicate_tolerance = 1e-6,
-                                    const std::function<bool(const Vec&)>& feasible = {});
+                                    const std::function<double(const Vec&)>& violation = {});
 
 }  // namespace bomhe

@@ -1,8 +1,8 @@
 #pragma once
 // Bayesian optimisation of a black-box objective on a box (SPEC §4): seeded Latin-hypercube (or user)
 // initial design, then GP (SE-ARD, standardised targets) + expected improvement maximised by DIRECT-L
-// and an LBFGS polish, one or a batch of proposals per iteration; above d = 16 free entries, by
-// default, a trust region with Thompson sampling (TuRBO-1, below).
+// and an LBFGS polish, one or a batch of proposals per iteration (the paper's loop, Strategy::global),
+// or, by default, a trust region with Thompson sampling (TuRBO-1, below).
 //
 // Determinism and resume: every random draw of iteration i comes from an Rng seeded from (seed, i), and
 // the only state carried between iterations — the GP hyperparameters used as the next fit's warm start —
@@ -50,14 +50,13 @@ struct BayesOptOptions {
   // TuRBO's max(4, d) suits budgets of thousands, not hundreds) halve it; below tr_length_min the run
   // restarts with a fresh Latin hypercube of max(10, d+1) points and a fresh GP. The state is a
   // function of the recorded values, so resume is exact.
-  // automatic (the default): the trust region when d > trust_region_threshold, else global GP-EI
-  // (SPEC §4–5, the paper's loop). Measured (docs/performance.md): in d = 20 and on the 24-parameter
-  // plant the trust region beats global GP-EI; at d ≤ 15 (the leak and heat studies) global GP-EI
-  // spreads the points over the basins the refinement then starts from, so it stays the default
-  // there; trust_region forces it at any d (on Hartmann-6 it leaves the second-best basin where
-  // global EI stays).
+  // automatic (the default): the trust region when d > trust_region_threshold (default 0: at every
+  // d), else global GP-EI (SPEC §4–5, the paper's loop, which stays available as Strategy::global).
+  // Measured (docs/performance.md, docs/gaussian-process.md): the trust region with Thompson sampling
+  // gives the better BO phase at every d measured (Branin d = 2, Hartmann-6, the leak study d = 9,
+  // heat d = 15, a 20-d test, the 24-parameter plant), at less CPU.
   enum class Strategy { automatic, global, trust_region } strategy = Strategy::automatic;
-  int trust_region_threshold = 16;
+  int trust_region_threshold = 0;
   // How a trust-region proposal is chosen: Thompson sampling (TuRBO-1's rule: the smallest value of
   // one joint posterior sample over the candidates, drawn from tr_features random Fourier features
   // and conditioned on the data, thompson_in_box; the best feasible candidate under known_feasible)
@@ -80,8 +79,9 @@ struct BayesOptOptions {
   // finite spread) instead of at the worst finite value, so the surrogate slopes toward the feasible set.
   std::function<double(const Vec&)> violation;
   // Optional known constraint, cheap to evaluate (the learner's stability of A, original units): the
-  // trust region's Thompson sampling proposes the best feasible candidate when it has one (the
-  // global strategy does not use it: the paper's loop is unchanged).
+  // trust region's Thompson sampling proposes the best feasible candidate when it has one, else the
+  // candidate of least `violation` (SCBO's rule; without `violation`, any infeasible candidate). The
+  // global strategy does not use it: the paper's loop is unchanged.
   std::function<bool(const Vec&)> known_feasible;
 };
 
