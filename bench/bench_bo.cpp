@@ -3,9 +3,11 @@
 //   bo/gp_fit_full/d:<d>/n:<n>     hyperparameter fit with the warm/default start + 3 random starts
 //   bo/gp_fit_warm/d:<d>/n:<n>     refit from the previous optimum only (what most iterations do)
 //   bo/acquisition/d:<d>/n:<n>     log-EI maximisation (DIRECT-L + LBFGS polish)
-//   bo/leak_study/refine:<0|1>/seed:<1..5>  the full leak BOMHE study, 200 evaluations, d = 9, one core
-//   bo/leak_study_unconstrained/refine:0/seed:<1..5>  the same with allow_unstable (every θ evaluated)
-//   bo/leak_study_trust_region/refine:<0|1>/seed:<1..5>  the learner's defaults with the trust region
+//   bo/leak_study/refine:<0|1>/seed:<1..5>  the full leak BOMHE study with the learner's defaults (the
+//                                  trust region, the stability constraint), 200 evaluations, d = 9, one core
+//   bo/leak_study_global/refine:<0|1>/seed:<1..5>  the same with the paper's global GP-EI loop
+//   bo/leak_study_unconstrained/refine:0/seed:<1..5>  global GP-EI with allow_unstable (every θ
+//                                  evaluated): the problem as the binaries before issue 9 posed it
 //   bo/plant24_likelihood/strategy:<global|trust_region>  2x2, 4-state plant, d = 24, −log L, BO only
 //   bo/plant24_learn/likelihood     the same plant, the whole learner (BO + gradient refinement)
 //
@@ -14,9 +16,10 @@
 //
 //   bench_bo --regret [--seeds=11] [--hartmann-budget=150] [--problem=Hartmann]  prints simple regret versus
 //   evaluations (median over seeds) on
-//                                  Branin, Hartmann-6 and the leak J(θ) for BO, random search and
-//                                  NLopt's GN_CRS2_LM, LN_BOBYQA, GN_DIRECT_L at equal budgets; BO
-//                                  with the defaults (global GP-EI) and with the trust-region strategy.
+//                                  Forrester (d = 1), Branin, Hartmann-6 and the leak J(θ) for BO,
+//                                  random search and NLopt's GN_CRS2_LM, LN_BOBYQA, GN_DIRECT_L at
+//                                  equal budgets; BO with the defaults (the trust region) and with
+//                                  the paper's global GP-EI loop.
 
 #include <benchmark/benchmark.h>
 
@@ -265,21 +268,21 @@ void register_benchmarks() {
       ->Iterations(1)
       ->Repetitions(1);
   // Seeds 1..5 of the BO (the record is the same): the J median over seeds is the quality check.
-  // leak_study: the learner's defaults (unstable A infeasible); leak_study_unconstrained: every θ of
-  // the box evaluated (allow_unstable), the problem as the BO saw it before the stability constraint,
-  // so that GP and acquisition changes compare like for like with older binaries;
-  // leak_study_trust_region: the learner's defaults with "bo_strategy": "trust-region".
+  // leak_study: the learner's defaults (the trust region; unstable A infeasible); leak_study_global:
+  // the paper's global GP-EI loop under the same constraint; leak_study_unconstrained: global GP-EI
+  // with every θ of the box evaluated (allow_unstable), the problem as the BO saw it before the
+  // stability constraint, so that GP and acquisition changes compare like for like with older binaries.
   for (int refine : {0, 1})
     for (std::uint64_t seed = 1; seed <= 5; ++seed)
-      for (const char* variant : {"", "_unconstrained", "_trust_region"}) {
+      for (const char* variant : {"", "_global", "_unconstrained"}) {
         const bool unconstrained = std::string(variant) == "_unconstrained";
-        const bool trust = std::string(variant) == "_trust_region";
+        const bool global = unconstrained || std::string(variant) == "_global";
         if (unconstrained && refine == 1) continue;
         const std::string name = std::string("bo/leak_study") + variant +
                                  "/refine:" + std::to_string(refine) + "/seed:" + std::to_string(seed);
         benchmark::RegisterBenchmark(
             name.c_str(), BM_LeakStudy, refine == 1, seed, unconstrained,
-            trust ? BayesOptOptions::Strategy::trust_region : BayesOptOptions::Strategy::global)
+            global ? BayesOptOptions::Strategy::global : BayesOptOptions::Strategy::automatic)
             ->Unit(benchmark::kSecond)
             ->Iterations(1)
             ->Repetitions(1)
@@ -326,8 +329,7 @@ class Recorder {
   Trace trace_;
 };
 
-Trace run_bo(const Problem& p, std::uint64_t seed,
-             BayesOptOptions::Strategy strategy = BayesOptOptions::Strategy::global) {
+Trace run_bo(const Problem& p, std::uint64_t seed, BayesOptOptions::Strategy strategy) {
   BayesOptOptions o;
   o.strategy = strategy;
   o.budget = p.budget;
@@ -397,7 +399,11 @@ int run_regret(int seeds, int hartmann_budget, const std::string& only) {
   };
   const test_functions::TestProblem branin = test_functions::branin_problem();
   const test_functions::TestProblem hartmann = test_functions::hartmann6_problem();
+  // Forrester et al. (2008), Engineering Design via Surrogate Modelling: (6x − 2)² sin(12x − 4) on
+  // [0, 1], global minimum −6.02074 at x = 0.75725.
+  const auto forrester = [](const Vec& x) { return std::pow(6 * x[0] - 2, 2) * std::sin(12 * x[0] - 4); };
   const std::vector<Problem> problems = {
+      {"Forrester (d=1)", forrester, Vec::Zero(1), Vec::Ones(1), -6.020740055767083, 20, false},
       {"Branin (d=2)", branin.f, branin.lo, branin.hi, branin.minimum, 50, false},
       {"Hartmann-6 (d=6)", hartmann.f, hartmann.lo, hartmann.hi, hartmann.minimum, hartmann_budget, false},
       {"leak J(θ) (d=9)", leak_J, leak.param.lower(), leak.param.upper(),
@@ -408,11 +414,10 @@ int run_regret(int seeds, int hartmann_budget, const std::string& only) {
     std::function<Trace(const Problem&, std::uint64_t)> run;
   };
   const std::vector<Method> methods = {
-      {"BO (GP-EI)", [](const Problem& p, std::uint64_t s) { return run_bo(p, s); }},
-      {"BO, trust region (Thompson sampling)",
-       [](const Problem& p, std::uint64_t s) {
-         return run_bo(p, s, BayesOptOptions::Strategy::trust_region);
-       }},
+      {"BO, defaults (trust region, Thompson sampling)",
+       [](const Problem& p, std::uint64_t s) { return run_bo(p, s, BayesOptOptions::Strategy::automatic); }},
+      {"BO, global GP-EI (the paper's loop)",
+       [](const Problem& p, std::uint64_t s) { return run_bo(p, s, BayesOptOptions::Strategy::global); }},
       {"random search", run_random},
       {"NLopt GN_CRS2_LM",
        [](const Problem& p, std::uint64_t s) { return run_nlopt(p, nlopt::GN_CRS2_LM, s); }},
