@@ -1,13 +1,10 @@
 // bomhe learn: BOMHE (the paper's Algorithm 1) over a record, with progress, checkpoint and resume;
 // a spec with "system" goes to the grey-box form (cmd_learn_grey_box.cpp).
-#include <Eigen/QR>
 #include <cstdio>
 #include <iostream>
 #include <memory>
 
 #include "bomhe/engine/bomhe_learner.hpp"
-#include "bomhe/models/observable_canonical.hpp"
-#include "bomhe/solvers/identification/subspace_identification.hpp"
 #include "cmd_learn_grey_box.hpp"
 #include "commands.hpp"
 #include "io/atomic_file.hpp"
@@ -19,65 +16,6 @@
 #include "support.hpp"
 
 namespace bomhe::cli {
-
-namespace {
-// "initial": "subspace": a model of the base's order identified from the record (SLICOT, combined
-// method) replaces the base, in observable canonical form (z = T x), with the identification's Q, R,
-// x0 (IB01CD: estimated for this record, not carried over) and the steady-state prediction
-// covariance as P0. With "offset" the data are centred first and c puts the steady state at the
-// record's mean: c = (I − A) x̄ − B ū with C x̄ = ȳ (least norm).
-void start_from_subspace(io::LearnSpec& spec, const Record& record) {
-  const int nx = spec.base->nx();
-  SubspaceOptions so;
-  so.order = nx;
-  Mat u = record.u, y = record.y;
-  Vec u_mean = Vec::Zero(u.rows()), y_mean = Vec::Zero(y.rows());
-  if (spec.offset) {
-    u_mean = u.rowwise().mean();
-    y_mean = y.rowwise().mean();
-    u.colwise() -= u_mean;
-    y.colwise() -= y_mean;
-  }
-  // The automatic block rows first; an input that is not exciting enough for them (e.g. a
-  // band-limited multisine) is retried with fewer, down to nx + 1.
-  SubspaceResult id;
-  for (int s : {0, 10, 2 * nx + 1, nx + 1}) {
-    if (s != 0 && s <= nx) continue;
-    so.block_rows = s;
-    try {
-      id = identify_subspace(u, y, so);
-      break;
-    } catch (const InvalidInput& e) {
-      if (s == nx + 1 || std::string(e.what()).find("persistently exciting") == std::string::npos) throw;
-      std::fprintf(stderr, "identify: %s; retrying with fewer block rows\n", e.what());
-    }
-  }
-  Vec x_bar = Vec::Zero(nx), c = Vec::Zero(nx);
-  if (spec.offset) {
-    x_bar = id.C.completeOrthogonalDecomposition().solve(y_mean);
-    c = (Mat::Identity(nx, nx) - id.A) * x_bar - id.B * u_mean;
-  }
-  const ObservableCanonical oc = observable_canonical(LinearModel(id.A, id.B, id.C, c));
-  spec.base = std::make_shared<const LinearModel>(oc.model);
-  spec.canonical_free_A = oc.free_A();
-  spec.canonical_indices = oc.indices;
-  MheOptions& mhe = spec.options.mhe;
-  mhe.Q = oc.T * id.Q * oc.T.transpose();
-  mhe.R = id.R;
-  Mat P0 = id.Q;
-  try {
-    P0 = steady_state_prediction_covariance(id.A, id.C, id.Q, id.R, id.S);
-  } catch (const InvalidInput&) {
-  }
-  mhe.P0 = oc.T * P0 * oc.T.transpose();
-  mhe.x0 = oc.T * (id.x0 + x_bar);
-  // Symmetrise what the transformations left slightly asymmetric.
-  mhe.Q = 0.5 * (mhe.Q + mhe.Q.transpose()).eval();
-  mhe.P0 = 0.5 * (mhe.P0 + mhe.P0.transpose()).eval();
-  for (const std::string& w : id.warnings) std::fprintf(stderr, "identify: %s\n", w.c_str());
-}
-
-}  // namespace
 
 Command add_learn(CLI::App& parent) {
   auto a = std::make_shared<LearnArgs>();
@@ -108,6 +46,10 @@ Command add_learn(CLI::App& parent) {
               throw InvalidInput(a->record +
                                  ": no observed output (every y is missing); learn needs measurements");
             if (a->resume && a->checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
+            // Before the options are copied: the identified model brings its own Q, R, P0 and x0.
+            if (spec.initial_subspace)
+              for (const std::string& note : io::start_from_subspace(spec, record))
+                std::fprintf(stderr, "identify: %s\n", note.c_str());
             LearnerOptions options = spec.options;
             check_horizon(options.mhe.horizon, record, a->spec);
             if (a->threads > 0) options.threads = a->threads;
@@ -115,7 +57,6 @@ Command add_learn(CLI::App& parent) {
             if (!a->seed.empty()) options.seed = parse_seed(a->seed, "--seed");
             options.checkpoint = a->checkpoint;
             options.resume = a->resume;
-            if (spec.initial_subspace) start_from_subspace(spec, record);
             const ModelParametrization param = io::make_parametrization(spec);
             io::add_initial_design(spec, param, options);
             if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint");

@@ -56,9 +56,12 @@ if(TARGET PkgConfig::MATIO)
 endif()
 
 
-# The real-data acceptance test drives the bomhe command (identify → learn → validate).
-if(TARGET bomhe_cli AND TARGET accuracy_real_data)
-  target_link_libraries(accuracy_real_data PRIVATE nlohmann_json::nlohmann_json)
-  target_compile_definitions(accuracy_real_data PRIVATE BOMHE_CLI_PATH="$<TARGET_FILE:bomhe_cli>")
-  add_dependencies(accuracy_real_data bomhe_cli)
-endif()
+# The real-data acceptance test and the heat study from the identified model drive the bomhe
+# command (identify → learn → validate; simulate → learn → estimate).
+foreach(name accuracy_real_data accuracy_heat_subspace)
+  if(TARGET bomhe_cli AND TARGET ${name})
+    target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json)
+    target_compile_definitions(${name} PRIVATE BOMHE_CLI_PATH="$<TARGET_FILE:bomhe_cli>")
+    add_dependencies(${name} bomhe_cli)
+  endif()
+endforeach()

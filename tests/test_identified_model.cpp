@@ -5,6 +5,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <Eigen/QR>
+#include <cmath>
 
 #include "bomhe/models/random.hpp"
 #include "bomhe/solvers/identification/identified_model.hpp"
@@ -38,22 +40,54 @@ Data simulate(int T, std::uint64_t seed) {
   return d;
 }
 
-TEST(IdentifiedModel, OffsetReproducesTheMeansAndP0SolvesTheRiccatiEquation) {
+// Σ_k ‖y_k − C x_k‖² of the free run x_{k+1} = A x_k + B u_k + c from x0.
+double free_run_sse(const Mat& A, const Mat& B, const Mat& C, const Vec& c, const Vec& x0, const Data& d) {
+  Vec x = x0;
+  double sse = 0.0;
+  for (Eigen::Index k = 0; k < d.y.cols(); ++k) {
+    sse += (d.y.col(k) - C * x).squaredNorm();
+    x = A * x + B * d.u.col(k) + c;
+  }
+  return sse;
+}
+
+TEST(IdentifiedModel, FreeRunRefitMinimisesTheSimulationErrorAndP0SolvesTheRiccatiEquation) {
   const Data d = simulate(1500, 11);
   const bomhe::IdentifiedModel m = bomhe::identify_model(d.u, d.y, {}, true);
   const bomhe::SubspaceResult& r = m.subspace;
   ASSERT_EQ(r.order, 2);
   EXPECT_TRUE((m.u_mean - d.u.rowwise().mean()).isZero(1e-14));
   EXPECT_TRUE((m.y_mean - d.y.rowwise().mean()).isZero(1e-14));
-  // Steady state at the mean input: y = C (I - A)^-1 (B ubar + c) = ybar.
-  const Vec xs = (Mat::Identity(2, 2) - r.A).lu().solve(r.B * m.u_mean + m.c);
-  EXPECT_LT((r.C * xs - m.y_mean).norm(), 1e-9);
-  // The identification is the one of the detrended data, bit for bit.
+  // A and C are the identification of the detrended data, bit for bit.
   const bomhe::SubspaceResult direct =
       bomhe::identify_subspace(d.u.colwise() - m.u_mean, d.y.colwise() - m.y_mean);
   EXPECT_EQ(direct.A, r.A);
-  EXPECT_EQ(direct.B, r.B);
-  EXPECT_TRUE((direct.x0 + xs).isApprox(m.x0, 1e-10));  // x_s by another route: rounding
+  EXPECT_EQ(direct.C, r.C);
+  // B, c, x0 minimise the free-run error (a quadratic): every central difference of the SSE
+  // vanishes to rounding relative to the curvature, and the mean-based offset is not better.
+  const auto sse = [&](const Mat& B, const Vec& c, const Vec& x0) {
+    return free_run_sse(r.A, B, r.C, c, x0, d);
+  };
+  const double f0 = sse(m.B, m.c, m.x0);
+  for (int which = 0; which < 3; ++which)
+    for (int i = 0; i < 2; ++i) {
+      const double h = 1e-3;
+      Mat Bp = m.B, Bm = m.B;
+      Vec cp = m.c, cm = m.c, xp = m.x0, xm = m.x0;
+      if (which == 0) Bp(i, 0) += h, Bm(i, 0) -= h;
+      if (which == 1) cp[i] += h, cm[i] -= h;
+      if (which == 2) xp[i] += h, xm[i] -= h;
+      const double fp = sse(Bp, cp, xp), fm = sse(Bm, cm, xm);
+      const double slope = (fp - fm) / (2 * h), curvature = (fp - 2 * f0 + fm) / (h * h);
+      EXPECT_LT(std::abs(slope), 1e-6 * curvature + 1e-9 * f0) << which << " " << i;
+      EXPECT_GT(curvature, 0.0);
+    }
+  const Vec xs = r.C.completeOrthogonalDecomposition().solve(m.y_mean);
+  const Vec c_mean = xs - r.A * xs - direct.B * m.u_mean;
+  EXPECT_LE(f0, sse(direct.B, c_mean, direct.x0 + xs));
+  // On this stationary record the steady state at the mean input is still near the output mean.
+  const Vec x_ss = (Mat::Identity(2, 2) - r.A).lu().solve(m.B * m.u_mean + m.c);
+  EXPECT_LT((r.C * x_ss - m.y_mean).norm(), 0.05 * m.y_mean.norm());
   // P0 = A P A' + Q - A P C' (C P C' + R)^-1 C P A'.
   const Mat& P = m.P0;
   const Mat G = r.A * P * r.C.transpose() * (r.C * P * r.C.transpose() + m.R).inverse();
@@ -61,6 +95,57 @@ TEST(IdentifiedModel, OffsetReproducesTheMeansAndP0SolvesTheRiccatiEquation) {
   EXPECT_LT(residual.norm(), 1e-8 * P.norm());
   EXPECT_TRUE(std::isfinite(m.gain_difference));
   EXPECT_TRUE(m.model().c().isApprox(m.c));
+  EXPECT_EQ(m.model().B(), m.B);
+}
+
+// A record that starts far from equilibrium (x0 = (40, −30)): the mean is not the steady state, so
+// an offset that puts the steady state at the mean simulates the record worse than the free-run
+// refit, which follows the transient.
+TEST(IdentifiedModel, ARecordStartingInATransientIsSimulatedWell) {
+  bomhe::Rng rng(5);
+  Mat A(2, 2), B(2, 1), C(2, 2);
+  A << 0.9, 0.05, -0.05, 0.8;
+  B << 0.5, 1.0;
+  C << 1.0, 0.0, 0.3, 1.0;
+  Vec c(2);
+  c << 1.0, 0.5;
+  const int T = 1000;
+  Data d{Mat(1, T), Mat(2, T)};
+  Vec x(2);
+  x << 40.0, -30.0;
+  for (int k = 0; k < T; ++k) {
+    const Vec u = Vec::Constant(1, 3.0 * (std::sin(0.2 * k) + 0.5 * rng.normal()));
+    d.u.col(k) = u;
+    d.y.col(k) = C * x + 0.05 * rng.normal(2);
+    x = A * x + B * u + c + 0.05 * rng.normal(2);
+  }
+  bomhe::SubspaceOptions o;
+  o.order = 2;
+  const bomhe::IdentifiedModel m = bomhe::identify_model(d.u, d.y, o, true);
+  const bomhe::SubspaceResult& r = m.subspace;
+  const double sse = free_run_sse(r.A, m.B, r.C, m.c, m.x0, d);
+  const double spread = (d.y.colwise() - d.y.rowwise().mean()).squaredNorm();
+  const Vec xs = r.C.completeOrthogonalDecomposition().solve(m.y_mean);
+  const double sse_mean = free_run_sse(r.A, r.B, r.C, xs - r.A * xs - r.B * m.u_mean, r.x0 + xs, d);
+  EXPECT_GT(1.0 - std::sqrt(sse / spread), 0.9);  // free-run fit (both outputs together) above 90 %
+  EXPECT_LT(sse, 0.5 * sse_mean);                 // 70 against 193 when written
+}
+
+// Missing outputs are left out of the least squares; too few observed outputs for the unknowns,
+// or sizes that do not agree, are an error naming the problem.
+TEST(FreeRunFit, SkipsMissingOutputsAndRejectsTooFewOrMismatchedData) {
+  const Data d = simulate(400, 13);
+  Mat A(2, 2), C(2, 2);
+  A << 0.9, 0.2, -0.1, 0.7;
+  C << 1.0, 0.0, 0.3, 1.0;
+  const bomhe::FreeRunFit full = bomhe::fit_free_run(A, C, d.u, d.y, true);
+  Data holes = d;
+  for (int k = 0; k < 400; k += 7) holes.y(k % 2, k) = NAN;
+  const bomhe::FreeRunFit some = bomhe::fit_free_run(A, C, holes.u, holes.y, true);
+  EXPECT_TRUE(some.B.allFinite() && some.c.allFinite() && some.x0.allFinite());
+  EXPECT_LT((some.B - full.B).norm(), 0.05 * full.B.norm());  // the same data, 7 % fewer entries
+  EXPECT_THROW(bomhe::fit_free_run(A, C, d.u.leftCols(2), d.y.leftCols(2), true), bomhe::InvalidInput);
+  EXPECT_THROW(bomhe::fit_free_run(A, C, d.u, d.y.leftCols(10), true), bomhe::InvalidInput);
 }
 
 TEST(IdentifiedModel, WithoutDetrendingNoOffset) {

@@ -167,6 +167,12 @@ inline ModelParametrization make_parametrization(const LearnSpec& spec) {
   return ModelParametrization(base, std::move(free));
 }
 
+// "initial": "subspace": the spec's base, Q, R, P0 and x0 replaced by a model of the base's order
+// identified from the record (learn_spec.cpp has the rule); call before the options are copied and
+// the parametrisation is made. Returns notes for the user (the block rows chosen, the
+// identification's warnings).
+std::vector<std::string> start_from_subspace(LearnSpec& spec, const Record& record);
+
 // The spec's initial design: θ of the base model first when "initial": "base", then the listed points.
 inline void add_initial_design(const LearnSpec& spec, const ModelParametrization& param,
                                LearnerOptions& options) {

@@ -199,8 +199,7 @@ void bind_identify_validate(py::module_& mod) {
       .def_readonly("method", &I::method)
       .def_property_readonly("A",
                              [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.A, s); })
-      .def_property_readonly("B",
-                             [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.B, s); })
+      .def_property_readonly("B", [](py::object s) { return matrix_view(s.cast<const I&>().im.B, s); })
       .def_property_readonly("C",
                              [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.C, s); })
       .def_property_readonly("K",
@@ -216,6 +215,8 @@ void bind_identify_validate(py::module_& mod) {
                              [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.Q, s); })
       .def_property_readonly("subspace_R",
                              [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.R, s); })
+      .def_property_readonly("subspace_B",
+                             [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.B, s); })
       .def_property_readonly("subspace_x0",
                              [](py::object s) { return vector_view(s.cast<const I&>().im.subspace.x0, s); })
       .def_property_readonly("u_mean",

@@ -6,6 +6,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <iostream>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -230,6 +231,11 @@ std::shared_ptr<Learned> learn(const Record& record, const std::string& spec_tex
       spec_path.empty() ? io::parse_learn_spec(spec_text, source) : io::read_learn_spec(spec_path);
   cli::check_record_fits(record, "record", *spec.base, source + " (base)");
   if (resume && checkpoint.empty()) throw InvalidInput("resume: needs a checkpoint file");
+  // "initial": "subspace" before the options are copied (the identified model brings Q, R, P0, x0),
+  // with the CLI's notes on stderr.
+  if (spec.initial_subspace)
+    for (const std::string& note : io::start_from_subspace(spec, record))
+      std::cerr << "identify: " << note << "\n";
   LearnerOptions options = spec.options;
   cli::check_horizon(options.mhe.horizon, record, source);
   if (threads > 0) options.threads = threads;
@@ -238,6 +244,7 @@ std::shared_ptr<Learned> learn(const Record& record, const std::string& spec_tex
   options.checkpoint = checkpoint;
   options.resume = resume;
   const ModelParametrization param = io::make_parametrization(spec);
+  io::add_initial_design(spec, param, options);  // "initial": "base" / "subspace": θ of the base first
 
   auto out = std::make_shared<Learned>();
   out->options = options;

@@ -75,9 +75,27 @@ def test_identify_recovers_the_system(record_file):
                                atol=0.03)
     np.testing.assert_allclose(r.u_mean, rec.u.mean(axis=0), rtol=1e-12)
     np.testing.assert_allclose(r.y_mean, rec.y.mean(axis=0), rtol=1e-12)
-    # Steady state of the identified model at the mean input reproduces the output mean.
-    xs = np.linalg.solve(np.eye(2) - r.A, r.B @ r.u_mean + r.c)
-    np.testing.assert_allclose(r.C @ xs, r.y_mean, atol=1e-10)
+    # B, c and x0 minimise the free-run output error for the identified A, C: an independent least
+    # squares whose columns are free runs of the model with one unknown set to 1 (superposition).
+    u, y = rec.u, rec.y
+    n, m = r.A.shape[0], u.shape[1]
+
+    def free_run(x0, B, c):
+        x, out = x0.copy(), []
+        for k in range(len(y)):
+            out.append(r.C @ x)
+            x = r.A @ x + B @ u[k] + c
+        return np.array(out).ravel()
+
+    columns = []
+    for j in range(n + n * m + n):
+        th = np.zeros(n + n * m + n)
+        th[j] = 1.0
+        columns.append(free_run(th[:n], th[n:n + n * m].reshape(m, n).T, th[n + n * m:]))
+    th, *_ = np.linalg.lstsq(np.array(columns).T, y.ravel(), rcond=None)
+    np.testing.assert_allclose(r.x0, th[:n], rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(r.B, th[n:n + n * m].reshape(m, n).T, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(r.c, th[n + n * m:], rtol=1e-6, atol=1e-8)
     for M in (r.Q, r.R, r.P0):
         assert np.all(np.linalg.eigvalsh(M) > 0)
 

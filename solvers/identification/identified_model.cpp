@@ -1,6 +1,7 @@
 #include "bomhe/solvers/identification/identified_model.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 
@@ -13,6 +14,51 @@ Mat definite_covariance(const Mat& M) {
   const double floor = std::max(1e-6 * lambda.cwiseAbs().maxCoeff(), 1e-12);
   const Vec clamped = lambda.cwiseMax(floor);
   return eig.eigenvectors() * clamped.asDiagonal() * eig.eigenvectors().transpose();
+}
+
+FreeRunFit fit_free_run(const Mat& A, const Mat& C, const Mat& u, const Mat& y, bool offset) {
+  const Eigen::Index n = A.rows(), m = u.rows(), l = y.rows(), T = y.cols();
+  if (A.cols() != n || C.rows() != l || C.cols() != n || (m > 0 && u.cols() != T))
+    throw InvalidInput("fit_free_run: A, C, u and y do not agree in size");
+  // θ = (x0, vec(B) column by column, c): the simulated state is linear in θ, x_k = S_k θ with
+  // S_0 = [I 0 0], S_{k+1} = A S_k + [0, u_kᵀ ⊗ I, I]; each observed y_k adds the rows C S_k.
+  const Eigen::Index p = n + n * m + (offset ? n : 0);
+  Eigen::Index rows = 0;
+  for (Eigen::Index k = 0; k < T; ++k)
+    for (Eigen::Index i = 0; i < l; ++i) rows += std::isfinite(y(i, k)) ? 1 : 0;
+  if (rows < p)
+    throw InvalidInput("fit_free_run: " + std::to_string(rows) + " observed outputs for " +
+                       std::to_string(p) + " unknowns (x0, B" + (offset ? ", c" : "") + ")");
+  Mat Phi(rows, p);
+  Vec target(rows);
+  Mat S = Mat::Zero(n, p), CS(l, p);
+  S.leftCols(n).setIdentity();
+  Eigen::Index r = 0;
+  for (Eigen::Index k = 0; k < T; ++k) {
+    CS.noalias() = C * S;
+    for (Eigen::Index i = 0; i < l; ++i)
+      if (std::isfinite(y(i, k))) {
+        Phi.row(r) = CS.row(i);
+        target[r++] = y(i, k);
+      }
+    Mat next = A * S;
+    for (Eigen::Index j = 0; j < m; ++j) next.middleCols(n + j * n, n).diagonal().array() += u(j, k);
+    if (offset) next.rightCols(n).diagonal().array() += 1.0;
+    S.swap(next);
+  }
+  // Column scaling, then a rank-revealing QR: with a mode of A near 1 the offset and x0 are
+  // nearly collinear, and the least-norm solution is the sensible one.
+  Vec scale = Phi.colwise().norm().transpose();
+  for (Eigen::Index j = 0; j < p; ++j) scale[j] = scale[j] > 0.0 ? 1.0 / scale[j] : 1.0;
+  const Vec theta =
+      scale.asDiagonal() * (Phi * scale.asDiagonal()).completeOrthogonalDecomposition().solve(target);
+  FreeRunFit out;
+  out.x0 = theta.head(n);
+  out.B = Mat(n, m);
+  for (Eigen::Index j = 0; j < m; ++j) out.B.col(j) = theta.segment(n + j * n, n);
+  out.c = offset ? Vec(theta.tail(n)) : Vec::Zero(n);
+  out.rms = std::sqrt((Phi * theta - target).squaredNorm() / static_cast<double>(rows));
+  return out;
 }
 
 IdentifiedModel identify_model(const Mat& u, const Mat& y, const SubspaceOptions& options, bool detrend) {
@@ -28,19 +74,23 @@ IdentifiedModel identify_model(const Mat& u, const Mat& y, const SubspaceOptions
   SubspaceResult& r = out.subspace;
   const int n = r.order;
 
-  // The model file's form: x+ = A x + B u + c, y = C x with the deviation model
-  // z = x - x_s, C x_s = ybar (x_s = C^+ ybar), c = (I - A) x_s - B ubar.
-  Vec xs = Vec::Zero(n);
+  // The model file's form x+ = A x + B u + c, y = C x. With detrending, A, C (and Q, R, K) are
+  // those of the detrended data, and B, c and x0 are refitted together on the raw record by least
+  // squares of the free-run output error (fit_free_run): the mean-based offset c = (I − A) x_s − B ū
+  // (C x_s = ȳ) puts the steady state at the record's mean, which is right for a stationary record
+  // but not for one that starts in a transient (a plant started away from equilibrium), where the
+  // mean is not the steady state. Without detrending: SLICOT's B and x0 (IB01CD), no offset.
+  out.B = r.B;
   out.c = Vec::Zero(n);
+  out.x0 = r.x0;
   if (detrend) {
-    xs = r.C.completeOrthogonalDecomposition().solve(out.y_mean);
-    out.c = xs - r.A * xs - r.B * out.u_mean;
-    if ((r.C * xs - out.y_mean).norm() > 1e-8 * std::max(1.0, out.y_mean.norm()))
-      r.warnings.push_back("the output mean is not in the range of C: the offset reproduces it only in part");
+    const FreeRunFit fit = fit_free_run(r.A, r.C, u, y, true);
+    out.B = fit.B;
+    out.c = fit.c;
+    out.x0 = fit.x0;
   }
   out.Q = definite_covariance(r.Q);
   out.R = definite_covariance(r.R);
-  out.x0 = r.x0 + xs;
   // P0: the steady-state prediction covariance of the written model (Q, R; S dropped),
   // what the Kalman filter on this model converges to.
   out.gain_difference = NAN;

@@ -14,6 +14,7 @@ namespace bomhe {
 
 struct IdentifiedModel {
   SubspaceResult subspace;  // identification of the (detrended) data; its warnings include ours
+  Mat B;                    // input matrix of the model file (subspace.B without detrending)
   Vec c;                    // offset of the model file (zero without detrending)
   Mat Q, R, P0;             // definite covariances of the model file (S dropped)
   Vec x0;                   // the record's initial state in the model file's coordinates
@@ -21,16 +22,30 @@ struct IdentifiedModel {
   // ‖K_written − K‖ / ‖K‖: the Kalman gain of the written Q, R (S dropped) against the identified
   // K; NaN when the Riccati recursion did not converge (then P0 = 100 tr(Q)/n I and a warning).
   double gain_difference = 0.0;
-  LinearModel model() const { return LinearModel(subspace.A, subspace.B, subspace.C, c); }
+  LinearModel model() const { return LinearModel(subspace.A, B, subspace.C, c); }
 };
+
+// x0, B (and with `offset` c) of x+ = A x + B u + c, y = C x minimising the free-run output error
+// Σ_k ‖y_k − ŷ_k‖² over the observed entries of y (NaN: missing), for given A and C: a linear least
+// squares problem (the simulated output is linear in them), solved by a rank-revealing QR of the
+// column-scaled regressor (least norm where x0 and c are nearly collinear, A with a mode near 1).
+// u: nu x T, y: ny x T. rms: the root mean square free-run residual at the solution.
+struct FreeRunFit {
+  Vec x0;
+  Mat B;
+  Vec c;
+  double rms = 0.0;
+};
+FreeRunFit fit_free_run(const Mat& A, const Mat& C, const Mat& u, const Mat& y, bool offset);
 
 // Symmetric part of M with its eigenvalues raised to at least 1e-6 of the largest in magnitude
 // (1e-12 when all vanish): SLICOT's covariances are positive semi-definite, a model file's definite.
 Mat definite_covariance(const Mat& M);
 
-// u: nu x T, y: ny x T. With detrend, the means of u and y are removed before identify_subspace and
-// the model gets the offset c = (I − A) x_s − B ū with x_s = C⁺ ȳ (a warning when ȳ is not in the
-// range of C); x0 = x0_identified + x_s. Throws what identify_subspace throws.
+// u: nu x T, y: ny x T. With detrend, the means of u and y are removed before identify_subspace (A,
+// C, Q, R, K of the detrended data), then B, the offset c and x0 are refitted on the raw record by
+// fit_free_run: the offset need not put the steady state at the record's mean, so a record that
+// starts in a transient is modelled correctly. Throws what identify_subspace throws.
 IdentifiedModel identify_model(const Mat& u, const Mat& y, const SubspaceOptions& options, bool detrend);
 
 }  // namespace bomhe
