@@ -46,12 +46,16 @@ FreeRunFit fit_free_run(const Mat& A, const Mat& C, const Mat& u, const Mat& y, 
     if (offset) next.rightCols(n).diagonal().array() += 1.0;
     S.swap(next);
   }
-  // Column scaling, then a rank-revealing QR: with a mode of A near 1 the offset and x0 are
-  // nearly collinear, and the least-norm solution is the sensible one.
+  // Column scaling, then a rank-revealing QR with a relative threshold of 1e-8: with one output
+  // and an offset, a combination of c and x0 whose effect on y nearly cancels (C (I − A)⁻¹ c ≈ 0
+  // and its transient) is determined only by the noise; below the threshold it is left out (the
+  // least-norm solution) instead of growing without bound (c ~ 1e11 on the DaISy exchanger).
   Vec scale = Phi.colwise().norm().transpose();
   for (Eigen::Index j = 0; j < p; ++j) scale[j] = scale[j] > 0.0 ? 1.0 / scale[j] : 1.0;
-  const Vec theta =
-      scale.asDiagonal() * (Phi * scale.asDiagonal()).completeOrthogonalDecomposition().solve(target);
+  Eigen::CompleteOrthogonalDecomposition<Mat> cod;
+  cod.setThreshold(1e-8);
+  cod.compute(Phi * scale.asDiagonal());
+  const Vec theta = scale.asDiagonal() * cod.solve(target);
   FreeRunFit out;
   out.x0 = theta.head(n);
   out.B = Mat(n, m);
