@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -111,6 +112,11 @@ TEST_F(RealData, DaisyExchangerLearnedModelIsNotWorseThanTheSubspaceModel) {
   split_csv(kData / "daisy_exchanger.csv", 2000, dir / "exchanger_est.csv", dir / "exchanger_val.csv");
   const std::string cols = "t=t_s,u=q_u,y=th_y";
   std::cout << bomhe("identify --record exchanger_est.csv --columns " + cols + " -o ex_ident.json");
+  // The free-run refit of B, c, x0 stays on the data's scale (outputs about 100): without its rank
+  // threshold a combination of c and x0 that nearly cancels in y grew to 1e11 here.
+  const auto ident = read_json("ex_ident.json");
+  for (const auto& v : ident["c"]) EXPECT_LT(std::abs(v.get<double>()), 1e3);
+  for (const auto& v : ident["x0"]) EXPECT_LT(std::abs(v.get<double>()), 1e4);
   write_spec("ex_spec.json", "ex_ident.json", 60);
   bomhe("learn --record exchanger_est.csv --columns " + cols + " --spec ex_spec.json -o ex_learned.json -q");
   const Metrics subspace = validate("exchanger_val.csv", cols, "ex_ident.json", "ex_val_ident.json");
