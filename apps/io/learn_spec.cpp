@@ -517,7 +517,8 @@ std::vector<std::string> start_from_subspace(LearnSpec& spec, const Record& reco
     mhe.R = im.R;
     mhe.P0 = im.P0;
     mhe.x0 = im.x0;
-    const PassOutput& out = LinearMhePass(record, mhe).evaluate(im.model());
+    LinearMhePass pass(record, mhe);
+    const PassOutput& out = pass.evaluate(im.model());  // a reference into `pass`
     const double v = !out.success                                 ? std::numeric_limits<double>::infinity()
                      : lo.objective == LearnObjective::likelihood ? out.neg_log_likelihood
                                                                   : out.total_cost;
