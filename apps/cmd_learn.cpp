@@ -46,19 +46,16 @@ Command add_learn(CLI::App& parent) {
               throw InvalidInput(a->record +
                                  ": no observed output (every y is missing); learn needs measurements");
             if (a->resume && a->checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
-            // Before the options are copied: the identified model brings its own Q, R, P0 and x0.
-            if (spec.initial_subspace)
-              for (const std::string& note : io::start_from_subspace(spec, record))
-                std::fprintf(stderr, "identify: %s\n", note.c_str());
-            LearnerOptions options = spec.options;
-            check_horizon(options.mhe.horizon, record, a->spec);
+            check_horizon(spec.options.mhe.horizon, record, a->spec);
+            io::LearnSetup setup = io::prepare_learn(spec, record);
+            for (const std::string& note : setup.notes) std::fprintf(stderr, "identify: %s\n", note.c_str());
+            LearnerOptions& options = setup.options;
+            const ModelParametrization& param = setup.param;
             if (a->threads > 0) options.threads = a->threads;
             if (a->budget > 0) options.budget = a->budget;
             if (!a->seed.empty()) options.seed = parse_seed(a->seed, "--seed");
             options.checkpoint = a->checkpoint;
             options.resume = a->resume;
-            const ModelParametrization param = io::make_parametrization(spec);
-            io::add_initial_design(spec, param, options);
             if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint");
             io::claim_output(a->output, "-o");
 

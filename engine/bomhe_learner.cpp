@@ -56,13 +56,6 @@ class Pool {
   std::vector<std::unique_ptr<Pass>> free_;
 };
 
-double spectral_radius(const Mat& A) {
-  if (A.size() == 0) return 0.0;
-  Eigen::EigenSolver<Mat> es(A, false);
-  if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
-  return es.eigenvalues().cwiseAbs().maxCoeff();
-}
-
 // ρ(A) and dρ/dA (real, nx x nx) from the dominant eigenvalue λ = w A v (w v = 1):
 // dρ/dA_ij = Re(conj(λ) w_i v_j) / |λ|. Zero when A has no usable eigen-decomposition.
 double spectral_radius_gradient(const Mat& A, Mat& grad) {

@@ -1,5 +1,8 @@
 #include "bomhe/models/linear_model.hpp"
 
+#include <Eigen/Eigenvalues>
+#include <limits>
+
 #include "bomhe/models/validation.hpp"
 
 namespace bomhe {
@@ -31,6 +34,13 @@ void LinearModel::f_into(const Vec& x, const Vec& u, Vec& out) const {
   out.noalias() = A_ * x;
   out += c_;
   if (nu() > 0) out.noalias() += B_ * u;
+}
+
+double spectral_radius(const Mat& A) {
+  if (A.size() == 0) return 0.0;
+  Eigen::EigenSolver<Mat> es(A, false);
+  if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  return es.eigenvalues().cwiseAbs().maxCoeff();
 }
 
 }  // namespace bomhe

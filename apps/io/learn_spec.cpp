@@ -1,18 +1,13 @@
 #include "io/learn_spec.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <iomanip>
-#include <limits>
 #include <set>
-#include <sstream>
 #include <tuple>
 
-#include "bomhe/engine/linear_mhe_pass.hpp"
 #include "bomhe/engine/reference_study.hpp"
+#include "bomhe/engine/subspace_start.hpp"
 #include "bomhe/models/reference_systems.hpp"
-#include "bomhe/solvers/identification/identified_model.hpp"
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
 #include "io/json_fields.hpp"
@@ -476,78 +471,14 @@ GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file
   return spec;
 }
 
-// "initial": "subspace": a model of the base's order identified from the record (SLICOT, combined
-// method, identify_model: with "offset" on the centred data, then B, c and x0 refitted on the raw
-// record by the free-run least squares) replaces the base, in observable canonical form (z = T x),
-// with the identification's Q, R, x0 (estimated for this record, not carried over) and the
-// steady-state prediction covariance as P0. The number of block rows s decides how good that
-// model is on a short record (on the 101-sample heat record the objective of the s = 4..12 models
-// spans a factor 2): every s from nx + 1 to the automatic one is identified, and the model with
-// the best objective on the record (its own Q, R, P0, x0; a stable A unless allow_unstable) is
-// taken. An input that is not exciting enough for the automatic s (e.g. a band-limited multisine)
-// is retried with fewer block rows, down to nx + 1.
+namespace {
+
+// "initial": "subspace": the model identify_learner_start chooses (engine/subspace_start.hpp)
+// replaces the base, in observable canonical form (z = T x), with its Q, R, x0 (estimated for this
+// record, not carried over) and steady-state prediction covariance P0.
 std::vector<std::string> start_from_subspace(LearnSpec& spec, const Record& record) {
-  std::vector<std::string> notes;
-  const int nx = spec.base->nx();
-  const LearnerOptions& lo = spec.options;
-  SubspaceOptions so;
-  so.order = nx;
-  IdentifiedModel best, first;
-  double best_value = std::numeric_limits<double>::infinity();
-  std::string last_error;
-  // The block rows the identification used (0: it failed); a stable model is kept when its
-  // objective is the best so far; the first model identified is the fallback when none is stable.
-  const auto consider = [&](int s) -> int {
-    so.block_rows = s;
-    IdentifiedModel im;
-    try {
-      im = identify_model(record.u, record.y, so, spec.offset);
-    } catch (const std::exception& e) {  // too few samples for s, not persistently exciting, ...
-      last_error = e.what();
-      return 0;
-    }
-    const int used = im.subspace.block_rows;
-    if (first.subspace.order == 0) first = im;
-    const Eigen::EigenSolver<Mat> eig(im.subspace.A, false);
-    const double rho = eig.info() == Eigen::Success ? eig.eigenvalues().cwiseAbs().maxCoeff()
-                                                    : std::numeric_limits<double>::infinity();
-    if (!lo.allow_unstable && !(rho < 1.0 - lo.stability_margin)) return used;
-    MheOptions mhe = lo.mhe;
-    mhe.Q = im.Q;
-    mhe.R = im.R;
-    mhe.P0 = im.P0;
-    mhe.x0 = im.x0;
-    LinearMhePass pass(record, mhe);
-    const PassOutput& out = pass.evaluate(im.model());  // a reference into `pass`
-    const double v = !out.success                                 ? std::numeric_limits<double>::infinity()
-                     : lo.objective == LearnObjective::likelihood ? out.neg_log_likelihood
-                                                                  : out.total_cost;
-    if (v < best_value || best.subspace.order == 0) {
-      if (v < best_value) best_value = v;
-      best = std::move(im);
-    }
-    return used;
-  };
-  int automatic_s = 0;
-  for (int s : {0, 10, 2 * nx + 1, nx + 1}) {
-    if (s != 0 && s <= nx) continue;
-    if ((automatic_s = consider(s)) > 0) break;
-    if (s == nx + 1 || last_error.find("persistently exciting") == std::string::npos)
-      throw InvalidInput("identify: " + last_error);
-    notes.push_back(last_error + "; retrying with fewer block rows");
-  }
-  for (int s = nx + 1; s < automatic_s; ++s) consider(s);
-  if (best.subspace.order == 0) {
-    best = first;
-    notes.push_back("no identified model of order " + std::to_string(nx) +
-                    " has a stable A; the first design point is infeasible");
-  } else if (automatic_s > nx + 1) {
-    std::ostringstream os;
-    os << "block rows s = " << best.subspace.block_rows << " (the best "
-       << (lo.objective == LearnObjective::likelihood ? "-log L" : "J") << " of s = " << nx + 1 << ".."
-       << automatic_s << ": " << std::setprecision(6) << best_value << ")";
-    notes.push_back(os.str());
-  }
+  SubspaceStart start = identify_learner_start(record, spec.base->nx(), spec.offset, spec.options);
+  const IdentifiedModel& best = start.model;
   const ObservableCanonical oc = observable_canonical(best.model());
   spec.base = std::make_shared<const LinearModel>(oc.model);
   spec.canonical_free_A = oc.free_A();
@@ -560,8 +491,19 @@ std::vector<std::string> start_from_subspace(LearnSpec& spec, const Record& reco
   // Symmetrise what the transformations left slightly asymmetric.
   mhe.Q = 0.5 * (mhe.Q + mhe.Q.transpose()).eval();
   mhe.P0 = 0.5 * (mhe.P0 + mhe.P0.transpose()).eval();
-  notes.insert(notes.end(), best.subspace.warnings.begin(), best.subspace.warnings.end());
-  return notes;
+  return std::move(start.notes);
+}
+
+}  // namespace
+
+LearnSetup prepare_learn(LearnSpec& spec, const Record& record) {
+  std::vector<std::string> notes;
+  // Before the options are copied: the identified model brings its own Q, R, P0 and x0.
+  if (spec.initial_subspace) notes = start_from_subspace(spec, record);
+  LearnerOptions options = spec.options;
+  ModelParametrization param = make_parametrization(spec);
+  add_initial_design(spec, param, options);
+  return {std::move(param), std::move(options), std::move(notes)};
 }
 
 }  // namespace bomhe::io

@@ -167,12 +167,6 @@ inline ModelParametrization make_parametrization(const LearnSpec& spec) {
   return ModelParametrization(base, std::move(free));
 }
 
-// "initial": "subspace": the spec's base, Q, R, P0 and x0 replaced by a model of the base's order
-// identified from the record (learn_spec.cpp has the rule); call before the options are copied and
-// the parametrisation is made. Returns notes for the user (the block rows chosen, the
-// identification's warnings).
-std::vector<std::string> start_from_subspace(LearnSpec& spec, const Record& record);
-
 // The spec's initial design: θ of the base model first when "initial": "base", then the listed points.
 inline void add_initial_design(const LearnSpec& spec, const ModelParametrization& param,
                                LearnerOptions& options) {
@@ -185,5 +179,18 @@ inline void add_initial_design(const LearnSpec& spec, const ModelParametrization
                          " lies outside its bounds (use \"box\": \"around-initial\")");
   options.initial_theta.insert(options.initial_theta.begin(), theta0);
 }
+
+// What `bomhe learn` and the Python learn() run from a spec and its record: with "initial":
+// "subspace" the base, Q, R, P0 and x0 replaced by the identified model in canonical form
+// (identify_learner_start, engine/subspace_start.hpp), then the spec's options, the
+// parametrisation, and the initial design (add_initial_design). notes: for the user (the block
+// rows chosen, the identification's warnings). Callers apply their overrides (threads, budget,
+// seed, checkpoint) to `options` afterwards.
+struct LearnSetup {
+  ModelParametrization param;
+  LearnerOptions options;
+  std::vector<std::string> notes;
+};
+LearnSetup prepare_learn(LearnSpec& spec, const Record& record);
 
 }  // namespace bomhe::io

@@ -231,20 +231,16 @@ std::shared_ptr<Learned> learn(const Record& record, const std::string& spec_tex
       spec_path.empty() ? io::parse_learn_spec(spec_text, source) : io::read_learn_spec(spec_path);
   cli::check_record_fits(record, "record", *spec.base, source + " (base)");
   if (resume && checkpoint.empty()) throw InvalidInput("resume: needs a checkpoint file");
-  // "initial": "subspace" before the options are copied (the identified model brings Q, R, P0, x0),
-  // with the CLI's notes on stderr.
-  if (spec.initial_subspace)
-    for (const std::string& note : io::start_from_subspace(spec, record))
-      std::cerr << "identify: " << note << "\n";
-  LearnerOptions options = spec.options;
-  cli::check_horizon(options.mhe.horizon, record, source);
+  cli::check_horizon(spec.options.mhe.horizon, record, source);
+  io::LearnSetup setup = io::prepare_learn(spec, record);  // the CLI's steps, its notes on stderr
+  for (const std::string& note : setup.notes) std::cerr << "identify: " << note << "\n";
+  LearnerOptions& options = setup.options;
+  const ModelParametrization& param = setup.param;
   if (threads > 0) options.threads = threads;
   if (budget > 0) options.budget = budget;
   if (seed >= 0) options.seed = static_cast<std::uint64_t>(seed);
   options.checkpoint = checkpoint;
   options.resume = resume;
-  const ModelParametrization param = io::make_parametrization(spec);
-  io::add_initial_design(spec, param, options);  // "initial": "base" / "subspace": θ of the base first
 
   auto out = std::make_shared<Learned>();
   out->options = options;

@@ -45,4 +45,8 @@ class LinearModel final : public Model {
   Vec c_;
 };
 
+// max |λ_i(A)| (0 for an empty A, +inf when the eigenvalue solver fails): the stability test of
+// the learners (ρ < 1 − stability_margin).
+double spectral_radius(const Mat& A);
+
 }  // namespace bomhe

@@ -28,7 +28,8 @@ struct IdentifiedModel {
 // x0, B (and with `offset` c) of x+ = A x + B u + c, y = C x minimising the free-run output error
 // Σ_k ‖y_k − ŷ_k‖² over the observed entries of y (NaN: missing), for given A and C: a linear least
 // squares problem (the simulated output is linear in them), solved by a rank-revealing QR of the
-// column-scaled regressor (least norm where x0 and c are nearly collinear, A with a mode near 1).
+// column-scaled regressor with a relative threshold of 1e-8 (least norm where a combination of x0
+// and c barely reaches y, e.g. A with a mode near 1 or one output and an offset).
 // u: nu x T, y: ny x T. rms: the root mean square free-run residual at the solution.
 struct FreeRunFit {
   Vec x0;
