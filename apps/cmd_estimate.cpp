@@ -2,13 +2,14 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <variant>
 
 #include "bomhe/engine/initial_state.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
+#include "bomhe/engine/smoothing.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
-#include "bomhe/solvers/window/full_information.hpp"
 #include "cmd_estimate_grey_box.hpp"
 #include "commands.hpp"
 #include "initial_condition.hpp"
@@ -50,6 +51,21 @@ class SampleProgress {
   Clock::time_point start_;
   double next_ = 2.0;
 };
+
+// The diagonal of P_{t|t}; +inf for the states a diffuse direction still reaches (the exact diffuse
+// prior: P = κ P∞ + P*, κ → ∞).
+Mat filtered_variances(const KalmanResult& r) {
+  const auto n = static_cast<Eigen::Index>(r.P_filtered.size());
+  Mat var(r.x_filtered.rows(), n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    var.col(j) = r.P_filtered[static_cast<std::size_t>(j)].diagonal();
+    if (j >= static_cast<Eigen::Index>(r.P_filtered_diffuse.size())) continue;
+    const Mat& P_inf = r.P_filtered_diffuse[static_cast<std::size_t>(j)];
+    for (Eigen::Index i = 0; i < var.rows(); ++i)
+      if (P_inf(i, i) > 1e-12 * P_inf.trace()) var(i, j) = std::numeric_limits<double>::infinity();
+  }
+  return var;
+}
 
 }  // namespace
 
@@ -99,10 +115,10 @@ Command add_estimate(CLI::App& parent) {
                   "States (1-based, e.g. 3,5) of the reported MAE/RMSE (default all)");
   add_initial_options(app, a->initial);
   app->add_flag("--smooth", a->smooth,
-                "Also write the fixed-interval smoother x̂_{t|T} (xsmooth1..): the full-information batch "
-                "for mhe, RTS for kf/ekf");
+                "Also write the fixed-interval smoother x̂_{t|T} (xsmooth1..) and its outputs C x̂_{t|T} "
+                "(ysmooth1..): the full-information batch for mhe, RTS for kf/ekf");
   app->add_option("-o,--output", a->output,
-                  "Estimate file to write (t,xhat1..,yhat1..,ypred1..,var_x1..[,xsmooth1..][,window_cost])")
+                  "Estimate file to write (t,xhat1..,yhat1..,ypred1..,var_x1..[,xsmooth1..,ysmooth1..][,window_cost])")
       ->required();
 
   return {
@@ -139,7 +155,8 @@ Command add_estimate(CLI::App& parent) {
         io::claim_output(a->output, "-o");
         std::cout << ic.describe() << "\n";
 
-        Mat x_hat, y_pred, var_x, x_smooth;
+        Mat x_hat, y_pred, var_x;
+        SmoothedRecord smoothed;
         Vec extra;
         if (a->method == "mhe") {
           warn_extreme_values(record, a->record);
@@ -148,12 +165,11 @@ Command add_estimate(CLI::App& parent) {
           y_pred = r.y_predicted;
           var_x = r.P_filtered_diagonal;
           extra = r.window_cost;
-          if (a->smooth)
-            x_smooth = solve_full_information(model, MeasurementData::build(record.y, m.mhe.R), record.u,
-                                              m.mhe.x0, m.mhe.P0, m.mhe.Q)
-                           .x;
+          if (a->smooth) smoothed = smooth_record(model, record, m.mhe, SmootherKind::full_information);
         } else {
+          // The square-root filter; with a diffuse P0 its exact diffuse initialisation.
           KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};
+          if (ic.P0_diffuse) k.prior = KalmanPrior::diffuse;
           KalmanResult r;
           try {
             r = kalman_filter(model, record.u, record.y, k);
@@ -162,19 +178,22 @@ Command add_estimate(CLI::App& parent) {
           }
           x_hat = r.x_filtered;
           y_pred = model.C() * r.x_predicted;
-          var_x.resize(model.nx(), record.samples());
-          for (int j = 0; j < record.samples(); ++j)
-            var_x.col(j) = r.P_filtered[static_cast<std::size_t>(j)].diagonal();
-          if (a->smooth) x_smooth = rts_smoother(model, record.u, record.y, k).x_smoothed;
+          var_x = filtered_variances(r);
+          if (a->smooth) smoothed = smooth_record(model, record, m.mhe, SmootherKind::rts, ic.P0_diffuse);
           std::cout << (a->method == "kf" ? "Kalman filter" : "EKF") << ", " << record.samples()
-                    << " samples: innovation negative log-likelihood = " << r.neg_log_likelihood << "\n";
+                    << " samples: log-likelihood = " << r.log_likelihood << " (full Gaussian";
+          if (r.diffuse_samples) std::cout << ", exact diffuse: " << r.diffuse_samples << " diffuse samples";
+          std::cout << ")\n";
         }
         std::vector<io::CsvBlock> table = {{"t", record.times().transpose(), false},
                                            {"xhat", x_hat},
                                            {"yhat", model.C() * x_hat},
                                            {"ypred", y_pred},
                                            {"var_x", var_x}};
-        if (a->smooth) table.push_back({"xsmooth", x_smooth});
+        if (a->smooth) {
+          table.push_back({"xsmooth", smoothed.x});
+          table.push_back({"ysmooth", smoothed.y});  // C x̂_{t|T}
+        }
         if (extra.size()) table.push_back({"window_cost", extra.transpose(), false});
         io::write_file_atomically(a->output, io::format_table_csv(table));
 

@@ -46,13 +46,16 @@ Command add_identify(CLI::App& parent) {
   auto a = std::make_shared<IdentifyArgs>();
   CLI::App* app = parent.add_subcommand(
       "identify", "Identify a linear model from a record by subspace identification (SLICOT MOESP / N4SID)");
-  app->add_option("--record", a->record, "CSV record (t,u1..,y1..; no missing y)")->required();
+  app->add_option("--record", a->record, "CSV record (t,u1..,y1..; missing y allowed)")->required();
   app->add_option("--columns", a->columns,
                   "Record columns by role, e.g. t=t_s,u=u_V,y=y_V (repeat u=, y=, x=)");
   app->add_option("--order", a->order,
-                  "Model order n, or auto (smallest BIC of the one-step prediction errors over n = 1..s-1)")
+                  "Model order n, or auto (the free-run error on the held-out last third of the record, "
+                  "over n = 1..s-1)")
       ->capture_default_str();
-  app->add_option("--method", a->method, "moesp, n4sid, or combined (MOESP for A, C; N4SID for B)")
+  app->add_option("--method", a->method,
+                  "moesp, n4sid, or combined (MOESP for A, C; N4SID for B). SLICOT gives the three the same "
+                  "A and C unless its rank decisions differ (docs/identification.md)")
       ->check(CLI::IsMember({"moesp", "n4sid", "combined"}))
       ->capture_default_str();
   app->add_option("--block-rows", a->block_rows, "Block rows s (default: min(15, T / (2 (m + l + 1))))")
@@ -79,9 +82,8 @@ Command add_identify(CLI::App& parent) {
           im = identify_model(record.u, record.y, opt, !a->no_detrend);
         } catch (const InvalidInput& e) {
           throw InvalidInput(a->record + ": " + e.what());
-        } catch (const std::runtime_error& e) {  // a SLICOT routine failed on these data
-          throw InvalidInput(a->record + ": " + e.what() +
-                             " (try another --order, --method or --block-rows)");
+        } catch (const NumericalFailure& e) {  // a SLICOT routine failed on these data: exit 1
+          throw NumericalFailure(a->record + ": " + e.what() + " (try another --order, --method or --block-rows)");
         }
         SubspaceResult& r = im.subspace;
         const int n = r.order;
@@ -101,23 +103,30 @@ Command add_identify(CLI::App& parent) {
         for (Eigen::Index i = 0; i < r.singular_values.size(); ++i)
           std::printf(" %.6g", r.singular_values(i));
         std::printf("\n");
-        if (r.order_bic.size()) {
-          std::printf("BIC of the one-step prediction errors by order:");
+        if (r.order_score.size()) {
+          std::printf(
+              "held-out free-run error by order (identified on samples 1..%d, RMS / std of y on the "
+              "remaining %d):",
+              r.held_out_from, record.samples() - r.held_out_from);
           bool skipped = false;
-          for (Eigen::Index i = 0; i < r.order_bic.size(); ++i) {
-            const double b = r.order_bic(i);
-            skipped = skipped || std::isnan(b);
-            if (std::isnan(b))
+          for (Eigen::Index i = 0; i < r.order_score.size(); ++i) {
+            const double b = r.order_score(i);
+            skipped = skipped || !std::isfinite(b);
+            if (!std::isfinite(b))
               std::printf(" %d: -", static_cast<int>(i + 1));
             else
-              std::printf(" %d: %.6g", static_cast<int>(i + 1), b);
+              std::printf(" %d: %.4g", static_cast<int>(i + 1), b);
           }
           std::printf("\n");
           if (skipped)
             std::printf(
-                "(-: SLICOT could not identify a model of that order from these data; not a candidate)\n");
+                "(-: SLICOT could not identify a usable model of that order from the first part; not a "
+                "candidate)\n");
         }
-        std::printf("order n = %d (%s)\n", n, opt.order > 0 ? "given" : "auto: smallest BIC, n < s");
+        std::printf("order n = %d (%s)\n", n,
+                    opt.order > 0                 ? "given"
+                    : r.order_score.size() == 0 ? "auto: the only candidate"
+                                                : "auto: the smallest stable order within 5 % of the best held-out error");
         std::printf("spectral radius of A %.6g%s\n", spectral_radius(r.A),
                     spectral_radius(r.A) >= 1.0 ? " (UNSTABLE)" : "");
         if (std::isfinite(gain_difference))
@@ -125,6 +134,11 @@ Command add_identify(CLI::App& parent) {
               "Kalman gain of the written Q, R (S dropped) vs the identified K: relative difference %.3g\n",
               gain_difference);
         for (const std::string& w : r.warnings) std::cerr << "bomhe identify: warning: " << w << "\n";
+        if (a->method != "combined")
+          std::printf(
+              "note: SLICOT weights its N4SID projection as MOESP does, so moesp, n4sid and combined give the "
+              "same A and C (they differ only where SLICOT's rank decisions do, e.g. a band-limited input); "
+              "B is re-estimated with D = 0 (docs/identification.md)\n");
         std::cout << "model -> " << a->output << "\n";
 
         if (!a->figure.empty()) {

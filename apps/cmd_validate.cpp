@@ -37,6 +37,10 @@ nlohmann::json validation_json(const ValidationResult& v, const InitialCondition
   j["log_likelihood"] = v.log_likelihood;
   j["innovation_samples"] = v.innovation_samples;
   j["diffuse_samples"] = v.diffuse_samples;
+  j["parameters"] = v.parameters;
+  j["observations"] = v.observations;
+  j["aic"] = v.aic;
+  j["bic"] = v.bic;
   j["band"] = v.band;
   j["lags"] = v.autocorrelation.cols();
   j["autocorrelation"] = io::to_json(v.autocorrelation);
@@ -76,7 +80,7 @@ Command add_validate(CLI::App& parent) {
         if (!a->json.empty()) io::claim_output(a->json, "--json");
         if (!a->figures.empty()) make_directory(a->figures);
 
-        ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags};
+        ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags, m.parameters};
         const ValidationResult v = validate_model(*m.model, record, opt);
         std::cout << "validate " << a->model << " on " << a->record << " (" << record.samples()
                   << " samples; " << ic.describe() << ")\n"

@@ -1,5 +1,5 @@
 // bomhe: the command-line tool. Exit status 0 ok, 2 bad input (one message on stderr, no partial
-// output), 1 internal error.
+// output), 1 a numerical failure on valid input (the reason on stderr) or an internal error.
 #include <CLI/CLI.hpp>
 #include <exception>
 #include <iostream>
@@ -30,6 +30,9 @@ int main(int argc, char** argv) {
     } catch (const bomhe::InvalidInput& e) {
       std::cerr << "bomhe " << c.app->get_name() << ": " << e.what() << "\n";
       return 2;
+    } catch (const bomhe::NumericalFailure& e) {
+      std::cerr << "bomhe " << c.app->get_name() << ": numerical failure: " << e.what() << "\n";
+      return 1;
     } catch (const bomhe::io::MachineError& e) {
       std::cerr << "bomhe " << c.app->get_name() << ": " << e.what() << "\n";
       return 1;

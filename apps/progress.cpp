@@ -6,6 +6,8 @@
 #include <cmath>
 #include <string>
 
+#include "bomhe/solvers/filter/kalman.hpp"
+
 namespace bomhe::cli {
 
 namespace {
@@ -31,13 +33,14 @@ std::string objective_label(LearnObjective objective) {
 }
 
 Progress::Progress(int budget, int refine_budget, LearnObjective objective, std::FILE* stream,
-                   LearnEta::Clock clock)
+                   LearnEta::Clock clock, double offset)
     : budget_(std::max(budget, 1)),
       refine_budget_(std::max(refine_budget, 0)),
       label_(objective_label(objective)),
       stream_(stream),
       tty_(::isatty(::fileno(stream)) == 1),
       every_(std::max(1, std::min(10, budget_ / 20))),
+      offset_(offset),
       eta_(budget_, refine_budget_, std::move(clock)) {}
 
 void Progress::update(const LearnEvaluation& e, double best) {
@@ -74,11 +77,11 @@ void Progress::update(const LearnEvaluation& e, double best) {
   const std::string elapsed = duration(eta_.elapsed());
   if (e.refinement) {
     std::snprintf(line, sizeof line, "refinement %d/≤%d  %s %-12.6g best %-12.6g  %s  (%s elapsed)",
-                  done - budget_, refine_budget_, label_.c_str(), e.value, best, eta.c_str(),
+                  done - budget_, refine_budget_, label_.c_str(), e.value + offset_, best + offset_, eta.c_str(),
                   elapsed.c_str());
   } else {
     std::snprintf(line, sizeof line, "iteration %d/%d  %s %-12.6g best %-12.6g  %s  (%s elapsed)", done,
-                  budget_, label_.c_str(), e.value, best, eta.c_str(), elapsed.c_str());
+                  budget_, label_.c_str(), e.value + offset_, best + offset_, eta.c_str(), elapsed.c_str());
   }
   if (tty_) {
     std::fprintf(stream_, "\r\033[K%s", line);
@@ -100,8 +103,9 @@ void Progress::finish() {
 namespace {
 // Runs learner.learn with progress on stderr (none when quiet), closing the line before an error.
 template <class Learner>
-auto run_with_progress(Learner& learner, const Record& record, bool quiet, LearnObjective objective) {
-  Progress progress(learner.options().budget, learner.refinement_budget(), objective, stderr);
+auto run_with_progress(Learner& learner, const Record& record, bool quiet, LearnObjective objective,
+                       double offset) {
+  Progress progress(learner.options().budget, learner.refinement_budget(), objective, stderr, {}, offset);
   if (!quiet)
     learner.on_progress([&progress](const LearnEvaluation& e, double best) { progress.update(e, best); });
   try {
@@ -116,11 +120,13 @@ auto run_with_progress(Learner& learner, const Record& record, bool quiet, Learn
 }  // namespace
 
 LearnResult learn_with_progress(BomheLearner& learner, const Record& record, bool quiet) {
-  return run_with_progress(learner, record, quiet, learner.options().objective);
+  const LearnObjective objective = learner.options().objective;
+  return run_with_progress(learner, record, quiet, objective,
+                           objective == LearnObjective::likelihood ? log_likelihood_constant(record.y) : 0.0);
 }
 
 GreyBoxResult learn_with_progress(GreyBoxLearner& learner, const Record& record, bool quiet) {
-  return run_with_progress(learner, record, quiet, LearnObjective::mhe_cost);
+  return run_with_progress(learner, record, quiet, LearnObjective::mhe_cost, 0.0);
 }
 
 }  // namespace bomhe::cli

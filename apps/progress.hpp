@@ -21,8 +21,9 @@ std::string objective_label(LearnObjective objective);
 class Progress {
  public:
   // budget: the BO evaluations; refine_budget: at most this many refinement evaluations (0: none).
+  // offset is added to the values shown (LearnResult::objective_constant: −log L with ½ log 2π).
   Progress(int budget, int refine_budget, LearnObjective objective, std::FILE* stream,
-           LearnEta::Clock clock = {});
+           LearnEta::Clock clock = {}, double offset = 0.0);
   // Thread-safe: the learner may report from its evaluation threads.
   void update(const LearnEvaluation& evaluation, double best);
   void finish();
@@ -34,6 +35,7 @@ class Progress {
   std::FILE* stream_;
   bool tty_;
   int every_;
+  double offset_;
   bool open_line_ = false;
   bool header_ = false;
   LearnEta eta_;

@@ -15,6 +15,7 @@
 #include "bomhe/engine/kalman_objective.hpp"
 #include "bomhe/engine/linear_mhe_pass.hpp"
 #include "bomhe/solvers/bo/bayesian_optimizer.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
 #include "learner_support.hpp"
 
 namespace bomhe {
@@ -77,6 +78,17 @@ double spectral_radius_gradient(const Mat& A, Mat& grad) {
 
 const char* objective_name(LearnObjective o) {
   return o == LearnObjective::mhe_cost ? "mhe-cost" : "likelihood";
+}
+
+// The final model's log-likelihood, parameter count, AIC and BIC (bomhe_learner.hpp, LearnResult).
+void information_criteria(const Record& record, int parameters, LearnResult& result) {
+  const double constant = log_likelihood_constant(record.y);
+  result.objective_constant = result.objective == LearnObjective::likelihood ? constant : 0.0;
+  result.log_likelihood = -(result.estimates.neg_log_likelihood + constant);
+  result.parameters = parameters;
+  result.observations = static_cast<int>(record.y.array().isFinite().colwise().any().count());
+  result.aic = -2.0 * result.log_likelihood + 2.0 * parameters;
+  result.bic = -2.0 * result.log_likelihood + parameters * std::log(static_cast<double>(result.observations));
 }
 
 }  // namespace
@@ -430,6 +442,7 @@ LearnResult BomheLearner::learn(const Record& record) {
   result.bo_estimates =
       MovingHorizonEstimator(std::make_shared<LinearModel>(param_.model(result.bo_theta)), mhe_bo)
           .run(record);
+  information_criteria(record, d, result);
   return result;
 }
 
@@ -445,18 +458,22 @@ std::string LearnResult::brief_report() const {
   std::ostringstream os;
   const auto bo_evals =
       std::count_if(history.begin(), history.end(), [](const LearnEvaluation& e) { return !e.refinement; });
-  os << "BOMHE (" << objective_name(objective) << "): BO best " << std::setprecision(6) << bo_value
-     << " after " << bo_evals << " evaluations (" << std::setprecision(3) << bo_seconds << " s";
+  os << "BOMHE (" << objective_name(objective)
+     << (objective == LearnObjective::likelihood ? ", −log L with ½ log 2π" : "") << "): BO best "
+     << std::setprecision(6) << bo_value + objective_constant << " after " << bo_evals << " evaluations ("
+     << std::setprecision(3) << bo_seconds << " s";
   if (trust_region)
     os << ", trust region, " << trust_region_restarts
        << (trust_region_restarts == 1 ? " restart" : " restarts");
-  os << "); refined " << std::setprecision(6) << value << " ("
+  os << "); refined " << std::setprecision(6) << value + objective_constant << " ("
      << (history.size() - static_cast<std::size_t>(bo_evals)) << " evaluations, " << std::setprecision(3)
      << refine_seconds << " s)";
   if (bo_infeasible + refine_infeasible > 0)
     os << "; " << bo_infeasible << " BO proposals and " << refine_infeasible
        << " refinement points infeasible (unstable A)";
   if (similarity_freedom) os << "; states defined only up to a change of coordinates";
+  os << "\nfinal model: log-likelihood " << std::setprecision(10) << log_likelihood << " (full Gaussian), "
+     << parameters << " parameters, AIC " << aic << ", BIC " << bic << " (N = " << observations << ")";
   return os.str();
 }
 
@@ -472,13 +489,15 @@ std::string LearnResult::full_report() const {
   }
   os << "BOMHE learner summary\n"
      << "  objective               " << objective_name(objective) << "\n"
-     << std::setprecision(8) << "  BO best value           " << bo_value << "\n"
-     << "  final value             " << value
+     << std::setprecision(8) << "  BO best value           " << bo_value + objective_constant << "\n"
+     << "  final value             " << value + objective_constant
      << (value < bo_value ? " (refined)" : " (refinement found no better)") << "\n"
      << "  evaluations             " << history.size() << " (" << non_finite << " non-finite)\n"
      << "  infeasible (unstable A) " << bo_infeasible << " BO proposals, " << refine_infeasible
      << " refinement evaluations (not evaluated)\n"
      << "  final spectral radius   " << spectral_radius << "\n"
+     << "  final log-likelihood    " << log_likelihood << " (full Gaussian), " << parameters
+     << " parameters, AIC " << aic << ", BIC " << bic << " (N = " << observations << ")\n"
      << "  refinement              " << (refine_method.empty() ? std::string("off") : refine_method)
      << ", projected gradient " << projected_gradient << "\n"
      << std::setprecision(4) << "  time: GP fit            " << fit << " s\n"

@@ -90,13 +90,12 @@ Vec smoothed_initial_state(const LinearModel& model, const Mat& u, const Mat& y,
   check_sizes(model, u, y, "smoothed initial state");
   require_spd(Q, "smoothed initial state: Q", model.nx());
   require_spd(R, "smoothed initial state: R", model.ny());
-  const KalmanOptions prior{Q, R, diffuse_covariance(model.nx(), y), Vec::Zero(model.nx())};
   const Mat uu = model.nu() > 0 ? u : Mat(0, y.cols());
   Vec x0;
   try {
-    x0 = rts_smoother(model, uu, y, prior).x_smoothed.col(0);
-  } catch (const InvalidInput&) {
-    // The inputs were checked above: a failure here is a covariance that overflowed (an unstable,
+    x0 = diffuse_initial_state(model, uu, y, Q, R);
+  } catch (const NumericalFailure&) {
+    // The inputs were checked above: a failure here is a filter that overflowed (an unstable,
     // undetectable model). Fall back as documented.
   }
   if (x0.size() == model.nx() && x0.allFinite()) return x0;

@@ -1,7 +1,5 @@
 #include "bomhe/engine/model_validation.hpp"
 
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <iomanip>
 #include <limits>
@@ -16,7 +14,6 @@ namespace bomhe {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kLog2Pi = 1.8378770664093454836;
 
 double finite_mean(const Vec& v) {
   double sum = 0.0;
@@ -108,6 +105,29 @@ double fraction_inside(const Vec& r, double band) {
   return static_cast<double>(inside) / static_cast<double>(r.size());
 }
 
+int model_parameter_count(const LinearModel& model, bool x0_estimated) {
+  const int n = model.nx(), l = model.ny(), m = model.nu();
+  const bool offset = model.c().cwiseAbs().maxCoeff() > 0.0;
+  return n * (2 * l + m) + (offset ? n : 0) + (x0_estimated ? n : 0);
+}
+
+namespace {
+
+// p, N, AIC and BIC of a validation whose log-likelihood and diffuse samples are set.
+void information_criteria(const LinearModel& model, const Record& record, const ValidationOptions& opt,
+                          ValidationResult& res) {
+  res.parameters = opt.parameters >= 0 ? opt.parameters : model_parameter_count(model, opt.x0.size() == 0 && !opt.P0_diffuse);
+  int observed = 0;
+  for (Eigen::Index k = 0; k < record.samples(); ++k) observed += record.y.col(k).array().isFinite().any();
+  res.observations = observed - res.diffuse_samples;
+  const double p = res.parameters;
+  res.aic = -2.0 * res.log_likelihood + 2.0 * p;
+  res.bic = res.observations > 0 ? -2.0 * res.log_likelihood + p * std::log(static_cast<double>(res.observations))
+                                 : kNaN;
+}
+
+}  // namespace
+
 ValidationResult validate_model(const LinearModel& model, const Record& record,
                                 const ValidationOptions& opt) {
   record.validate();
@@ -118,11 +138,12 @@ ValidationResult validate_model(const LinearModel& model, const Record& record,
                        std::to_string(ny));
   require_spd(opt.Q, "validate_model: process covariance Q", nx);
   require_spd(opt.R, "validate_model: measurement covariance R", ny);
-  require_spd(opt.P0, "validate_model: prior covariance P0", nx);
+  if (!opt.P0_diffuse) require_spd(opt.P0, "validate_model: prior covariance P0", nx);
   if (opt.x0.size()) {
     require_size(opt.x0, nx, "validate_model: initial state x0");
     require_finite(opt.x0, "validate_model: initial state x0");
   }
+  if (opt.parameters < -1) throw InvalidInput("validate_model: parameters must be >= 0 (-1: counted)");
   const Eigen::Index n = record.samples();
   if (opt.max_lag < 1 || opt.max_lag >= n)
     throw InvalidInput("validate_model: max_lag must be in 1.." + std::to_string(n - 1) + ", got " +
@@ -134,33 +155,18 @@ ValidationResult validate_model(const LinearModel& model, const Record& record,
   res.x0_simulation = opt.x0.size() ? opt.x0 : free_run_initial_state(model, u, record.y, opt.R);
   res.y_simulated = free_run_outputs(model, u, res.x0_simulation, n);
 
-  // Kalman predictor.
+  // Kalman predictor (square-root form; the exact diffuse initialisation with a diffuse P0).
   res.x0_predictor = opt.x0.size() ? opt.x0 : smoothed_initial_state(model, u, record.y, opt.Q, opt.R);
-  const KalmanResult kf =
-      kalman_filter(model, u, record.y, KalmanOptions{opt.Q, opt.R, opt.P0, res.x0_predictor});
+  KalmanOptions ko{opt.Q, opt.R, opt.P0, res.x0_predictor};
+  if (opt.P0_diffuse) ko.prior = KalmanPrior::diffuse;
+  const KalmanResult kf = kalman_filter(model, u, record.y, ko);
   res.y_one_step = model.C() * kf.x_predicted;
   res.innovations = record.y - res.y_one_step;  // NaN where y is missing
-
-  const double diffuse_threshold =
-      opt.P0_diffuse ? 1e-4 * opt.P0.diagonal().maxCoeff() * model.C().rowwise().squaredNorm().maxCoeff()
-                     : std::numeric_limits<double>::infinity();
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const Vec yk = record.y.col(k);
-    const std::vector<int> obs = observed_indices(yk);
-    if (obs.empty()) continue;
-    const auto& Pp = kf.P_predicted[static_cast<std::size_t>(k)];
-    if (opt.P0_diffuse) {
-      const Mat S = model.C() * Pp * model.C().transpose() + opt.R;
-      if (Eigen::SelfAdjointEigenSolver<Mat>(S, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff() >
-          diffuse_threshold) {
-        ++res.diffuse_samples;
-        res.innovations.col(k).setConstant(kNaN);
-        continue;
-      }
-    }
-    res.log_likelihood -= innovation_nll(yk, res.y_one_step.col(k), model.C(), Pp, opt.R, obs) +
-                          0.5 * static_cast<double>(obs.size()) * kLog2Pi;
-  }
+  for (Eigen::Index k = 0; k < n; ++k)
+    if (kf.diffuse_updates[static_cast<std::size_t>(k)] > 0) res.innovations.col(k).setConstant(kNaN);
+  res.log_likelihood = kf.log_likelihood;
+  res.diffuse_samples = kf.diffuse_samples;
+  information_criteria(model, record, opt, res);
 
   res.fit_percent.resize(ny);
   res.simulation_rms.resize(ny);
@@ -213,8 +219,10 @@ std::string ValidationResult::report() const {
   }
   os << std::setprecision(10) << "log-likelihood " << log_likelihood << " (full Gaussian, "
      << innovation_samples << " innovations";
-  if (diffuse_samples) os << ", " << diffuse_samples << " diffuse samples left out";
+  if (diffuse_samples) os << ", " << diffuse_samples << " diffuse samples: exact diffuse";
   os << "); 99 % band +-" << std::setprecision(3) << band << " over " << autocorrelation.cols() << " lags\n";
+  os << std::setprecision(10) << "parameters " << parameters << ", AIC " << aic << ", BIC " << bic << " (N = "
+     << observations << ")\n";
   return os.str();
 }
 

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
 
@@ -305,6 +306,86 @@ TEST(Kalman, EkfLinearisesAtTheRightPoints) {
     EXPECT_LT(ts::rel_error(kf.P_filtered[static_cast<std::size_t>(k)], P), 1e-9) << "k = " << k;
   }
   EXPECT_NEAR(kf.neg_log_likelihood, nll, 1e-10 * std::abs(nll));
+}
+
+// The exact diffuse initialisation (Koopman–Durbin) is the large-κ limit of the filter from P0 = κ I
+// on multistate models, with a full R and missing outputs: the filtered states after the diffuse
+// phase converge like 1/κ, and the log-likelihood from κ I plus ½ log κ per diffuse update (the part
+// that diverges) converges to the exact diffuse one.
+TEST(Kalman, ExactDiffuseIsTheLargeKappaLimit) {
+  for (std::uint64_t seed : {41u, 42u, 43u}) {
+    Rng rng(seed);
+    ts::System sys = ts::random_system(rng, 4, 1, 2);
+    const ts::Data d = ts::simulate(sys, rng, 40, 0.15);
+    bomhe::KalmanOptions exact{sys.Q, sys.R, Mat(), Vec()};
+    exact.prior = bomhe::KalmanPrior::diffuse;
+    const bomhe::KalmanResult kd = bomhe::kalman_filter(sys.model, d.u, d.y, exact);
+    int updates = 0;
+    for (int u : kd.diffuse_updates) updates += u;
+    EXPECT_EQ(updates, 4) << "each diffuse update removes one of the 4 diffuse directions";
+    ASSERT_LT(kd.diffuse_phase, 40);
+    double previous_x = INFINITY, previous_ll = INFINITY;
+    for (double kappa : {1e3, 1e5, 1e7}) {
+      const bomhe::KalmanResult kk =
+          bomhe::kalman_filter(sys.model, d.u, d.y, {sys.Q, sys.R, kappa * Mat::Identity(4, 4), Vec::Zero(4)});
+      const Mat tail_exact = kd.x_filtered.rightCols(40 - kd.diffuse_phase);
+      const double gap_x = ts::rel_error(kk.x_filtered.rightCols(40 - kd.diffuse_phase), tail_exact);
+      const double gap_ll = std::abs(kk.log_likelihood + 0.5 * updates * std::log(kappa) - kd.log_likelihood);
+      EXPECT_LT(gap_x, previous_x / 30.0) << "seed " << seed << ", kappa " << kappa;
+      EXPECT_LT(gap_ll, previous_ll / 30.0) << "seed " << seed << ", kappa " << kappa;
+      previous_x = gap_x;
+      previous_ll = gap_ll;
+    }
+    EXPECT_LT(previous_x, 1e-5);
+    EXPECT_LT(previous_ll, 1e-3);
+    // And the smoother's means: RTS from the known x0 = x̂_{0|T} against RTS under κ I.
+    const bomhe::SmootherResult sd = bomhe::rts_smoother(sys.model, d.u, d.y, exact);
+    double previous_s = INFINITY;
+    for (double kappa : {1e4, 1e6, 1e8}) {
+      const bomhe::SmootherResult sk =
+          bomhe::rts_smoother(sys.model, d.u, d.y, {sys.Q, sys.R, kappa * Mat::Identity(4, 4), Vec::Zero(4)});
+      const double gap = ts::rel_error(sk.x_smoothed, sd.x_smoothed);
+      EXPECT_LT(gap, previous_s / 30.0) << "seed " << seed << ", kappa " << kappa;
+      previous_s = gap;
+    }
+    EXPECT_LT(previous_s, 1e-5) << "seed " << seed;
+  }
+}
+
+// Nearly noise-free and high order: R and Q many orders below the prior and the state. The
+// square-root filter keeps every covariance positive semi-definite and matches the joint Gaussian
+// conditioning (no recursion) where the covariance form loses them.
+TEST(Kalman, SquareRootFilterOnANearlyNoiseFreeModel) {
+  Rng rng(51);
+  ts::System sys = ts::random_system(rng, 8, 1, 2);
+  sys.Q = 1e-12 * Mat::Identity(8, 8);
+  sys.R = 1e-10 * Mat::Identity(2, 2);
+  sys.P0 = 1e4 * Mat::Identity(8, 8);
+  const ts::Data d = ts::simulate(sys, rng, 12);
+  const bomhe::KalmanResult kf = bomhe::kalman_filter(sys.model, d.u, d.y, options_of(sys));
+  for (const Mat& P : kf.P_filtered)
+    EXPECT_GE(Eigen::SelfAdjointEigenSolver<Mat>(P).eigenvalues().minCoeff(), -1e-14 * P.norm());
+  const JointGaussian joint(sys, d.u, d.y);
+  Vec mean;
+  Mat cov;
+  joint.condition(12, mean, cov);
+  EXPECT_LT(ts::rel_error(kf.x_filtered.col(12), mean.segment(12 * 8, 8)), 1e-6);
+}
+
+// Known state: P0 = 0 is allowed and the first update leaves x0 unchanged along C's null space.
+TEST(Kalman, KnownStatePrior) {
+  Rng rng(52);
+  const ts::System sys = ts::random_system(rng);
+  const ts::Data d = ts::simulate(sys, rng, 10);
+  bomhe::KalmanOptions known{sys.Q, sys.R, Mat(), sys.x0, bomhe::KalmanPrior::known_state};
+  const bomhe::KalmanResult kf = bomhe::kalman_filter(sys.model, d.u, d.y, known);
+  EXPECT_EQ(kf.x_filtered.col(0), sys.x0);  // S = R, K = 0
+  EXPECT_LT(kf.P_filtered[0].norm(), 1e-300);
+  auto tiny = options_of(sys);
+  tiny.P0 = 1e-14 * Mat::Identity(4, 4);
+  const bomhe::KalmanResult kt = bomhe::kalman_filter(sys.model, d.u, d.y, tiny);
+  EXPECT_LT(ts::rel_error(kt.x_filtered, kf.x_filtered), 1e-10);
+  EXPECT_NEAR(kt.log_likelihood, kf.log_likelihood, 1e-9 * std::abs(kf.log_likelihood));
 }
 
 TEST(Kalman, RejectsBadInput) {

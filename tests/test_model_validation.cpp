@@ -3,6 +3,7 @@
 // computation: hand-written loops, closed forms, a scalar Kalman filter, the exact diffuse filter.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <cmath>
 #include <fstream>
@@ -17,6 +18,7 @@
 #include "bomhe/models/random.hpp"
 #include "bomhe/models/simulate.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
+#include "bomhe/solvers/identification/identified_model.hpp"
 #include "support/random_systems.hpp"
 
 namespace {
@@ -224,21 +226,116 @@ TEST(ModelValidation, DiffusePriorMatchesTheExactDiffuseFilterOnTheNileLocalLeve
   for (int k = 0; k < 100; ++k)
     EXPECT_NEAR(mr.x_hat(0, k), filtered[static_cast<std::size_t>(k)], 1e-6 * 1000.0) << k;
 
+  // The exact diffuse initialisation (Koopman–Durbin) gives the exact filter, and validation its
+  // diffuse log-likelihood: the first sample adds −½ (log 2π + log F∞), F∞ = 1 here (statsmodels'
+  // UnobservedComponents(nile, 'local level', use_exact_diffuse=True) gives −633.4645636488787 at these
+  // variances; python/tests/test_identify_validate.py compares with statsmodels itself).
+  KalmanOptions exact{s_eta * Mat::Identity(1, 1), s_eps * Mat::Identity(1, 1), Mat(), Vec()};
+  exact.prior = bomhe::KalmanPrior::diffuse;
+  const KalmanResult kd = kalman_filter(m, rec.u, rec.y, exact);
+  for (int k = 0; k < 100; ++k)
+    EXPECT_NEAR(kd.x_filtered(0, k), filtered[static_cast<std::size_t>(k)], 1e-10 * 1000.0) << k;
+  EXPECT_EQ(kd.diffuse_samples, 1);
+  EXPECT_NEAR(kd.log_likelihood, llf - 0.5 * kLog2Pi, 1e-12 * std::abs(llf));
+  EXPECT_NEAR(kd.log_likelihood, -633.4645636488787, 1e-9);
+
   ValidationOptions opt = options(s_eta * Mat::Identity(1, 1), s_eps * Mat::Identity(1, 1), P0, true);
   const ValidationResult v = validate_model(m, rec, opt);
   EXPECT_EQ(v.diffuse_samples, 1);
-  EXPECT_NEAR(v.log_likelihood, llf, 1e-6 * std::abs(llf));
+  EXPECT_EQ(v.innovation_samples, 99);
+  EXPECT_NEAR(v.log_likelihood, llf - 0.5 * kLog2Pi, 1e-12 * std::abs(llf));
 }
 
-TEST(ModelValidation, SmoothedInitialStateIsTheRtsSmoothedStateUnderTheDiffusePrior) {
+// x̂_{0|T} under the exact diffuse prior (the augmented filter's generalised least squares) is the
+// limit of the RTS smoother under P0 = κ I as κ grows: the gap shrinks like 1/κ.
+TEST(ModelValidation, SmoothedInitialStateIsTheLargeKappaLimitOfTheRtsSmoother) {
   const auto c = bomhe::testing::random_linear_case(21, 3, 1, 2, 80);
-  const Mat P0 = diffuse_covariance(3, c.record.y);
-  const SmootherResult s = rts_smoother(*c.model, c.record.u, c.record.y,
-                                        KalmanOptions{c.options.Q, c.options.R, P0, Vec::Zero(3)});
   const Vec x0 = smoothed_initial_state(*c.model, c.record.u, c.record.y, c.options.Q, c.options.R);
-  EXPECT_LT((x0 - s.x_smoothed.col(0)).norm(), 1e-9 * (1.0 + x0.norm()));
+  double previous = INFINITY;
+  for (double kappa : {1e2, 1e4, 1e6}) {
+    const SmootherResult s = rts_smoother(*c.model, c.record.u, c.record.y,
+                                          KalmanOptions{c.options.Q, c.options.R, kappa * Mat::Identity(3, 3),
+                                                        Vec::Zero(3)});
+    const double gap = (x0 - s.x_smoothed.col(0)).norm();
+    EXPECT_LT(gap, previous / 30.0) << "kappa " << kappa;
+    previous = gap;
+  }
+  EXPECT_LT(previous, 1e-5 * (1.0 + x0.norm()));
   // And it is close to the truth (the record is informative).
   EXPECT_LT((x0 - c.record.x.col(0)).norm(), 3.0 * std::sqrt(c.options.R.trace()) + 3.0);
+}
+
+// A random stable 13-state system with 2 inputs and 2 outputs and nearly no noise (σ_w = 1e-5,
+// σ_v = 1e-4 against outputs of order 10): the high-order, nearly deterministic case, where the
+// large-κ diffuse prior and the RTS smoother under it used to lose every digit.
+struct NearlyDeterministic {
+  std::shared_ptr<LinearModel> model;
+  Record record;
+  Vec x0;
+};
+
+NearlyDeterministic nearly_deterministic(std::uint64_t seed, int T = 1000) {
+  Rng rng(seed);
+  const int n = 13, m = 2, l = 2;
+  Mat A(n, n), B(n, m), C(l, n);
+  for (int i = 0; i < n * n; ++i) A.data()[i] = rng.normal();
+  for (int i = 0; i < n * m; ++i) B.data()[i] = rng.normal();
+  for (int i = 0; i < l * n; ++i) C.data()[i] = rng.normal();
+  A *= 0.97 / Eigen::EigenSolver<Mat>(A, false).eigenvalues().cwiseAbs().maxCoeff();
+  NearlyDeterministic out;
+  out.model = std::make_shared<LinearModel>(A, B, C);
+  out.x0 = 3.0 * rng.normal(n);
+  Record& r = out.record;
+  r.t = Vec::LinSpaced(T, 0, T - 1);
+  r.u.resize(m, T);
+  r.y.resize(l, T);
+  Vec x = out.x0;
+  for (int k = 0; k < T; ++k) {
+    r.u.col(k) = rng.normal(m);
+    r.y.col(k) = C * x + 1e-4 * rng.normal(l);
+    x = A * x + B * r.u.col(k) + 1e-5 * rng.normal(n);
+  }
+  return out;
+}
+
+// The identified 13-state model on its own training record: the x0 estimated for the record (the
+// default) must not be worse than the model file's own x0, and the diffuse prior must work (it
+// aborted with "innovation covariance: not positive definite" on every such model).
+TEST(ModelValidation, NearlyNoiseFreeThirteenStateModelOnItsOwnRecord) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const NearlyDeterministic c = nearly_deterministic(seed);
+    SubspaceOptions so;
+    so.order = 13;
+    const IdentifiedModel im = identify_model(c.record.u, c.record.y, so, true);
+    const LinearModel model = im.model();
+    const ValidationResult estimated = validate_model(model, c.record, options(im.Q, im.R, im.P0));
+    ValidationOptions given = options(im.Q, im.R, im.P0);
+    given.x0 = im.x0;
+    const ValidationResult from_file = validate_model(model, c.record, given);
+    EXPECT_TRUE(std::isfinite(estimated.log_likelihood)) << "seed " << seed;
+    EXPECT_GE(estimated.log_likelihood, from_file.log_likelihood - 0.01 * std::abs(from_file.log_likelihood))
+        << "seed " << seed << ": x0 estimated " << estimated.log_likelihood << ", the model file's "
+        << from_file.log_likelihood;
+    ValidationResult diffuse;
+    ASSERT_NO_THROW(diffuse = validate_model(model, c.record,
+                                             options(im.Q, im.R, diffuse_covariance(13, c.record.y), true)))
+        << "seed " << seed;
+    EXPECT_TRUE(std::isfinite(diffuse.log_likelihood)) << "seed " << seed;
+    EXPECT_GE(diffuse.diffuse_samples, 7) << "seed " << seed;  // 13 states seen 2 outputs at a time
+    EXPECT_LE(diffuse.diffuse_samples, 13) << "seed " << seed;
+    EXPECT_NEAR(diffuse.log_likelihood, estimated.log_likelihood, 0.05 * std::abs(estimated.log_likelihood))
+        << "seed " << seed;
+  }
+}
+
+// The true 13-state model: the estimated x0 reproduces the record's free response (outputs only).
+TEST(ModelValidation, NearlyNoiseFreeThirteenStateX0EstimateMatchesTheTruthInTheOutputs) {
+  const NearlyDeterministic c = nearly_deterministic(4, 400);
+  const Mat Q = 1e-10 * Mat::Identity(13, 13), R = 1e-8 * Mat::Identity(2, 2);
+  const Vec x0 = smoothed_initial_state(*c.model, c.record.u, c.record.y, Q, R);
+  const Mat a = free_run_outputs(*c.model, Mat::Zero(2, 60), x0, 60);
+  const Mat b = free_run_outputs(*c.model, Mat::Zero(2, 60), c.x0, 60);
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-3 * b.cwiseAbs().maxCoeff());
 }
 
 TEST(ModelValidation, SmoothedInitialStateSurvivesAnUnstableModeTheOutputDoesNotSee) {

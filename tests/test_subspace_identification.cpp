@@ -10,6 +10,7 @@
 #include <string>
 
 #include "bomhe/models/random.hpp"
+#include "bomhe/solvers/identification/identified_model.hpp"
 #include "bomhe/solvers/identification/subspace_identification.hpp"
 
 namespace {
@@ -169,29 +170,41 @@ TEST_P(KnownSystem, RecoversEigenvaluesOrderAndKalmanGain) {
   SubspaceOptions opt;
   opt.method = GetParam().method;
   const SubspaceResult r = identify_subspace(d.u, d.y, opt);
-  ASSERT_EQ(r.order, sys.A.rows()) << "singular values " << r.singular_values.transpose() << "\nBIC by order "
-                                   << r.order_bic.transpose();
+  ASSERT_EQ(r.order, sys.A.rows()) << "singular values " << r.singular_values.transpose()
+                                   << "\nheld-out score by order " << r.order_score.transpose();
   EXPECT_EQ(r.block_rows, 15);
-  // The automatic order is the smallest BIC among the candidates 1..s−1, and the chosen model's BIC is
-  // what an independent computation of the innovation predictor's errors gives.
-  ASSERT_EQ(r.order_bic.size(), 14);
-  Eigen::Index argmin = 0;
-  r.order_bic.unaryExpr([](double v) { return std::isnan(v) ? std::numeric_limits<double>::infinity() : v; })
-      .minCoeff(&argmin);
-  EXPECT_EQ(argmin + 1, r.order);
+  // The automatic order is the smallest within 5 % of the best held-out score among the candidates
+  // 1..s−1, and the chosen order's score is what an independent computation gives: the order
+  // identified on the first two thirds, B, c, x0 refitted there, simulated into the last third.
+  ASSERT_EQ(r.order_score.size(), 14);
+  const double best =
+      r.order_score.unaryExpr([](double v) { return std::isfinite(v) ? v : std::numeric_limits<double>::infinity(); })
+          .minCoeff();
+  for (int n = 1; n < r.order; ++n)
+    EXPECT_FALSE(r.order_score(n - 1) <= 1.05 * best) << "order " << n << " was within 5 % of the best";
+  EXPECT_LE(r.order_score(r.order - 1), 1.05 * best);
   {
-    const int T = static_cast<int>(d.y.cols()), l = static_cast<int>(d.y.rows()),
-              m = static_cast<int>(d.u.rows()), n = r.order, burn = r.block_rows;
-    Mat E(l, T - burn);
-    Vec x = r.x0;
+    const int T = static_cast<int>(d.y.cols()), l = static_cast<int>(d.y.rows());
+    const int tail = T - T / 3;
+    ASSERT_EQ(r.held_out_from, tail);
+    SubspaceOptions head;
+    head.method = opt.method;
+    head.order = r.order;
+    const SubspaceResult h = identify_subspace(d.u.leftCols(tail), d.y.leftCols(tail), head);
+    const bomhe::FreeRunFit fit = bomhe::fit_free_run(h.A, h.C, d.u.leftCols(tail), d.y.leftCols(tail), true);
+    Vec x = fit.x0;
+    double score = 0.0;
+    Mat E(l, T - tail);
     for (int k = 0; k < T; ++k) {
-      const Vec e = d.y.col(k) - r.C * x;
-      if (k >= burn) E.col(k - burn) = e;
-      x = r.A * x + r.B * d.u.col(k) + r.K * e;
+      if (k >= tail) E.col(k - tail) = d.y.col(k) - h.C * x;
+      x = h.A * x + fit.B * d.u.col(k) + fit.c;
     }
-    const Mat cov = E * E.transpose() / (T - burn);
-    const double bic = (T - burn) * std::log(cov.determinant()) + n * (2 * l + m + 1) * std::log(T - burn);
-    EXPECT_NEAR(r.order_bic(n - 1), bic, 1e-8 * std::abs(bic));
+    for (int i = 0; i < l; ++i) {
+      const Vec yt = d.y.row(i).tail(T - tail).transpose();
+      const double sd = std::sqrt((yt.array() - yt.mean()).square().mean());
+      score += std::sqrt(E.row(i).squaredNorm() / (T - tail)) / sd / l;
+    }
+    EXPECT_NEAR(r.order_score(r.order - 1), score, 1e-8 * score);
   }
   expect_same_eigenvalues(sys.A, r.A, 1e-2);
 
@@ -228,7 +241,7 @@ TEST(SubspaceIdentification, GivenOrderAndBlockRowsAreUsed) {
   const SubspaceResult r = identify_subspace(d.u, d.y, opt);
   EXPECT_EQ(r.order, 3);
   EXPECT_EQ(r.block_rows, 8);
-  EXPECT_EQ(r.order_bic.size(), 0);  // a given order: no search
+  EXPECT_EQ(r.order_score.size(), 0);  // a given order: no search
   EXPECT_EQ(r.singular_values.size(), 8);
   for (int i = 1; i < r.singular_values.size(); ++i)
     EXPECT_LE(r.singular_values(i), r.singular_values(i - 1));
@@ -289,13 +302,17 @@ class BadInput : public ::testing::Test {
   Data d;
 };
 
+// Components are named as the record's columns and samples counted from 1 (the record's rows): no
+// message mixes a 1-based component with a 0-based sample.
 TEST_F(BadInput, NaNOrInfinity) {
   Mat y = d.y;
-  y(0, 17) = std::numeric_limits<double>::quiet_NaN();
-  expect_invalid(d.u, y, {}, "y component 1 at sample 17 is NaN (missing outputs are not supported");
+  y(0, 17) = std::numeric_limits<double>::infinity();
+  expect_invalid(d.u, y, {}, "y1 is infinite at sample 18 of 1000 (counted from 1) (a missing output is NaN)");
   Mat u = d.u;
   u(0, 5) = std::numeric_limits<double>::infinity();
-  expect_invalid(u, d.y, {}, "u component 1 at sample 5 is infinite");
+  expect_invalid(u, d.y, {}, "u1 is infinite at sample 6 of 1000 (counted from 1)");
+  u(0, 5) = std::numeric_limits<double>::quiet_NaN();
+  expect_invalid(u, d.y, {}, "u1 is NaN at sample 6 of 1000 (counted from 1)");
 }
 
 TEST_F(BadInput, EmptyRecordAndMismatchedLengths) {
@@ -334,6 +351,112 @@ TEST_F(BadInput, ConstantOrRedundantInput) {
   u2.row(1) = 2.0 * d.u.row(0);
   expect_invalid(u2, d.y, {}, "the inputs are linearly dependent");
   expect_invalid(d.u, Mat::Constant(1, 1000, 1.0), {}, "output y1 is constant");
+}
+
+// ---- missing outputs: the block-Hankel rows are built within the gap-free segments.
+
+// y with `gaps` runs of `length` missing samples (one output of them, or all), at seeded places.
+Mat with_gaps(const Mat& y, int gaps, int length, std::uint64_t seed, bool one_output) {
+  Rng rng(seed);
+  Mat out = y;
+  for (int g = 0; g < gaps; ++g) {
+    const int start = static_cast<int>(rng.uniform() * (y.cols() - length));
+    for (int k = start; k < start + length; ++k) {
+      if (one_output)
+        out(0, k) = std::numeric_limits<double>::quiet_NaN();
+      else
+        out.col(k).setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
+  }
+  return out;
+}
+
+TEST(SubspaceMissingOutputs, GapsGiveTheModelOfTheCompleteRecord) {
+  for (const auto& [name, make] : {std::pair{"siso3", siso3}, std::pair{"mimo3", mimo3}}) {
+    const Innovation sys = make();
+    const Data d = simulate(sys, 4000, 31);
+    for (bool one_output : {false, true}) {
+      if (one_output && sys.C.rows() == 1) continue;
+      const Mat y = with_gaps(d.y, 12, 25, 5, one_output);  // about 7 % of the samples
+      SubspaceOptions opt;
+      const SubspaceResult r = identify_subspace(d.u, y, opt);
+      EXPECT_EQ(r.order, sys.A.rows()) << name << " scores " << r.order_score.transpose();
+      expect_same_eigenvalues(sys.A, r.A, 2e-2);
+      EXPECT_LT(transfer_error(r.A, r.C, r.B, sys.A, sys.C, sys.B, false), 0.03) << name;
+      EXPECT_LT(transfer_error(r.A, r.C, r.K, sys.A, sys.C, riccati_gain(sys), true), 0.12) << name;
+      // x0 from the free-run fit over the observed samples reproduces the record's start.
+      Vec z = r.x0;
+      double err = 0.0, ref = 0.0;
+      for (int k = 0; k < 200; ++k) {
+        if (y.col(k).allFinite()) {
+          err += (r.C * z - y.col(k)).squaredNorm();
+          ref += y.col(k).squaredNorm();
+        }
+        z = r.A * z + r.B * d.u.col(k);
+      }
+      EXPECT_LT(err, 0.2 * ref) << name;
+    }
+  }
+}
+
+TEST(SubspaceMissingOutputs, TooFewCompleteSamplesIsInvalidInput) {
+  const Data d = simulate(siso2(), 300, 8);
+  Mat y = d.y;
+  for (int k = 0; k < 300; k += 20) y(0, k) = std::numeric_limits<double>::quiet_NaN();  // runs of 19
+  SubspaceOptions opt;
+  opt.block_rows = 12;  // every run is shorter than 2s = 24
+  expect_invalid(d.u, y, opt, "with every output observed, in runs of at least 2s = 24");
+}
+
+// ---- the three methods: SLICOT's N4SID weights its oblique projection with the projector onto the
+// orthogonal complement of the future inputs, the weighting that makes it MOESP's (Van Overschee &
+// De Moor's unifying theorem), so IB01AD's singular values and IB01BD's A and C coincide when U_f has
+// full rank; IB01BD's B and D differ (least squares of another problem), and the wrapper re-estimates
+// B with D = 0 (IB01CD), so the identified models coincide too. The method does reach SLICOT: its D
+// differs, and on a rank-deficient (band-limited) input A differs as well.
+TEST(SubspaceMethods, MoespAndN4sidShareAAndCByDesign) {
+  int records = 0;
+  for (const auto& make : {siso2, siso3, siso4, mimo3})
+    for (std::uint64_t seed : {61u, 62u, 63u, 64u, 65u, 66u}) {
+      const Innovation sys = make();
+      const Data d = simulate(sys, 2000, seed);
+      SubspaceOptions mo, n4;
+      mo.method = SubspaceMethod::moesp;
+      n4.method = SubspaceMethod::n4sid;
+      mo.order = n4.order = static_cast<int>(sys.A.rows());
+      const SubspaceResult a = identify_subspace(d.u, d.y, mo), b = identify_subspace(d.u, d.y, n4);
+      EXPECT_LT((a.singular_values - b.singular_values).norm(), 1e-10 * a.singular_values.norm());
+      EXPECT_LT(transfer_error(a.A, a.C, a.B, b.A, b.C, b.B, false), 1e-9);
+      EXPECT_GT((a.D - b.D).norm(), 1e-6 * std::max(1.0, a.D.norm())) << "the method reaches IB01BD";
+      ++records;
+    }
+  EXPECT_EQ(records, 24);
+  // A band-limited input (a few low-frequency sines): U_f is rank-deficient and SLICOT's N4SID
+  // takes another least-squares path; A differs.
+  const Innovation sys = siso2();
+  Rng rng(67);
+  const int T = 1500;
+  Mat u(1, T), y(1, T);
+  Vec x = Vec::Zero(2);
+  for (int k = 0; k < T; ++k) {
+    u(0, k) = std::sin(0.01 * k) + 0.5 * std::sin(0.023 * k + 1.0);
+    const double e = sys.sigma * rng.normal();
+    y(0, k) = (sys.C * x)(0) + e;
+    x = sys.A * x + sys.B * u.col(k) + sys.K * Vec::Constant(1, e);
+  }
+  SubspaceOptions mo, n4;
+  mo.method = SubspaceMethod::moesp;
+  n4.method = SubspaceMethod::n4sid;
+  mo.order = n4.order = 2;
+  mo.block_rows = n4.block_rows = 10;
+  SubspaceResult a, b;
+  try {
+    a = identify_subspace(u, y, mo);
+    b = identify_subspace(u, y, n4);
+  } catch (const bomhe::NumericalFailure&) {
+    return;  // N4SID's path failed where MOESP's did not: they differ
+  }
+  EXPECT_GT((a.A.eigenvalues() - b.A.eigenvalues()).norm(), 1e-8);
 }
 
 }  // namespace

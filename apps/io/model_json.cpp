@@ -117,8 +117,13 @@ ModelFile parse_model_json(const std::string& text, const std::string& file) {
 
 ModelFile model_file_from_json(const json& j, const std::string& file) {
   // A learn-result file carries the learned model under "model".
-  if (j.is_object() && !j.contains("A") && j.contains("model"))
-    return model_from_json(j["model"], file, "model");
+  if (j.is_object() && !j.contains("A") && j.contains("model")) {
+    ModelFile out = model_from_json(j["model"], file, "model");
+    // Its free parameters are the learned θ entries (AIC/BIC of bomhe validate).
+    const auto names = j.find("theta_names");
+    if (names != j.end() && names->is_array()) out.parameters = static_cast<int>(names->size());
+    return out;
+  }
   return model_from_json(j, file, "");
 }
 

@@ -24,6 +24,9 @@ struct ModelFile {
   MheOptions mhe;  // Q, R, P0, x0, horizon, bounds
   // "P0": "diffuse" (mhe.P0 is then left empty; the command sizes it from the record).
   bool P0_diffuse = false;
+  // A learn result's free parameters (its θ entries, "theta_names"); -1 for a plain model file, whose
+  // count follows model_parameter_count (engine/model_validation.hpp).
+  int parameters = -1;
 };
 
 ModelFile parse_model_json(const std::string& text, const std::string& file);

@@ -93,6 +93,15 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
                 {"projected_gradient", finite_or_null(result.projected_gradient)},
                 {"spectral_radius", finite_or_null(result.spectral_radius)}};
   j["infeasible"] = {{"bo", result.bo_infeasible}, {"refinement", result.refine_infeasible}};
+  // The values above are the objective as minimised; for the likelihood objective −log L lacks
+  // objective_constant (½ log 2π per observed output). "likelihood" is the final model's, in the
+  // convention of bomhe validate (full Gaussian), with its parameter count, AIC and BIC.
+  j["objective_constant"] = result.objective_constant;
+  j["likelihood"] = {{"log_likelihood", finite_or_null(result.log_likelihood)},
+                     {"parameters", result.parameters},
+                     {"observations", result.observations},
+                     {"aic", finite_or_null(result.aic)},
+                     {"bic", finite_or_null(result.bic)}};
   j["states_up_to_similarity"] = result.similarity_freedom;
   j["settings"] = {{"budget", options.budget},
                    {"seed", options.seed},
@@ -236,6 +245,14 @@ LearnResultFile parse_learn_result(const std::string& text, const std::string& f
     r.values.push_back(number_or_nan(in, in.required(h[i], "value", p), p + ".value"));
     const json* ref = in.member(h[i], "refinement", p);
     r.refinement.push_back(ref ? in.boolean(*ref, p + ".refinement") : false);
+  }
+  // The likelihood objective's values as −log L in the full convention (results written before the
+  // constant was recorded are read as they are).
+  if (const json* oc = in.member(j, "objective_constant", "")) {
+    r.objective_constant = in.number(*oc, "objective_constant");
+    r.bo_value += r.objective_constant;
+    r.value += r.objective_constant;
+    for (double& v : r.values) v += r.objective_constant;
   }
 
   const json& tr = in.required(j, "trajectory", "");

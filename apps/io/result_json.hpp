@@ -85,6 +85,9 @@ struct LearnResultFile {
   double bo_value = 0.0, value = 0.0;
   std::vector<int> iterations;
   std::vector<double> values;  // NaN for a failed evaluation
+  // Added to bo_value, value and values on reading: −log L in the full convention for the likelihood
+  // objective (the file's "objective_constant"; 0 when absent).
+  double objective_constant = 0.0;
   std::vector<bool> refinement;
   Vec t;
   Mat y, x, x_hat, C;  // x is 0 x 0 without truth

@@ -109,18 +109,23 @@ def simulate(system, seed=1, steps=None, u=None, x0=None, Q=None, R=None, dt=1.0
 
 
 def estimate(record, model, method="mhe", horizon=10, Q=None, R=None, P0=None, x0=None, bounds=None,
-             arrival="filtering", solver="automatic"):
+             arrival="filtering", solver="automatic", smooth=False):
     """State estimates over a record: MHE (``method="mhe"``), Kalman filter ("kf") or EKF ("ekf").
 
     Q, R, P0 are covariances (a number, a diagonal or a matrix; SPD), x0 the prior mean (zeros when
     None; ``"estimate"``: estimated for this record, as ``bomhe estimate`` does by default, linear
     models only). ``bounds``: (x_lo, x_hi) on the states or a dict with x_lo, x_hi, w_lo, w_hi (MHE only).
+    ``smooth``: also the fixed-interval smoother x_{t|T} (``bomhe estimate --smooth``: the
+    full-information batch for "mhe", linear models without bounds; RTS for "kf"/"ekf").
     ``bomhe.estimate(record, **bomhe.read_model(path))`` uses a model file's settings.
-    Returns an EstimateResult: x_hat, y_hat, x_variance (samples x channels), window_cost,
-    total_cost, neg_log_likelihood, windows (per-window statistics) and summary.
+    Returns an EstimateResult: x_hat, y_hat (h(x_{t|t})), y_pred (the one-step prediction
+    h(x_{t|t-1}), the CLI's ypred), x_variance (samples x channels), x_smooth and y_smooth (None
+    without ``smooth``), window_cost, total_cost, neg_log_likelihood (without the 2 pi constant),
+    log_likelihood (the full Gaussian value, as ``validate``'s), windows (per-window statistics)
+    and summary.
     """
     return _bomhe.estimate(record, model, method=method, horizon=horizon, Q=Q, R=R, P0=P0, x0=x0,
-                           arrival=arrival, solver=solver, **_bounds_kwargs(bounds))
+                           arrival=arrival, solver=solver, smooth=smooth, **_bounds_kwargs(bounds))
 
 
 class MovingHorizonEstimator(_MovingHorizonEstimator):
@@ -229,12 +234,15 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
 def identify(record, order="auto", method="combined", block_rows=None, detrend=True):
     """Subspace identification (SLICOT MOESP / N4SID) of a linear model: ``bomhe identify``.
 
-    ``order``: "auto" (smallest BIC of the one-step prediction errors) or n; ``method``: "combined" (MOESP for
-    A, C; N4SID for B), "moesp" or "n4sid"; ``block_rows``: s (None: automatic); ``detrend``: remove
-    the means of u and y and give the model the offset c (as the CLI without --no-detrend).
-    Returns an IdentifyResult: A, B, C, K, S, singular_values, order, block_rows, warnings, and the
-    model file's c, Q, R (made definite), P0, x0 and ``.model`` (a LinearModel); ``save(path)``
-    writes the model file ``bomhe identify -o`` writes.
+    ``order``: "auto" (the smallest stable order within 5 % of the best free-run simulation error on
+    the held-out last third of the record) or n; ``method``: "combined" (MOESP for A, C; N4SID for B),
+    "moesp" or "n4sid"; ``block_rows``: s (None: automatic); ``detrend``: remove the means of u and y
+    and give the model the offset c (as the CLI without --no-detrend). Missing outputs (NaN) are
+    accepted (docs/identification.md).
+    Returns an IdentifyResult: A, B, C, K, S, D (SLICOT's feedthrough estimate, not in the model),
+    singular_values, order, block_rows, order_score and held_out_from (the automatic order's
+    scores), warnings, and the model file's c, Q, R (made definite), P0, x0 and ``.model`` (a
+    LinearModel); ``save(path)`` writes the model file ``bomhe identify -o`` writes.
     """
     if hasattr(order, "__index__") and not isinstance(order, (str, bool)):
         order = int(order.__index__())
@@ -251,7 +259,9 @@ def validate(record, model, Q=None, R=None, x0=None, P0=None, lags=25):
     ``x0``: None / "estimate" (estimated for the record), "model" (a model file's) or a vector,
     used for both the free run and the predictor. ``P0``: None (the model file's; diffuse for a bare
     LinearModel), "diffuse", or a covariance. ``lags``: of the whiteness and cross-correlation tests.
-    Returns a ValidationResult (per-output arrays; cross_correlation is (ny, nu, lags + 1)).
+    Returns a ValidationResult (per-output arrays; cross_correlation is (ny, nu, lags + 1)), with the
+    log-likelihood (full Gaussian; exact diffuse with the diffuse prior), parameters, observations,
+    aic and bic.
     """
     if isinstance(model, _os.PathLike):
         model = _os.fspath(model)

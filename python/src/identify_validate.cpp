@@ -91,8 +91,8 @@ std::shared_ptr<Identified> identify(const Record& record, const py::object& ord
     out->im = identify_model(record.u, record.y, opt, detrend);
   } catch (const InvalidInput& e) {
     throw InvalidInput(std::string("record: ") + e.what());
-  } catch (const std::runtime_error& e) {  // a SLICOT routine failed on these data
-    throw InvalidInput(std::string("record: ") + e.what() + " (try another order, method or block_rows)");
+  } catch (const NumericalFailure& e) {  // a SLICOT routine failed on these data: RuntimeError
+    throw NumericalFailure(std::string("record: ") + e.what() + " (try another order, method or block_rows)");
   }
   out->model = std::make_shared<LinearModel>(out->im.model());
   return out;
@@ -130,6 +130,7 @@ std::shared_ptr<Validated> validate(const Record& record, const py::object& mode
 
   ValidationOptions opt;
   opt.max_lag = lags;
+  opt.parameters = file.parameters;  // a learn result's θ entries; -1: counted from the model
   if (!Q.is_none())
     opt.Q = given_covariance(Q, "Q", nx);
   else if (from_file)
@@ -168,7 +169,7 @@ std::shared_ptr<Validated> validate(const Record& record, const py::object& mode
   } else {
     opt.P0 = covariance(P0, "P0", nx);
   }
-  require_spd(opt.P0, "P0", nx);
+  if (!opt.P0_diffuse) require_spd(opt.P0, "P0", nx);
   if (lags < 1) throw InvalidInput("lags: must be at least 1, got " + std::to_string(lags));
   if (lags >= record.samples())
     throw InvalidInput("lags: " + std::to_string(lags) + " is not shorter than the record (" +
@@ -226,6 +227,11 @@ void bind_identify_validate(py::module_& mod) {
       .def_property_readonly(
           "singular_values",
           [](py::object s) { return vector_view(s.cast<const I&>().im.subspace.singular_values, s); })
+      .def_property_readonly("D",
+                             [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.D, s); })
+      .def_property_readonly(
+          "order_score", [](py::object s) { return vector_view(s.cast<const I&>().im.subspace.order_score, s); })
+      .def_property_readonly("held_out_from", [](const I& r) { return r.im.subspace.held_out_from; })
       .def_property_readonly("order", [](const I& r) { return r.im.subspace.order; })
       .def_property_readonly("block_rows", [](const I& r) { return r.im.subspace.block_rows; })
       .def_property_readonly("warnings", [](const I& r) { return r.im.subspace.warnings; })
@@ -258,6 +264,10 @@ void bind_identify_validate(py::module_& mod) {
       .def_property_readonly("log_likelihood", [](const V& r) { return r.v.log_likelihood; })
       .def_property_readonly("innovation_samples", [](const V& r) { return r.v.innovation_samples; })
       .def_property_readonly("diffuse_samples", [](const V& r) { return r.v.diffuse_samples; })
+      .def_property_readonly("parameters", [](const V& r) { return r.v.parameters; })
+      .def_property_readonly("observations", [](const V& r) { return r.v.observations; })
+      .def_property_readonly("aic", [](const V& r) { return r.v.aic; })
+      .def_property_readonly("bic", [](const V& r) { return r.v.bic; })
       .def_property_readonly("band", [](const V& r) { return r.v.band; })
       .def_property_readonly("lags", [](const V& r) { return static_cast<int>(r.v.autocorrelation.cols()); })
       .def_property_readonly(

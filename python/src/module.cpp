@@ -17,6 +17,7 @@
 #include "bomhe/engine/initial_state.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/engine/reference_study.hpp"
+#include "bomhe/engine/smoothing.hpp"
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
@@ -87,9 +88,12 @@ const char* solver_name(WindowSolver s) {
 struct Estimate {
   std::string method;
   Mat x_hat, y_hat, x_variance;  // channels x samples
+  Mat y_pred;                    // the one-step prediction h(x̂_{t|t−1}) (column 0: h(x0))
+  Mat x_smooth, y_smooth;        // x̂_{t|T} and h(x̂_{t|T}) with smooth=True (else empty)
   Vec window_cost;
   double total_cost = std::numeric_limits<double>::quiet_NaN();
   double neg_log_likelihood = 0.0;
+  double log_likelihood = std::numeric_limits<double>::quiet_NaN();  // full Gaussian (½ log 2π included)
   std::vector<WindowStats> windows;
   MheSummary summary;
 };
@@ -106,6 +110,7 @@ Estimate from_mhe(const Model& model, MheResult r) {
   e.y_hat = outputs_of(model, r.x_hat);
   e.x_hat = std::move(r.x_hat);
   e.x_variance = std::move(r.P_filtered_diagonal);
+  e.y_pred = std::move(r.y_predicted);
   e.window_cost = std::move(r.window_cost);
   e.total_cost = r.total_cost;
   e.neg_log_likelihood = r.neg_log_likelihood;
@@ -536,10 +541,25 @@ PYBIND11_MODULE(_bomhe, mod) {
                              [](py::object s) { return signal_view(s.cast<const Estimate&>().y_hat, s); })
       .def_property_readonly(
           "x_variance", [](py::object s) { return signal_view(s.cast<const Estimate&>().x_variance, s); })
+      .def_property_readonly("y_pred",
+                             [](py::object s) { return signal_view(s.cast<const Estimate&>().y_pred, s); })
+      .def_property_readonly("x_smooth",
+                             [](py::object s) -> py::object {
+                               const Estimate& e = s.cast<const Estimate&>();
+                               if (e.x_smooth.size() == 0) return py::none();
+                               return signal_view(e.x_smooth, s);
+                             })
+      .def_property_readonly("y_smooth",
+                             [](py::object s) -> py::object {
+                               const Estimate& e = s.cast<const Estimate&>();
+                               if (e.y_smooth.size() == 0) return py::none();
+                               return signal_view(e.y_smooth, s);
+                             })
       .def_property_readonly(
           "window_cost", [](py::object s) { return vector_view(s.cast<const Estimate&>().window_cost, s); })
       .def_readonly("total_cost", &Estimate::total_cost)
       .def_readonly("neg_log_likelihood", &Estimate::neg_log_likelihood)
+      .def_readonly("log_likelihood", &Estimate::log_likelihood)
       .def_readonly("windows", &Estimate::windows)
       .def_readonly("summary", &Estimate::summary)
       .def("__repr__", [](const Estimate& e) {
@@ -551,13 +571,16 @@ PYBIND11_MODULE(_bomhe, mod) {
       [](const Record& record, const ModelPtr& model, const std::string& method, int horizon,
          const py::object& Q, const py::object& R, const py::object& P0, const py::object& x0,
          const py::object& x_lo, const py::object& x_hi, const py::object& w_lo, const py::object& w_hi,
-         const std::string& arrival, const std::string& solver) {
+         const std::string& arrival, const std::string& solver, bool smooth) {
         if (!model) throw InvalidInput("model: missing (None)");
         if (method != "mhe" && method != "kf" && method != "ekf")
           throw InvalidInput("method: expected \"mhe\", \"kf\" or \"ekf\", got \"" + method + "\"");
         cli::check_record_fits(record, "record", *model, "model");
         const Bounds bounds = make_bounds(model->nx(), x_lo, x_hi, w_lo, w_hi);
         if (method != "mhe" && bounds.any()) throw InvalidInput("bounds: apply to method \"mhe\" only");
+        if (smooth && method == "mhe" && (bounds.any() || !model->as_linear()))
+          throw InvalidInput(
+              "smooth: the full-information smoother of method \"mhe\" needs a linear model without bounds");
         if (method == "kf" && !model->as_linear())
           throw InvalidInput("method: \"kf\" needs a linear model (use \"ekf\")");
         // x0="estimate": the state at k = 0 estimated for this record, as `bomhe estimate` does by
@@ -578,6 +601,12 @@ PYBIND11_MODULE(_bomhe, mod) {
             MovingHorizonEstimator mhe(model, o);
             return from_mhe(*model, mhe.run(record));
           });
+          out->log_likelihood = -(out->neg_log_likelihood + log_likelihood_constant(record.y));
+          if (smooth) {
+            const SmoothedRecord sm = smooth_record(*model, record, o, SmootherKind::full_information);
+            out->x_smooth = sm.x;
+            out->y_smooth = sm.y;
+          }
         } else {
           const KalmanOptions k{o.Q, o.R, o.P0, o.x0};
           *out = run_model(*model, [&] {
@@ -588,8 +617,15 @@ PYBIND11_MODULE(_bomhe, mod) {
             for (std::size_t i = 0; i < r.P_filtered.size(); ++i)
               e.x_variance.col(static_cast<Eigen::Index>(i)) = r.P_filtered[i].diagonal();
             e.y_hat = outputs_of(*model, r.x_filtered);
+            e.y_pred = outputs_of(*model, r.x_predicted);
             e.x_hat = std::move(r.x_filtered);
             e.neg_log_likelihood = r.neg_log_likelihood;
+            e.log_likelihood = r.log_likelihood;
+            if (smooth) {
+              const SmoothedRecord sm = smooth_record(*model, record, o, SmootherKind::rts);
+              e.x_smooth = sm.x;
+              e.y_smooth = sm.y;
+            }
             return e;
           });
         }
@@ -597,7 +633,8 @@ PYBIND11_MODULE(_bomhe, mod) {
       },
       "record"_a, "model"_a, "method"_a = "mhe", "horizon"_a = 10, "Q"_a = py::none(), "R"_a = py::none(),
       "P0"_a = py::none(), "x0"_a = py::none(), "x_lo"_a = py::none(), "x_hi"_a = py::none(),
-      "w_lo"_a = py::none(), "w_hi"_a = py::none(), "arrival"_a = "filtering", "solver"_a = "automatic");
+      "w_lo"_a = py::none(), "w_hi"_a = py::none(), "arrival"_a = "filtering", "solver"_a = "automatic",
+      "smooth"_a = false);
 
   py::class_<MovingHorizonEstimator, std::shared_ptr<MovingHorizonEstimator>>(mod, "MovingHorizonEstimator")
       .def(py::init([](const ModelPtr& model, int horizon, const py::object& Q, const py::object& R,

@@ -93,6 +93,17 @@ struct LearnResult {
   int gp_fits = 0;  // hyperparameter fits of the BO phase (the refit schedule, bayesian_optimizer.hpp)
   bool trust_region = false;      // the BO phase ran the trust-region strategy (bo_strategy)
   int trust_region_restarts = 0;  // its collapsed regions restarted
+  // The likelihood convention of bomhe validate (SPEC §8) for the final model on the record: its full
+  // Gaussian log-likelihood, ½ log 2π per observed output included (from the final estimator's
+  // innovations: the Kalman filter's for a linear model without bounds), the free parameters (the θ
+  // entries), N (the samples with an observed output), AIC = −2 log L + 2 p and BIC = −2 log L + p log N.
+  // objective_constant is what the likelihood objective's values (value, bo_value, history: the sum
+  // Σ_k ½(log det S_k + e_kᵀS_k⁻¹e_k) as minimised) leave out of −log L: ½ log 2π per observed output
+  // (0 for mhe-cost); the reports add it.
+  double log_likelihood = 0.0;
+  int parameters = 0, observations = 0;
+  double aic = 0.0, bic = 0.0;
+  double objective_constant = 0.0;
   std::string brief_report() const;
   std::string full_report() const;
 };

@@ -7,13 +7,18 @@
 // - free run (validation's simulation, fit %): x0 = argmin Σ_k Σ_i (y_ik − ŷ_ik(x0))² / R_ii over the
 //   observed entries, ŷ_k(x0) = C (A^k x0 + s_k) with s_k the zero-initial-state response to u and c.
 //   The output-error least squares MATLAB's `compare` does for an 'estimate' initial condition.
-// - state estimation (Kalman predictor, MHE, KF): x0 = x̂_{0|T}, the Rauch–Tung–Striebel smoothed
-//   state at k = 0 under a diffuse prior (prior mean 0, P0 = diffuse_covariance), i.e. what the whole
-//   record says about x_0 through the model and its Q, R.
+// - state estimation (Kalman predictor, MHE, KF): x0 = x̂_{0|T}, the smoothed state at k = 0 under the
+//   exact diffuse prior, i.e. what the whole record says about x_0 through the model and its Q, R:
+//   the generalised least squares of x_0 on the whitened innovations of the square-root filter
+//   (de Jong's augmented filter, diffuse_initial_state in solvers/filter/kalman.hpp), solved by a
+//   rank-revealing QR of the stacked regressor. It replaced the Rauch–Tung–Striebel smoother under
+//   P0 = κ I, which on nearly noise-free high-order models lost every digit of x0 (docs/data-jobs.md).
 //
-// Diffuse prior: the large-κ form P0 = κ I, κ = 1e7 · max(1, max_i mean_k y_ik²) (the data scale:
-// the largest mean square of an output over its observed samples). Checked against the exact
-// diffuse Kalman filter on the local-level model (tests/test_model_validation.cpp).
+// Large-κ diffuse prior (the MHE's arrival prior for --P0 diffuse): P0 = κ I,
+// κ = 1e7 · max(1, max_i mean_k y_ik²) (the data scale: the largest mean square of an output over its
+// observed samples). The Kalman filter and validation use the exact diffuse prior instead
+// (KalmanPrior::diffuse); tests/test_model_validation.cpp checks both against the exact diffuse filter
+// of the local-level model.
 
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/types.hpp"
@@ -31,7 +36,7 @@ Mat free_run_outputs(const LinearModel& model, const Mat& u, const Vec& x0, Eige
 // when no measurement is observed or the sizes do not fit.
 Vec free_run_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& R);
 
-// The smoothed x̂_{0|T} under the diffuse prior (Q, R the model's covariances). When the smoother
+// The smoothed x̂_{0|T} under the exact diffuse prior (Q, R the model's covariances). When the filter
 // cannot run to the end (a covariance overflows: an unstable mode the outputs do not see), the
 // free-run least-squares x0, and 0 if that is not finite either: an estimate never aborts a run.
 Vec smoothed_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& Q, const Mat& R);

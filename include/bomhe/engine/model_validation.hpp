@@ -12,11 +12,15 @@
 //   (means removed) at lags τ = 0..max_lag, same band; per output, the fraction inside over all
 //   inputs and lags (empty when the model has no input);
 // - log-likelihood: −½ Σ_k (n_y,k log 2π + log det S_k + e_kᵀ S_k⁻¹ e_k), S_k = C P⁻_k Cᵀ + R, over the
-//   observed components (a sample with no observed y adds nothing). With a diffuse P0 the samples
-//   whose S_k still carries the prior's κ (largest eigenvalue of S_k above 1e-4 κ max_i ‖C_i‖²) are
-//   the diffuse part: they are left out of the log-likelihood and of the innovation statistics, and
-//   counted in `diffuse_samples` (the usual diffuse log-likelihood, as statsmodels reports it with
-//   its exact diffuse initialisation, up to the constant of those terms).
+//   observed components (a sample with no observed y adds nothing), from the square-root Kalman
+//   filter (solvers/filter/kalman.hpp). With the diffuse prior (P0_diffuse) the filter's exact diffuse
+//   initialisation (Koopman–Durbin) is used: each diffuse component adds −½ (log 2π + log F∞) — the
+//   diffuse log-likelihood statsmodels reports with its exact diffuse initialisation — and the
+//   samples with a diffuse update (counted in `diffuse_samples`) are left out of the innovation
+//   statistics (their innovations carry the unknown initial state, not the model's errors);
+// - information criteria: AIC = −2 log L + 2 p, BIC = −2 log L + p log N, p the model's free
+//   parameters (model_parameter_count, or the given count: a learn result's free θ entries) and N
+//   the samples with an observed output outside the diffuse samples.
 
 #include <string>
 
@@ -36,20 +40,33 @@ Vec normalized_cross_correlation(const Vec& u, const Vec& e, int max_lag);
 // The fraction of the entries of r with |r| ≤ band (NaN entries count as outside).
 double fraction_inside(const Vec& r, double band);
 
+// The free parameters of a linear model whose structure is not known (docs/data-jobs.md): those of its
+// input–output behaviour and its Kalman predictor up to a change of state coordinates, as in an
+// observable canonical form: n·l for A and C, n·m for B, n·l for the predictor gain K (of Q, R), n for
+// the offset c when it is not zero, and n for x0 when x0 is estimated for the record (not with
+// the diffuse prior, whose likelihood accounts for the unknown x0 itself). The innovation
+// covariance (the same l(l+1)/2 at every order) is not counted. This is identify's count
+// n (2l + m + 1) for a model without offset.
+int model_parameter_count(const LinearModel& model, bool x0_estimated);
+
 struct ValidationOptions {
   Mat Q, R;                 // the model's covariances (SPD)
-  Mat P0;                   // the Kalman predictor's prior covariance (SPD), e.g. diffuse_covariance()
-  bool P0_diffuse = false;  // P0 is the large-κ diffuse prior (see the header comment)
+  Mat P0;                   // the Kalman predictor's prior covariance (SPD; unused when diffuse)
+  bool P0_diffuse = false;  // the exact diffuse prior instead of P0 (see the header comment)
   Vec x0;                   // given initial state for both the free run and the predictor; empty = estimated
   int max_lag = 25;         // lags of the whiteness and cross-correlation tests
+  int parameters = -1;      // the model's free parameters for AIC/BIC; -1: model_parameter_count
 };
 
 struct ValidationResult {
   Vec fit_percent, simulation_rms, one_step_rms;  // one entry per output
   Vec whiteness_fraction_inside;                  // per output
   Vec cross_correlation_fraction_inside;          // per output (size 0 without input)
-  double log_likelihood = 0.0;                    // full Gaussian, diffuse part left out
-  int diffuse_samples = 0;                        // samples left out as the diffuse part
+  double log_likelihood = 0.0;                    // full Gaussian (exact diffuse with P0_diffuse)
+  int diffuse_samples = 0;                        // samples with a diffuse update (exact diffuse prior)
+  int parameters = 0;                             // p of AIC and BIC
+  int observations = 0;                           // N of BIC
+  double aic = 0.0, bic = 0.0;
   int innovation_samples = 0;                     // T used in the band ±2.58/√T
   double band = 0.0;                              // 2.58/√T
   Mat autocorrelation;                            // ny x max_lag (lags 1..max_lag)
@@ -60,7 +77,7 @@ struct ValidationResult {
 };
 
 // Throws InvalidInput on sizes that do not fit, a non-SPD Q/R/P0, a record with u missing, or
-// max_lag < 1 or too large for the record.
+// max_lag < 1 or too large for the record; NumericalFailure when the Kalman filter breaks down.
 ValidationResult validate_model(const LinearModel& model, const Record& record,
                                 const ValidationOptions& options);
 

@@ -17,6 +17,14 @@ class InvalidInput : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+// Thrown when a computation on valid input breaks down numerically (a covariance that is no longer
+// positive definite, a factorisation or an iteration that fails). The message gives the reason. The
+// command maps it to exit status 1, never 2 (2 is for bad input; docs/design.md, "Error handling").
+class NumericalFailure : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 // A measured (or simulated) record over k = 0..T. Column k of each matrix is sample k.
 // Missing measurements are NaN entries of y; u and x must be finite.
 struct Record {

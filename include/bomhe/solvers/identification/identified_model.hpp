@@ -30,14 +30,28 @@ struct IdentifiedModel {
 // squares problem (the simulated output is linear in them), solved by a rank-revealing QR of the
 // column-scaled regressor with a relative threshold of 1e-8 (least norm where a combination of x0
 // and c barely reaches y, e.g. A with a mode near 1 or one output and an offset).
-// u: nu x T, y: ny x T. rms: the root mean square free-run residual at the solution.
+// u: nu x T, y: ny x T. rms: the root mean square free-run residual at the solution. With
+// `feedthrough` a direct term D u_k (y = C x + D u) is fitted too (D is zero otherwise).
 struct FreeRunFit {
   Vec x0;
   Mat B;
   Vec c;
+  Mat D;
   double rms = 0.0;
 };
-FreeRunFit fit_free_run(const Mat& A, const Mat& C, const Mat& u, const Mat& y, bool offset);
+FreeRunFit fit_free_run(const Mat& A, const Mat& C, const Mat& u, const Mat& y, bool offset,
+                        bool feedthrough = false);
+
+// Does the record ask for a direct feedthrough? The free-run fits of fit_free_run for the identified
+// A and C with and without D, compared on the same data (like with like): the relative reduction
+// 1 − rms_D / rms_0 of the free-run RMS residual that a fitted D buys. A physical feedthrough leaves in
+// the D = 0 residual the whole instantaneous response D u; without one, D only absorbs a little of
+// the noise and of the model error. identify_model warns above 0.1 (docs/identification.md).
+struct FeedthroughCheck {
+  double rms_without = 0.0, rms_with = 0.0, reduction = 0.0;
+  Mat D;  // the fitted feedthrough
+};
+FeedthroughCheck check_feedthrough(const Mat& A, const Mat& C, const Mat& u, const Mat& y, bool offset);
 
 // Symmetric part of M with its eigenvalues raised to at least 1e-6 of the largest in magnitude
 // (1e-12 when all vanish): SLICOT's covariances are positive semi-definite, a model file's definite.
