@@ -81,6 +81,11 @@ MheResult run_estimate_mhe(const EstimateArgs& a, const std::shared_ptr<const Mo
     throw InvalidInput(a.model + (a.bounds.empty() ? "" : " with --bounds") +
                        (a.horizon > 0 ? " with --horizon" : "") +
                        (a.solver.empty() ? "" : " with --solver " + a.solver) + ": " + e.what());
+  } catch (const NumericalFailure& e) {
+    // The arrival cost's Riccati recursion (covariance form) broke down: a numerical failure, exit 1.
+    throw NumericalFailure(a.model + ": " + e.what() +
+                           " (in the MHE's arrival-cost recursion; --method kf runs the square-root Kalman "
+                           "filter, with the exact diffuse prior for --P0 diffuse)");
   }
   std::cout << "MHE, N = " << options.horizon << ", " << record.samples() << " samples: J = " << r.total_cost
             << "\n"
@@ -117,8 +122,9 @@ Command add_estimate(CLI::App& parent) {
   app->add_flag("--smooth", a->smooth,
                 "Also write the fixed-interval smoother x̂_{t|T} (xsmooth1..) and its outputs C x̂_{t|T} "
                 "(ysmooth1..): the full-information batch for mhe, RTS for kf/ekf");
-  app->add_option("-o,--output", a->output,
-                  "Estimate file to write (t,xhat1..,yhat1..,ypred1..,var_x1..[,xsmooth1..,ysmooth1..][,window_cost])")
+  app->add_option(
+         "-o,--output", a->output,
+         "Estimate file to write (t,xhat1..,yhat1..,ypred1..,var_x1..[,xsmooth1..,ysmooth1..][,window_cost])")
       ->required();
 
   return {

@@ -83,7 +83,8 @@ Command add_identify(CLI::App& parent) {
         } catch (const InvalidInput& e) {
           throw InvalidInput(a->record + ": " + e.what());
         } catch (const NumericalFailure& e) {  // a SLICOT routine failed on these data: exit 1
-          throw NumericalFailure(a->record + ": " + e.what() + " (try another --order, --method or --block-rows)");
+          throw NumericalFailure(a->record + ": " + e.what() +
+                                 " (try another --order, --method or --block-rows)");
         }
         SubspaceResult& r = im.subspace;
         const int n = r.order;
@@ -124,9 +125,10 @@ Command add_identify(CLI::App& parent) {
                 "candidate)\n");
         }
         std::printf("order n = %d (%s)\n", n,
-                    opt.order > 0                 ? "given"
-                    : r.order_score.size() == 0 ? "auto: the only candidate"
-                                                : "auto: the smallest stable order within 5 % of the best held-out error");
+                    opt.order > 0 ? "given"
+                    : r.order_score.size() == 0
+                        ? "auto: the only candidate"
+                        : "auto: the smallest stable order within 5 % of the best held-out error");
         std::printf("spectral radius of A %.6g%s\n", spectral_radius(r.A),
                     spectral_radius(r.A) >= 1.0 ? " (UNSTABLE)" : "");
         if (std::isfinite(gain_difference))
@@ -136,7 +138,8 @@ Command add_identify(CLI::App& parent) {
         for (const std::string& w : r.warnings) std::cerr << "bomhe identify: warning: " << w << "\n";
         if (a->method != "combined")
           std::printf(
-              "note: SLICOT weights its N4SID projection as MOESP does, so moesp, n4sid and combined give the "
+              "note: SLICOT weights its N4SID projection as MOESP does, so moesp, n4sid and combined give "
+              "the "
               "same A and C (they differ only where SLICOT's rank decisions do, e.g. a band-limited input); "
               "B is re-estimated with D = 0 (docs/identification.md)\n");
         std::cout << "model -> " << a->output << "\n";

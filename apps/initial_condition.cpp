@@ -82,7 +82,7 @@ std::string InitialCondition::describe() const {
   std::ostringstream os;
   os << (x0.size() ? "x0 given" : "x0 estimated for the record") << ", P0 ";
   if (P0_diffuse)
-    os << "diffuse (" << io::format_number(P0(0, 0)) << " I)";
+    os << "diffuse (exact for the Kalman filter; " << io::format_number(P0(0, 0)) << " I for MHE)";
   else
     os << "trace " << io::format_number(P0.trace());
   return os.str();

@@ -24,11 +24,13 @@ struct InitialCondition {
   Vec x0;  // empty: estimate for the record
   Mat P0;
   bool P0_diffuse = false;
-  std::string describe() const;  // e.g. "x0 estimated for the record, P0 diffuse (1.2e13 I)"
+  // e.g. "x0 estimated for the record, P0 diffuse (exact for the Kalman filter; 1.2e13 I for MHE)"
+  std::string describe() const;
 };
 
 // Parses the options (InvalidInput naming --x0 / --P0 on bad text, wrong length, non-SPD) and
-// sizes a diffuse P0 from the record.
+// sizes a diffuse P0 from the record (the large-κ form the MHE uses; the Kalman filter and validate
+// use the exact diffuse initialisation instead).
 InitialCondition resolve_initial_condition(const InitialOptions& o, const io::ModelFile& m,
                                            const Record& record, const std::string& model_file);
 // The same for a model of nx states whose file holds `mhe` (x0, P0) and P0_diffuse.

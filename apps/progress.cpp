@@ -77,8 +77,8 @@ void Progress::update(const LearnEvaluation& e, double best) {
   const std::string elapsed = duration(eta_.elapsed());
   if (e.refinement) {
     std::snprintf(line, sizeof line, "refinement %d/≤%d  %s %-12.6g best %-12.6g  %s  (%s elapsed)",
-                  done - budget_, refine_budget_, label_.c_str(), e.value + offset_, best + offset_, eta.c_str(),
-                  elapsed.c_str());
+                  done - budget_, refine_budget_, label_.c_str(), e.value + offset_, best + offset_,
+                  eta.c_str(), elapsed.c_str());
   } else {
     std::snprintf(line, sizeof line, "iteration %d/%d  %s %-12.6g best %-12.6g  %s  (%s elapsed)", done,
                   budget_, label_.c_str(), e.value + offset_, best + offset_, eta.c_str(), elapsed.c_str());

@@ -1,13 +1,49 @@
 #include "bomhe/engine/kalman_objective.hpp"
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
 #include "bomhe/models/validation.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
 
 namespace bomhe {
+
+namespace {
+
+// One sample's measurement update in the square-root form (solvers/filter/kalman.hpp: P = L Lᵀ stays
+// positive semi-definite however small R is against P), with what the sensitivity recursion needs:
+// S⁻¹, α = S⁻¹e, q = eᵀS⁻¹e, log det S, K = P⁻C_oᵀS⁻¹ and P⁻C_oᵀ. Updates L to the filtered factor
+// and xf to the filtered state. Returns false when S is singular or a value is not finite.
+struct SampleUpdate {
+  Mat Sinv, K, PC;
+  Vec alpha;
+  double q = 0.0, logdet = 0.0;
+};
+
+bool square_root_update(SquareRootKalmanStep& step, const Mat& y, int k, const Mat& C, const Mat& R,
+                        const std::vector<int>& obs, const Mat& P, Vec& xf, Mat& L, SampleUpdate& out) {
+  const Vec yk = y.col(k);
+  try {
+    step.update(yk, C * xf, C, R, obs, xf, L);
+  } catch (const NumericalFailure&) {
+    return false;
+  }
+  const auto m = static_cast<Eigen::Index>(obs.size());
+  Mat Co(m, C.cols());
+  for (Eigen::Index a = 0; a < m; ++a) Co.row(a) = C.row(obs[static_cast<std::size_t>(a)]);
+  const Mat St = step.S_sqrt.transpose();
+  const Mat Linv = step.S_sqrt.triangularView<Eigen::Lower>().solve(Mat::Identity(m, m));
+  out.Sinv = St.triangularView<Eigen::Upper>().solve(Linv);
+  out.alpha = St.triangularView<Eigen::Upper>().solve(step.z);
+  out.q = step.z.squaredNorm();
+  out.logdet = 2.0 * step.S_sqrt.diagonal().array().log().sum();
+  out.K = step.K;
+  out.PC.noalias() = P * Co.transpose();
+  return std::isfinite(out.q) && std::isfinite(out.logdet) && xf.allFinite();
+}
+
+}  // namespace
 
 KalmanObjective::KalmanObjective(const Record& record, const MheOptions& options,
                                  const ModelParametrization& param)
@@ -54,13 +90,21 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
 
   Vec x = options_.x0;
   Mat P = options_.P0;
+  Mat L, Q_sqrt;
+  try {
+    L = psd_square_root(P, "KalmanObjective: P0");
+    Q_sqrt = psd_square_root(Q, "KalmanObjective: Q");
+  } catch (const NumericalFailure&) {
+    return fail();
+  }
+  SquareRootKalmanStep step;
+  SampleUpdate su;
   std::vector<Vec> dx(static_cast<std::size_t>(d), Vec::Zero(nx));
   std::vector<Mat> dP(static_cast<std::size_t>(d), Mat::Zero(nx, nx));
   std::vector<int> obs;
   std::vector<int> pos(static_cast<std::size_t>(C.rows()));
-  Mat Co, PC, S, Sinv, K, CP, G, dS, dPC, dK, dPf;
+  Mat Co, PC, Sinv, K, CP, G, dS, dPC, dK, dPf;
   Vec e, alpha, de, dxf;
-  Eigen::LLT<Mat> llt;
   for (int k = 0; k < n; ++k) {
     obs.clear();
     for (int i = 0; i < y_.rows(); ++i) {
@@ -72,36 +116,25 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
     }
     const int m = static_cast<int>(obs.size());
     Vec xf = x;
-    Mat Pf = P;
-    std::vector<Vec> dxf_all;
-    std::vector<Mat> dPf_all;
     if (m > 0) {
       Co.resize(m, nx);
       e.resize(m);
-      Mat Roo(m, m);
       for (int a = 0; a < m; ++a) {
         Co.row(a) = C.row(obs[static_cast<std::size_t>(a)]);
         e[a] = y_(obs[static_cast<std::size_t>(a)], k);
-        for (int b = 0; b < m; ++b)
-          Roo(a, b) = R(obs[static_cast<std::size_t>(a)], obs[static_cast<std::size_t>(b)]);
       }
       e.noalias() -= Co * x;
-      PC.noalias() = P * Co.transpose();
-      S = Roo;
-      S.noalias() += Co * PC;
-      llt.compute(S);
-      if (llt.info() != Eigen::Success) return fail();
-      const double logdet = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
-      Sinv = llt.solve(Mat::Identity(m, m));
-      alpha = Sinv * e;
-      const double q = e.dot(alpha);
+      if (!square_root_update(step, y_, k, C, R, obs, P, xf, L, su)) return fail();
+      PC = su.PC;
+      Sinv = su.Sinv;
+      alpha = su.alpha;
+      const double q = su.q;
+      const double logdet = su.logdet;
       const double w = static_cast<double>(std::min(N + 1, n - k));
       out.J += w * q;
       out.nll += 0.5 * (q + logdet);
-      K.noalias() = PC * Sinv;
-      xf.noalias() += K * e;
+      K = su.K;
       CP = PC.transpose();
-      Pf.noalias() -= K * CP;
       for (int i = 0; i < d; ++i) {
         const FreeEntry& fe = free[static_cast<std::size_t>(i)];
         Vec& dxi = dx[static_cast<std::size_t>(i)];
@@ -136,7 +169,9 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
         dPi = 0.5 * (dPf + dPf.transpose());
       }
     }
-    // Prediction: x⁻ = A x̂ + B u + c, P⁻ = A P̂ Aᵀ + Q, and their derivatives.
+    const Mat Pf = L * L.transpose();
+    // Prediction: x⁻ = A x̂ + B u + c, P⁻ = A P̂ Aᵀ + Q (its square root from the QR form), and their
+    // derivatives.
     G.noalias() = A * Pf;
     for (int i = 0; i < d; ++i) {
       const FreeEntry& fe = free[static_cast<std::size_t>(i)];
@@ -168,8 +203,12 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
     x = model.c();
     if (nu > 0) x.noalias() += B * u_.col(k);
     x.noalias() += A * xf;
-    P = Q;
-    P.noalias() += G * A.transpose();
+    try {
+      step.predict(A, Q_sqrt, L);
+    } catch (const NumericalFailure&) {
+      return fail();
+    }
+    P = L * L.transpose();
     P = 0.5 * (P + P.transpose()).eval();
     if (!x.allFinite() || !P.allFinite()) return fail();
   }

@@ -116,14 +116,16 @@ namespace {
 // p, N, AIC and BIC of a validation whose log-likelihood and diffuse samples are set.
 void information_criteria(const LinearModel& model, const Record& record, const ValidationOptions& opt,
                           ValidationResult& res) {
-  res.parameters = opt.parameters >= 0 ? opt.parameters : model_parameter_count(model, opt.x0.size() == 0 && !opt.P0_diffuse);
+  res.parameters = opt.parameters >= 0 ? opt.parameters
+                                       : model_parameter_count(model, opt.x0.size() == 0 && !opt.P0_diffuse);
   int observed = 0;
   for (Eigen::Index k = 0; k < record.samples(); ++k) observed += record.y.col(k).array().isFinite().any();
   res.observations = observed - res.diffuse_samples;
   const double p = res.parameters;
   res.aic = -2.0 * res.log_likelihood + 2.0 * p;
-  res.bic = res.observations > 0 ? -2.0 * res.log_likelihood + p * std::log(static_cast<double>(res.observations))
-                                 : kNaN;
+  res.bic = res.observations > 0
+                ? -2.0 * res.log_likelihood + p * std::log(static_cast<double>(res.observations))
+                : kNaN;
 }
 
 }  // namespace
@@ -221,8 +223,8 @@ std::string ValidationResult::report() const {
      << innovation_samples << " innovations";
   if (diffuse_samples) os << ", " << diffuse_samples << " diffuse samples: exact diffuse";
   os << "); 99 % band +-" << std::setprecision(3) << band << " over " << autocorrelation.cols() << " lags\n";
-  os << std::setprecision(10) << "parameters " << parameters << ", AIC " << aic << ", BIC " << bic << " (N = "
-     << observations << ")\n";
+  os << std::setprecision(10) << "parameters " << parameters << ", AIC " << aic << ", BIC " << bic
+     << " (N = " << observations << ")\n";
   return os.str();
 }
 

@@ -11,8 +11,8 @@ SmoothedRecord smooth_record(const Model& model, const Record& record, const Mhe
   const Mat u = model.nu() > 0 ? record.u : Mat(0, record.samples());
   SmoothedRecord out;
   if (kind == SmootherKind::full_information) {
-    out.x = solve_full_information(model, MeasurementData::build(record.y, options.R), u, options.x0, options.P0,
-                                   options.Q)
+    out.x = solve_full_information(model, MeasurementData::build(record.y, options.R), u, options.x0,
+                                   options.P0, options.Q)
                 .x;
   } else {
     KalmanOptions k{options.Q, options.R, options.P0, options.x0};

@@ -160,6 +160,8 @@ TEST_F(CliData, EstimateWritesYhatYpredAndVarXAsTheKalmanFilter) {
     EXPECT_LT(max_abs_diff(t.block("ypred"), m.C() * kf.x_predicted), 1e-9) << method;
     EXPECT_LT(max_abs_diff(t.block("var_x"), var), 1e-9) << method;
     EXPECT_LT(max_abs_diff(t.block("xsmooth"), rts.x_smoothed), 1e-9) << method;
+    // The smoothed outputs C x̂_{t|T}, beside the states.
+    EXPECT_LT(max_abs_diff(t.block("ysmooth"), m.C() * rts.x_smoothed), 1e-9) << method;
   }
   // --x0 model is the model file's x0; the default estimates x0 for the record instead.
   ASSERT_EQ(bomhe("estimate --record rec.csv --model m.json --method kf --x0 model -o model_x0.csv").status,
@@ -211,6 +213,74 @@ TEST_F(CliData, DiffusePriorInTheModelFileEqualsTheOption) {
   const Outcome v = bomhe("validate --record rec.csv --model diffuse.json --json d.json");
   ASSERT_EQ(v.status, 0) << v.err;
   EXPECT_GT(nlohmann::json::parse(slurp(work_dir() / "d.json"))["diffuse_samples"].get<int>(), 0);
+}
+
+// validate prints and writes the parameter count, AIC and BIC, in the full Gaussian convention of its
+// log-likelihood: AIC = −2 log L + 2 p, BIC = −2 log L + p log N.
+TEST_F(CliData, ValidateWritesParametersAicAndBic) {
+  ASSERT_EQ(bomhe("simulate --model m.json --record inputs.csv --noise --seed 3 -o val.csv").status, 0);
+  const Outcome r = bomhe("validate --record val.csv --model m.json --json v.json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("AIC"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("BIC"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(slurp(work_dir() / "v.json"));
+  ASSERT_TRUE(j.contains("parameters") && j.contains("aic") && j.contains("bic") &&
+              j.contains("observations"));
+  // n (2l + m) = 2 (2 + 1) for A, C, B and the predictor gain, + n for the x0 estimated for the record.
+  EXPECT_EQ(j["parameters"].get<int>(), 8);
+  EXPECT_EQ(j["observations"].get<int>(), 150);
+  const double ll = j["log_likelihood"].get<double>();
+  EXPECT_NEAR(j["aic"].get<double>(), -2.0 * ll + 2.0 * 8, 1e-9 * std::abs(ll));
+  EXPECT_NEAR(j["bic"].get<double>(), -2.0 * ll + 8 * std::log(150.0), 1e-9 * std::abs(ll));
+  // The given x0 is not a parameter of the record.
+  ASSERT_EQ(bomhe("validate --record val.csv --model m.json --x0 model --json g.json").status, 0);
+  EXPECT_EQ(nlohmann::json::parse(slurp(work_dir() / "g.json"))["parameters"].get<int>(), 6);
+}
+
+// learn's summary and result use the same likelihood convention as validate (½ log 2π included), with
+// the parameter count (the free θ entries), AIC and BIC: validate on the learn result, with its x0 and
+// P0, gives the result's log-likelihood.
+TEST_F(CliData, LearnReportsTheLikelihoodAsValidateDoes) {
+  ASSERT_EQ(bomhe("simulate --model m.json --record inputs.csv --noise --seed 8 -o rec.csv").status, 0);
+  write("spec.json", R"({"base": "m.json", "free": "nonzeros_of_A", "bounds": [-2, 2],
+    "objective": "likelihood", "budget": 12, "refine": false, "seed": 2})");
+  const Outcome l = bomhe("learn --quiet --record rec.csv --spec spec.json -o res.json");
+  ASSERT_EQ(l.status, 0) << l.err;
+  const auto res = nlohmann::json::parse(slurp(work_dir() / "res.json"));
+  ASSERT_TRUE(res.contains("likelihood")) << res.dump().substr(0, 400);
+  const auto& lk = res["likelihood"];
+  const double constant = 0.5 * std::log(2 * M_PI) * 150;
+  EXPECT_NEAR(res["objective_constant"].get<double>(), constant, 1e-9);
+  EXPECT_EQ(lk["parameters"].get<int>(), 4);  // the nonzeros of A
+  EXPECT_EQ(lk["observations"].get<int>(), 150);
+  const double ll = lk["log_likelihood"].get<double>();
+  EXPECT_NEAR(ll, -(res["final"]["value"].get<double>() + constant), 1e-9 * std::abs(ll));
+  EXPECT_NEAR(lk["aic"].get<double>(), -2 * ll + 2 * 4, 1e-9 * std::abs(ll));
+  EXPECT_NEAR(lk["bic"].get<double>(), -2 * ll + 4 * std::log(150.0), 1e-9 * std::abs(ll));
+  // The summary prints −log L in the same convention.
+  char best[64];
+  std::snprintf(best, sizeof best, "BO best %.6g", res["bo"]["value"].get<double>() + constant);
+  EXPECT_NE(l.out.find(best), std::string::npos) << l.out;
+  EXPECT_NE(l.out.find("final model: log-likelihood"), std::string::npos) << l.out;
+  // validate: the same number, and the θ count as its parameters.
+  const Outcome v = bomhe("validate --record rec.csv --model res.json --x0 model --P0 model --json v.json");
+  ASSERT_EQ(v.status, 0) << v.err;
+  const auto vj = nlohmann::json::parse(slurp(work_dir() / "v.json"));
+  EXPECT_NEAR(vj["log_likelihood"].get<double>(), ll, 1e-9 * std::abs(ll));
+  EXPECT_EQ(vj["parameters"].get<int>(), 4);
+  EXPECT_NEAR(vj["aic"].get<double>(), lk["aic"].get<double>(), 1e-9 * std::abs(ll));
+}
+
+// A filter that breaks down on valid input is a numerical failure: exit 1 with the reason, not 2
+// (bad input). Here the state overflows (a mode growing as 1e6^k that the output does not see).
+TEST_F(CliData, NumericalFailureIsExitOne) {
+  ASSERT_EQ(bomhe("simulate --model m.json --record inputs.csv -o rec.csv").status, 0);
+  write("blowup.json", R"({"A": [[1e6, 0], [0, 0.5]], "B": [[1.0], [1.0]], "C": [[0.0, 1.0]],
+    "Q": 1, "R": 1, "P0": 1, "x0": [1, 0]})");
+  const Outcome r = bomhe("estimate --record rec.csv --model blowup.json --method kf --x0 model -o out.csv");
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_NE(r.err.find("numerical failure"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(work_dir() / "out.csv"));
 }
 
 void expect_bad(const std::string& args, const std::string& needle, const std::string& output) {

@@ -7,6 +7,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <complex>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -157,7 +158,6 @@ TEST_F(CliIdentify, LearnStartsFromTheSubspaceModel) {
 TEST_F(CliIdentify, BadInputExitsTwoWithoutOutput) {
   write("rec.csv", own_record(1000));
   write("const.csv", own_record(1000, true));
-  write("nan.csv", own_record(1000, false, 40));
   struct Bad {
     std::string args, fragment;
   };
@@ -167,7 +167,6 @@ TEST_F(CliIdentify, BadInputExitsTwoWithoutOutput) {
       {"--record rec.csv " + kColumns + " --block-rows 200",
        "too few samples for 200 block rows: 1000 samples"},
       {"--record const.csv " + kColumns, "input u1 is constant"},
-      {"--record nan.csv " + kColumns, "y component 1 at sample 40 is NaN"},
       {"--record rec.csv --columns t=time,u=pump,y=level",
        "field 'pump': no such column (named by --columns"},
       {"--record rec.csv --columns t=time,u=volts_in", "--columns: no output column"},
@@ -180,6 +179,116 @@ TEST_F(CliIdentify, BadInputExitsTwoWithoutOutput) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_FALSE(fs::exists(work_dir() / "out.json")) << b.args;
   }
+}
+
+// Missing outputs (empty cells) are accepted: isolated samples and runs of gaps; the model is that
+// of the complete record to the noise level.
+TEST_F(CliIdentify, MissingSamplesAreAccepted) {
+  write("full.csv", own_record(3000));
+  std::string text = own_record(3000);
+  // Blank the output (4th field) of samples 40, 41, 700..739 and 2000..2004.
+  std::istringstream in(text);
+  std::ostringstream out;
+  std::string line;
+  std::getline(in, line);
+  out << line << "\n";
+  for (int k = 0; std::getline(in, line); ++k) {
+    if (k == 40 || k == 41 || (k >= 700 && k < 740) || (k >= 2000 && k < 2005)) {
+      std::vector<std::string> f;
+      std::stringstream ls(line);
+      std::string cell;
+      while (std::getline(ls, cell, ',')) f.push_back(cell);
+      line = f[0] + "," + f[1] + "," + f[2] + ",," + f[4];
+    }
+    out << line << "\n";
+  }
+  write("gaps.csv", out.str());
+  const Outcome a = bomhe("identify --record full.csv " + kColumns + " --order 2 -o full.json");
+  ASSERT_EQ(a.status, 0) << a.err;
+  const Outcome b = bomhe("identify --record gaps.csv " + kColumns + " --order 2 -o gaps.json");
+  ASSERT_EQ(b.status, 0) << b.err;
+  const bomhe::io::ModelFile mf = bomhe::io::read_model_json((work_dir() / "full.json").string());
+  const bomhe::io::ModelFile mg = bomhe::io::read_model_json((work_dir() / "gaps.json").string());
+  const Mat I = Mat::Identity(2, 2);
+  const double g_true = (kC * (I - kA).inverse() * kB)(0);
+  for (const auto* m : {&mf, &mg}) {
+    const double g = (m->model->C() * (I - m->model->A()).inverse() * m->model->B())(0);
+    EXPECT_NEAR(g, g_true, 0.02 * std::abs(g_true));
+  }
+  const Eigen::VectorXcd ef = mf.model->A().eigenvalues(), eg = mg.model->A().eigenvalues();
+  EXPECT_LT(std::abs(ef.prod() - eg.prod()) + std::abs(ef.sum() - eg.sum()), 2e-2);
+  // The automatic order too, and validate / estimate on the record with gaps.
+  const Outcome c = bomhe("identify --record gaps.csv " + kColumns + " -o auto.json");
+  ASSERT_EQ(c.status, 0) << c.err;
+  EXPECT_NE(c.out.find("order n = 2 (auto"), std::string::npos) << c.out;
+  EXPECT_EQ(bomhe("validate --record gaps.csv " + kColumns + " --model auto.json").status, 0);
+}
+
+// The feedthrough warning compares like with like (the free-run fits with and without a direct term
+// on the same data): it fires for a plant with a feedthrough and not for one without. The plant is
+// slow; driven by a band-limited multisine, SLICOT's D and B trade off (its D read up to 139 % of the
+// output range without any feedthrough), and a feedthrough cannot be told from a fast state there
+// (u_k ≈ u_{k−1}); driven by white noise it can.
+std::string feedthrough_record(double D, std::uint64_t seed, bool band_limited) {
+  bomhe::Rng rng(seed);
+  const int T = 1024;
+  Vec phase(20);
+  for (int i = 0; i < 20; ++i) phase[i] = 2 * M_PI * rng.uniform();
+  double x1 = 0.0, x2 = 0.0;
+  std::ostringstream os;
+  os.precision(17);
+  os << "time,volts_in,level\n";
+  for (int k = 0; k < T; ++k) {
+    double u = 0.0;
+    for (int i = 0; i < 20; ++i) u += std::cos(2 * M_PI * (i + 1) * k / T + phase[i]);
+    u = 1.0 + 0.5 * (band_limited ? u / std::sqrt(20.0) : rng.normal());
+    os << k << ',' << u << ',' << x2 + D * u + 0.02 * rng.normal() << "\n";
+    const double n1 = 0.96 * x1 + 0.04 * u + 0.002 * rng.normal();
+    x2 = 0.05 * x1 + 0.9 * x2 + 0.002 * rng.normal();
+    x1 = n1;
+  }
+  return os.str();
+}
+
+TEST_F(CliIdentify, FeedthroughWarningComparesLikeWithLike) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    for (bool band_limited : {true, false}) {
+      write("ft0.csv", feedthrough_record(0.0, seed, band_limited));
+      const Outcome none = bomhe("identify --record ft0.csv " + kColumns + " -o ft0.json");
+      ASSERT_EQ(none.status, 0) << none.err;
+      EXPECT_EQ(none.err.find("feedthrough"), std::string::npos)
+          << "seed " << seed << (band_limited ? ", multisine: " : ", white: ") << none.err;
+    }
+    write("ft1.csv", feedthrough_record(0.3, seed, false));
+    const Outcome some = bomhe("identify --record ft1.csv " + kColumns + " -o ft1.json");
+    ASSERT_EQ(some.status, 0) << some.err;
+    EXPECT_NE(some.err.find("the record suggests a direct feedthrough"), std::string::npos)
+        << "seed " << seed << ": " << some.err;
+  }
+}
+
+// --method: SLICOT gives moesp and n4sid the same A and C (docs/identification.md); identify says so
+// and writes the same model.
+TEST_F(CliIdentify, MoespAndN4sidShareTheModelAndSaySo) {
+  write("rec.csv", own_record(2000));
+  const Outcome a = bomhe("identify --record rec.csv " + kColumns + " --order 2 --method moesp -o mo.json");
+  const Outcome b = bomhe("identify --record rec.csv " + kColumns + " --order 2 --method n4sid -o n4.json");
+  ASSERT_EQ(a.status, 0) << a.err;
+  ASSERT_EQ(b.status, 0) << b.err;
+  EXPECT_NE(b.out.find("note: SLICOT weights its N4SID projection as MOESP does"), std::string::npos)
+      << b.out;
+  const bomhe::io::ModelFile ma = bomhe::io::read_model_json((work_dir() / "mo.json").string());
+  const bomhe::io::ModelFile mb = bomhe::io::read_model_json((work_dir() / "n4.json").string());
+  const Mat I = Mat::Identity(2, 2);
+  for (double w : {0.1, 0.7, 2.0}) {
+    const std::complex<double> z = std::polar(1.0, w);
+    const auto tf = [&](const bomhe::LinearModel& m) {
+      const Eigen::MatrixXcd M = z * Eigen::MatrixXcd::Identity(2, 2) - m.A().cast<std::complex<double>>();
+      return (m.C().cast<std::complex<double>>() * M.inverse() * m.B().cast<std::complex<double>>())(0);
+    };
+    EXPECT_LT(std::abs(tf(*ma.model) - tf(*mb.model)), 1e-9 * std::abs(tf(*ma.model)));
+  }
+  (void)I;
 }
 
 TEST_F(CliIdentify, IrregularTimeStampsWarn) {
@@ -226,12 +335,16 @@ TEST_F(CliIdentify, CascadedTanks) {
     const double rms = std::sqrt((val.y.row(0).transpose() - sim).squaredNorm() / T);
     EXPECT_TRUE(std::isfinite(rms));
     if (std::string(order) == "auto") {
-      // The BIC order is not the one-state model the largest singular-value gap gave (1.089 V), and
-      // it simulates within the published best linear approximation.
-      EXPECT_NE(r.out.find("BIC of the one-step prediction errors by order: 1: "), std::string::npos)
+      // The held-out order is not the one-state model the largest singular-value gap gave (1.089 V),
+      // and it simulates at the published best linear approximation (0.757 V, within 2 %).
+      EXPECT_NE(r.out.find("held-out free-run error by order (identified on samples 1..683"),
+                std::string::npos)
           << r.out;
       EXPECT_GE(n, 2);
-      EXPECT_LE(rms, 0.757);
+      EXPECT_LE(rms, 1.02 * 0.757);
+      // No physical feedthrough: the like-with-like check stays quiet (SLICOT's D read 290 % of the
+      // output range).
+      EXPECT_EQ(r.err.find("feedthrough"), std::string::npos) << r.err;
     }
     std::printf(
         "Cascaded Tanks, order %s (n = %d): free-run simulation RMS on the validation record %.4f V\n", order,

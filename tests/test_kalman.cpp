@@ -326,8 +326,8 @@ TEST(Kalman, ExactDiffuseIsTheLargeKappaLimit) {
     ASSERT_LT(kd.diffuse_phase, 40);
     double previous_x = INFINITY, previous_ll = INFINITY;
     for (double kappa : {1e3, 1e5, 1e7}) {
-      const bomhe::KalmanResult kk =
-          bomhe::kalman_filter(sys.model, d.u, d.y, {sys.Q, sys.R, kappa * Mat::Identity(4, 4), Vec::Zero(4)});
+      const bomhe::KalmanResult kk = bomhe::kalman_filter(
+          sys.model, d.u, d.y, {sys.Q, sys.R, kappa * Mat::Identity(4, 4), Vec::Zero(4)});
       const Mat tail_exact = kd.x_filtered.rightCols(40 - kd.diffuse_phase);
       const double gap_x = ts::rel_error(kk.x_filtered.rightCols(40 - kd.diffuse_phase), tail_exact);
       const double gap_ll = std::abs(kk.log_likelihood + 0.5 * updates * std::log(kappa) - kd.log_likelihood);

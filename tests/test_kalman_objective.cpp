@@ -13,6 +13,7 @@
 #include "bomhe/models/random.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
 
 using namespace bomhe;
 
@@ -195,6 +196,47 @@ TEST(KalmanObjective, FiftyParametersCost) {
     tm[i] -= h;
     const double fd = (kf.evaluate(tp, false).nll - kf.evaluate(tm, false).nll) / (2 * h);
     EXPECT_NEAR(out.dnll[i], fd, 1e-6 * std::max(std::abs(fd), 1e-3 * out.dnll.norm())) << p.describe(i);
+  }
+}
+
+// Nearly noise-free and high order (8 states, Q = 1e-12 I, R = 1e-10 I against P0 = 1e4 I): the
+// square-root form keeps S positive definite; the likelihood is the Kalman filter's (also square root)
+// and its gradient still matches central differences.
+TEST(KalmanObjective, NearlyNoiseFreeHighOrderModel) {
+  Rng rng(71);
+  const int nx = 8, nu = 1, ny = 2;
+  Mat A(nx, nx), B(nx, nu), C(ny, nx);
+  for (int i = 0; i < A.size(); ++i) A.data()[i] = rng.normal();
+  for (int i = 0; i < B.size(); ++i) B.data()[i] = rng.normal();
+  for (int i = 0; i < C.size(); ++i) C.data()[i] = rng.normal();
+  A *= 0.95 / spectral_radius(A);
+  const LinearModel m(A, B, C);
+  Mat inputs(nu, 120);
+  for (int i = 0; i < inputs.size(); ++i) inputs.data()[i] = rng.normal();
+  const Record rec = simulate(m, inputs, 3.0 * rng.normal(nx), 1e-12 * Mat::Identity(nx, nx),
+                              1e-10 * Mat::Identity(ny, ny), 72);
+  MheOptions mhe;
+  mhe.horizon = 5;
+  mhe.Q = 1e-12 * Mat::Identity(nx, nx);
+  mhe.R = 1e-10 * Mat::Identity(ny, ny);
+  mhe.P0 = 1e4 * Mat::Identity(nx, nx);
+  mhe.x0 = Vec::Zero(nx);
+  std::vector<FreeEntry> free;
+  for (int j = 0; j < nx; ++j) free.push_back({'B', j, 0, -10.0, 10.0});
+  const ModelParametrization p(m, free);
+  const Vec theta = p.theta(m);
+  KalmanObjective kf(rec, mhe, p);
+  const KalmanObjectiveOutput out = kf.evaluate(theta, true);
+  ASSERT_TRUE(out.success);
+  const KalmanResult ref = kalman_filter(m, rec.u, rec.y, KalmanOptions{mhe.Q, mhe.R, mhe.P0, mhe.x0});
+  EXPECT_NEAR(out.nll, ref.neg_log_likelihood, 1e-9 * std::abs(ref.neg_log_likelihood));
+  for (int i = 0; i < p.dimension(); ++i) {
+    const double h = 1e-6;
+    Vec tp = theta, tm = theta;
+    tp[i] += h;
+    tm[i] -= h;
+    const double fd = (kf.evaluate(tp, false).nll - kf.evaluate(tm, false).nll) / (2 * h);
+    EXPECT_NEAR(out.dnll[i], fd, 1e-4 * std::max(std::abs(fd), 1e-3 * out.dnll.norm())) << p.describe(i);
   }
 }
 

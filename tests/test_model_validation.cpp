@@ -253,9 +253,9 @@ TEST(ModelValidation, SmoothedInitialStateIsTheLargeKappaLimitOfTheRtsSmoother) 
   const Vec x0 = smoothed_initial_state(*c.model, c.record.u, c.record.y, c.options.Q, c.options.R);
   double previous = INFINITY;
   for (double kappa : {1e2, 1e4, 1e6}) {
-    const SmootherResult s = rts_smoother(*c.model, c.record.u, c.record.y,
-                                          KalmanOptions{c.options.Q, c.options.R, kappa * Mat::Identity(3, 3),
-                                                        Vec::Zero(3)});
+    const SmootherResult s =
+        rts_smoother(*c.model, c.record.u, c.record.y,
+                     KalmanOptions{c.options.Q, c.options.R, kappa * Mat::Identity(3, 3), Vec::Zero(3)});
     const double gap = (x0 - s.x_smoothed.col(0)).norm();
     EXPECT_LT(gap, previous / 30.0) << "kappa " << kappa;
     previous = gap;

@@ -178,7 +178,8 @@ TEST_P(KnownSystem, RecoversEigenvaluesOrderAndKalmanGain) {
   // identified on the first two thirds, B, c, x0 refitted there, simulated into the last third.
   ASSERT_EQ(r.order_score.size(), 14);
   const double best =
-      r.order_score.unaryExpr([](double v) { return std::isfinite(v) ? v : std::numeric_limits<double>::infinity(); })
+      r.order_score
+          .unaryExpr([](double v) { return std::isfinite(v) ? v : std::numeric_limits<double>::infinity(); })
           .minCoeff();
   for (int n = 1; n < r.order; ++n)
     EXPECT_FALSE(r.order_score(n - 1) <= 1.05 * best) << "order " << n << " was within 5 % of the best";
@@ -307,7 +308,8 @@ class BadInput : public ::testing::Test {
 TEST_F(BadInput, NaNOrInfinity) {
   Mat y = d.y;
   y(0, 17) = std::numeric_limits<double>::infinity();
-  expect_invalid(d.u, y, {}, "y1 is infinite at sample 18 of 1000 (counted from 1) (a missing output is NaN)");
+  expect_invalid(d.u, y, {},
+                 "y1 is infinite at sample 18 of 1000 (counted from 1) (a missing output is NaN)");
   Mat u = d.u;
   u(0, 5) = std::numeric_limits<double>::infinity();
   expect_invalid(u, d.y, {}, "u1 is infinite at sample 6 of 1000 (counted from 1)");

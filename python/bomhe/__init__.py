@@ -112,9 +112,10 @@ def estimate(record, model, method="mhe", horizon=10, Q=None, R=None, P0=None, x
              arrival="filtering", solver="automatic", smooth=False):
     """State estimates over a record: MHE (``method="mhe"``), Kalman filter ("kf") or EKF ("ekf").
 
-    Q, R, P0 are covariances (a number, a diagonal or a matrix; SPD), x0 the prior mean (zeros when
-    None; ``"estimate"``: estimated for this record, as ``bomhe estimate`` does by default, linear
-    models only). ``bounds``: (x_lo, x_hi) on the states or a dict with x_lo, x_hi, w_lo, w_hi (MHE only).
+    Q, R, P0 are covariances (a number, a diagonal or a matrix; SPD; ``P0="diffuse"``: the exact
+    diffuse prior for "kf"/"ekf" on a linear model, its large-kappa form for "mhe", as the CLI's
+    ``--P0 diffuse``), x0 the prior mean (zeros when None; ``"estimate"``: estimated for this record,
+    as ``bomhe estimate`` does by default, linear models only). ``bounds``: (x_lo, x_hi) on the states or a dict with x_lo, x_hi, w_lo, w_hi (MHE only).
     ``smooth``: also the fixed-interval smoother x_{t|T} (``bomhe estimate --smooth``: the
     full-information batch for "mhe", linear models without bounds; RTS for "kf"/"ekf").
     ``bomhe.estimate(record, **bomhe.read_model(path))`` uses a model file's settings.

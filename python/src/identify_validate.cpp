@@ -230,7 +230,8 @@ void bind_identify_validate(py::module_& mod) {
       .def_property_readonly("D",
                              [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.D, s); })
       .def_property_readonly(
-          "order_score", [](py::object s) { return vector_view(s.cast<const I&>().im.subspace.order_score, s); })
+          "order_score",
+          [](py::object s) { return vector_view(s.cast<const I&>().im.subspace.order_score, s); })
       .def_property_readonly("held_out_from", [](const I& r) { return r.im.subspace.held_out_from; })
       .def_property_readonly("order", [](const I& r) { return r.im.subspace.order; })
       .def_property_readonly("block_rows", [](const I& r) { return r.im.subspace.block_rows; })

@@ -591,8 +591,14 @@ PYBIND11_MODULE(_bomhe, mod) {
                              "\"");
         if (estimate_x0 && !model->as_linear())
           throw InvalidInput("x0: \"estimate\" needs a linear model (give x0 for a nonlinear one)");
-        MheOptions o =
-            make_options(*model, horizon, Q, R, P0, estimate_x0 ? py::none() : x0, bounds, arrival, solver);
+        // P0="diffuse": the exact diffuse prior for kf/ekf, its large-κ form for mhe (as the CLI's --P0).
+        const bool diffuse = py::isinstance<py::str>(P0) && P0.cast<std::string>() == "diffuse";
+        if (py::isinstance<py::str>(P0) && !diffuse)
+          throw InvalidInput("P0: expected a covariance, None or \"diffuse\", got \"" +
+                             P0.cast<std::string>() + "\"");
+        MheOptions o = make_options(*model, horizon, Q, R, diffuse ? py::object(py::float_(1.0)) : P0,
+                                    estimate_x0 ? py::none() : x0, bounds, arrival, solver);
+        if (diffuse) o.P0 = diffuse_covariance(model->nx(), record.y);
         if (estimate_x0) o.x0 = smoothed_initial_state(*model->as_linear(), record.u, record.y, o.Q, o.R);
         auto out = std::make_shared<Estimate>();
         if (method == "mhe") {
@@ -608,7 +614,8 @@ PYBIND11_MODULE(_bomhe, mod) {
             out->y_smooth = sm.y;
           }
         } else {
-          const KalmanOptions k{o.Q, o.R, o.P0, o.x0};
+          KalmanOptions k{o.Q, o.R, o.P0, o.x0};
+          if (diffuse) k.prior = KalmanPrior::diffuse;
           *out = run_model(*model, [&] {
             KalmanResult r = kalman_filter(*model, record.u, record.y, k);
             Estimate e;
@@ -622,7 +629,7 @@ PYBIND11_MODULE(_bomhe, mod) {
             e.neg_log_likelihood = r.neg_log_likelihood;
             e.log_likelihood = r.log_likelihood;
             if (smooth) {
-              const SmoothedRecord sm = smooth_record(*model, record, o, SmootherKind::rts);
+              const SmoothedRecord sm = smooth_record(*model, record, o, SmootherKind::rts, diffuse);
               e.x_smooth = sm.x;
               e.y_smooth = sm.y;
             }

@@ -161,11 +161,78 @@ def test_identify_bad_input(record_file, cli, tmp_path):
     msg = str(e.value)
     assert msg.startswith("record: ") and msg[len("record: "):] in p.stderr.replace(str(path) + ": ", "")
     assert not (tmp_path / "m.json").exists()
-    # Missing outputs are refused by the identification.
+    # NaN in an input is refused (a missing output is not: test_identify_accepts_missing_outputs).
+    u = rec.u.copy()
+    u[3, 0] = np.nan
+    with pytest.raises(ValueError, match="u1"):
+        bomhe.identify(bomhe.Record(rec.t, u, rec.y))
+
+
+def test_identify_accepts_missing_outputs(record_file, cli, tmp_path):
+    """Missing outputs: the same model as the CLI on the same file, and close to the complete record's."""
+    _, rec = record_file
     y = rec.y.copy()
     y[3, 0] = np.nan
-    with pytest.raises(ValueError, match="^record: "):
-        bomhe.identify(bomhe.Record(rec.t, rec.u, y))
+    y[150:170, :] = np.nan
+    y[300, 1] = np.nan
+    gaps = bomhe.Record(rec.t, rec.u, y)
+    bomhe.write_record(str(tmp_path / "g.csv"), gaps)
+    cli("identify", "--record", tmp_path / "g.csv", "-o", tmp_path / "g.json", "--order", 2)
+    r = bomhe.identify(bomhe.read_record(str(tmp_path / "g.csv")), order=2)
+    np.testing.assert_array_equal(r.A, model_file(tmp_path / "g.json")["A"])
+    full = bomhe.identify(rec, order=2)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(r.A).real), np.sort(np.linalg.eigvals(full.A).real),
+                               atol=0.03)
+    np.testing.assert_allclose(r.y_mean, np.nanmean(y, axis=0), rtol=1e-12)
+
+
+def nile_local_level():
+    import statsmodels.api as sm
+    nile = sm.datasets.nile.load_pandas().data["volume"].to_numpy(dtype=float)
+    model = sm.tsa.UnobservedComponents(nile, "local level", use_exact_diffuse=True)
+    res = model.smooth([15099.0, 1469.1])  # the maximum-likelihood variances (Durbin & Koopman §2.10)
+    return nile, res
+
+
+def test_exact_diffuse_matches_statsmodels_on_the_nile(tmp_path):
+    """The exact diffuse Kalman filter (Koopman-Durbin) against statsmodels' exact diffuse initialisation."""
+    nile, res = nile_local_level()
+    rec = bomhe.Record(np.arange(1871, 1971, dtype=float), None, nile.reshape(-1, 1))
+    m = bomhe.LinearModel(np.eye(1), np.zeros((1, 0)), np.eye(1))
+    v = bomhe.validate(rec, m, Q=1469.1, R=15099.0, P0="diffuse")
+    assert v.diffuse_samples == res.nobs_diffuse == 1
+    np.testing.assert_allclose(v.log_likelihood, res.llf, rtol=1e-11)
+    e = bomhe.estimate(rec, m, method="kf", Q=1469.1, R=15099.0, P0="diffuse", smooth=True)
+    np.testing.assert_allclose(e.log_likelihood, res.llf, rtol=1e-11)
+    np.testing.assert_allclose(e.x_hat[:, 0], res.filtered_state[0], rtol=1e-11)
+    np.testing.assert_allclose(e.x_variance[1:, 0], res.filtered_state_cov[0, 0, 1:], rtol=1e-9)
+    np.testing.assert_allclose(e.x_smooth[:, 0], res.smoothed_state[0], rtol=1e-9)
+    np.testing.assert_allclose(e.y_pred[1:, 0], res.forecasts[0, 1:], rtol=1e-11)
+    # AIC in statsmodels' convention: -2 llf + 2 k (k = 2 here both ways: A/C and the predictor gain).
+    np.testing.assert_allclose(v.aic, -2 * res.llf + 2 * v.parameters, rtol=1e-12)
+
+
+def test_estimate_smoother_and_one_step_prediction_match_the_cli(record_file, cli, tmp_path):
+    path, rec = record_file
+    m = tmp_path / "m.json"
+    cli("identify", "--record", path, "-o", m, "--order", 2)
+    model = bomhe.read_model(str(m))
+    for method in ("kf", "mhe"):
+        out = tmp_path / ("e_%s.csv" % method)
+        cli("estimate", "--record", path, "--model", m, "--method", method, "--x0", "model", "--smooth", "-o", out)
+        with open(out) as f:
+            names = f.readline().strip().split(",")
+            table = np.array([[float(c) for c in line.split(",")] for line in f])
+        col = {n: table[:, i] for i, n in enumerate(names)}
+        e = bomhe.estimate(rec, method=method, smooth=True, **model)
+        for i in range(2):
+            np.testing.assert_allclose(e.x_smooth[:, i], col["xsmooth%d" % (i + 1)], rtol=1e-12, atol=1e-12)
+        for i in range(2):
+            np.testing.assert_allclose(e.y_smooth[:, i], col["ysmooth%d" % (i + 1)], rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(e.y_pred[:, i], col["ypred%d" % (i + 1)], rtol=1e-12, atol=1e-12)
+        # Independent: the smoothed outputs are C x_{t|T}.
+        np.testing.assert_allclose(e.y_smooth, e.x_smooth @ model["model"].C.T, rtol=1e-12, atol=1e-12)
+    assert bomhe.estimate(rec, method="kf", **model).x_smooth is None
 
 
 def test_validate_bad_input(record_file):

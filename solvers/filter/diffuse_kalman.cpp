@@ -36,7 +36,8 @@ Decorrelated decorrelate(const Mat& C, const Mat& R, const Vec& yk, const std::v
     for (Eigen::Index b = 0; b < m; ++b) Ro(a, b) = R(i, obs[static_cast<std::size_t>(b)]);
   }
   const Eigen::LLT<Mat> llt(Ro);
-  if (llt.info() != Eigen::Success) throw NumericalFailure("exact diffuse filter: R_oo not positive definite");
+  if (llt.info() != Eigen::Success)
+    throw NumericalFailure("exact diffuse filter: R_oo not positive definite");
   const Mat G = llt.matrixL();
   const Vec g = G.diagonal();
   const Mat LR = G * g.cwiseInverse().asDiagonal();
@@ -151,7 +152,7 @@ Vec diffuse_initial_state(const LinearModel& model, const Mat& u, const Mat& y, 
   const Eigen::Index n = y.cols();
   const Mat Q_sqrt = Eigen::LLT<Mat>(Q).matrixL();
   SquareRootKalmanStep step;
-  Vec x = Vec::Zero(nx);     // the filter from the known state x_0 = 0 ...
+  Vec x = Vec::Zero(nx);      // the filter from the known state x_0 = 0 ...
   Mat L = Mat::Zero(nx, nx);  // ... (P0 = 0)
   Mat Psi = Mat::Identity(nx, nx);
   Eigen::Index rows = 0;

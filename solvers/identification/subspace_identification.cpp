@@ -7,9 +7,9 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
-#include <optional>
 #include <utility>
 
 #include "bomhe/solvers/identification/identified_model.hpp"
@@ -91,8 +91,9 @@ void check_finite(const Mat& m, const char* name) {
       const bool missing_output = name[0] == 'y' && std::isnan(m(i, k));
       if (std::isfinite(m(i, k)) || missing_output) continue;
       std::ostringstream os;
-      os << "subspace identification: " << name << i + 1 << " is " << (std::isnan(m(i, k)) ? "NaN" : "infinite")
-         << " at sample " << k + 1 << " of " << m.cols() << " (counted from 1)";
+      os << "subspace identification: " << name << i + 1 << " is "
+         << (std::isnan(m(i, k)) ? "NaN" : "infinite") << " at sample " << k + 1 << " of " << m.cols()
+         << " (counted from 1)";
       if (name[0] == 'y') os << " (a missing output is NaN)";
       throw InvalidInput(os.str());
     }
@@ -216,7 +217,8 @@ void check_outputs_vary(const Mat& y) {
     const double mean = count ? sum / count : 0.0;
     if (!(std::max(hi - mean, mean - lo) > 1e-12 * std::max(1.0, std::abs(mean)))) {
       std::ostringstream os;
-      os << "subspace identification: output y" << i + 1 << " is constant (" << mean << "): nothing to identify";
+      os << "subspace identification: output y" << i + 1 << " is constant (" << mean
+         << "): nothing to identify";
       throw InvalidInput(os.str());
     }
   }
@@ -257,8 +259,8 @@ Layout check_record(const Mat& u, const Mat& y, const SubspaceOptions& options) 
     os << "subspace identification: too few samples for " << s << " block rows: " << layout.used
        << " samples";
     if (layout.used < T) os << " with every output observed, in runs of at least 2s = " << 2 * s;
-    os << ", SLICOT IB01AD needs at least 2 (m + l + 1) s - 1 = " << needed << " (m = " << m << " inputs, l = " << l
-       << " outputs)";
+    os << ", SLICOT IB01AD needs at least 2 (m + l + 1) s - 1 = " << needed << " (m = " << m
+       << " inputs, l = " << l << " outputs)";
     throw InvalidInput(os.str());
   }
   if (options.order > 0 && options.order >= s) {
@@ -390,10 +392,10 @@ const char* const kSb02rdFailures[] = {
 // The documented LDW1, LDW2, LDW3 bounds (IB01BD example program), taken for all methods, doubled.
 Workspace ib01bd_workspace(int n, int m, int l, int s) {
   const long L1 = l * (s - 1);
-  const long ldw1 = std::max<long>(
-      {L1 * n + n + std::max(6L * m, 4L * l) * s,
-       l * s * n + std::max<long>({L1 * n + 3L * n + l + (2L * m + l) * s, 2 * L1 * n + n * n + 8L * n,
-                                   n + 4L * (m * s + n) + 1})});
+  const long ldw1 =
+      std::max<long>({L1 * n + n + std::max(6L * m, 4L * l) * s,
+                      l * s * n + std::max<long>({L1 * n + 3L * n + l + (2L * m + l) * s,
+                                                  2 * L1 * n + n * n + 8L * n, n + 4L * (m * s + n) + 1})});
   const long ldw2 = l * s * n + m * s * (n + l) * (m * (n + l) + 1) +
                     std::max<long>((n + l) * (n + l), 4L * m * (n + l) + 1);
   const long ldw3 = std::max<long>(4L * n * n + 2L * n * l + l * l + std::max<long>(3L * l, n * l),
@@ -443,8 +445,8 @@ SystemEstimate estimate_system(const SlicotData& d, const Compression& c, int n,
     const int ldwork = w.ldwork();
     ib01bd_(&d.meth_b, &job, &jobck, &s, &n, &m, &l, &d.used, R.data(), &c.ldr, e.A.data(), &lda, e.C.data(),
             &ldc, e.B.data(), &ldb, e.D.data(), &ldd, e.Q.data(), &ldq, e.Ry.data(), &ldry, e.S.data(), &lds,
-            e.K.data(), &ldk, &tol, w.iwork.data(), w.dwork.data(), &ldwork, w.bwork.data(), &iwarn, &info,
-            1, 1, 1);
+            e.K.data(), &ldk, &tol, w.iwork.data(), w.dwork.data(), &ldwork, w.bwork.data(), &iwarn, &info, 1,
+            1, 1);
     if (w.grow_if_asked(info, 30)) continue;
     if (info >= 4 && info <= 9 && jobck == 'K') {
       // SLICOT's Riccati solver (SB02RD) failed: keep the covariances, K from the Riccati
@@ -468,7 +470,8 @@ SystemEstimate estimate_system(const SlicotData& d, const Compression& c, int n,
       warnings.push_back(std::string("the Kalman gain is set to zero: ") + ex.what());
     }
   }
-  if (iwarn == 4) warnings.push_back("IB01BD: a least-squares problem had a rank-deficient coefficient matrix");
+  if (iwarn == 4)
+    warnings.push_back("IB01BD: a least-squares problem had a rank-deficient coefficient matrix");
   if (iwarn == 5)
     warnings.push_back(
         "IB01BD: the computed noise covariances are too small: the data look deterministic; the Kalman "
@@ -675,7 +678,8 @@ SubspaceResult choose_order(SlicotData& d, const Compression& c, const SubspaceR
       r.order_score = scores;
       r.held_out_from = nmax > 1 ? tail : 0;
       if (nmax > 1 && !scores.array().isFinite().any())
-        r.warnings.push_back("the held-out order choice found no usable order on the first part of the record");
+        r.warnings.push_back(
+            "the held-out order choice found no usable order on the first part of the record");
       if (Eigen::EigenSolver<Mat>(r.A, false).eigenvalues().cwiseAbs().maxCoeff() < 1.0) return r;
       if (!fallback) fallback = std::move(r);
     } catch (const std::exception& e) {
@@ -683,7 +687,8 @@ SubspaceResult choose_order(SlicotData& d, const Compression& c, const SubspaceR
     }
   }
   if (fallback) {
-    fallback->warnings.push_back("no candidate order gave a stable A on the whole record: the first identified");
+    fallback->warnings.push_back(
+        "no candidate order gave a stable A on the whole record: the first identified");
     return *fallback;
   }
   throw NumericalFailure("subspace identification: no order in 1.." + std::to_string(nmax) +

@@ -67,13 +67,13 @@ struct ValidationResult {
   int parameters = 0;                             // p of AIC and BIC
   int observations = 0;                           // N of BIC
   double aic = 0.0, bic = 0.0;
-  int innovation_samples = 0;                     // T used in the band ±2.58/√T
-  double band = 0.0;                              // 2.58/√T
-  Mat autocorrelation;                            // ny x max_lag (lags 1..max_lag)
-  Mat cross_correlation;                          // (ny·nu) x (max_lag+1), row i·nu + j: u_j vs e_i
-  Vec x0_simulation, x0_predictor;                // the initial states used
-  Mat y_simulated, y_one_step, innovations;       // ny x (T+1); innovations NaN where y is missing
-  std::string report() const;                     // a per-output table
+  int innovation_samples = 0;                // T used in the band ±2.58/√T
+  double band = 0.0;                         // 2.58/√T
+  Mat autocorrelation;                       // ny x max_lag (lags 1..max_lag)
+  Mat cross_correlation;                     // (ny·nu) x (max_lag+1), row i·nu + j: u_j vs e_i
+  Vec x0_simulation, x0_predictor;           // the initial states used
+  Mat y_simulated, y_one_step, innovations;  // ny x (T+1); innovations NaN where y is missing
+  std::string report() const;                // a per-output table
 };
 
 // Throws InvalidInput on sizes that do not fit, a non-SPD Q/R/P0, a record with u missing, or

@@ -19,8 +19,8 @@ struct SubspaceOptions {
   // 1..min(s−1, number of singular values above the rank tolerance 1e-10 sv(1)) is identified on the
   // first two thirds of the record, simulated over the rest, and scored by its RMS error there over
   // the standard deviation of y (mean over outputs); the smallest n within 5 % of the best score whose
-  // model of the whole record is stable is kept (docs/identification.md). A given order must satisfy 0 < n < s
-  // and sv(n) above the rank tolerance.
+  // model of the whole record is stable is kept (docs/identification.md). A given order must satisfy 0 < n <
+  // s and sv(n) above the rank tolerance.
   int order = 0;
   // s; 0 = automatic: s = min(15, (T + 1) / (2 (m + l + 1))) but at least 2, so that a small record
   // still satisfies SLICOT's T >= 2 (m + l + 1) s - 1 (T = the number of samples with every output
@@ -30,8 +30,8 @@ struct SubspaceOptions {
 
 struct SubspaceResult {
   Mat A, B, C;  // innovation form x+ = A x + B u + K e, y = C x + e (D = 0)
-  Mat D;        // IB01BD's direct feedthrough estimate (l x m; not part of the model: B is re-estimated with D = 0)
-  Mat K;        // Kalman gain (predictor form: K = (A X C' + S)(R + C X C')^-1)
+  Mat D;  // IB01BD's direct feedthrough estimate (l x m; not part of the model: B is re-estimated with D = 0)
+  Mat K;  // Kalman gain (predictor form: K = (A X C' + S)(R + C X C')^-1)
   // Noise covariances from IB01BD for x+ = A x + B u + w, y = C x + v: Q = cov(w), R = cov(v),
   // S = cov(w, v). The model file has no S (w and v independent): `bomhe identify` writes Q and R
   // and drops S (docs/identification.md); K above keeps the full information.
