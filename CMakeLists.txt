@@ -44,6 +44,14 @@ target_link_libraries(bomhe
   PUBLIC  Eigen3::Eigen
   PRIVATE bomhe_ipopt bomhe_cholmod bomhe_slicot NLopt::nlopt_cxx nlohmann_json::nlohmann_json Threads::Threads)
 
+# io/: the file formats (CSV/MATLAB records, JSON model, learn-spec and result files, atomic
+# writes, figures) that the command and the Python module share; a layer below both.
+add_subdirectory(io)
+# libFuzzer targets for the readers (clang only): -DBOMHE_FUZZ=ON, run by scripts/fuzz.sh.
+option(BOMHE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+if(BOMHE_FUZZ)
+  include(${PROJECT_SOURCE_DIR}/tests/fuzz/CMakeLists.txt)
+endif()
 if(BOMHE_BUILD_APPS)
   add_subdirectory(apps)
 endif()
@@ -70,9 +78,6 @@ else()
   option(BOMHE_BUILD_PYTHON "Build the Python module bomhe (pybind11)" OFF)
 endif()
 if(BOMHE_BUILD_PYTHON)
-  if(NOT TARGET bomhe_io)
-    include(${PROJECT_SOURCE_DIR}/apps/io/CMakeLists.txt)
-  endif()
   add_subdirectory(python)
 endif()
 

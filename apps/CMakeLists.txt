@@ -1,6 +1,5 @@
 # The bomhe command: apps/*.cpp (parsing, progress, one file per subcommand) on top of bomhe_io
-# (apps/io: file formats and figures). No numerics here; everything is the library's.
-include(${CMAKE_CURRENT_SOURCE_DIR}/io/CMakeLists.txt)
+# (io/: file formats and figures). No numerics here; everything is the library's.
 
 file(GLOB BOMHE_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(BOMHE_APP_SOURCES)
@@ -12,10 +11,4 @@ if(BOMHE_APP_SOURCES)
   target_link_libraries(bomhe_cli PRIVATE bomhe_io bomhe nlohmann_json::nlohmann_json CLI11::CLI11 Threads::Threads)
   target_compile_options(bomhe_cli PRIVATE ${BOMHE_WARNINGS})
   install(TARGETS bomhe_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-endif()
-
-# libFuzzer targets for the CSV and JSON readers (clang only): -DBOMHE_FUZZ=ON.
-option(BOMHE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
-if(BOMHE_FUZZ)
-  include(${PROJECT_SOURCE_DIR}/tests/fuzz/CMakeLists.txt)
 endif()

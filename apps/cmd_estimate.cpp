@@ -110,13 +110,14 @@ Command add_estimate(CLI::App& parent) {
         // A grey-box learn result names a built-in nonlinear system: MHE with its learned constants.
         auto file = io::parse_estimate_model(io::read_text_file(a->model), a->model);
         if (auto* g = std::get_if<io::GreyBoxModelFile>(&file)) return estimate_grey_box(*a, std::move(*g));
-        const Record record = read_record(a->record, a->columns);
+        const Record record = io::read_record(a->record, a->columns);
         io::ModelFile& m = std::get<io::ModelFile>(file);
         const LinearModel& model = *m.model;
-        check_record_fits(record, a->record, model, a->model);
+        io::check_record_fits(record, a->record, model, a->model);
         if (a->horizon > 0) m.mhe.horizon = a->horizon;
         // The horizon is MHE's; the Kalman filter runs on any record, one sample included.
-        if (a->method == "mhe") check_horizon(m.mhe.horizon, record, a->horizon > 0 ? "--horizon" : a->model);
+        if (a->method == "mhe")
+          io::check_horizon(m.mhe.horizon, record, a->horizon > 0 ? "--horizon" : a->model);
         if (!a->bounds.empty()) {
           if (a->method != "mhe") throw InvalidInput("--bounds: state bounds apply to --method mhe only");
           parse_state_bounds(a->bounds, model.nx(), "--bounds", m.mhe.bounds.x_lo, m.mhe.bounds.x_hi);
@@ -142,7 +143,7 @@ Command add_estimate(CLI::App& parent) {
         Mat x_hat, y_pred, var_x, x_smooth;
         Vec extra;
         if (a->method == "mhe") {
-          warn_extreme_values(record, a->record);
+          io::warn_extreme_values(record, a->record);
           const MheResult r = run_estimate_mhe(*a, m.model, m.mhe, record);
           x_hat = r.x_hat;
           y_pred = r.y_predicted;

@@ -21,11 +21,11 @@ int estimate_grey_box(const EstimateArgs& a, io::GreyBoxModelFile g) {
   if (a.smooth)
     throw InvalidInput("--smooth: the fixed-interval smoother needs a linear model; " + a.model +
                        " is a grey-box result (nonlinear " + g.system + ")");
-  const Record record = read_record(a.record, a.columns);
+  const Record record = io::read_record(a.record, a.columns);
   const Model& model = *g.model;
-  check_record_fits(record, a.record, model, a.model);
+  io::check_record_fits(record, a.record, model, a.model);
   if (a.horizon > 0) g.mhe.horizon = a.horizon;
-  check_horizon(g.mhe.horizon, record, a.horizon > 0 ? "--horizon" : a.model);
+  io::check_horizon(g.mhe.horizon, record, a.horizon > 0 ? "--horizon" : a.model);
   if (!a.bounds.empty())
     parse_state_bounds(a.bounds, model.nx(), "--bounds", g.mhe.bounds.x_lo, g.mhe.bounds.x_hi);
   if (!a.solver.empty()) g.mhe.solver = parse_solver_choice(a.solver, "--solver");
@@ -47,7 +47,7 @@ int estimate_grey_box(const EstimateArgs& a, io::GreyBoxModelFile g) {
             << (prior_x0 ? "x0 the learn run's prior (a nonlinear model's x0 is not estimated; --x0 sets it)"
                          : "x0 given")
             << ", P0 trace " << g.mhe.P0.trace() << "\n";
-  warn_extreme_values(record, a.record);
+  io::warn_extreme_values(record, a.record);
 
   const MheResult r = run_estimate_mhe(a, g.model, g.mhe, record);
   Mat y_hat(model.ny(), record.samples());

@@ -64,7 +64,7 @@ Command add_identify(CLI::App& parent) {
 
   return {
       app, [a]() {
-        const Record record = read_record(a->record, a->columns);
+        const Record record = io::read_record(a->record, a->columns);
         SubspaceOptions opt;
         opt.order = parse_order(a->order);
         opt.block_rows = a->block_rows;

@@ -40,13 +40,13 @@ Command add_learn(CLI::App& parent) {
             const std::string spec_text = io::read_text_file(a->spec);
             if (io::is_grey_box_spec(spec_text)) return learn_grey_box(*a, spec_text);
             io::LearnSpec spec = io::parse_learn_spec(spec_text, a->spec);
-            const Record record = read_record(a->record, a->columns, spec.columns);
-            check_record_fits(record, a->record, *spec.base, a->spec + " (base)");
+            const Record record = io::read_record(a->record, a->columns, spec.columns);
+            io::check_record_fits(record, a->record, *spec.base, a->spec + " (base)");
             if (!record.y.array().isFinite().any())
               throw InvalidInput(a->record +
                                  ": no observed output (every y is missing); learn needs measurements");
             if (a->resume && a->checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
-            check_horizon(spec.options.mhe.horizon, record, a->spec);
+            io::check_horizon(spec.options.mhe.horizon, record, a->spec);
             io::LearnSetup setup = io::prepare_learn(spec, record);
             for (const std::string& note : setup.notes) std::fprintf(stderr, "identify: %s\n", note.c_str());
             LearnerOptions& options = setup.options;
@@ -59,7 +59,7 @@ Command add_learn(CLI::App& parent) {
             if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint");
             io::claim_output(a->output, "-o");
 
-            warn_extreme_values(record, a->record);
+            io::warn_extreme_values(record, a->record);
             // Library messages about the settings ("learner: ...") concern the spec and the options.
             auto with_spec = [&](const InvalidInput& e) {
               const std::string what = e.what();

@@ -19,14 +19,14 @@ namespace bomhe::cli {
 
 int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   io::GreyBoxSpec spec = io::parse_grey_box_spec(spec_text, a.spec);
-  const Record record = read_record(a.record, a.columns, spec.columns);
+  const Record record = io::read_record(a.record, a.columns, spec.columns);
   const std::shared_ptr<const Model> nominal = spec.family.model(spec.family.nominal);
-  check_record_fits(record, a.record, *nominal, a.spec + " (system " + spec.system + ")");
+  io::check_record_fits(record, a.record, *nominal, a.spec + " (system " + spec.system + ")");
   if (!record.y.array().isFinite().any())
     throw InvalidInput(a.record + ": no observed output (every y is missing); learn needs measurements");
   if (a.resume && a.checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
   GreyBoxOptions options = spec.options;
-  check_horizon(options.mhe.horizon, record, a.spec);
+  io::check_horizon(options.mhe.horizon, record, a.spec);
   if (a.threads > 0) options.threads = a.threads;
   if (a.budget > 0) options.budget = a.budget;
   if (!a.seed.empty()) options.seed = parse_seed(a.seed, "--seed");
@@ -34,7 +34,7 @@ int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   options.resume = a.resume;
   if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint");
   io::claim_output(a.output, "-o");
-  warn_extreme_values(record, a.record);
+  io::warn_extreme_values(record, a.record);
 
   // Library messages about the settings concern the spec and the options.
   auto with_spec = [&](const InvalidInput& e) {

@@ -66,9 +66,9 @@ Command add_validate(CLI::App& parent) {
 
   return {
       app, [a]() {
-        const Record record = read_record(a->record, a->columns);
+        const Record record = io::read_record(a->record, a->columns);
         const io::ModelFile m = io::read_model_json(a->model);
-        check_record_fits(record, a->record, *m.model, a->model);
+        io::check_record_fits(record, a->record, *m.model, a->model);
         if (a->lags >= record.samples())
           throw InvalidInput("--lags: " + std::to_string(a->lags) + " is not shorter than the record (" +
                              std::to_string(record.samples()) + " samples)");

@@ -10,27 +10,8 @@
 
 #include "io/file_error.hpp"
 #include "io/number_format.hpp"
-#include "io/record_mat.hpp"
 
 namespace bomhe::cli {
-
-void check_record_fits(const Record& record, const std::string& record_file, const Model& model,
-                       const std::string& model_file) {
-  if (record.ny() != model.ny())
-    throw InvalidInput(record_file + " has " + std::to_string(record.ny()) +
-                       " measurement columns (y1..), but " + model_file + " has " +
-                       std::to_string(model.ny()) + " outputs (rows of C)");
-  if (record.nu() != model.nu())
-    throw InvalidInput(record_file + " has " + std::to_string(record.nu()) + " input columns (u1..), but " +
-                       model_file + " has " + std::to_string(model.nu()) + " inputs (columns of B)");
-}
-
-void check_horizon(int horizon, const Record& record, const std::string& source) {
-  if (horizon < 1) throw InvalidInput(source + ": horizon N must be >= 1, got " + std::to_string(horizon));
-  if (horizon >= record.samples())
-    throw InvalidInput(source + ": horizon N = " + std::to_string(horizon) + " is longer than the record (" +
-                       std::to_string(record.samples()) + " samples)");
-}
 
 namespace {
 std::vector<std::string> split(const std::string& text) {
@@ -120,35 +101,10 @@ std::uint64_t parse_seed(const std::string& text, const std::string& option) {
   return v;
 }
 
-void warn_extreme_values(const Record& record, const std::string& file) {
-  // sqrt(DBL_MAX) ~ 1.34e154: beyond it a squared residual is inf.
-  const double limit = 1e154;
-  auto check = [&](const Mat& m, const char* kind) {
-    for (Eigen::Index k = 0; k < m.cols(); ++k)
-      for (Eigen::Index i = 0; i < m.rows(); ++i)
-        if (std::isfinite(m(i, k)) && std::abs(m(i, k)) > limit) {
-          std::cerr << "bomhe: warning: " << file << ": sample " << k + 1 << ", column " << kind << i + 1
-                    << ": " << io::format_number(m(i, k))
-                    << " is so large that the costs overflow; the windows that see it fail\n";
-          return;
-        }
-  };
-  check(record.u, "u");
-  check(record.y, "y");
-}
-
 void make_directory(const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw io::FileError(dir, 0, "", "cannot create the directory: " + ec.message());
-}
-
-Record read_record(const std::string& path, const std::string& columns, const io::ColumnMap& fallback) {
-  const io::ColumnMap map = columns.empty() ? fallback : io::parse_column_map(columns, "--columns");
-  Record r = io::read_record_file(path, map);
-  const std::string warning = io::irregular_time_warning(r, path);
-  if (!warning.empty()) std::cerr << warning << "\n";
-  return r;
 }
 
 }  // namespace bomhe::cli

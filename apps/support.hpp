@@ -1,5 +1,6 @@
 #pragma once
-// Helpers shared by the subcommands: option parsing, record/model consistency, figure sets.
+// Helpers shared by the subcommands: option parsing, figure sets, directories (the record checks
+// the Python module shares are in io/record_checks.hpp).
 
 #include <cstdint>
 #include <string>
@@ -10,17 +11,10 @@
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "io/plot.hpp"
+#include "io/record_checks.hpp"
 #include "io/record_csv.hpp"
 
 namespace bomhe::cli {
-
-// The estimator settings a reference system prescribes (SPEC §6): Q, R, P0, prior, N, bounds.
-
-// InvalidInput naming both files when the record's u/y columns do not fit the model.
-// N >= 1 and shorter than the record (SPEC §7); `source` names where N came from.
-void check_horizon(int horizon, const Record& record, const std::string& source);
-void check_record_fits(const Record& record, const std::string& record_file, const Model& model,
-                       const std::string& model_file);
 
 // "3,5" -> {2, 4} (1-based on the command line), each in 1..nx.
 std::vector<int> parse_states(const std::string& text, int nx, const std::string& option);
@@ -34,21 +28,12 @@ bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajector
                    const std::vector<double>& values, const std::vector<bool>& refinement, bool required,
                    const std::string& value_label = "J(theta)");
 
-// Reads a record (CSV, or MATLAB .mat by its extension) through the column map `columns` (`--columns` syntax,
-// see io/record_csv.hpp; empty: the canonical names, or `fallback` when that is not empty, e.g. a learn
-// spec's map) and prints a warning on stderr when its time stamps are irregular.
-Record read_record(const std::string& path, const std::string& columns,
-                   const io::ColumnMap& fallback = io::ColumnMap());
 // A seed: a decimal integer in 0..2^64-1, nothing else (no sign, no clamping); InvalidInput naming
 // `option` otherwise.
 std::uint64_t parse_seed(const std::string& text, const std::string& option);
 
 // Options that take a seed use this type name in --help.
 inline constexpr const char* kSeedType = "UINT64";
-
-// Warns on stderr when values in the record are so large that squared residuals overflow (the
-// windows then fail, and the run says so).
-void warn_extreme_values(const Record& record, const std::string& file);
 
 // Creates `dir` (and parents) or throws FileError.
 void make_directory(const std::string& dir);

@@ -3,8 +3,8 @@
 # that PYTHONPATH=<build>/python imports it from the build tree; `cmake --install` puts it in the
 # interpreter's site directory relative to the install prefix (BOMHE_PYTHON_INSTALL_DIR).
 file(GLOB BOMHE_PY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-pybind11_add_module(_bomhe MODULE NO_EXTRAS ${BOMHE_PY_SOURCES} ${PROJECT_SOURCE_DIR}/apps/support.cpp)
-target_include_directories(_bomhe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/apps)
+pybind11_add_module(_bomhe MODULE NO_EXTRAS ${BOMHE_PY_SOURCES})
+target_include_directories(_bomhe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(_bomhe PRIVATE bomhe bomhe_io Python::NumPy)
 target_compile_options(_bomhe PRIVATE ${BOMHE_WARNINGS})
 target_compile_definitions(_bomhe PRIVATE BOMHE_VERSION="${PROJECT_VERSION}")

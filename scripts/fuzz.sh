@@ -22,7 +22,7 @@ for kind in csv json spec checkpoint; do
   corpus="$build/corpus/$kind"
   mkdir -p "$corpus"
   cp -n "$root/tests/fuzz/corpus/$kind"/* "$corpus"/
-  "$build/apps/$target" -max_total_time="$seconds" -seed="$seed" -max_len=4096 -print_final_stats=1 -artifact_prefix="$build/" "$corpus" 2>"$build/$target.log" \
+  "$build/$target" -max_total_time="$seconds" -seed="$seed" -max_len=4096 -print_final_stats=1 -artifact_prefix="$build/" "$corpus" 2>"$build/$target.log" \
     || { tail -50 "$build/$target.log"; echo "fuzz: $target failed" >&2; exit 1; }
   echo "fuzz: $target ran ${seconds} s: $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "$build/$target.log" | grep -o '[0-9]*$') inputs, no failure"
 done

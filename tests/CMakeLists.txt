@@ -34,11 +34,7 @@ foreach(script ${BOMHE_SCRIPT_TESTS})
   set_tests_properties(${name} PROPERTIES LABELS "integration" TIMEOUT 600)
 endforeach()
 
-# The bomhe command's file formats: tests/test_io_*.cpp and tests/test_cli_*.cpp link bomhe_io
-# (defined by apps/io, included here too when the apps are not built).
-if(NOT TARGET bomhe_io)
-  include(${PROJECT_SOURCE_DIR}/apps/io/CMakeLists.txt)
-endif()
+# The file formats: tests/test_io_*.cpp and tests/test_cli_*.cpp link bomhe_io (io/).
 file(GLOB BOMHE_IO_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_io_*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/test_cli_*.cpp)
 foreach(src ${BOMHE_IO_TESTS})
   get_filename_component(name ${src} NAME_WE)

@@ -1,4 +1,4 @@
-// CSV records (apps/io/record_csv): exact round trips and every bad-input case with its message.
+// CSV records (io/record_csv): exact round trips and every bad-input case with its message.
 #include <gtest/gtest.h>
 
 #include <cmath>

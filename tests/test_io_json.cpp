@@ -1,4 +1,4 @@
-// JSON files (apps/io): model files, learn specs and learn results — exact round trips and the
+// JSON files (io): model files, learn specs and learn results — exact round trips and the
 // message (file, field path, line for syntax errors) of every bad-input case.
 #include <gtest/gtest.h>
 

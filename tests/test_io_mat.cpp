@@ -1,4 +1,4 @@
-// MATLAB records (apps/io/record_mat): v5 and v7.3 files written with libmatio read back exactly;
+// MATLAB records (io/record_mat): v5 and v7.3 files written with libmatio read back exactly;
 // the column map, orientation rules and errors.
 #include <gtest/gtest.h>
 #include <unistd.h>

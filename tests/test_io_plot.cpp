@@ -1,4 +1,4 @@
-// gnuplot figures (apps/io/plot): files exist, are SVG / PNG and non-empty; a missing gnuplot is a
+// gnuplot figures (io/plot): files exist, are SVG / PNG and non-empty; a missing gnuplot is a
 // clear PlotError, not a crash.
 #include <gtest/gtest.h>
 #include <stdlib.h>

@@ -14,7 +14,7 @@
 #include "bomhe/solvers/identification/identified_model.hpp"
 #include "convert.hpp"
 #include "io/model_json.hpp"
-#include "support.hpp"
+#include "io/record_checks.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -126,7 +126,7 @@ std::shared_ptr<Validated> validate(const Record& record, const py::object& mode
   }
   const LinearModel& model = *file.model;
   const int nx = model.nx(), ny = model.ny();
-  cli::check_record_fits(record, "record", model, model_name);
+  io::check_record_fits(record, "record", model, model_name);
 
   ValidationOptions opt;
   opt.max_lag = lags;

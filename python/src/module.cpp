@@ -1,5 +1,5 @@
 // The extension module bomhe._bomhe: conversions and the Python surface over the engine (and the
-// bomhe command's file formats in apps/io, so that files and messages are the CLI's). No numerics
+// bomhe command's file formats in io, so that files and messages are the CLI's). No numerics
 // here. Every C++ run releases the GIL; callbacks into Python re-acquire it.
 #include <pybind11/functional.h>
 #include <pybind11/numpy.h>
@@ -25,11 +25,11 @@
 #include "identify_validate.hpp"
 #include "io/learn_spec.hpp"
 #include "io/model_json.hpp"
+#include "io/record_checks.hpp"
 #include "io/record_csv.hpp"
 #include "io/record_mat.hpp"
 #include "io/result_json.hpp"
 #include "python_model.hpp"
-#include "support.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -229,9 +229,9 @@ std::shared_ptr<Learned> learn(const Record& record, const std::string& spec_tex
   const std::string source = spec_path.empty() ? std::string("spec") : spec_path;
   io::LearnSpec spec =
       spec_path.empty() ? io::parse_learn_spec(spec_text, source) : io::read_learn_spec(spec_path);
-  cli::check_record_fits(record, "record", *spec.base, source + " (base)");
+  io::check_record_fits(record, "record", *spec.base, source + " (base)");
   if (resume && checkpoint.empty()) throw InvalidInput("resume: needs a checkpoint file");
-  cli::check_horizon(spec.options.mhe.horizon, record, source);
+  io::check_horizon(spec.options.mhe.horizon, record, source);
   io::LearnSetup setup = io::prepare_learn(spec, record);  // the CLI's steps, its notes on stderr
   for (const std::string& note : setup.notes) std::cerr << "identify: " << note << "\n";
   LearnerOptions& options = setup.options;
@@ -555,7 +555,7 @@ PYBIND11_MODULE(_bomhe, mod) {
         if (!model) throw InvalidInput("model: missing (None)");
         if (method != "mhe" && method != "kf" && method != "ekf")
           throw InvalidInput("method: expected \"mhe\", \"kf\" or \"ekf\", got \"" + method + "\"");
-        cli::check_record_fits(record, "record", *model, "model");
+        io::check_record_fits(record, "record", *model, "model");
         const Bounds bounds = make_bounds(model->nx(), x_lo, x_hi, w_lo, w_hi);
         if (method != "mhe" && bounds.any()) throw InvalidInput("bounds: apply to method \"mhe\" only");
         if (method == "kf" && !model->as_linear())
@@ -573,7 +573,7 @@ PYBIND11_MODULE(_bomhe, mod) {
         if (estimate_x0) o.x0 = smoothed_initial_state(*model->as_linear(), record.u, record.y, o.Q, o.R);
         auto out = std::make_shared<Estimate>();
         if (method == "mhe") {
-          cli::check_horizon(horizon, record, "horizon");
+          io::check_horizon(horizon, record, "horizon");
           *out = run_model(*model, [&] {
             MovingHorizonEstimator mhe(model, o);
             return from_mhe(*model, mhe.run(record));
