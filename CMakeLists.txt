@@ -63,21 +63,28 @@ if(BOMHE_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-# The Python module (python/): on by default when the interpreter, NumPy and pybind11 are found
-# (off in the sanitizer build: an ASan-instrumented extension cannot load into a plain python3).
-if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
-  set(Python_EXECUTABLE /usr/bin/python3)  # Debian's, which has NumPy; PATH may hold another one
+# The Python module (python/): AUTO (the default) builds it whenever the interpreter, NumPy and
+# pybind11 are found — decided at every configure, so a tree first configured before they were
+# installed (scripts/demo.sh installs only what the command needs) picks them up later. Never in
+# the sanitizer build: an ASan-instrumented extension cannot load into a plain python3.
+set(BOMHE_BUILD_PYTHON AUTO CACHE STRING "Build the Python module bomhe (pybind11): AUTO, ON or OFF")
+set_property(CACHE BOMHE_BUILD_PYTHON PROPERTY STRINGS AUTO ON OFF)
+set(bomhe_python OFF)
+if(NOT BOMHE_BUILD_PYTHON STREQUAL "OFF" AND NOT BOMHE_SANITIZE)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)  # Debian's, which has NumPy; PATH may hold another one
+  endif()
+  find_package(Python 3.8 COMPONENTS Interpreter Development.Module NumPy)
+  if(Python_FOUND)
+    find_package(pybind11 CONFIG)
+  endif()
+  if(Python_FOUND AND pybind11_FOUND)
+    set(bomhe_python ON)
+  elseif(BOMHE_BUILD_PYTHON STREQUAL "ON")
+    message(FATAL_ERROR "BOMHE_BUILD_PYTHON=ON but python3 with NumPy and pybind11 was not found")
+  endif()
 endif()
-find_package(Python 3.8 COMPONENTS Interpreter Development.Module NumPy)
-if(Python_FOUND)
-  find_package(pybind11 CONFIG)
-endif()
-if(Python_FOUND AND pybind11_FOUND AND NOT BOMHE_SANITIZE)
-  option(BOMHE_BUILD_PYTHON "Build the Python module bomhe (pybind11)" ON)
-else()
-  option(BOMHE_BUILD_PYTHON "Build the Python module bomhe (pybind11)" OFF)
-endif()
-if(BOMHE_BUILD_PYTHON)
+if(bomhe_python)
   add_subdirectory(python)
 endif()
 

@@ -226,7 +226,7 @@ void BM_Plant24(benchmark::State& state, BayesOptOptions::Strategy strategy) {
 }
 
 // The whole learner on the 24-parameter plant (BO 200 evaluations + the L-BFGS/SLSQP refinement with
-// analytic gradients), likelihood objective: tests/accuracy_plant24.cpp checks its accuracy; this
+// analytic gradients), likelihood objective: tests/accuracy/accuracy_plant24.cpp checks its accuracy; this
 // times it (target: ≤ 60 s on one core).
 void BM_Plant24Learn(benchmark::State& state) {
   static const Plant24 p;

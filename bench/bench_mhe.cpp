@@ -35,6 +35,7 @@
 #include "bench/block_tridiagonal_reference.hpp"
 #include "bomhe/engine/linear_mhe_pass.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
+#include "bomhe/engine/reference_study.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
@@ -175,17 +176,9 @@ double relative_difference(const Mat& a, const Mat& b) {
 }
 
 MheOptions mhe_options(const ReferenceSystem& sys, int horizon, SolverChoice solver) {
-  MheOptions o;
+  MheOptions o = estimator_options(sys);
   o.horizon = horizon;
-  o.Q = sys.Q;
-  o.R = sys.R;
-  o.P0 = sys.P0;
-  o.x0 = sys.x0_prior;
   o.solver = solver;
-  if (sys.x_lo.size() > 0) {
-    o.bounds.x_lo = sys.x_lo;
-    o.bounds.x_hi = sys.x_hi;
-  }
   return o;
 }
 

@@ -4,12 +4,13 @@
 # again under AddressSanitizer + UndefinedBehaviorSanitizer, and fuzzes the file readers briefly.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-"$root/scripts/install-deps.sh"
+"$root/scripts/install-deps.sh" all
 "$root/scripts/build.sh" release
 (cd "$root/build/release" && ctest --output-on-failure -j"$(nproc)" --timeout 900)
 if [ "${BOMHE_SKIP_SANITIZERS:-0}" != 1 ]; then
   "$root/scripts/build.sh" asan
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  export LSAN_OPTIONS=suppressions=$root/tests/lsan.supp
   (cd "$root/build/asan" && ctest --output-on-failure -j"$(nproc)" -L unit --timeout 900)
 fi
 if [ "${BOMHE_SKIP_FUZZ:-0}" != 1 ]; then

@@ -17,7 +17,7 @@ while i < len(lines):
             j += 1
         block = lines[i + 1:j]
         sub = next((l.split()[2] for l in block if l.startswith("Usage: bomhe ")), None)
-        if sub in ("simulate", "estimate", "learn", "demo", "report") and lines[i] == "```":
+        if sub is not None and lines[i] == "```":
             help_text = subprocess.run([cli, sub, "--help"], capture_output=True, text=True, check=True).stdout
             out.extend(help_text.rstrip("\n").split("\n"))
         else:

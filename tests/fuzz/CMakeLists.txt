@@ -3,17 +3,15 @@
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "BOMHE_FUZZ needs clang (libFuzzer): configure with CC=clang CXX=clang++")
 endif()
-foreach(name fuzz_record_csv fuzz_json fuzz_learn_spec)
-  # The readers are compiled into the target itself so that libFuzzer's coverage sees them.
-  add_executable(${name} ${CMAKE_CURRENT_LIST_DIR}/${name}.cpp ${BOMHE_IO_SOURCES})
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE bomhe nlohmann_json::nlohmann_json)
+# The readers (io/ and the learner's checkpoint reader) compiled once with libFuzzer's coverage
+# instrumentation, so that every target's search sees their branches.
+add_library(bomhe_fuzz_readers STATIC ${BOMHE_IO_SOURCES} ${PROJECT_SOURCE_DIR}/engine/checkpoint.cpp)
+target_include_directories(bomhe_fuzz_readers PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(bomhe_fuzz_readers PUBLIC bomhe nlohmann_json::nlohmann_json)
+target_compile_options(bomhe_fuzz_readers PRIVATE ${BOMHE_WARNINGS} -fsanitize=fuzzer-no-link,address,undefined)
+foreach(name fuzz_record_csv fuzz_json fuzz_learn_spec fuzz_checkpoint)
+  add_executable(${name} ${CMAKE_CURRENT_LIST_DIR}/${name}.cpp)
+  target_link_libraries(${name} PRIVATE bomhe_fuzz_readers)
   target_compile_options(${name} PRIVATE ${BOMHE_WARNINGS} -fsanitize=fuzzer,address,undefined)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
-
-# The learner's checkpoint reader (engine/checkpoint.cpp, compiled in for coverage).
-add_executable(fuzz_checkpoint ${CMAKE_CURRENT_LIST_DIR}/fuzz_checkpoint.cpp ${PROJECT_SOURCE_DIR}/engine/checkpoint.cpp)
-target_link_libraries(fuzz_checkpoint PRIVATE bomhe nlohmann_json::nlohmann_json)
-target_compile_options(fuzz_checkpoint PRIVATE ${BOMHE_WARNINGS} -fsanitize=fuzzer,address,undefined)
-target_link_options(fuzz_checkpoint PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -8,7 +8,10 @@ cli="$bin/apps/bomhe"
 [ -x "$cli" ] || { echo "SKIP: $cli not built"; exit 0; }
 guide="$src/docs/user-guide.md"
 status=0
-for sub in simulate estimate learn demo report; do
+# Every subcommand `bomhe --help` lists.
+mapfile -t subs < <("$cli" --help | awk '/^Subcommands:/ { on = 1; next } on && NF { print $1 }')
+[ ${#subs[@]} -gt 0 ] || { echo "FAIL: 'bomhe --help' lists no subcommand"; exit 1; }
+for sub in "${subs[@]}"; do
   # The fenced block (between ``` lines) that contains the usage line of this subcommand.
   block=$(awk -v u="Usage: bomhe $sub " '
     /^```/ { if (inblock) { if (found) { printf "%s", buf; exit } inblock = 0; buf = ""; found = 0 } else inblock = 1; next }

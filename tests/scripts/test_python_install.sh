@@ -4,8 +4,8 @@
 set -euo pipefail
 src=$1 bin=$2
 reldir=$(sed -n 's/^BOMHE_PYTHON_INSTALL_DIR:STRING=//p' "$bin/CMakeCache.txt")
-if ! grep -q '^BOMHE_BUILD_PYTHON:BOOL=ON' "$bin/CMakeCache.txt" || [ -z "$reldir" ]; then
-  echo "python install: skipped (BOMHE_BUILD_PYTHON is off)"
+if [ ! -f "$bin/python/bomhe/__init__.py" ] || [ -z "$reldir" ]; then
+  echo "python install: skipped (the Python module is not built in this tree)"
   exit 0
 fi
 python=$(sed -n 's/^Python_EXECUTABLE:[A-Z]*=//p' "$bin/CMakeCache.txt")

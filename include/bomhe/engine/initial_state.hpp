@@ -13,7 +13,7 @@
 //
 // Diffuse prior: the large-κ form P0 = κ I, κ = 1e7 · max(1, max_i mean_k y_ik²) (the data scale:
 // the largest mean square of an output over its observed samples). Checked against the exact
-// diffuse Kalman filter on the local-level model (tests/test_model_validation.cpp).
+// diffuse Kalman filter on the local-level model (tests/engine/test_model_validation.cpp).
 
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/types.hpp"

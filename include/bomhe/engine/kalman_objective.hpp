@@ -7,7 +7,7 @@
 // innovations and their covariances (a sample without measurement adds nothing). Hence
 //   J(θ)   = Σ_t J'_t = Σ_k min(N + 1, T + 1 − k) · e_kᵀ S_k⁻¹ e_k,
 //   NLL(θ) = Σ_k ½ (e_kᵀ S_k⁻¹ e_k + log det S_k),
-// the same numbers LinearMhePass computes window by window (tests/test_kalman_objective.cpp checks
+// the same numbers LinearMhePass computes window by window (tests/engine/test_kalman_objective.cpp checks
 // the identity to 1e-9). The gradient is the derivative of the filter recursion, propagated forward
 // (one sensitivity (dx̂, dP) per free parameter; O(d · T · nx³)).
 
