@@ -44,6 +44,14 @@ target_link_libraries(bomhe
   PUBLIC  Eigen3::Eigen
   PRIVATE bomhe_ipopt bomhe_cholmod bomhe_slicot NLopt::nlopt_cxx nlohmann_json::nlohmann_json Threads::Threads)
 
+# io/: the file formats (CSV/MATLAB records, JSON model, learn-spec and result files, atomic
+# writes, figures) that the command and the Python module share; a layer below both.
+add_subdirectory(io)
+# libFuzzer targets for the readers (clang only): -DBOMHE_FUZZ=ON, run by scripts/fuzz.sh.
+option(BOMHE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+if(BOMHE_FUZZ)
+  include(${PROJECT_SOURCE_DIR}/tests/fuzz/CMakeLists.txt)
+endif()
 if(BOMHE_BUILD_APPS)
   add_subdirectory(apps)
 endif()
@@ -55,24 +63,28 @@ if(BOMHE_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-# The Python module (python/): on by default when the interpreter, NumPy and pybind11 are found
-# (off in the sanitizer build: an ASan-instrumented extension cannot load into a plain python3).
-if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
-  set(Python_EXECUTABLE /usr/bin/python3)  # Debian's, which has NumPy; PATH may hold another one
-endif()
-find_package(Python 3.8 COMPONENTS Interpreter Development.Module NumPy)
-if(Python_FOUND)
-  find_package(pybind11 CONFIG)
-endif()
-if(Python_FOUND AND pybind11_FOUND AND NOT BOMHE_SANITIZE)
-  option(BOMHE_BUILD_PYTHON "Build the Python module bomhe (pybind11)" ON)
-else()
-  option(BOMHE_BUILD_PYTHON "Build the Python module bomhe (pybind11)" OFF)
-endif()
-if(BOMHE_BUILD_PYTHON)
-  if(NOT TARGET bomhe_io)
-    include(${PROJECT_SOURCE_DIR}/apps/io/CMakeLists.txt)
+# The Python module (python/): AUTO (the default) builds it whenever the interpreter, NumPy and
+# pybind11 are found — decided at every configure, so a tree first configured before they were
+# installed (scripts/demo.sh installs only what the command needs) picks them up later. Never in
+# the sanitizer build: an ASan-instrumented extension cannot load into a plain python3.
+set(BOMHE_BUILD_PYTHON AUTO CACHE STRING "Build the Python module bomhe (pybind11): AUTO, ON or OFF")
+set_property(CACHE BOMHE_BUILD_PYTHON PROPERTY STRINGS AUTO ON OFF)
+set(bomhe_python OFF)
+if(NOT BOMHE_BUILD_PYTHON STREQUAL "OFF" AND NOT BOMHE_SANITIZE)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)  # Debian's, which has NumPy; PATH may hold another one
   endif()
+  find_package(Python 3.8 COMPONENTS Interpreter Development.Module NumPy)
+  if(Python_FOUND)
+    find_package(pybind11 CONFIG)
+  endif()
+  if(Python_FOUND AND pybind11_FOUND)
+    set(bomhe_python ON)
+  elseif(BOMHE_BUILD_PYTHON STREQUAL "ON")
+    message(FATAL_ERROR "BOMHE_BUILD_PYTHON=ON but python3 with NumPy and pybind11 was not found")
+  endif()
+endif()
+if(bomhe_python)
   add_subdirectory(python)
 endif()
 

@@ -17,7 +17,7 @@
 // Large-κ diffuse prior (the MHE's arrival prior for --P0 diffuse): P0 = κ I,
 // κ = 1e7 · max(1, max_i mean_k y_ik²) (the data scale: the largest mean square of an output over its
 // observed samples). The Kalman filter and validation use the exact diffuse prior instead
-// (KalmanPrior::diffuse); tests/test_model_validation.cpp checks both against the exact diffuse filter
+// (KalmanPrior::diffuse); tests/engine/test_model_validation.cpp checks both against the exact diffuse filter
 // of the local-level model.
 
 #include "bomhe/models/linear_model.hpp"
