@@ -376,7 +376,7 @@ Mat with_gaps(const Mat& y, int gaps, int length, std::uint64_t seed, bool one_o
 TEST(SubspaceMissingOutputs, GapsGiveTheModelOfTheCompleteRecord) {
   for (const auto& [name, make] : {std::pair{"siso3", siso3}, std::pair{"mimo3", mimo3}}) {
     const Innovation sys = make();
-    const Data d = simulate(sys, 4000, 31);
+    const SubspaceData d = simulate(sys, 4000, 31);
     for (bool one_output : {false, true}) {
       if (one_output && sys.C.rows() == 1) continue;
       const Mat y = with_gaps(d.y, 12, 25, 5, one_output);  // about 7 % of the samples
@@ -402,7 +402,7 @@ TEST(SubspaceMissingOutputs, GapsGiveTheModelOfTheCompleteRecord) {
 }
 
 TEST(SubspaceMissingOutputs, TooFewCompleteSamplesIsInvalidInput) {
-  const Data d = simulate(siso2(), 300, 8);
+  const SubspaceData d = simulate(siso2(), 300, 8);
   Mat y = d.y;
   for (int k = 0; k < 300; k += 20) y(0, k) = std::numeric_limits<double>::quiet_NaN();  // runs of 19
   SubspaceOptions opt;
@@ -421,7 +421,7 @@ TEST(SubspaceMethods, MoespAndN4sidShareAAndCByDesign) {
   for (const auto& make : {siso2, siso3, siso4, mimo3})
     for (std::uint64_t seed : {61u, 62u, 63u, 64u, 65u, 66u}) {
       const Innovation sys = make();
-      const Data d = simulate(sys, 2000, seed);
+      const SubspaceData d = simulate(sys, 2000, seed);
       SubspaceOptions mo, n4;
       mo.method = SubspaceMethod::moesp;
       n4.method = SubspaceMethod::n4sid;
