@@ -13,8 +13,9 @@ namespace {
 
 // One sample's measurement update in the square-root form (solvers/filter/kalman.hpp: P = L Lᵀ stays
 // positive semi-definite however small R is against P), with what the sensitivity recursion needs:
-// S⁻¹, α = S⁻¹e, q = eᵀS⁻¹e, log det S, K = P⁻C_oᵀS⁻¹ and P⁻C_oᵀ. Updates L to the filtered factor
-// and xf to the filtered state. Returns false when S is singular or a value is not finite.
+// S⁻¹, α = S⁻¹e, q = eᵀS⁻¹e, log det S, K = P⁻C_oᵀS⁻¹ and P⁻C_oᵀ (the last four only with
+// `sensitivities`: the value alone needs q and log det S). Updates L to the filtered factor and xf
+// to the filtered state. Returns false when S is singular or a value is not finite.
 struct SampleUpdate {
   Mat Sinv, K, PC;
   Vec alpha;
@@ -22,13 +23,17 @@ struct SampleUpdate {
 };
 
 bool square_root_update(SquareRootKalmanStep& step, const Mat& y, int k, const Mat& C, const Mat& R,
-                        const std::vector<int>& obs, const Mat& P, Vec& xf, Mat& L, SampleUpdate& out) {
+                        const std::vector<int>& obs, const Mat& P, bool sensitivities, Vec& xf, Mat& L,
+                        SampleUpdate& out) {
   const Vec yk = y.col(k);
   try {
     step.update(yk, C * xf, C, R, obs, xf, L);
   } catch (const NumericalFailure&) {
     return false;
   }
+  out.q = step.z.squaredNorm();
+  out.logdet = 2.0 * step.S_sqrt.diagonal().array().log().sum();
+  if (!sensitivities) return std::isfinite(out.q) && std::isfinite(out.logdet) && xf.allFinite();
   const auto m = static_cast<Eigen::Index>(obs.size());
   Mat Co(m, C.cols());
   for (Eigen::Index a = 0; a < m; ++a) Co.row(a) = C.row(obs[static_cast<std::size_t>(a)]);
@@ -36,8 +41,6 @@ bool square_root_update(SquareRootKalmanStep& step, const Mat& y, int k, const M
   const Mat Linv = step.S_sqrt.triangularView<Eigen::Lower>().solve(Mat::Identity(m, m));
   out.Sinv = St.triangularView<Eigen::Upper>().solve(Linv);
   out.alpha = St.triangularView<Eigen::Upper>().solve(step.z);
-  out.q = step.z.squaredNorm();
-  out.logdet = 2.0 * step.S_sqrt.diagonal().array().log().sum();
   out.K = step.K;
   out.PC.noalias() = P * Co.transpose();
   return std::isfinite(out.q) && std::isfinite(out.logdet) && xf.allFinite();
@@ -124,7 +127,7 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
         e[a] = y_(obs[static_cast<std::size_t>(a)], k);
       }
       e.noalias() -= Co * x;
-      if (!square_root_update(step, y_, k, C, R, obs, P, xf, L, su)) return fail();
+      if (!square_root_update(step, y_, k, C, R, obs, P, d > 0, xf, L, su)) return fail();
       PC = su.PC;
       Sinv = su.Sinv;
       alpha = su.alpha;
@@ -169,10 +172,10 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
         dPi = 0.5 * (dPf + dPf.transpose());
       }
     }
-    const Mat Pf = L * L.transpose();
+    const Mat Pf = d > 0 ? Mat(L * L.transpose()) : Mat();
     // Prediction: x⁻ = A x̂ + B u + c, P⁻ = A P̂ Aᵀ + Q (its square root from the QR form), and their
     // derivatives.
-    G.noalias() = A * Pf;
+    if (d > 0) G.noalias() = A * Pf;
     for (int i = 0; i < d; ++i) {
       const FreeEntry& fe = free[static_cast<std::size_t>(i)];
       Vec& dxi = dx[static_cast<std::size_t>(i)];
@@ -208,9 +211,11 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
     } catch (const NumericalFailure&) {
       return fail();
     }
-    P = L * L.transpose();
-    P = 0.5 * (P + P.transpose()).eval();
-    if (!x.allFinite() || !P.allFinite()) return fail();
+    if (d > 0) {  // P itself only for the sensitivities
+      P = L * L.transpose();
+      P = 0.5 * (P + P.transpose()).eval();
+    }
+    if (!x.allFinite() || !L.allFinite()) return fail();
   }
   if (!std::isfinite(out.J) || !std::isfinite(out.nll)) return fail();
   return out;
