@@ -5,7 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
-#include <cstdio>
+#include <functional>
 #include <iomanip>
 #include <limits>
 #include <mutex>
@@ -14,46 +14,59 @@
 
 #include "bomhe/engine/kalman_objective.hpp"
 #include "bomhe/engine/linear_mhe_pass.hpp"
-#include "bomhe/solvers/bo/bayesian_optimizer.hpp"
-#include "learner_support.hpp"
+#include "algorithm1.hpp"
 
 namespace bomhe {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using learner_support::Fingerprint;
-
-// The automatic refinement budget is min(100·d², this): 4.41 M evaluations for d = 210 were
-// never useful, the local runs stop on convergence long before.
-constexpr long long kAutomaticRefineCap = 20000;
+using algorithm1::Fingerprint;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// Each thread evaluating J(θ) needs its own pass workspace; a small pool hands them out.
-template <class Pass>
+// Workspaces for concurrent J(θ) evaluations: each call takes one of its own, a new one when every
+// workspace is in use (so any executor's concurrency is served), and gives it back.
+template <class Workspace>
 class Pool {
  public:
-  template <class... Args>
-  Pool(int size, const Args&... args) {
-    for (int i = 0; i < size; ++i) free_.push_back(std::make_unique<Pass>(args...));
+  explicit Pool(std::function<std::unique_ptr<Workspace>()> make) : make_(std::move(make)) {
+    free_.push_back(make_());  // the first now: its constructor validates the inputs
   }
-  std::unique_ptr<Pass> take() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    auto p = std::move(free_.back());
-    free_.pop_back();
-    return p;
-  }
-  void give(std::unique_ptr<Pass> p) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    free_.push_back(std::move(p));
+  template <class F>
+  double run(F&& f) const {
+    std::unique_ptr<Workspace> w = take();
+    struct Give {
+      const Pool* pool;
+      std::unique_ptr<Workspace>& w;
+      ~Give() { pool->give(std::move(w)); }
+    } give{this, w};
+    return f(*w);
   }
 
  private:
-  std::mutex mutex_;
-  std::vector<std::unique_ptr<Pass>> free_;
+  std::unique_ptr<Workspace> take() const {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!free_.empty()) {
+        auto w = std::move(free_.back());
+        free_.pop_back();
+        return w;
+      }
+    }
+    return make_();
+  }
+  void give(std::unique_ptr<Workspace> w) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    free_.push_back(std::move(w));
+  }
+  std::function<std::unique_ptr<Workspace>()> make_;
+  mutable std::mutex mutex_;
+  mutable std::vector<std::unique_ptr<Workspace>> free_;
 };
 
 // ρ(A) and dρ/dA (real, nx x nx) from the dominant eigenvalue λ = w A v (w v = 1):
@@ -79,18 +92,239 @@ const char* objective_name(LearnObjective o) {
   return o == LearnObjective::mhe_cost ? "mhe-cost" : "likelihood";
 }
 
+void check_record(const Record& record, const LinearModel& base) {
+  record.validate();
+  if (record.ny() != base.ny() || record.nu() != base.nu())
+    throw InvalidInput("learner: the record has " + std::to_string(record.nu()) + " inputs and " +
+                       std::to_string(record.ny()) + " outputs, the model " + std::to_string(base.nu()) +
+                       " and " + std::to_string(base.ny()));
+  if (!record.y.array().isFinite().any())
+    throw InvalidInput("learner: the record has no observed output (every y is missing)");
+}
+
+// The linear learner's side of Algorithm 1 (algorithm1.hpp): θ the free entries of (A, B, C, c) and
+// optionally noise log-variances, J(θ) by LinearMhePass (the CHOLMOD path; the paper's lines 6–11)
+// or, with noise entries, by its Kalman form (KalmanObjective, equal to the pass), the stability of
+// A as a known constraint, and the gradient refinement on the Kalman form's analytic gradients.
+class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
+ public:
+  LinearProblem(const Record& record, const ModelParametrization& param, const LearnerOptions& options)
+      : record_((check_record(record, param.base()), record)),
+        param_(param),
+        o_(options),
+        passes_([&] { return std::make_unique<LinearMhePass>(record, options.mhe); }),  // validates Q, R, …
+        kalman_([&] { return std::make_unique<KalmanObjective>(record, options.mhe, param); }) {}
+
+  std::string name() const override { return "learner"; }
+  Vec lower() const override { return param_.lower(); }
+  Vec upper() const override { return param_.upper(); }
+  bool feasible(const Vec& theta) const override {
+    return o_.allow_unstable || spectral_radius(param_.model(theta).A()) < 1.0 - o_.stability_margin;
+  }
+  // An infeasible θ is not evaluated: +inf.
+  double evaluate(const Vec& theta) const override {
+    if (!feasible(theta)) return kInf;
+    if (param_.has_noise())
+      return kalman_.run([&](KalmanObjective& kf) {
+        const KalmanObjectiveOutput& out = kf.evaluate(theta, false);
+        return out.success ? out.nll : kNaN;
+      });
+    return passes_.run([&](LinearMhePass& pass) {
+      const PassOutput& out = pass.evaluate(param_.model(theta));
+      return !out.success ? kNaN : o_.objective == LearnObjective::mhe_cost ? out.total_cost : out.neg_log_likelihood;
+    });
+  }
+  // The GP sees an infeasible θ at the worst feasible value plus its excess spectral radius times the
+  // spread of the feasible values: the surrogate slopes toward the stable set (most of a box can be
+  // unstable: 99.995 % of the leak study's [0, 5]^9). The trust region proposes stable θ when it can.
+  void configure(BayesOptOptions& bo) const override {
+    if (o_.allow_unstable) return;
+    bo.violation = [this](const Vec& theta) {
+      return std::max(0.0, spectral_radius(param_.model(theta).A()) - (1.0 - o_.stability_margin));
+    };
+    bo.known_feasible = [this](const Vec& theta) { return feasible(theta); };
+  }
+  void fingerprint(Fingerprint& fp, const std::function<void()>& shared) const override {
+    const LinearModel& base = param_.base();
+    for (const Mat* m : {&record_.y, &record_.u, &o_.mhe.Q, &o_.mhe.R, &o_.mhe.P0}) fp.add(*m);
+    fp.add(o_.mhe.x0);
+    fp.add_value(o_.mhe.horizon);
+    for (const Mat* m : {&base.A(), &base.B(), &base.C()}) fp.add(*m);
+    fp.add(base.c());
+    for (const FreeEntry& e : param_.free_entries()) {
+      fp.add_value(e.matrix);
+      fp.add_value(e.row);
+      fp.add_value(e.col);
+      fp.add_value(e.lo);
+      fp.add_value(e.hi);
+    }
+    fp.add_value(static_cast<int>(o_.objective));
+    shared();
+    fp.add_value(o_.stability_margin);
+    fp.add_value(o_.allow_unstable);
+  }
+  std::string no_finite_value(const std::vector<LearnEvaluation>& history) const override {
+    int infeasible = 0;
+    for (const LearnEvaluation& e : history) infeasible += !e.feasible;
+    return "learner: no θ in the search box gave a finite " + std::string(objective_name(o_.objective)) + " (" +
+           std::to_string(history.size()) + " evaluations, " + std::to_string(infeasible) +
+           " of them infeasible: spectral radius of A >= 1 - stability_margin); give an initial θ, "
+           "a box with stable models, a larger budget, or allow_unstable";
+  }
+  std::string refine_method() const override {
+    if (o_.refine_method == RefineMethod::bobyqa) return "BOBYQA";
+    return o_.allow_unstable ? "L-BFGS (analytic gradient)"
+                             : "SLSQP with the stability constraint, L-BFGS polish (analytic gradients)";
+  }
+  std::vector<algorithm1::LocalEvaluation> local_search(const Vec& start, int evaluations, double step_fraction,
+                                                        bool polish) const override;
+  void local_minimum_check(LearnResult& result) const override;
+  void estimates(LearnResult& result) const override;
+
+ private:
+  // f and ∇f at θ from the Kalman form (equal to the pass); +inf (∇f = 0) when infeasible.
+  double value_and_gradient(KalmanObjective& kf, const Vec& x, Vec& g) const {
+    g = Vec::Zero(param_.dimension());
+    if (!feasible(x)) return kInf;
+    const KalmanObjectiveOutput& out = kf.evaluate(x, true);
+    if (!out.success) return kNaN;
+    g = o_.objective == LearnObjective::mhe_cost ? out.dJ : out.dnll;
+    return o_.objective == LearnObjective::mhe_cost ? out.J : out.nll;
+  }
+  // ρ(A) at θ and its gradient with respect to θ (zero for the entries outside A).
+  double rho_and_gradient(const Vec& x, Vec& g) const {
+    Mat gA;
+    const double rho = spectral_radius_gradient(param_.model(x).A(), gA);
+    const auto& fe = param_.free_entries();
+    g = Vec::Zero(param_.dimension());
+    for (int i = 0; i < param_.dimension(); ++i) {
+      const auto& e = fe[static_cast<std::size_t>(i)];
+      if (e.matrix == 'A') g[i] = gA(e.row, e.col);
+    }
+    return rho;
+  }
+
+  const Record& record_;
+  const ModelParametrization& param_;
+  const LearnerOptions& o_;
+  Pool<LinearMhePass> passes_;
+  Pool<KalmanObjective> kalman_;
+};
+
+// One bounded local run; every evaluation is returned. The gradient method: L-BFGS when unstable
+// models are allowed, else SLSQP with the stability constraint ρ(A) <= 1 − margin and its gradient
+// (SLSQP may evaluate the Kalman-form objective at an infeasible θ on its way; such points are
+// recorded as infeasible and never kept). A polish from a point away from the constraint runs
+// L-BFGS: SLSQP stops with a loose stationarity when its quadratic model is poor, and from an
+// interior point (constraint inactive) L-BFGS polishes to a tight local minimum.
+std::vector<algorithm1::LocalEvaluation> LinearProblem::local_search(const Vec& start, int evaluations,
+                                                                     double step_fraction, bool polish) const {
+  const int d = param_.dimension();
+  const Vec lo = param_.lower(), hi = param_.upper();
+  const bool lbfgs = o_.refine_method == RefineMethod::lbfgs;
+  Mat unused;
+  const bool constrained = lbfgs && !o_.allow_unstable &&
+                           (!polish || spectral_radius_gradient(param_.model(start).A(), unused) >
+                                           1.0 - o_.stability_margin - 1e-3);
+  KalmanObjective kf(record_, o_.mhe, param_);  // this search's own workspace
+  std::vector<algorithm1::LocalEvaluation> out;
+  auto note = [&](const Vec& x, double v, double secs) { out.push_back({x, v, secs, v != kInf || feasible(x)}); };
+  learner_support::LocalRunOptions run;
+  run.algorithm = !lbfgs ? nlopt::LN_BOBYQA : constrained ? nlopt::LD_SLSQP : nlopt::LD_LBFGS;
+  run.budget = evaluations;
+  run.xtol_rel = lbfgs ? 1e-10 : 1e-8;
+  run.ftol_rel = 1e-12;
+  if (!lbfgs) run.initial_step = step_fraction * (hi - lo);
+  const learner_support::LocalFunction objective = [&](const std::vector<double>& xv, std::vector<double>& grad) {
+    const Vec x = Eigen::Map<const Vec>(xv.data(), d);
+    const auto t0 = Clock::now();
+    double v;
+    if (constrained) {
+      // The objective without the feasibility wall; the constraint keeps SLSQP feasible.
+      const KalmanObjectiveOutput& r = kf.evaluate(x, !grad.empty());
+      v = !r.success ? kNaN : o_.objective == LearnObjective::mhe_cost ? r.J : r.nll;
+      if (!grad.empty())
+        Eigen::Map<Vec>(grad.data(), d) =
+            r.success ? (o_.objective == LearnObjective::mhe_cost ? r.dJ : r.dnll) : Vec::Zero(d);
+      if (!feasible(x)) {
+        note(x, kInf, seconds_since(t0));
+        return std::isfinite(v) ? v : 1e300;
+      }
+    } else if (lbfgs) {
+      Vec g;
+      v = value_and_gradient(kf, x, g);
+      if (!grad.empty()) Eigen::Map<Vec>(grad.data(), d) = std::isfinite(v) ? g : Vec::Zero(d);
+    } else {
+      v = evaluate(x);
+    }
+    note(x, v, seconds_since(t0));
+    // The local solvers need finite values; an infeasible or diverging θ is pushed away by a large one.
+    return std::isfinite(v) ? v : 1e300;
+  };
+  const learner_support::LocalFunction stability = [&](const std::vector<double>& xv, std::vector<double>& grad) {
+    Vec g;
+    const double rho = rho_and_gradient(Eigen::Map<const Vec>(xv.data(), d), g);
+    if (!grad.empty()) std::copy(g.data(), g.data() + d, grad.begin());
+    // A small safety margin inside the feasible set: SLSQP's iterates may overshoot slightly.
+    return std::isfinite(rho) ? rho - (1.0 - o_.stability_margin) + 1e-9 : 1.0;
+  };
+  learner_support::run_local(run, objective, start, lo, hi, constrained ? &stability : nullptr);
+  return out;
+}
+
+// The local-minimum check at the final θ: the projected gradient on the box, of the Lagrangian
+// ∇f + μ∇ρ with the stability constraint linearised, ρ + ∇ρ·s <= 1 − margin. μ >= 0 is what puts
+// the step −(∇f + μ∇ρ) on the linearised constraint when the plain step −∇f would cross it (on
+// the entries strictly inside their bounds; on the constraint it is the least-squares multiplier),
+// so a minimum on the constraint reads small, and a point just inside it reads its distance to it.
+void LinearProblem::local_minimum_check(LearnResult& result) const {
+  const Vec lo = param_.lower(), hi = param_.upper();
+  KalmanObjective kf(record_, o_.mhe, param_);
+  Vec g;
+  const double v = value_and_gradient(kf, result.theta, g);
+  Vec grho;
+  if (!o_.allow_unstable && std::isfinite(v)) {
+    const double slack = 1.0 - o_.stability_margin - rho_and_gradient(result.theta, grho);
+    double num = 0.0, den = 0.0;
+    for (int i = 0; i < param_.dimension(); ++i) {
+      const double tol = 1e-12 * (hi[i] - lo[i]);
+      if (result.theta[i] > lo[i] + tol && result.theta[i] < hi[i] - tol) {
+        num += g[i] * grho[i];
+        den += grho[i] * grho[i];
+      }
+    }
+    if (den > 0.0 && std::isfinite(slack)) g += std::max(0.0, -(num + slack) / den) * grho;
+  }
+  const Vec step = (result.theta - g).cwiseMax(lo).cwiseMin(hi);
+  result.projected_gradient = std::isfinite(v) ? (result.theta - step).cwiseAbs().maxCoeff() : kNaN;
+}
+
+// The estimator the learned model gives (the data-driven MHE), and the paper-faithful BO one.
+void LinearProblem::estimates(LearnResult& result) const {
+  result.model = std::make_shared<LinearModel>(param_.model(result.theta));
+  result.spectral_radius = spectral_radius(result.model->A());
+  result.similarity_freedom = param_.has_similarity_freedom();
+  result.Q = param_.noise_Q(result.theta, o_.mhe.Q);
+  result.R = param_.noise_R(result.theta, o_.mhe.R);
+  MheOptions mhe = o_.mhe;
+  mhe.Q = result.Q;
+  mhe.R = result.R;
+  mhe.bounds = Bounds();
+  mhe.arrival = ArrivalUpdate::filtering;
+  result.estimates = MovingHorizonEstimator(result.model, mhe).run(record_);
+  MheOptions mhe_bo = mhe;
+  mhe_bo.Q = param_.noise_Q(result.bo_theta, o_.mhe.Q);
+  mhe_bo.R = param_.noise_R(result.bo_theta, o_.mhe.R);
+  result.bo_estimates =
+      MovingHorizonEstimator(std::make_shared<LinearModel>(param_.model(result.bo_theta)), mhe_bo).run(record_);
+}
+
 }  // namespace
 
 BomheLearner::BomheLearner(ModelParametrization parametrization, LearnerOptions options)
     : param_(std::move(parametrization)), options_(std::move(options)) {
-  if (options_.budget < 1) throw InvalidInput("learner: budget must be >= 1");
-  if (options_.threads < 1 || options_.threads > kMaxThreads)
-    throw InvalidInput("learner: threads must be in 1.." + std::to_string(kMaxThreads));
-  if (options_.refine_starts < 1) throw InvalidInput("learner: refine_starts must be >= 1");
-  if (options_.refine_evaluations < 0)
-    throw InvalidInput("learner: refine_evaluations must be >= 0 (0: automatic)");
-  if (options_.resume && options_.checkpoint.empty())
-    throw InvalidInput("learner: resume needs a checkpoint file");
+  algorithm1::check_options(options_, "learner", param_.lower(), param_.upper(),
+                            [this](int i) { return param_.describe(i); });
   if (!(options_.stability_margin >= 0.0 && options_.stability_margin < 1.0))
     throw InvalidInput("learner: stability_margin must be in [0, 1)");
   if (param_.has_noise() && options_.objective != LearnObjective::likelihood)
@@ -104,342 +338,11 @@ void BomheLearner::on_progress(std::function<void(const LearnEvaluation&, double
 }
 
 LearnResult BomheLearner::learn(const Record& record) {
-  record.validate();
-  const LinearModel& base = param_.base();
-  if (record.ny() != base.ny() || record.nu() != base.nu())
-    throw InvalidInput("learner: the record has " + std::to_string(record.nu()) + " inputs and " +
-                       std::to_string(record.ny()) + " outputs, the model " + std::to_string(base.nu()) +
-                       " and " + std::to_string(base.ny()));
-  if (!record.y.array().isFinite().any())
-    throw InvalidInput("learner: the record has no observed output (every y is missing)");
-  const int threads = options_.threads;
-  Pool<LinearMhePass> pool(threads, record, options_.mhe);  // validates Q, R, P0, x0, N
-  Pool<KalmanObjective> kf_pool(threads, record, options_.mhe, param_);
-  const LearnObjective objective = options_.objective;
-  const bool noise = param_.has_noise();
-  const double inf = std::numeric_limits<double>::infinity();
-  auto feasible = [&](const Vec& theta) {
-    return options_.allow_unstable ||
-           spectral_radius(param_.model(theta).A()) < 1.0 - options_.stability_margin;
-  };
-
-  // J(θ): one full MHE pass on the CHOLMOD path (the paper's Algorithm 1, lines 6–11). With noise
-  // entries in θ the Kalman form of the same objective (equal to the pass, KalmanObjective). An
-  // infeasible θ (stability constraint) is not evaluated: +inf.
-  auto evaluate = [&](const Vec& theta) -> double {
-    if (!feasible(theta)) return inf;
-    if (noise) {
-      auto kf = kf_pool.take();
-      double v;
-      try {
-        const KalmanObjectiveOutput& out = kf->evaluate(theta, false);
-        v = out.success ? out.nll : std::numeric_limits<double>::quiet_NaN();
-      } catch (...) {
-        kf_pool.give(std::move(kf));
-        throw;
-      }
-      kf_pool.give(std::move(kf));
-      return v;
-    }
-    auto pass = pool.take();
-    double v;
-    try {
-      const PassOutput& out = pass->evaluate(param_.model(theta));
-      v = !out.success                            ? std::numeric_limits<double>::quiet_NaN()
-          : objective == LearnObjective::mhe_cost ? out.total_cost
-                                                  : out.neg_log_likelihood;
-    } catch (...) {
-      pool.give(std::move(pass));
-      throw;
-    }
-    pool.give(std::move(pass));
-    return v;
-  };
-
-  LearnResult result;
-  result.objective = objective;
-  double best = std::numeric_limits<double>::infinity();
-  auto report = [&](const LearnEvaluation& e) {
-    if (e.finite) best = std::min(best, e.value);
-    if (progress_) progress_(e, best);
-  };
-  auto to_learn = [&](const BayesOptEvaluation& b) {
-    LearnEvaluation e = learner_support::learn_evaluation<LearnEvaluation>(b);
-    e.feasible = feasible(b.x);
-    return e;
-  };
-
-  // Bayesian optimisation (paper §3–4), checkpointed after every evaluation.
-  BayesOptOptions bo = learner_support::bo_options(options_, threads);
-  // The GP sees an infeasible θ at the worst feasible value plus its excess spectral radius times
-  // the spread of the feasible values: the surrogate slopes toward the stable set (most of a box
-  // can be unstable: 99.995 % of the leak study's [0, 5]^9).
-  if (!options_.allow_unstable) {
-    bo.violation = [&](const Vec& theta) {
-      return std::max(0.0, spectral_radius(param_.model(theta).A()) - (1.0 - options_.stability_margin));
-    };
-    bo.known_feasible = feasible;  // the trust region proposes stable θ when it can
-  }
-
-  Fingerprint fp;
-  fp.add(record.y);
-  fp.add(record.u);
-  fp.add(options_.mhe.Q);
-  fp.add(options_.mhe.R);
-  fp.add(options_.mhe.P0);
-  fp.add(options_.mhe.x0);
-  fp.add_value(options_.mhe.horizon);
-  fp.add(base.A());
-  fp.add(base.B());
-  fp.add(base.C());
-  fp.add(base.c());
-  for (const FreeEntry& e : param_.free_entries()) {
-    fp.add_value(e.matrix);
-    fp.add_value(e.row);
-    fp.add_value(e.col);
-    fp.add_value(e.lo);
-    fp.add_value(e.hi);
-  }
-  fp.add_value(static_cast<int>(objective));
-  fp.add_value(options_.initial_points);
-  for (const Vec& v : options_.initial_theta) fp.add(v);
-  fp.add_value(options_.xi);
-  fp.add_value(options_.log_transform);
-  // The strategy only when the trust region runs: global runs keep the fingerprints they had before
-  // the option existed, so their checkpoints still resume.
-  if (runs_trust_region(bo, param_.dimension())) fp.add(std::string("trust-region"));
-  fp.add_value(options_.seed);
-  fp.add_value(threads);
-  fp.add_value(options_.stability_margin);
-  fp.add_value(options_.allow_unstable);
-
-  // Everything that can be bad input is checked before the checkpoint is touched (issue 10): a run
-  // that fails with exit 2 leaves an existing checkpoint as it was.
-  const Vec box_lo = param_.lower(), box_hi = param_.upper();
-  for (Eigen::Index i = 0; i < box_lo.size(); ++i)
-    if (!std::isfinite(box_lo[i]) || !std::isfinite(box_hi[i]) || !(box_lo[i] < box_hi[i]) ||
-        !std::isfinite(box_hi[i] - box_lo[i]))
-      throw InvalidInput("learner: the bounds of " + param_.describe(static_cast<int>(i)) +
-                         " must be finite with lo < hi and a finite width hi - lo");
-  if (static_cast<int>(options_.initial_theta.size()) > options_.budget)
-    throw InvalidInput("learner: initial_theta holds " + std::to_string(options_.initial_theta.size()) +
-                       " points, more than the budget " + std::to_string(options_.budget));
-  if (options_.initial_points > 0 &&
-      options_.initial_points < static_cast<int>(options_.initial_theta.size()))
-    throw InvalidInput("learner: initial_points is smaller than the number of initial_theta points");
-  for (const Vec& t : options_.initial_theta)
-    if (t.size() != box_lo.size() || !t.allFinite())
-      throw InvalidInput("learner: every initial_theta point needs " + std::to_string(box_lo.size()) +
-                         " finite numbers");
-  if (!std::isfinite(options_.xi) || options_.xi < 0)
-    throw InvalidInput("learner: xi must be finite and >= 0");
-
-  const learner_support::CheckpointedBo bo_phase = learner_support::run_checkpointed_bo(
-      bo, evaluate, param_.lower(), param_.upper(), options_.checkpoint, options_.resume, fp.hex(),
-      [&](const BayesOptEvaluation& b, bool resumed) {
-        LearnEvaluation e = to_learn(b);
-        e.resumed = resumed;
-        report(e);
-      });
-  const BayesOptResult& bo_result = bo_phase.result;
-  result.bo_seconds = bo_phase.seconds;
-  result.fit_seconds = bo_result.fit_seconds;
-  result.acquisition_seconds = bo_result.acquisition_seconds;
-  result.evaluation_seconds = bo_result.evaluation_seconds;
-  result.gp_fits = bo_result.fits;
-  result.trust_region = bo_result.trust_region;
-  result.trust_region_restarts = bo_result.trust_region_restarts;
-  for (const BayesOptEvaluation& b : bo_result.history) result.history.push_back(to_learn(b));
-  if (bo_result.best_x.size() == 0) {
-    int infeasible = 0;
-    for (const LearnEvaluation& e : result.history) infeasible += !e.feasible;
-    throw InvalidInput(
-        "learner: no θ in the search box gave a finite " + std::string(objective_name(objective)) + " (" +
-        std::to_string(result.history.size()) + " evaluations, " + std::to_string(infeasible) +
-        " of them infeasible: spectral radius of A >= 1 - stability_margin); give an initial θ, "
-        "a box with stable models, a larger budget, or allow_unstable");
-  }
-  result.bo_theta = bo_result.best_x;
-  result.bo_value = bo_result.best_value;
-  result.theta = result.bo_theta;
-  result.value = result.bo_value;
-  for (const LearnEvaluation& e : result.history) result.bo_infeasible += !e.feasible;
-
-  // Local refinement from the best distinct BO points (SPEC §5) inside the box: L-BFGS with the
-  // analytic gradient (default) or BOBYQA. Its evaluations are reported separately.
-  const Vec lo = param_.lower(), hi = param_.upper();
-  const int d = param_.dimension();
-  KalmanObjective kf(record, options_.mhe, param_);
-  // f and ∇f at θ from the Kalman form (equal to the pass); +inf (∇f = 0) when infeasible.
-  auto value_and_gradient = [&](const Vec& x, Vec& g) -> double {
-    g = Vec::Zero(d);
-    if (!feasible(x)) return inf;
-    const KalmanObjectiveOutput& out = kf.evaluate(x, true);
-    if (!out.success) return std::numeric_limits<double>::quiet_NaN();
-    g = objective == LearnObjective::mhe_cost ? out.dJ : out.dnll;
-    return objective == LearnObjective::mhe_cost ? out.J : out.nll;
-  };
-  // ρ(A) at θ and its gradient with respect to θ (zero for the entries outside A).
-  auto rho_and_gradient = [&](const Vec& x, Vec& g) -> double {
-    Mat gA;
-    const double rho = spectral_radius_gradient(param_.model(x).A(), gA);
-    const auto& fe = param_.free_entries();
-    g = Vec::Zero(d);
-    for (int i = 0; i < d; ++i) {
-      const auto& e = fe[static_cast<std::size_t>(i)];
-      if (e.matrix == 'A') g[i] = gA(e.row, e.col);
-    }
-    return rho;
-  };
-  if (options_.refine) {
-    const auto refine_start = Clock::now();
-    result.refine_method =
-        options_.refine_method == RefineMethod::lbfgs ? "L-BFGS (analytic gradient)" : "BOBYQA";
-    const Vec width = hi - lo;
-    const std::vector<Vec> starts =
-        learner_support::refinement_starts(bo_result.history, width, options_.refine_starts);
-    int iteration = static_cast<int>(result.history.size());
-    auto record_evaluation = [&](const Vec& x, double v, double secs) {
-      LearnEvaluation e;
-      e.iteration = iteration++;
-      e.theta = x;
-      e.value = v;
-      e.finite = std::isfinite(v);
-      e.feasible = v != inf || feasible(x);
-      e.evaluation_seconds = secs;
-      e.refinement = true;
-      result.history.push_back(e);
-      result.refine_infeasible += !e.feasible;
-      report(e);
-      if (e.finite && v < result.value) {
-        result.value = v;
-        result.theta = x;
-      }
-    };
-    // One bounded local run; every evaluation is recorded and the best point kept.
-    // The gradient method: L-BFGS when unstable models are allowed, else SLSQP with the stability
-    // constraint ρ(A) <= 1 − margin and its gradient (SLSQP may evaluate the Kalman-form objective
-    // at an infeasible θ on its way; such points are recorded as infeasible and never kept).
-    const bool gradient_method = options_.refine_method == RefineMethod::lbfgs;
-    const bool constrained = gradient_method && !options_.allow_unstable;
-    if (constrained)
-      result.refine_method = "SLSQP with the stability constraint, L-BFGS polish (analytic gradients)";
-    bool constrained_now = constrained;  // SLSQP with the constraint, or L-BFGS with the wall
-    auto local_search = [&](const Vec& start, int budget, double step_fraction) {
-      const bool lbfgs = gradient_method;
-      learner_support::LocalRunOptions run;
-      run.algorithm = !lbfgs ? nlopt::LN_BOBYQA : constrained_now ? nlopt::LD_SLSQP : nlopt::LD_LBFGS;
-      run.budget = budget;
-      run.xtol_rel = lbfgs ? 1e-10 : 1e-8;
-      run.ftol_rel = 1e-12;
-      if (!lbfgs) run.initial_step = step_fraction * width;
-      const learner_support::LocalFunction objective_function = [&](const std::vector<double>& xv,
-                                                                    std::vector<double>& grad) {
-        const Vec x = Eigen::Map<const Vec>(xv.data(), d);
-        const auto t0 = Clock::now();
-        double v;
-        if (constrained_now) {
-          // The objective without the feasibility wall; the constraint keeps SLSQP feasible.
-          const KalmanObjectiveOutput& out = kf.evaluate(x, !grad.empty());
-          v = !out.success                            ? std::numeric_limits<double>::quiet_NaN()
-              : objective == LearnObjective::mhe_cost ? out.J
-                                                      : out.nll;
-          if (!grad.empty())
-            Eigen::Map<Vec>(grad.data(), d) =
-                out.success ? (objective == LearnObjective::mhe_cost ? out.dJ : out.dnll) : Vec::Zero(d);
-          if (!feasible(x)) {
-            record_evaluation(x, inf, seconds_since(t0));
-            return std::isfinite(v) ? v : 1e300;
-          }
-        } else if (lbfgs) {
-          Vec g;
-          v = value_and_gradient(x, g);
-          if (!grad.empty()) Eigen::Map<Vec>(grad.data(), d) = std::isfinite(v) ? g : Vec::Zero(d);
-        } else {
-          v = evaluate(x);
-        }
-        record_evaluation(x, v, seconds_since(t0));
-        // The local solvers need finite values; an infeasible or diverging θ is pushed away by a
-        // large one.
-        return std::isfinite(v) ? v : 1e300;
-      };
-      const learner_support::LocalFunction stability = [&](const std::vector<double>& xv,
-                                                           std::vector<double>& grad) {
-        Vec g;
-        const double rho = rho_and_gradient(Eigen::Map<const Vec>(xv.data(), d), g);
-        if (!grad.empty()) std::copy(g.data(), g.data() + d, grad.begin());
-        // A small safety margin inside the feasible set: SLSQP's iterates may overshoot slightly.
-        return std::isfinite(rho) ? rho - (1.0 - options_.stability_margin) + 1e-9 : 1.0;
-      };
-      learner_support::run_local(run, objective_function, start, lo, hi,
-                                 constrained_now ? &stability : nullptr);
-    };
-    learner_support::refinement_schedule(
-        starts, refinement_budget(), d, local_search,
-        [&] { return std::make_pair(result.theta, result.value); },
-        [&] {
-          // SLSQP stops with a loose stationarity when its quadratic model is poor; from an interior
-          // point (constraint inactive) L-BFGS polishes to a tight local minimum.
-          Mat unused;
-          constrained_now = constrained && spectral_radius_gradient(param_.model(result.theta).A(), unused) >
-                                               1.0 - options_.stability_margin - 1e-3;
-        });
-    result.refine_seconds = seconds_since(refine_start);
-  }
-  // The local-minimum check at the final θ: the projected gradient on the box, of the Lagrangian
-  // ∇f + μ∇ρ with the stability constraint linearised, ρ + ∇ρ·s <= 1 − margin. μ >= 0 is what puts
-  // the step −(∇f + μ∇ρ) on the linearised constraint when the plain step −∇f would cross it (on
-  // the entries strictly inside their bounds; on the constraint it is the least-squares multiplier),
-  // so a minimum on the constraint reads small, and a point just inside it reads its distance to it.
-  {
-    Vec g;
-    const double v = value_and_gradient(result.theta, g);
-    Vec grho;
-    if (!options_.allow_unstable && std::isfinite(v)) {
-      const double slack = 1.0 - options_.stability_margin - rho_and_gradient(result.theta, grho);
-      double num = 0.0, den = 0.0;
-      for (int i = 0; i < d; ++i) {
-        const double tol = 1e-12 * (hi[i] - lo[i]);
-        if (result.theta[i] > lo[i] + tol && result.theta[i] < hi[i] - tol) {
-          num += g[i] * grho[i];
-          den += grho[i] * grho[i];
-        }
-      }
-      if (den > 0.0 && std::isfinite(slack)) g += std::max(0.0, -(num + slack) / den) * grho;
-    }
-    const Vec step = (result.theta - g).cwiseMax(lo).cwiseMin(hi);
-    result.projected_gradient = std::isfinite(v) ? (result.theta - step).cwiseAbs().maxCoeff()
-                                                 : std::numeric_limits<double>::quiet_NaN();
-  }
-
-  // The estimator the learned model gives (the data-driven MHE), and the paper-faithful BO one.
-  result.model = std::make_shared<LinearModel>(param_.model(result.theta));
-  result.spectral_radius = spectral_radius(result.model->A());
-  result.similarity_freedom = param_.has_similarity_freedom();
-  result.Q = param_.noise_Q(result.theta, options_.mhe.Q);
-  result.R = param_.noise_R(result.theta, options_.mhe.R);
-  MheOptions mhe = options_.mhe;
-  mhe.Q = result.Q;
-  mhe.R = result.R;
-  mhe.bounds = Bounds();
-  mhe.arrival = ArrivalUpdate::filtering;
-  result.estimates = MovingHorizonEstimator(result.model, mhe).run(record);
-  MheOptions mhe_bo = mhe;
-  mhe_bo.Q = param_.noise_Q(result.bo_theta, options_.mhe.Q);
-  mhe_bo.R = param_.noise_R(result.bo_theta, options_.mhe.R);
-  result.bo_estimates =
-      MovingHorizonEstimator(std::make_shared<LinearModel>(param_.model(result.bo_theta)), mhe_bo)
-          .run(record);
-  return result;
+  const LinearProblem problem(record, param_, options_);  // checks the record, builds J(θ)
+  return algorithm1::run(problem, options_, progress_);
 }
 
-int BomheLearner::refinement_budget() const {
-  const int d = param_.dimension();
-  if (!options_.refine) return 0;
-  return options_.refine_evaluations > 0
-             ? options_.refine_evaluations
-             : static_cast<int>(std::min<long long>(100LL * d * d, kAutomaticRefineCap));
-}
+int BomheLearner::refinement_budget() const { return algorithm1::refinement_budget(options_, param_.dimension()); }
 
 std::string LearnResult::brief_report() const {
   std::ostringstream os;

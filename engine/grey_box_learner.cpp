@@ -9,15 +9,15 @@
 #include <set>
 #include <sstream>
 
-#include "learner_support.hpp"
+#include "algorithm1.hpp"
 
 namespace bomhe {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using algorithm1::Fingerprint;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr long long kAutomaticRefineCap = 20000;
 
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
@@ -97,26 +97,13 @@ Vec GreyBoxParametrization::nominal_theta() const {
 
 GreyBoxLearner::GreyBoxLearner(GreyBoxParametrization parametrization, GreyBoxOptions options)
     : param_(std::move(parametrization)), options_(std::move(options)) {
-  if (options_.budget < 1) throw InvalidInput("grey-box learner: budget must be >= 1");
-  if (options_.threads < 1 || options_.threads > kMaxThreads)
-    throw InvalidInput("grey-box learner: threads must be in 1.." + std::to_string(kMaxThreads));
-  if (options_.refine_starts < 1) throw InvalidInput("grey-box learner: refine_starts must be >= 1");
-  if (options_.refine_evaluations < 0)
-    throw InvalidInput("grey-box learner: refine_evaluations must be >= 0 (0: automatic)");
+  algorithm1::check_options(options_, "grey-box learner", param_.lower(), param_.upper(), [this](int i) {
+    return param_.free_parameters()[static_cast<std::size_t>(i)].name;
+  });
   if (!(options_.refine_xtol > 0.0 && options_.refine_xtol < 1.0))
     throw InvalidInput("grey-box learner: refine_xtol must be in (0, 1)");
   if (!(options_.hessian_step > 0.0 && options_.hessian_step <= 0.1))
     throw InvalidInput("grey-box learner: hessian_step must be in (0, 0.1] (a fraction of the box width)");
-  if (options_.resume && options_.checkpoint.empty())
-    throw InvalidInput("grey-box learner: resume needs a checkpoint file");
-  if (!std::isfinite(options_.xi) || options_.xi < 0)
-    throw InvalidInput("grey-box learner: xi must be finite and >= 0");
-  if (static_cast<int>(options_.initial_theta.size()) > options_.budget)
-    throw InvalidInput("grey-box learner: initial_theta holds more points than the budget");
-  for (const Vec& t : options_.initial_theta)
-    if (t.size() != param_.dimension() || !t.allFinite())
-      throw InvalidInput("grey-box learner: every initial_theta point needs " +
-                         std::to_string(param_.dimension()) + " finite numbers");
 }
 
 void GreyBoxLearner::on_progress(std::function<void(const LearnEvaluation&, double)> callback) {
@@ -124,18 +111,16 @@ void GreyBoxLearner::on_progress(std::function<void(const LearnEvaluation&, doub
 }
 
 int GreyBoxLearner::refinement_budget() const {
-  const int d = param_.dimension();
-  if (!options_.refine) return 0;
-  return options_.refine_evaluations > 0
-             ? options_.refine_evaluations
-             : static_cast<int>(std::min<long long>(100LL * d * d, kAutomaticRefineCap));
+  return algorithm1::refinement_budget(options_, param_.dimension());
 }
 
-GreyBoxResult GreyBoxLearner::learn(const Record& record) {
-  const auto total_start = Clock::now();
+namespace {
+
+// The nominal model checks the record's sizes and, through a first estimator, the MHE options.
+MheOptions checked_mhe_options(const Record& record, const GreyBoxParametrization& param,
+                               const GreyBoxOptions& options) {
   record.validate();
-  const ModelFamily& family = param_.family();
-  // The nominal model checks the record's sizes and, through a first estimator, the MHE options.
+  const ModelFamily& family = param.family();
   const std::shared_ptr<const Model> nominal = family.model(family.nominal);
   if (record.ny() != nominal->ny() || record.nu() != nominal->nu())
     throw InvalidInput("grey-box learner: the record has " + std::to_string(record.nu()) + " inputs and " +
@@ -143,127 +128,97 @@ GreyBoxResult GreyBoxLearner::learn(const Record& record) {
                        std::to_string(nominal->nu()) + " and " + std::to_string(nominal->ny()));
   if (!record.y.array().isFinite().any())
     throw InvalidInput("grey-box learner: the record has no observed output (every y is missing)");
-  MheOptions mhe = options_.mhe;
+  MheOptions mhe = options.mhe;
   mhe.solver = SolverChoice::automatic;            // nonlinear windows: Gauss–Newton SQP, Ipopt as fallback
   { MovingHorizonEstimator check(nominal, mhe); }  // validates Q, R, P0, x0, N, bounds
+  return mhe;
+}
 
-  // J(θ): the summed window cost of one nonlinear MHE pass; NaN when a window failed (the BO sees a
-  // non-finite value at the worst one, SPEC §4). Thread-safe: each call has its own estimator.
-  auto evaluate = [&](const Vec& theta) -> double {
-    const MheResult r = MovingHorizonEstimator(param_.model(theta), mhe).run(record);
-    const double v = options_.objective == LearnObjective::mhe_cost ? r.total_cost : r.neg_log_likelihood;
+// The grey-box learner's side of Algorithm 1 (algorithm1.hpp): θ the free constants of a family,
+// J(θ) the summed window cost (or −log L) of one nonlinear MHE pass, the refinement BOBYQA, the
+// local-minimum check the curvature (the covariance of θ).
+class GreyBoxProblem final : public algorithm1::LearningProblem<GreyBoxResult> {
+ public:
+  GreyBoxProblem(const Record& record, const GreyBoxParametrization& param, const GreyBoxOptions& options)
+      : mhe_(checked_mhe_options(record, param, options)), record_(record), param_(param), o_(options) {}
+
+  std::string name() const override { return "grey-box learner"; }
+  Vec lower() const override { return param_.lower(); }
+  Vec upper() const override { return param_.upper(); }
+  // NaN when a window failed (the BO sees a non-finite value at the worst one). Thread-safe: each call
+  // has its own estimator.
+  double evaluate(const Vec& theta) const override {
+    const MheResult r = MovingHorizonEstimator(param_.model(theta), mhe_).run(record_);
+    const double v = o_.objective == LearnObjective::mhe_cost ? r.total_cost : r.neg_log_likelihood;
     return std::isfinite(r.total_cost) && std::isfinite(v) ? v : kNaN;
-  };
-
-  GreyBoxResult result;
-  result.objective = options_.objective;
-  for (const FreeParameter& f : param_.free_parameters()) result.names.push_back(f.name);
-  double best = std::numeric_limits<double>::infinity();
-  auto report = [&](const LearnEvaluation& e) {
-    if (e.finite) best = std::min(best, e.value);
-    if (progress_) progress_(e, best);
-  };
-  auto to_learn = [](const BayesOptEvaluation& b) {
-    return learner_support::learn_evaluation<LearnEvaluation>(b);
-  };
-
-  BayesOptOptions bo = learner_support::bo_options(options_, options_.threads);
-
+  }
   // The run a checkpoint belongs to: the record, the estimator settings, the family at its nominal
   // values, the free parameters and boxes, and the BO settings.
-  learner_support::Fingerprint fp;
-  fp.add(std::string("grey-box"));
-  fp.add(record.y);
-  fp.add(record.u);
-  fp.add(mhe.Q);
-  fp.add(mhe.R);
-  fp.add(mhe.P0);
-  fp.add(mhe.x0);
-  fp.add(mhe.bounds.x_lo);
-  fp.add(mhe.bounds.x_hi);
-  fp.add_value(mhe.horizon);
-  fp.add(family.name);
-  fp.add(family.nominal);
-  for (const FreeParameter& f : param_.free_parameters()) {
-    fp.add(f.name);
-    fp.add_value(f.lo);
-    fp.add_value(f.hi);
+  void fingerprint(Fingerprint& fp, const std::function<void()>& shared) const override {
+    const ModelFamily& family = param_.family();
+    fp.add(std::string("grey-box"));
+    for (const Mat* m : {&record_.y, &record_.u, &mhe_.Q, &mhe_.R, &mhe_.P0}) fp.add(*m);
+    for (const Vec* v : {&mhe_.x0, &mhe_.bounds.x_lo, &mhe_.bounds.x_hi}) fp.add(*v);
+    fp.add_value(mhe_.horizon);
+    fp.add(family.name);
+    fp.add(family.nominal);
+    for (const FreeParameter& f : param_.free_parameters()) {
+      fp.add(f.name);
+      fp.add_value(f.lo);
+      fp.add_value(f.hi);
+    }
+    shared();
+    fp.add_value(static_cast<int>(o_.objective));
   }
-  fp.add_value(options_.initial_points);
-  for (const Vec& v : options_.initial_theta) fp.add(v);
-  fp.add_value(options_.xi);
-  fp.add_value(options_.log_transform);
-  if (runs_trust_region(bo, param_.dimension())) fp.add(std::string("trust-region"));  // as BomheLearner
-  fp.add_value(options_.seed);
-  fp.add_value(options_.threads);
-  fp.add_value(static_cast<int>(options_.objective));
-
-  const Vec lo = param_.lower(), hi = param_.upper(), width = hi - lo;
-  const learner_support::CheckpointedBo bo_phase =
-      learner_support::run_checkpointed_bo(bo, evaluate, lo, hi, options_.checkpoint, options_.resume,
-                                           fp.hex(), [&](const BayesOptEvaluation& b, bool resumed) {
-                                             LearnEvaluation e = to_learn(b);
-                                             e.resumed = resumed;
-                                             report(e);
-                                           });
-  const BayesOptResult& bo_result = bo_phase.result;
-  result.bo_seconds = bo_phase.seconds;
-  result.gp_fits = bo_result.fits;
-  result.trust_region = bo_result.trust_region;
-  result.trust_region_restarts = bo_result.trust_region_restarts;
-  for (const BayesOptEvaluation& b : bo_result.history) result.history.push_back(to_learn(b));
-  if (bo_result.best_x.size() == 0)
-    throw InvalidInput("grey-box learner: no θ in the box gave a finite J (" +
-                       std::to_string(result.history.size()) +
-                       " evaluations, every pass had a failed window); check the box and the record");
-  result.bo_theta = result.theta = bo_result.best_x;
-  result.bo_value = result.value = bo_result.best_value;
-
-  // BOBYQA from the best distinct BO points (the linear learner's derivative-free refinement).
-  const int d = param_.dimension();
-  if (options_.refine) {
-    const auto refine_start = Clock::now();
-    int iteration = static_cast<int>(result.history.size());
-    const learner_support::LocalFunction objective = [&](const std::vector<double>& xv,
-                                                         std::vector<double>&) {
+  std::string no_finite_value(const std::vector<LearnEvaluation>& history) const override {
+    return "grey-box learner: no θ in the box gave a finite J (" + std::to_string(history.size()) +
+           " evaluations, every pass had a failed window); check the box and the record";
+  }
+  std::string refine_method() const override { return "BOBYQA"; }
+  // BOBYQA from `start` (the linear learner's derivative-free refinement).
+  std::vector<algorithm1::LocalEvaluation> local_search(const Vec& start, int evaluations, double step_fraction,
+                                                        bool) const override {
+    const int d = param_.dimension();
+    std::vector<algorithm1::LocalEvaluation> out;
+    const learner_support::LocalFunction objective = [&](const std::vector<double>& xv, std::vector<double>&) {
       const Vec x = Eigen::Map<const Vec>(xv.data(), d);
       const auto t0 = Clock::now();
       const double v = evaluate(x);
-      LearnEvaluation e;
-      e.iteration = iteration++;
-      e.theta = x;
-      e.value = v;
-      e.finite = std::isfinite(v);
-      e.evaluation_seconds = seconds_since(t0);
-      e.refinement = true;
-      result.history.push_back(e);
-      report(e);
-      if (e.finite && v < result.value) {
-        result.value = v;
-        result.theta = x;
-      }
+      out.push_back({x, v, seconds_since(t0), true});
       return std::isfinite(v) ? v : 1e300;  // BOBYQA needs finite values
     };
-    auto search = [&](const Vec& start, int evaluations, double step_fraction) {
-      learner_support::LocalRunOptions run;
-      run.algorithm = nlopt::LN_BOBYQA;
-      run.budget = evaluations;
-      run.xtol_rel = options_.refine_xtol;
-      run.initial_step = step_fraction * width;
-      learner_support::run_local(run, objective, start, lo, hi);
-    };
-    learner_support::refinement_schedule(
-        learner_support::refinement_starts(bo_result.history, width, options_.refine_starts),
-        refinement_budget(), d, search, [&] { return std::make_pair(result.theta, result.value); });
-    result.refine_seconds = seconds_since(refine_start);
+    learner_support::LocalRunOptions run;
+    run.algorithm = nlopt::LN_BOBYQA;
+    run.budget = evaluations;
+    run.xtol_rel = o_.refine_xtol;
+    run.initial_step = step_fraction * (upper() - lower());
+    learner_support::run_local(run, objective, start, lower(), upper());
+    return out;
+  }
+  void local_minimum_check(GreyBoxResult& result) const override;
+  void estimates(GreyBoxResult& result) const override {
+    result.names.clear();
+    for (const FreeParameter& f : param_.free_parameters()) result.names.push_back(f.name);
+    result.parameters = param_.parameters(result.theta);
+    result.model = param_.model(result.theta);
+    result.estimates = MovingHorizonEstimator(result.model, mhe_).run(record_);
   }
 
-  // Curvature at θ: H of the objective by central differences, cov ≈ c H⁻¹ (header comment).
-  const auto hessian_start = Clock::now();
-  result.windows_per_sample = windows_per_observed_sample(record, mhe.horizon);
-  result.covariance_scale =
-      options_.objective == LearnObjective::mhe_cost ? 2.0 * result.windows_per_sample : 1.0;
-  result.hessian = central_difference_hessian(evaluate, result.theta, options_.hessian_step * width);
+ private:
+  MheOptions mhe_;
+  const Record& record_;
+  const GreyBoxParametrization& param_;
+  const GreyBoxOptions& o_;
+};
+
+// Curvature at θ: H of the objective by central differences, cov ≈ c H⁻¹ (grey_box_learner.hpp).
+void GreyBoxProblem::local_minimum_check(GreyBoxResult& result) const {
+  const auto start = Clock::now();
+  const int d = param_.dimension();
+  result.windows_per_sample = windows_per_observed_sample(record_, mhe_.horizon);
+  result.covariance_scale = o_.objective == LearnObjective::mhe_cost ? 2.0 * result.windows_per_sample : 1.0;
+  result.hessian = central_difference_hessian([this](const Vec& x) { return evaluate(x); }, result.theta,
+                                              o_.hessian_step * (upper() - lower()));
   result.covariance = Mat::Constant(d, d, kNaN);
   result.std_dev = Vec::Constant(d, kNaN);
   if (!result.hessian.allFinite()) {
@@ -279,12 +234,16 @@ GreyBoxResult GreyBoxLearner::learn(const Record& record) {
       result.std_dev = result.covariance.diagonal().cwiseSqrt();
     }
   }
-  result.hessian_seconds = seconds_since(hessian_start);
+  result.hessian_seconds = seconds_since(start);
+}
 
-  result.parameters = param_.parameters(result.theta);
-  result.model = param_.model(result.theta);
-  result.estimates = MovingHorizonEstimator(result.model, mhe).run(record);
-  result.total_seconds = seconds_since(total_start);
+}  // namespace
+
+GreyBoxResult GreyBoxLearner::learn(const Record& record) {
+  const auto start = Clock::now();
+  const GreyBoxProblem problem(record, param_, options_);  // checks the record, builds J(θ)
+  GreyBoxResult result = algorithm1::run(problem, options_, progress_);
+  result.total_seconds = seconds_since(start);
   return result;
 }
 

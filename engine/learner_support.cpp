@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <memory>
+#include <stdexcept>
 
 #include "bomhe/engine/checkpoint.hpp"
 
@@ -109,20 +110,76 @@ void run_local(const LocalRunOptions& o, const LocalFunction& objective, const V
   }
 }
 
-void refinement_schedule(const std::vector<Vec>& starts, int budget, int d,
-                         const std::function<void(const Vec&, int, double)>& search,
-                         const std::function<std::pair<Vec, double>()>& best,
-                         const std::function<void()>& before_polish) {
+std::vector<double> pack(const std::vector<LocalEvaluation>& evaluations) {
+  std::vector<double> out;
+  for (const LocalEvaluation& e : evaluations) {
+    out.insert(out.end(), e.theta.data(), e.theta.data() + e.theta.size());
+    out.push_back(e.value);
+    out.push_back(e.seconds);
+    out.push_back(e.feasible ? 1.0 : 0.0);
+  }
+  return out;
+}
+
+std::vector<LocalEvaluation> unpack(const std::vector<double>& packed, int d) {
+  const std::size_t stride = static_cast<std::size_t>(d) + 3;
+  if (packed.size() % stride != 0) throw std::logic_error("learner: a local search's result is malformed");
+  std::vector<LocalEvaluation> out(packed.size() / stride);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const double* p = packed.data() + i * stride;
+    out[i].theta = Eigen::Map<const Vec>(p, d);
+    out[i].value = p[d];
+    out[i].seconds = p[d + 1];
+    out[i].feasible = p[d + 2] != 0.0;
+  }
+  return out;
+}
+
+void refinement_schedule(const std::vector<Vec>& starts, int budget, int d, Executor& executor,
+                         const LocalSearch& search,
+                         const std::function<void(const std::vector<LocalEvaluation>&)>& merge,
+                         const std::function<std::pair<Vec, double>()>& best) {
   if (starts.empty()) return;
   const int per_start = std::max(2 * d + 2, 3 * budget / 4 / static_cast<int>(starts.size()));
-  for (const Vec& start : starts) search(start, per_start, 0.05);
+  const std::vector<std::vector<double>> runs =
+      executor.map(static_cast<int>(starts.size()), [&](int i) {
+        return pack(search(starts[static_cast<std::size_t>(i)], per_start, 0.05, false));
+      });
+  for (const std::vector<double>& run : runs) merge(unpack(run, d));
   const int per_polish = std::max(2 * d + 2, budget / 4 / 3);
   for (int restart = 0; restart < 3; ++restart) {
     const std::pair<Vec, double> before = best();
-    if (before_polish) before_polish();
-    search(before.first, per_polish, 0.01);
+    merge(search(before.first, per_polish, 0.01, true));
     if (!(best().second < before.second - 1e-9 * std::abs(before.second))) break;
   }
+}
+
+BayesOptOptions bo_options(const LearnerBaseOptions& o) {
+  BayesOptOptions bo;
+  bo.budget = o.budget;
+  bo.initial_points = o.initial_points;
+  bo.initial_design = o.initial_theta;
+  bo.xi = o.xi;
+  bo.transform = o.log_transform ? BayesOptOptions::Transform::log : BayesOptOptions::Transform::none;
+  bo.seed = o.seed;
+  bo.strategy = o.bo_strategy;
+  bo.batch_size = o.batch;
+  bo.threads = o.threads;
+  bo.executor = o.executor;
+  return bo;
+}
+
+LearnEvaluation learn_evaluation(const BayesOptEvaluation& b) {
+  LearnEvaluation e;
+  e.iteration = b.iteration;
+  e.theta = b.x;
+  e.value = b.value;
+  e.finite = b.finite;
+  e.fit_seconds = b.fit_seconds;
+  e.refit = b.refit;
+  e.acquisition_seconds = b.acquisition_seconds;
+  e.evaluation_seconds = b.evaluation_seconds;
+  return e;
 }
 
 }  // namespace bomhe::learner_support

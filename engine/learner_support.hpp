@@ -1,8 +1,7 @@
 #pragma once
-// Pieces the two learners share (BomheLearner over a linear θ, GreyBoxLearner over a parametrised
-// nonlinear model): the fingerprint that ties a checkpoint to its run, the checkpointed BO phase,
-// and the local refinement inside the box (starts, one NLopt run, the multi-start schedule).
-// Internal to engine/.
+// Pieces of Algorithm 1's steps (algorithm1.hpp) that both learners use: the fingerprint that ties a
+// checkpoint to its run, the checkpointed BO phase, and the local refinement inside the box (starts,
+// one NLopt run, the multi-start schedule on an executor). Internal to engine/.
 
 #include <cmath>
 #include <cstdint>
@@ -14,7 +13,9 @@
 #include <string>
 #include <vector>
 
+#include "bomhe/engine/learner_options.hpp"
 #include "bomhe/solvers/bo/bayesian_optimizer.hpp"
+#include "bomhe/solvers/bo/executor.hpp"
 
 namespace bomhe::learner_support {
 
@@ -59,7 +60,7 @@ struct CheckpointedBo {
   double seconds = 0.0;     // the BO run itself (after the replay)
 };
 
-// The BO phase (paper §3–4) with its checkpoint (engine/checkpoint.hpp): when `checkpoint` is not
+// The BO phase (the paper's sections 3–4) with its checkpoint (engine/checkpoint.hpp): when `checkpoint` is not
 // empty the file is locked, on `resume` its records are read and validated against `fingerprint` and
 // the box (more records than bo.budget is bad input), then it is (re)started. Replayed records are
 // reported first (on_evaluation(record, true)), then every new evaluation is appended to the file and
@@ -91,46 +92,38 @@ struct LocalRunOptions {
 void run_local(const LocalRunOptions& options, const LocalFunction& objective, const Vec& start,
                const Vec& lo, const Vec& hi, const LocalFunction* constraint = nullptr);
 
+// One evaluation of a local search.
+struct LocalEvaluation {
+  Vec theta;
+  double value = 0.0;    // as the objective gave it (+inf: infeasible, not evaluated)
+  double seconds = 0.0;  // its evaluation time
+  bool feasible = true;
+};
+// A search's evaluations as a task result (executor.hpp): per evaluation θ (d numbers), value, seconds
+// and feasible (0 or 1), in order; and back.
+std::vector<double> pack(const std::vector<LocalEvaluation>& evaluations);
+std::vector<LocalEvaluation> unpack(const std::vector<double>& packed, int d);
+
+// search(start, evaluations, step_fraction, polish): one local run, every evaluation in order.
+using LocalSearch = std::function<std::vector<LocalEvaluation>(const Vec& start, int evaluations,
+                                                               double step_fraction, bool polish)>;
+
 // The refinement schedule: three quarters of `budget` for runs from each start (first step 5 % of
 // the box), the rest for up to three restarts from the best point so far with a smaller first step
 // (1 %: BOBYQA can stall on a long narrow valley), each only while the previous one improved it.
-// `search(start, evaluations, step_fraction)` is one local run; `best()` the best (θ, value) so far;
-// `before_polish()` (optional) runs before each restart.
-void refinement_schedule(const std::vector<Vec>& starts, int budget, int d,
-                         const std::function<void(const Vec&, int, double)>& search,
-                         const std::function<std::pair<Vec, double>()>& best,
-                         const std::function<void()>& before_polish = {});
+// The runs from the starts are independent tasks on `executor`, handed to merge() in start order,
+// then each restart's run: so the result has the same bits however the tasks were executed.
+// best(): the best (θ, value) after the merges so far.
+void refinement_schedule(const std::vector<Vec>& starts, int budget, int d, Executor& executor,
+                         const LocalSearch& search,
+                         const std::function<void(const std::vector<LocalEvaluation>&)>& merge,
+                         const std::function<std::pair<Vec, double>()>& best);
 
-// The BO settings both learners take from their options (budget, design, ξ, transform, seed; a batch
-// of `threads` proposals evaluated on `threads` threads).
-template <class Options>
-BayesOptOptions bo_options(const Options& o, int threads) {
-  BayesOptOptions bo;
-  bo.budget = o.budget;
-  bo.initial_points = o.initial_points;
-  bo.initial_design = o.initial_theta;
-  bo.xi = o.xi;
-  bo.transform = o.log_transform ? BayesOptOptions::Transform::log : BayesOptOptions::Transform::none;
-  bo.seed = o.seed;
-  bo.strategy = o.bo_strategy;
-  bo.batch_size = threads;
-  bo.threads = threads;
-  return bo;
-}
+// The BO settings both learners take from their options (budget, design, ξ, transform, seed,
+// strategy, a batch of `batch` proposals, evaluated on `threads` threads or the options' executor).
+BayesOptOptions bo_options(const LearnerBaseOptions& o);
 
 // A BO record as the learners report it (iteration, θ, value, timings; feasible left true).
-template <class Evaluation>
-Evaluation learn_evaluation(const BayesOptEvaluation& b) {
-  Evaluation e;
-  e.iteration = b.iteration;
-  e.theta = b.x;
-  e.value = b.value;
-  e.finite = b.finite;
-  e.fit_seconds = b.fit_seconds;
-  e.refit = b.refit;
-  e.acquisition_seconds = b.acquisition_seconds;
-  e.evaluation_seconds = b.evaluation_seconds;
-  return e;
-}
+LearnEvaluation learn_evaluation(const BayesOptEvaluation& b);
 
 }  // namespace bomhe::learner_support

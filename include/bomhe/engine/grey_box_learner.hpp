@@ -1,10 +1,10 @@
 #pragma once
-// Grey-box learning (issue 11, beyond the paper): θ = the free physical constants of a parametrised
+// Grey-box learning (beyond the paper; docs/learning-from-data.md): θ = the free physical constants of a parametrised
 // nonlinear model (a ModelFamily, models/parametrized_model.hpp; the others stay at the family's
 // nominal values), J(θ) = the summed MHE cost Σ_t J'_t (or −log L, GreyBoxOptions::objective) of a
 // nonlinear MHE pass over the record on the estimator's fast path (Gauss–Newton SQP, Ipopt as its
 // fallback), minimised by Bayesian optimisation and a BOBYQA refinement inside the box, as
-// BomheLearner does for a linear θ.
+// BomheLearner does for a linear θ, through the same skeleton (docs/design.md, "Algorithm 1").
 //
 // Uncertainty from the objective's curvature: at the final θ a central-difference Hessian H of the
 // objective (step hessian_step × the box width per parameter), cov(θ) ≈ c H⁻¹ (Laplace
@@ -28,7 +28,7 @@
 #include <string>
 #include <vector>
 
-#include "bomhe/engine/bomhe_learner.hpp"
+#include "bomhe/engine/learner_options.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/models/parametrized_model.hpp"
 
@@ -64,44 +64,28 @@ class GreyBoxParametrization {
   std::vector<int> index_;  // index_[i]: the position of free parameter i in p
 };
 
-struct GreyBoxOptions {
-  MheOptions mhe;  // Q, R, P0, x0, N and the state bounds of the passes (solver: automatic)
-  // likelihood (default): −log L = Σ_k ½(e_kᵀS_k⁻¹e_k + log det S_k) of the pass's one-step
-  // innovations (cov ≈ H⁻¹ with no scaling); mhe_cost: the paper's J(θ) = Σ_t J'_t, which has no
-  // log det S term and biases physical constants (docs/learning-from-data.md).
-  LearnObjective objective = LearnObjective::likelihood;
-  int budget = 40;                 // BO evaluations, the initial design included
-  int initial_points = -1;         // -1: max(10, d+1) Latin-hypercube points
-  std::vector<Vec> initial_theta;  // user-supplied θ, first in the design
-  double xi = 0.01;
-  bool log_transform = true;
-  BayesOptOptions::Strategy bo_strategy = BayesOptOptions::Strategy::automatic;  // as LearnerOptions
-  std::uint64_t seed = 1;
-  int threads = 1;     // BO batches of `threads` proposals evaluated concurrently
-  bool refine = true;  // BOBYQA from the best BO points after the budget
-  int refine_starts = 3;
-  int refine_evaluations = 0;  // 0: automatic, min(100·d², 20000); the runs stop on convergence
+// The shared block (learner_options.hpp), with this learner's defaults, and its own settings. mhe:
+// Q, R, P0, x0, N and the state bounds of the passes (solver: automatic). objective: likelihood (the
+// default here): −log L = Σ_k ½(e_kᵀS_k⁻¹e_k + log det S_k) of the pass's one-step innovations
+// (cov ≈ H⁻¹ with no scaling); mhe_cost: the paper's J(θ) = Σ_t J'_t, which has no log det S term and
+// biases physical constants (docs/learning-from-data.md). The refinement is BOBYQA.
+struct GreyBoxOptions : LearnerBaseOptions {
+  GreyBoxOptions() {
+    objective = LearnObjective::likelihood;
+    budget = 40;
+    refine_starts = 3;
+  }
   double refine_xtol = 1e-6;   // BOBYQA's relative θ tolerance
   double hessian_step = 1e-3;  // central-difference step, relative to each parameter's box width
-  std::string checkpoint;      // JSONL file of the BO evaluations ("" = none), as BomheLearner's
-  bool resume = false;
 };
 
-struct GreyBoxResult {
-  LearnObjective objective = LearnObjective::likelihood;
-  std::vector<std::string> names;  // of the free parameters, θ's order
-  Vec bo_theta;                    // best θ of the BO phase
-  double bo_value = 0.0;
-  Vec theta;  // final θ (refined when that improved)
-  double value = 0.0;
+struct GreyBoxResult : LearnerBaseResult {
+  GreyBoxResult() { objective = LearnObjective::likelihood; }
+  std::vector<std::string> names;      // of the free parameters, θ's order
   Vec parameters;                      // the family's full p at θ
   std::shared_ptr<const Model> model;  // model(θ)
   MheResult estimates;                 // the MHE pass with the final model
-  std::vector<LearnEvaluation> history;
-  double bo_seconds = 0.0, refine_seconds = 0.0, hessian_seconds = 0.0, total_seconds = 0.0;
-  int gp_fits = 0;
-  bool trust_region = false;  // the BO phase's strategy (BayesOptOptions::Strategy), as LearnResult
-  int trust_region_restarts = 0;
+  double hessian_seconds = 0.0, total_seconds = 0.0;
   // Curvature at θ (see the header comment): H of J, whether it is positive definite, the mean number
   // of windows per observed sample m̄, cov ≈ 2 m̄ H⁻¹ and the standard deviations √diag(cov) (NaN when
   // H is not positive definite or not finite). `hessian_note` says why when there is no covariance.
@@ -117,7 +101,7 @@ struct GreyBoxResult {
 
 class GreyBoxLearner {
  public:
-  // Throws InvalidInput on bad options (budget, threads, refine settings, hessian_step, resume
+  // Throws InvalidInput on bad options (budget, batch, threads, refine settings, hessian_step, resume
   // without a checkpoint, initial_theta sizes).
   GreyBoxLearner(GreyBoxParametrization parametrization, GreyBoxOptions options);
   void on_progress(std::function<void(const LearnEvaluation&, double best)> callback);

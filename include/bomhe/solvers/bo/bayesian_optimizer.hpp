@@ -1,22 +1,26 @@
 #pragma once
-// Bayesian optimisation of a black-box objective on a box (SPEC §4): seeded Latin-hypercube (or user)
-// initial design, then GP (SE-ARD, standardised targets) + expected improvement maximised by DIRECT-L
-// and an LBFGS polish, one or a batch of proposals per iteration (the paper's loop, Strategy::global),
-// or, by default, a trust region with Thompson sampling (TuRBO-1, below).
+// Bayesian optimisation of a black-box objective on a box (docs/gaussian-process.md): a seeded
+// Latin-hypercube (or user) initial design, then batches of proposals from a strategy (bo_strategy.hpp):
+// by default a trust region with Thompson sampling (TuRBO-1, trust_region.hpp), or the paper's loop, GP
+// (SE-ARD, standardised targets) + expected improvement maximised by DIRECT-L and an LBFGS polish on the
+// whole box ("global", global_ei.hpp). Each batch is evaluated through an Executor (executor.hpp).
 //
 // Determinism and resume: every random draw of iteration i comes from an Rng seeded from (seed, i), and
 // the only state carried between iterations — the GP hyperparameters used as the next fit's warm start —
 // is stored in each evaluation record. A run resumed from the first k records of another run with the
 // same options therefore continues with exactly the same sequence (bitwise, same binary), provided the
-// records are restored exactly (θ, value and hyperparameters at full double precision).
+// records are restored exactly (θ, value and hyperparameters at full double precision). The sequence
+// depends on batch_size, never on where or how concurrently the evaluations run.
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "bomhe/models/types.hpp"
 #include "bomhe/solvers/bo/acquisition_optimizer.hpp"
+#include "bomhe/solvers/bo/executor.hpp"
 #include "bomhe/solvers/bo/gaussian_process.hpp"
 
 namespace bomhe {
@@ -50,12 +54,13 @@ struct BayesOptOptions {
   // TuRBO's max(4, d) suits budgets of thousands, not hundreds) halve it; below tr_length_min the run
   // restarts with a fresh Latin hypercube of max(10, d+1) points and a fresh GP. The state is a
   // function of the recorded values, so resume is exact.
-  // automatic (the default): the trust region when d > trust_region_threshold (default 0: at every
-  // d), else global GP-EI (SPEC §4–5, the paper's loop, which stays available as Strategy::global).
+  // The strategy by name (bo_strategy_names()): "trust-region", "global" (the paper's loop, which stays
+  // available as such) or "automatic" (the default): the trust region when d > trust_region_threshold
+  // (default 0: at every d), else global GP-EI.
   // Measured (docs/performance.md, docs/gaussian-process.md): the trust region with Thompson sampling
   // gives the better BO phase at every d measured (Branin d = 2, Hartmann-6, the leak study d = 9,
   // heat d = 15, a 20-d test, the 24-parameter plant), at less CPU.
-  enum class Strategy { automatic, global, trust_region } strategy = Strategy::automatic;
+  std::string strategy = "automatic";
   int trust_region_threshold = 0;
   // How a trust-region proposal is chosen: Thompson sampling (TuRBO-1's rule: the smallest value of
   // one joint posterior sample over the candidates, drawn from tr_features random Fourier features
@@ -70,8 +75,12 @@ struct BayesOptOptions {
   int tr_success_tolerance = 3;
   int tr_failure_tolerance = -1;
   int tr_candidates = -1;  // −1: min(5000, 100·d)
-  int batch_size = 1;      // proposals per iteration (kriging believer beyond the first)
-  int threads = 1;         // objective evaluations run concurrently (objective must be thread-safe)
+  int batch_size = 1;  // proposals per iteration (kriging believer beyond the first): fixes the sequence
+  // Where the evaluations run: `executor` when set, else `threads` threads (the objective must then be
+  // thread-safe). The initial design is evaluated in chunks of the executor's width; neither changes
+  // the sequence, only how fast it is computed.
+  int threads = 1;
+  std::shared_ptr<Executor> executor;
   GpFitOptions gp_fit;     // hyperparameter bounds and evaluations per start (random_starts unused)
   AcquisitionOptimizerOptions acquisition;
   // Optional constraint violation (>= 0) of a point whose value is not finite (e.g. the learner's
@@ -109,6 +118,7 @@ struct BayesOptResult {
   int duplicates_replaced = 0;
   int fits = 0;                   // hyperparameter fits (this run and replayed ones)
   int surprise_refits = 0;        // of which triggered by a surprising point
+  std::string strategy;           // the strategy that ran (bo_strategy_name)
   bool trust_region = false;      // the trust-region strategy ran
   int trust_region_restarts = 0;  // collapsed trust regions restarted
   double fit_seconds = 0.0, acquisition_seconds = 0.0, evaluation_seconds = 0.0;  // this run only
@@ -134,8 +144,10 @@ class BayesianOptimizer {
   BayesOptOptions options_;
 };
 
-// Whether a run of these options on a d-dimensional box uses the trust region (strategy, threshold).
-bool runs_trust_region(const BayesOptOptions& options, int d);
+// The strategies BayesOptOptions::strategy accepts: "automatic", then the registered ones.
+std::vector<std::string> bo_strategy_names();
+// The strategy a run of these options on a d-dimensional box uses ("automatic" resolved).
+std::string bo_strategy_name(const BayesOptOptions& options, int d);
 
 // Seed of the random stream `stream` at iteration `iteration` (splitmix64 mixing): independent of
 // everything else the run does, so iterations can be replayed in isolation.

@@ -1,0 +1,45 @@
+#pragma once
+// Where independent evaluations run (docs/design.md, "Where evaluations run"). The Bayesian
+// optimiser evaluates each batch of proposals through an Executor, and the learners run the
+// refinement's per-start local searches through the same one.
+//
+// The contract is the one a distributed implementation needs: every participant calls map() with the
+// same n (the program is deterministic, so every process computes the same batch); each task returns
+// its result as a vector of doubles, so results can be serialised and gathered; map() returns them in
+// task order, identical on every participant. The caller never sees which thread or process ran a
+// task, so its result cannot depend on it.
+
+#include <functional>
+#include <memory>
+#include <vector>
+
+namespace bomhe {
+
+class Executor {
+ public:
+  // Task i's result (any length, the same on every participant).
+  using Task = std::function<std::vector<double>(int index)>;
+  virtual ~Executor() = default;
+  // How many tasks run at once (threads, or processes): the granularity callers batch work by.
+  virtual int width() const = 0;
+  // Runs task(0), …, task(n − 1), each exactly once, and returns their results in task order. Tasks
+  // must be independent (no task reads what another writes). When tasks throw, the exception of the
+  // lowest-numbered one is rethrown after every task has ended.
+  virtual std::vector<std::vector<double>> map(int n, const Task& task) = 0;
+};
+
+// Tasks on up to `threads` threads of this process (1: in the calling thread, in order).
+class ThreadExecutor final : public Executor {
+ public:
+  explicit ThreadExecutor(int threads);  // throws InvalidInput unless threads >= 1
+  int width() const override { return threads_; }
+  std::vector<std::vector<double>> map(int n, const Task& task) override;
+
+ private:
+  int threads_;
+};
+
+// `executor` when it is set, else a ThreadExecutor of `threads` threads.
+std::shared_ptr<Executor> executor_or_threads(std::shared_ptr<Executor> executor, int threads);
+
+}  // namespace bomhe
