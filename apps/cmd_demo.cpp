@@ -44,7 +44,7 @@ Command add_demo(CLI::App& parent) {
   app->add_option("--budget", a->budget, "BO evaluations")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  app->add_option("--threads", a->threads, "Evaluation threads")
+  app->add_option("--threads", a->threads, "Evaluations at once (never changes the result)")
       ->check(CLI::Range(1, kMaxThreads))
       ->capture_default_str();
   app->add_flag("--no-figures", a->no_figures, "Skip the figures");
@@ -84,7 +84,7 @@ Command add_demo(CLI::App& parent) {
         options.allow_unstable = true;
         // The paper's search, global GP-EI, rather than the learner's default trust region: the demo
         // reproduces the paper's Table 1 (SPEC §5: the GP-EI loop stays available as such).
-        options.bo_strategy = BayesOptOptions::Strategy::global;
+        options.bo_strategy = "global";
         BomheLearner learner(param, options);
         const LearnResult result = learn_with_progress(learner, record, a->quiet);
         const double mae_bomhe = mean_absolute_error(record.x, result.estimates.x_hat, sys.mae_states);

@@ -28,7 +28,10 @@ Command add_learn(CLI::App& parent) {
   app->add_option("-o,--output", a->output, "Result file to write (JSON)")->required();
   app->add_option("--checkpoint", a->checkpoint, "Append every evaluation to this JSONL file");
   app->add_flag("--resume", a->resume, "Continue from --checkpoint");
-  app->add_option("--threads", a->threads, "Evaluation threads (default: the spec's)")
+  app->add_option("--batch", a->batch, "Proposals per BO iteration (default: the spec's; fixes the result)")
+      ->check(CLI::Range(1, kMaxBatch));
+  app->add_option("--threads", a->threads,
+                  "Evaluations at once (default: the spec's; never changes the result)")
       ->check(CLI::Range(1, kMaxThreads));
   app->add_option("--budget", a->budget, "BO evaluations (default: the spec's)")
       ->check(CLI::Range(1, 100000));
@@ -51,6 +54,7 @@ Command add_learn(CLI::App& parent) {
             for (const std::string& note : setup.notes) std::fprintf(stderr, "identify: %s\n", note.c_str());
             LearnerOptions& options = setup.options;
             const ModelParametrization& param = setup.param;
+            if (a->batch > 0) options.batch = a->batch;
             if (a->threads > 0) options.threads = a->threads;
             if (a->budget > 0) options.budget = a->budget;
             if (!a->seed.empty()) options.seed = parse_seed(a->seed, "--seed");
@@ -64,7 +68,7 @@ Command add_learn(CLI::App& parent) {
             auto with_spec = [&](const InvalidInput& e) {
               const std::string what = e.what();
               return what.rfind("learner:", 0) == 0
-                         ? InvalidInput(a->spec + " (or --threads/--budget/--seed): " + what)
+                         ? InvalidInput(a->spec + " (or --batch/--threads/--budget/--seed): " + what)
                          : e;
             };
             std::unique_ptr<BomheLearner> learner;

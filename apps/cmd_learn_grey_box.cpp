@@ -27,6 +27,7 @@ int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   if (a.resume && a.checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
   GreyBoxOptions options = spec.options;
   io::check_horizon(options.mhe.horizon, record, a.spec);
+  if (a.batch > 0) options.batch = a.batch;
   if (a.threads > 0) options.threads = a.threads;
   if (a.budget > 0) options.budget = a.budget;
   if (!a.seed.empty()) options.seed = parse_seed(a.seed, "--seed");
@@ -39,8 +40,9 @@ int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   // Library messages about the settings concern the spec and the options.
   auto with_spec = [&](const InvalidInput& e) {
     const std::string what = e.what();
-    return what.rfind("grey-box", 0) == 0 ? InvalidInput(a.spec + " (or --threads/--budget/--seed): " + what)
-                                          : e;
+    return what.rfind("grey-box", 0) == 0
+               ? InvalidInput(a.spec + " (or --batch/--threads/--budget/--seed): " + what)
+               : e;
   };
   std::unique_ptr<GreyBoxLearner> learner;
   GreyBoxResult result;

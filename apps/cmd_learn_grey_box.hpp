@@ -9,7 +9,7 @@ namespace bomhe::cli {
 struct LearnArgs {
   std::string record, spec, output, checkpoint, columns;
   bool resume = false, quiet = false;
-  int threads = 0, budget = 0;
+  int batch = 0, threads = 0, budget = 0;
   std::string seed;
 };
 

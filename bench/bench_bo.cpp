@@ -160,7 +160,7 @@ const LeakStudy& leak_study() {
 }
 
 void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed, bool allow_unstable,
-                  BayesOptOptions::Strategy strategy) {
+                  const std::string& strategy) {
   const LeakStudy& s = leak_study();
   LearnerOptions o;
   o.mhe = s.mhe();
@@ -200,7 +200,7 @@ void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed, bool
 // branch learn's). Reported: the BO's best −log L against the true model's.
 using test::Plant24;  // tests/support/plant24.hpp
 
-void BM_Plant24(benchmark::State& state, BayesOptOptions::Strategy strategy) {
+void BM_Plant24(benchmark::State& state, const std::string& strategy) {
   static const Plant24 p;
   const MheOptions mhe = estimator_options(p.sys);
   LinearMhePass pass(p.record, mhe);
@@ -256,8 +256,8 @@ void register_benchmarks() {
       benchmark::RegisterBenchmark(("bo/acquisition" + tail).c_str(), BM_Acquisition, d, n)
           ->Unit(benchmark::kMillisecond);
     }
-  for (auto [name, strategy] : {std::pair{"global", BayesOptOptions::Strategy::global},
-                                std::pair{"trust_region", BayesOptOptions::Strategy::trust_region}})
+  for (auto [name, strategy] :
+       {std::pair{"global", std::string("global")}, std::pair{"trust_region", std::string("trust-region")}})
     benchmark::RegisterBenchmark((std::string("bo/plant24_likelihood/strategy:") + name).c_str(), BM_Plant24,
                                  strategy)
         ->Unit(benchmark::kSecond)
@@ -280,9 +280,8 @@ void register_benchmarks() {
         if (unconstrained && refine == 1) continue;
         const std::string name = std::string("bo/leak_study") + variant +
                                  "/refine:" + std::to_string(refine) + "/seed:" + std::to_string(seed);
-        benchmark::RegisterBenchmark(
-            name.c_str(), BM_LeakStudy, refine == 1, seed, unconstrained,
-            global ? BayesOptOptions::Strategy::global : BayesOptOptions::Strategy::automatic)
+        benchmark::RegisterBenchmark(name.c_str(), BM_LeakStudy, refine == 1, seed, unconstrained,
+                                     global ? std::string("global") : std::string("automatic"))
             ->Unit(benchmark::kSecond)
             ->Iterations(1)
             ->Repetitions(1)
@@ -329,7 +328,7 @@ class Recorder {
   Trace trace_;
 };
 
-Trace run_bo(const Problem& p, std::uint64_t seed, BayesOptOptions::Strategy strategy) {
+Trace run_bo(const Problem& p, std::uint64_t seed, const std::string& strategy) {
   BayesOptOptions o;
   o.strategy = strategy;
   o.budget = p.budget;
@@ -415,9 +414,9 @@ int run_regret(int seeds, int hartmann_budget, const std::string& only) {
   };
   const std::vector<Method> methods = {
       {"BO, defaults (trust region, Thompson sampling)",
-       [](const Problem& p, std::uint64_t s) { return run_bo(p, s, BayesOptOptions::Strategy::automatic); }},
+       [](const Problem& p, std::uint64_t s) { return run_bo(p, s, std::string("automatic")); }},
       {"BO, global GP-EI (the paper's loop)",
-       [](const Problem& p, std::uint64_t s) { return run_bo(p, s, BayesOptOptions::Strategy::global); }},
+       [](const Problem& p, std::uint64_t s) { return run_bo(p, s, std::string("global")); }},
       {"random search", run_random},
       {"NLopt GN_CRS2_LM",
        [](const Problem& p, std::uint64_t s) { return run_nlopt(p, nlopt::GN_CRS2_LM, s); }},

@@ -125,7 +125,8 @@ BayesOptResult bo_phase(const Problem& problem, const LearnerBaseOptions& option
                         const std::string& fingerprint, Reporter& report, LearnerBaseResult& r) {
   const learner_support::CheckpointedBo phase = learner_support::run_checkpointed_bo(
       bo, [&problem](const Vec& theta) { return problem.evaluate(theta); }, problem.lower(), problem.upper(),
-      options.checkpoint, options.resume, fingerprint, [&](const BayesOptEvaluation& b, bool resumed) {
+      options.checkpoint, options.resume, fingerprint,
+      [&](const BayesOptEvaluation& b, bool resumed) {
         LearnEvaluation e = to_learn(problem, b);
         e.resumed = resumed;
         report(e);

@@ -92,10 +92,12 @@ std::string run_fingerprint(const Problem& problem, const LearnerBaseOptions& op
 BayesOptResult bo_phase(const Problem& problem, const LearnerBaseOptions& options, const BayesOptOptions& bo,
                         const std::string& fingerprint, Reporter& report, LearnerBaseResult& result);
 void refinement(const Problem& problem, const LearnerBaseOptions& options, Executor& executor,
-                const std::vector<BayesOptEvaluation>& bo_history, Reporter& report, LearnerBaseResult& result);
+                const std::vector<BayesOptEvaluation>& bo_history, Reporter& report,
+                LearnerBaseResult& result);
 
 template <class Result>
-Result run(const LearningProblem<Result>& problem, const LearnerBaseOptions& options, const Progress& progress) {
+Result run(const LearningProblem<Result>& problem, const LearnerBaseOptions& options,
+           const Progress& progress) {
   const std::shared_ptr<Executor> executor = executor_or_threads(options.executor, options.threads);
   const BayesOptOptions bo = bo_settings(problem, options, executor);
   const std::string fingerprint = run_fingerprint(problem, options, bo);

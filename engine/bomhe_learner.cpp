@@ -12,9 +12,9 @@
 #include <nlopt.hpp>
 #include <sstream>
 
+#include "algorithm1.hpp"
 #include "bomhe/engine/kalman_objective.hpp"
 #include "bomhe/engine/linear_mhe_pass.hpp"
-#include "algorithm1.hpp"
 
 namespace bomhe {
 
@@ -131,7 +131,9 @@ class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
       });
     return passes_.run([&](LinearMhePass& pass) {
       const PassOutput& out = pass.evaluate(param_.model(theta));
-      return !out.success ? kNaN : o_.objective == LearnObjective::mhe_cost ? out.total_cost : out.neg_log_likelihood;
+      return !out.success                               ? kNaN
+             : o_.objective == LearnObjective::mhe_cost ? out.total_cost
+                                                        : out.neg_log_likelihood;
     });
   }
   // The GP sees an infeasible θ at the worst feasible value plus its excess spectral radius times the
@@ -166,8 +168,8 @@ class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
   std::string no_finite_value(const std::vector<LearnEvaluation>& history) const override {
     int infeasible = 0;
     for (const LearnEvaluation& e : history) infeasible += !e.feasible;
-    return "learner: no θ in the search box gave a finite " + std::string(objective_name(o_.objective)) + " (" +
-           std::to_string(history.size()) + " evaluations, " + std::to_string(infeasible) +
+    return "learner: no θ in the search box gave a finite " + std::string(objective_name(o_.objective)) +
+           " (" + std::to_string(history.size()) + " evaluations, " + std::to_string(infeasible) +
            " of them infeasible: spectral radius of A >= 1 - stability_margin); give an initial θ, "
            "a box with stable models, a larger budget, or allow_unstable";
   }
@@ -176,8 +178,8 @@ class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
     return o_.allow_unstable ? "L-BFGS (analytic gradient)"
                              : "SLSQP with the stability constraint, L-BFGS polish (analytic gradients)";
   }
-  std::vector<algorithm1::LocalEvaluation> local_search(const Vec& start, int evaluations, double step_fraction,
-                                                        bool polish) const override;
+  std::vector<algorithm1::LocalEvaluation> local_search(const Vec& start, int evaluations,
+                                                        double step_fraction, bool polish) const override;
   void local_minimum_check(LearnResult& result) const override;
   void estimates(LearnResult& result) const override;
 
@@ -218,7 +220,8 @@ class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
 // L-BFGS: SLSQP stops with a loose stationarity when its quadratic model is poor, and from an
 // interior point (constraint inactive) L-BFGS polishes to a tight local minimum.
 std::vector<algorithm1::LocalEvaluation> LinearProblem::local_search(const Vec& start, int evaluations,
-                                                                     double step_fraction, bool polish) const {
+                                                                     double step_fraction,
+                                                                     bool polish) const {
   const int d = param_.dimension();
   const Vec lo = param_.lower(), hi = param_.upper();
   const bool lbfgs = o_.refine_method == RefineMethod::lbfgs;
@@ -228,14 +231,17 @@ std::vector<algorithm1::LocalEvaluation> LinearProblem::local_search(const Vec& 
                                            1.0 - o_.stability_margin - 1e-3);
   KalmanObjective kf(record_, o_.mhe, param_);  // this search's own workspace
   std::vector<algorithm1::LocalEvaluation> out;
-  auto note = [&](const Vec& x, double v, double secs) { out.push_back({x, v, secs, v != kInf || feasible(x)}); };
+  auto note = [&](const Vec& x, double v, double secs) {
+    out.push_back({x, v, secs, v != kInf || feasible(x)});
+  };
   learner_support::LocalRunOptions run;
   run.algorithm = !lbfgs ? nlopt::LN_BOBYQA : constrained ? nlopt::LD_SLSQP : nlopt::LD_LBFGS;
   run.budget = evaluations;
   run.xtol_rel = lbfgs ? 1e-10 : 1e-8;
   run.ftol_rel = 1e-12;
   if (!lbfgs) run.initial_step = step_fraction * (hi - lo);
-  const learner_support::LocalFunction objective = [&](const std::vector<double>& xv, std::vector<double>& grad) {
+  const learner_support::LocalFunction objective = [&](const std::vector<double>& xv,
+                                                       std::vector<double>& grad) {
     const Vec x = Eigen::Map<const Vec>(xv.data(), d);
     const auto t0 = Clock::now();
     double v;
@@ -261,7 +267,8 @@ std::vector<algorithm1::LocalEvaluation> LinearProblem::local_search(const Vec& 
     // The local solvers need finite values; an infeasible or diverging θ is pushed away by a large one.
     return std::isfinite(v) ? v : 1e300;
   };
-  const learner_support::LocalFunction stability = [&](const std::vector<double>& xv, std::vector<double>& grad) {
+  const learner_support::LocalFunction stability = [&](const std::vector<double>& xv,
+                                                       std::vector<double>& grad) {
     Vec g;
     const double rho = rho_and_gradient(Eigen::Map<const Vec>(xv.data(), d), g);
     if (!grad.empty()) std::copy(g.data(), g.data() + d, grad.begin());
@@ -316,7 +323,8 @@ void LinearProblem::estimates(LearnResult& result) const {
   mhe_bo.Q = param_.noise_Q(result.bo_theta, o_.mhe.Q);
   mhe_bo.R = param_.noise_R(result.bo_theta, o_.mhe.R);
   result.bo_estimates =
-      MovingHorizonEstimator(std::make_shared<LinearModel>(param_.model(result.bo_theta)), mhe_bo).run(record_);
+      MovingHorizonEstimator(std::make_shared<LinearModel>(param_.model(result.bo_theta)), mhe_bo)
+          .run(record_);
 }
 
 }  // namespace
@@ -342,7 +350,9 @@ LearnResult BomheLearner::learn(const Record& record) {
   return algorithm1::run(problem, options_, progress_);
 }
 
-int BomheLearner::refinement_budget() const { return algorithm1::refinement_budget(options_, param_.dimension()); }
+int BomheLearner::refinement_budget() const {
+  return algorithm1::refinement_budget(options_, param_.dimension());
+}
 
 std::string LearnResult::brief_report() const {
   std::ostringstream os;

@@ -176,11 +176,12 @@ class GreyBoxProblem final : public algorithm1::LearningProblem<GreyBoxResult> {
   }
   std::string refine_method() const override { return "BOBYQA"; }
   // BOBYQA from `start` (the linear learner's derivative-free refinement).
-  std::vector<algorithm1::LocalEvaluation> local_search(const Vec& start, int evaluations, double step_fraction,
-                                                        bool) const override {
+  std::vector<algorithm1::LocalEvaluation> local_search(const Vec& start, int evaluations,
+                                                        double step_fraction, bool) const override {
     const int d = param_.dimension();
     std::vector<algorithm1::LocalEvaluation> out;
-    const learner_support::LocalFunction objective = [&](const std::vector<double>& xv, std::vector<double>&) {
+    const learner_support::LocalFunction objective = [&](const std::vector<double>& xv,
+                                                         std::vector<double>&) {
       const Vec x = Eigen::Map<const Vec>(xv.data(), d);
       const auto t0 = Clock::now();
       const double v = evaluate(x);

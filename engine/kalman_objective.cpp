@@ -26,18 +26,193 @@ KalmanObjective::KalmanObjective(const Record& record, const MheOptions& options
   if (u_.rows() != base.nu()) u_.resize(base.nu(), y_.cols());
 }
 
+namespace {
+
+// One filter pass at θ with the sensitivities (dx̂, dP) of every free parameter: the measurement
+// update of step k (with the innovation terms of J and NLL and their derivatives), then the
+// prediction to k + 1. The recursion of kalman_objective.hpp, split into its two halves.
+class SensitivityPass {
+ public:
+  SensitivityPass(const LinearModel& model, const Mat& Q, const Mat& R, const std::vector<FreeEntry>& free,
+                  const MheOptions& options, int d, int samples, KalmanObjectiveOutput& out)
+      : model_(model),
+        Q_(Q),
+        R_(R),
+        free_(free),
+        d_(d),
+        n_(samples),
+        N_(options.horizon),
+        out_(out),
+        x_(options.x0),
+        P_(options.P0),
+        dx_(static_cast<std::size_t>(d), Vec::Zero(model.nx())),
+        dP_(static_cast<std::size_t>(d), Mat::Zero(model.nx(), model.nx())),
+        pos_(static_cast<std::size_t>(model.C().rows())) {}
+
+  // The filtered estimate and covariance at k from the prediction: the measurement update with the
+  // outputs observed at k (none: the prediction). False when S_k is not positive definite.
+  bool update(const Mat& y, int k) {
+    xf_ = x_;
+    Pf_ = P_;
+    select_observed(y, k);
+    if (obs_.empty()) return true;
+    if (!innovation(y, k)) return false;
+    for (int i = 0; i < d_; ++i) update_sensitivity(i);
+    return true;
+  }
+
+  // Prediction: x⁻ = A x̂ + B u + c, P⁻ = A P̂ Aᵀ + Q, and their derivatives. False when they are not
+  // finite.
+  bool predict(const Mat& u, int k) {
+    const Mat& A = model_.A();
+    G_.noalias() = A * Pf_;
+    for (int i = 0; i < d_; ++i) predict_sensitivity(u, k, i);
+    x_ = model_.c();
+    if (model_.nu() > 0) x_.noalias() += model_.B() * u.col(k);
+    x_.noalias() += A * xf_;
+    P_ = Q_;
+    P_.noalias() += G_ * A.transpose();
+    P_ = 0.5 * (P_ + P_.transpose()).eval();
+    return x_.allFinite() && P_.allFinite();
+  }
+
+ private:
+  void select_observed(const Mat& y, int k) {
+    obs_.clear();
+    for (int i = 0; i < y.rows(); ++i) {
+      pos_[static_cast<std::size_t>(i)] = -1;
+      if (!std::isnan(y(i, k))) {
+        pos_[static_cast<std::size_t>(i)] = static_cast<int>(obs_.size());
+        obs_.push_back(i);
+      }
+    }
+  }
+
+  // e_k, S_k, the gain and the filtered (x̂, P̂); J and NLL accumulate e_kᵀS_k⁻¹e_k (J weighted by the
+  // min(N + 1, T + 1 − k) windows holding sample k) and log det S_k.
+  bool innovation(const Mat& y, int k) {
+    const int m = static_cast<int>(obs_.size()), nx = model_.nx();
+    const Mat& C = model_.C();
+    Co_.resize(m, nx);
+    e_.resize(m);
+    Mat Roo(m, m);
+    for (int a = 0; a < m; ++a) {
+      Co_.row(a) = C.row(obs_[static_cast<std::size_t>(a)]);
+      e_[a] = y(obs_[static_cast<std::size_t>(a)], k);
+      for (int b = 0; b < m; ++b)
+        Roo(a, b) = R_(obs_[static_cast<std::size_t>(a)], obs_[static_cast<std::size_t>(b)]);
+    }
+    e_.noalias() -= Co_ * x_;
+    PC_.noalias() = P_ * Co_.transpose();
+    S_ = Roo;
+    S_.noalias() += Co_ * PC_;
+    llt_.compute(S_);
+    if (llt_.info() != Eigen::Success) return false;
+    const double logdet = 2.0 * llt_.matrixLLT().diagonal().array().log().sum();
+    Sinv_ = llt_.solve(Mat::Identity(m, m));
+    alpha_ = Sinv_ * e_;
+    const double q = e_.dot(alpha_);
+    w_ = static_cast<double>(std::min(N_ + 1, n_ - k));
+    out_.J += w_ * q;
+    out_.nll += 0.5 * (q + logdet);
+    K_.noalias() = PC_ * Sinv_;
+    xf_.noalias() += K_ * e_;
+    CP_ = PC_.transpose();
+    Pf_.noalias() -= K_ * CP_;
+    return true;
+  }
+
+  // The update's derivatives for free parameter i (C and R entries enter the innovation directly).
+  void update_sensitivity(int i) {
+    const FreeEntry& fe = free_[static_cast<std::size_t>(i)];
+    Vec& dxi = dx_[static_cast<std::size_t>(i)];
+    Mat& dPi = dP_[static_cast<std::size_t>(i)];
+    de_.noalias() = -Co_ * dxi;
+    dPC_.noalias() = dPi * Co_.transpose();
+    dS_.noalias() = Co_ * dPC_;
+    int pr = -1;
+    if (fe.matrix == 'C') pr = pos_[static_cast<std::size_t>(fe.row)];
+    if (pr >= 0) {
+      de_[pr] -= x_[fe.col];
+      dS_.row(pr) += PC_.row(fe.col);
+      dS_.col(pr) += PC_.row(fe.col).transpose();
+      dPC_.col(pr) += P_.col(fe.col);
+    }
+    if (fe.matrix == 'R') {
+      const int r = pos_[static_cast<std::size_t>(fe.row)];
+      if (r >= 0) dS_(r, r) += R_(fe.row, fe.row);
+    }
+    const double dq = 2.0 * alpha_.dot(de_) - alpha_.dot(dS_ * alpha_);
+    const double dlogdet = Sinv_.cwiseProduct(dS_).sum();
+    out_.dJ[i] += w_ * dq;
+    out_.dnll[i] += 0.5 * (dq + dlogdet);
+    dK_.noalias() = dPC_ * Sinv_;
+    dK_.noalias() -= K_ * dS_ * Sinv_;
+    dxi.noalias() += dK_ * e_;
+    dxi.noalias() += K_ * de_;
+    dPf_ = dPi;
+    dPf_.noalias() -= dK_ * CP_;
+    dPf_.noalias() -= K_ * (Co_ * dPi);
+    if (pr >= 0) dPf_.noalias() -= K_.col(pr) * P_.row(fe.col);
+    dPi = 0.5 * (dPf_ + dPf_.transpose());
+  }
+
+  // The prediction's derivatives for free parameter i (A, B, c and Q entries enter it directly).
+  void predict_sensitivity(const Mat& u, int k, int i) {
+    const Mat& A = model_.A();
+    const FreeEntry& fe = free_[static_cast<std::size_t>(i)];
+    Vec& dxi = dx_[static_cast<std::size_t>(i)];
+    Mat& dPi = dP_[static_cast<std::size_t>(i)];
+    dxf_ = A * dxi;
+    dPf_.noalias() = A * dPi * A.transpose();
+    switch (fe.matrix) {
+      case 'A':
+        dxf_[fe.row] += xf_[fe.col];
+        dPf_.row(fe.row) += G_.col(fe.col).transpose();
+        dPf_.col(fe.row) += G_.col(fe.col);
+        break;
+      case 'B':
+        dxf_[fe.row] += u(fe.col, k);
+        break;
+      case 'c':
+        dxf_[fe.row] += 1.0;
+        break;
+      case 'Q':
+        dPf_(fe.row, fe.row) += Q_(fe.row, fe.row);
+        break;
+      default:
+        break;
+    }
+    dxi = dxf_;
+    dPi = dPf_;
+  }
+
+  const LinearModel& model_;
+  const Mat &Q_, &R_;
+  const std::vector<FreeEntry>& free_;
+  const int d_, n_, N_;
+  KalmanObjectiveOutput& out_;
+  Vec x_;  // the prediction x⁻_k, then x⁻_{k+1}
+  Mat P_;
+  Vec xf_;  // the filtered x̂_k
+  Mat Pf_;
+  std::vector<Vec> dx_;
+  std::vector<Mat> dP_;
+  std::vector<int> obs_, pos_;  // the observed outputs at k; pos_[i]: output i's place among them (−1)
+  double w_ = 0.0;              // windows holding sample k
+  Mat Co_, PC_, S_, Sinv_, K_, CP_, G_, dS_, dPC_, dK_, dPf_;
+  Vec e_, alpha_, de_, dxf_;
+  Eigen::LLT<Mat> llt_;
+};
+
+}  // namespace
+
 const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gradient) {
   const ModelParametrization& p = *param_;
   const LinearModel model = p.model(theta);
   const Mat Q = p.noise_Q(theta, options_.Q), R = p.noise_R(theta, options_.R);
-  const int nx = model.nx(), nu = model.nu();
   const int n = static_cast<int>(y_.cols());
-  const int N = options_.horizon;
   const int d = gradient ? p.dimension() : 0;
-  const Mat& A = model.A();
-  const Mat& B = model.B();
-  const Mat& C = model.C();
-  const std::vector<FreeEntry>& free = p.free_entries();
   KalmanObjectiveOutput& out = out_;
   out.J = 0.0;
   out.nll = 0.0;
@@ -51,128 +226,9 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
     out.dnll.setConstant(out.J);
     return out;
   };
-
-  Vec x = options_.x0;
-  Mat P = options_.P0;
-  std::vector<Vec> dx(static_cast<std::size_t>(d), Vec::Zero(nx));
-  std::vector<Mat> dP(static_cast<std::size_t>(d), Mat::Zero(nx, nx));
-  std::vector<int> obs;
-  std::vector<int> pos(static_cast<std::size_t>(C.rows()));
-  Mat Co, PC, S, Sinv, K, CP, G, dS, dPC, dK, dPf;
-  Vec e, alpha, de, dxf;
-  Eigen::LLT<Mat> llt;
-  for (int k = 0; k < n; ++k) {
-    obs.clear();
-    for (int i = 0; i < y_.rows(); ++i) {
-      pos[static_cast<std::size_t>(i)] = -1;
-      if (!std::isnan(y_(i, k))) {
-        pos[static_cast<std::size_t>(i)] = static_cast<int>(obs.size());
-        obs.push_back(i);
-      }
-    }
-    const int m = static_cast<int>(obs.size());
-    Vec xf = x;
-    Mat Pf = P;
-    std::vector<Vec> dxf_all;
-    std::vector<Mat> dPf_all;
-    if (m > 0) {
-      Co.resize(m, nx);
-      e.resize(m);
-      Mat Roo(m, m);
-      for (int a = 0; a < m; ++a) {
-        Co.row(a) = C.row(obs[static_cast<std::size_t>(a)]);
-        e[a] = y_(obs[static_cast<std::size_t>(a)], k);
-        for (int b = 0; b < m; ++b)
-          Roo(a, b) = R(obs[static_cast<std::size_t>(a)], obs[static_cast<std::size_t>(b)]);
-      }
-      e.noalias() -= Co * x;
-      PC.noalias() = P * Co.transpose();
-      S = Roo;
-      S.noalias() += Co * PC;
-      llt.compute(S);
-      if (llt.info() != Eigen::Success) return fail();
-      const double logdet = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
-      Sinv = llt.solve(Mat::Identity(m, m));
-      alpha = Sinv * e;
-      const double q = e.dot(alpha);
-      const double w = static_cast<double>(std::min(N + 1, n - k));
-      out.J += w * q;
-      out.nll += 0.5 * (q + logdet);
-      K.noalias() = PC * Sinv;
-      xf.noalias() += K * e;
-      CP = PC.transpose();
-      Pf.noalias() -= K * CP;
-      for (int i = 0; i < d; ++i) {
-        const FreeEntry& fe = free[static_cast<std::size_t>(i)];
-        Vec& dxi = dx[static_cast<std::size_t>(i)];
-        Mat& dPi = dP[static_cast<std::size_t>(i)];
-        de.noalias() = -Co * dxi;
-        dPC.noalias() = dPi * Co.transpose();
-        dS.noalias() = Co * dPC;
-        int pr = -1;
-        if (fe.matrix == 'C') pr = pos[static_cast<std::size_t>(fe.row)];
-        if (pr >= 0) {
-          de[pr] -= x[fe.col];
-          dS.row(pr) += PC.row(fe.col);
-          dS.col(pr) += PC.row(fe.col).transpose();
-          dPC.col(pr) += P.col(fe.col);
-        }
-        if (fe.matrix == 'R') {
-          const int r = pos[static_cast<std::size_t>(fe.row)];
-          if (r >= 0) dS(r, r) += R(fe.row, fe.row);
-        }
-        const double dq = 2.0 * alpha.dot(de) - alpha.dot(dS * alpha);
-        const double dlogdet = Sinv.cwiseProduct(dS).sum();
-        out.dJ[i] += w * dq;
-        out.dnll[i] += 0.5 * (dq + dlogdet);
-        dK.noalias() = dPC * Sinv;
-        dK.noalias() -= K * dS * Sinv;
-        dxi.noalias() += dK * e;
-        dxi.noalias() += K * de;
-        dPf = dPi;
-        dPf.noalias() -= dK * CP;
-        dPf.noalias() -= K * (Co * dPi);
-        if (pr >= 0) dPf.noalias() -= K.col(pr) * P.row(fe.col);
-        dPi = 0.5 * (dPf + dPf.transpose());
-      }
-    }
-    // Prediction: x⁻ = A x̂ + B u + c, P⁻ = A P̂ Aᵀ + Q, and their derivatives.
-    G.noalias() = A * Pf;
-    for (int i = 0; i < d; ++i) {
-      const FreeEntry& fe = free[static_cast<std::size_t>(i)];
-      Vec& dxi = dx[static_cast<std::size_t>(i)];
-      Mat& dPi = dP[static_cast<std::size_t>(i)];
-      dxf = A * dxi;
-      dPf.noalias() = A * dPi * A.transpose();
-      switch (fe.matrix) {
-        case 'A':
-          dxf[fe.row] += xf[fe.col];
-          dPf.row(fe.row) += G.col(fe.col).transpose();
-          dPf.col(fe.row) += G.col(fe.col);
-          break;
-        case 'B':
-          dxf[fe.row] += u_(fe.col, k);
-          break;
-        case 'c':
-          dxf[fe.row] += 1.0;
-          break;
-        case 'Q':
-          dPf(fe.row, fe.row) += Q(fe.row, fe.row);
-          break;
-        default:
-          break;
-      }
-      dxi = dxf;
-      dPi = dPf;
-    }
-    x = model.c();
-    if (nu > 0) x.noalias() += B * u_.col(k);
-    x.noalias() += A * xf;
-    P = Q;
-    P.noalias() += G * A.transpose();
-    P = 0.5 * (P + P.transpose()).eval();
-    if (!x.allFinite() || !P.allFinite()) return fail();
-  }
+  SensitivityPass pass(model, Q, R, p.free_entries(), options_, d, n, out);
+  for (int k = 0; k < n; ++k)
+    if (!pass.update(y_, k) || !pass.predict(u_, k)) return fail();
   if (!std::isfinite(out.J) || !std::isfinite(out.nll)) return fail();
   return out;
 }

@@ -60,12 +60,12 @@ struct CheckpointedBo {
   double seconds = 0.0;     // the BO run itself (after the replay)
 };
 
-// The BO phase (the paper's sections 3–4) with its checkpoint (engine/checkpoint.hpp): when `checkpoint` is not
-// empty the file is locked, on `resume` its records are read and validated against `fingerprint` and
-// the box (more records than bo.budget is bad input), then it is (re)started. Replayed records are
-// reported first (on_evaluation(record, true)), then every new evaluation is appended to the file and
-// reported (on_evaluation(record, false)). Everything that can be bad input must be checked by the
-// caller before: nothing else may fail after the checkpoint is touched.
+// The BO phase (the paper's sections 3–4) with its checkpoint (engine/checkpoint.hpp): when `checkpoint` is
+// not empty the file is locked, on `resume` its records are read and validated against `fingerprint` and the
+// box (more records than bo.budget is bad input), then it is (re)started. Replayed records are reported first
+// (on_evaluation(record, true)), then every new evaluation is appended to the file and reported
+// (on_evaluation(record, false)). Everything that can be bad input must be checked by the caller before:
+// nothing else may fail after the checkpoint is touched.
 CheckpointedBo run_checkpointed_bo(
     const BayesOptOptions& bo, const std::function<double(const Vec&)>& objective, const Vec& lo,
     const Vec& hi, const std::string& checkpoint, bool resume, const std::string& fingerprint,

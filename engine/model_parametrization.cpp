@@ -1,5 +1,6 @@
 #include "bomhe/engine/model_parametrization.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <tuple>
@@ -186,6 +187,27 @@ std::string ModelParametrization::describe(int i) const {
     return "log" + std::string(1, e.matrix) + "(" + std::to_string(e.row + 1) + ")";
   if (e.matrix == 'c') return "c(" + std::to_string(e.row + 1) + ")";
   return std::string(1, e.matrix) + "(" + std::to_string(e.row + 1) + "," + std::to_string(e.col + 1) + ")";
+}
+
+ModelParametrization ModelParametrization::around_base(double width, const Mat* Q, const Mat* R) const {
+  const Vec theta0 = theta(base_, Q, R);
+  std::vector<FreeEntry> free = free_;
+  for (std::size_t i = 0; i < free.size(); ++i) {
+    FreeEntry& e = free[i];
+    if (e.matrix == 'Q' || e.matrix == 'R') continue;  // noise entries keep their own bounds
+    double mean = 0.0;
+    int count = 0;
+    for (std::size_t j = 0; j < free.size(); ++j)
+      if (free[j].matrix == e.matrix) {
+        mean += std::abs(theta0[static_cast<Eigen::Index>(j)]);
+        ++count;
+      }
+    const double t = theta0[static_cast<Eigen::Index>(i)];
+    const double half = width * std::max({std::abs(t), 0.1 * mean / count, 1e-2});
+    e.lo = t - half;
+    e.hi = t + half;
+  }
+  return ModelParametrization(base_, std::move(free));
 }
 
 }  // namespace bomhe

@@ -5,6 +5,7 @@
 #include <set>
 #include <tuple>
 
+#include "bomhe/engine/canonical_start.hpp"
 #include "bomhe/engine/reference_study.hpp"
 #include "bomhe/engine/subspace_start.hpp"
 #include "bomhe/models/reference_systems.hpp"
@@ -36,6 +37,7 @@ const std::vector<std::string> kSpecKeys = {"base",
                                             "refine",
                                             "refine_starts",
                                             "refine_evaluations",
+                                            "batch",
                                             "threads",
                                             "initial_points",
                                             "initial_theta",
@@ -121,11 +123,10 @@ ColumnMap column_map(const JsonFields& in, const json& j, const std::string& fil
   return columns;
 }
 
-// The search settings both learners share (LearnerOptions, GreyBoxOptions): budget, seed, the
-// objective, the refinement's starts and budget, threads, the initial design, ξ, the log transform,
-// the BO strategy.
-template <class Options>
-void read_search_options(const JsonFields& in, const json& j, Options& o) {
+// The search settings both learners share (LearnerBaseOptions): budget, seed, the objective, the
+// refinement's starts and budget, batch, threads, the initial design, ξ, the log transform, the BO
+// strategy.
+void read_search_options(const JsonFields& in, const json& j, LearnerBaseOptions& o) {
   if (const json* v = in.member(j, "budget", "")) o.budget = bounded_int(in, *v, "budget", 1, 100000);
   if (const json* v = in.member(j, "seed", "")) {
     if (!v->is_number_unsigned()) in.fail("seed", "expected a non-negative integer");
@@ -145,6 +146,7 @@ void read_search_options(const JsonFields& in, const json& j, Options& o) {
     o.refine_starts = bounded_int(in, *v, "refine_starts", 1, 1000);
   if (const json* v = in.member(j, "refine_evaluations", ""))
     o.refine_evaluations = bounded_int(in, *v, "refine_evaluations", 0, 10000000);
+  if (const json* v = in.member(j, "batch", "")) o.batch = bounded_int(in, *v, "batch", 1, kMaxBatch);
   if (const json* v = in.member(j, "threads", "")) o.threads = bounded_int(in, *v, "threads", 1, kMaxThreads);
   if (const json* v = in.member(j, "initial_points", "")) {
     o.initial_points = bounded_int(in, *v, "initial_points", -1, 100000);
@@ -156,27 +158,24 @@ void read_search_options(const JsonFields& in, const json& j, Options& o) {
   }
   if (const json* v = in.member(j, "log_transform", "")) o.log_transform = in.boolean(*v, "log_transform");
   if (const json* v = in.member(j, "bo_strategy", "")) {
-    const std::string s = in.string(*v, "bo_strategy");
-    if (s == "automatic")
-      o.bo_strategy = BayesOptOptions::Strategy::automatic;
-    else if (s == "global")
-      o.bo_strategy = BayesOptOptions::Strategy::global;
-    else if (s == "trust-region")
-      o.bo_strategy = BayesOptOptions::Strategy::trust_region;
-    else
-      in.fail("bo_strategy", "expected \"automatic\", \"global\" or \"trust-region\", got \"" + s + "\"");
+    o.bo_strategy = in.string(*v, "bo_strategy");
+    const std::vector<std::string> names = bo_strategy_names();
+    if (std::find(names.begin(), names.end(), o.bo_strategy) == names.end()) {
+      std::string known;
+      for (std::size_t i = 0; i < names.size(); ++i)
+        known += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + ("\"" + names[i] + "\"");
+      in.fail("bo_strategy", "expected " + known + ", got \"" + o.bo_strategy + "\"");
+    }
   }
 }
 
 }  // namespace
 
-LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
-  const json j = parse_json_text(text, file);
-  const JsonFields in(file);
-  in.only_keys(j, kSpecKeys, "");
-  LearnSpec spec;
+namespace {
 
-  // The base model: inline, or a model file relative to the spec.
+// "base" (inline, or a model file relative to the spec) and the estimator's weights: the spec's own,
+// else the base's; x0 (default 0) and the horizon.
+void read_base(const JsonFields& in, const json& j, const std::string& file, LearnSpec& spec) {
   const json& jb = in.required(j, "base", "");
   ModelFile base;
   if (jb.is_string()) {
@@ -191,9 +190,7 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
     base = model_from_json(jb, file, "base", false);
   }
   spec.base = base.model;
-  const int nx = spec.base->nx(), nu = spec.base->nu(), ny = spec.base->ny();
-
-  // Weights: the spec's own, else the base's.
+  const int nx = spec.base->nx(), ny = spec.base->ny();
   MheOptions& mhe = spec.options.mhe;
   mhe = base.mhe;
   auto weight = [&](const char* key, int n, Mat& M) {
@@ -206,14 +203,46 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
   if (const json* jx = in.member(j, "x0", "")) mhe.x0 = in.vector(*jx, "x0", nx);
   if (mhe.x0.size() == 0) mhe.x0 = Vec::Zero(nx);
   if (const json* jh = in.member(j, "horizon", "")) mhe.horizon = bounded_int(in, *jh, "horizon", 1, 1000000);
+}
 
+// One entry of a "free" list ("free[i]"), 0-based.
+FreeEntry read_free_entry(const JsonFields& in, const json& je, const std::string& p, const LearnSpec& spec,
+                          bool have_bounds) {
+  const int nx = spec.base->nx(), nu = spec.base->nu(), ny = spec.base->ny();
+  in.only_keys(je, {"matrix", "row", "col", "lo", "hi"}, p);
+  const std::string m = in.string(in.required(je, "matrix", p), p + ".matrix");
+  if (m != "A" && m != "B" && m != "C" && m != "c")
+    in.fail(p + ".matrix", "expected \"A\", \"B\", \"C\" or \"c\", got \"" + m + "\"");
+  const char mat = m[0];
+  const int rows = mat == 'C' ? ny : nx;
+  const int cols = mat == 'A' || mat == 'C' ? nx : mat == 'B' ? nu : 1;
+  if (cols == 0) in.fail(p + ".matrix", "the base model has no input, so B has no entries");
+  FreeEntry e;
+  e.matrix = mat;
+  e.row = bounded_int(in, in.required(je, "row", p), p + ".row", 1, rows) - 1;
+  if (mat == 'c') {
+    if (const json* jc = in.member(je, "col", p)) e.col = bounded_int(in, *jc, p + ".col", 1, 1) - 1;
+  } else {
+    e.col = bounded_int(in, in.required(je, "col", p), p + ".col", 1, cols) - 1;
+  }
+  const json* jl = in.member(je, "lo", p);
+  const json* jh = in.member(je, "hi", p);
+  if ((!jl || !jh) && !have_bounds) in.fail(p, "needs lo and hi (or a spec-wide \"bounds\")");
+  e.lo = jl ? in.number(*jl, p + ".lo") : spec.lo;
+  e.hi = jh ? in.number(*jh, p + ".hi") : spec.hi;
+  if (!(e.lo < e.hi)) in.fail(p, "needs lo < hi");
+  if (!std::isfinite(e.hi - e.lo)) in.fail(p, "the width hi - lo overflows");
+  return e;
+}
+
+// "bounds", "free_C", "offset", "offset_bounds" and "free": a named set or a list of entries.
+void read_free(const JsonFields& in, const json& j, LearnSpec& spec) {
   if (const json* jr = in.member(j, "bounds", "")) std::tie(spec.lo, spec.hi) = interval(in, *jr, "bounds");
   const bool have_bounds = in.member(j, "bounds", "") != nullptr;
   if (const json* jc = in.member(j, "free_C", "")) spec.free_C = in.boolean(*jc, "free_C");
   if (const json* jo = in.member(j, "offset", "")) spec.offset = in.boolean(*jo, "offset");
   if (const json* jo = in.member(j, "offset_bounds", ""))
     std::tie(spec.offset_lo, spec.offset_hi) = interval(in, *jo, "offset_bounds");
-
   const json& jf = in.required(j, "free", "");
   if (jf.is_string()) {
     const std::string s = jf.get<std::string>();
@@ -239,36 +268,18 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
     std::set<std::tuple<char, int, int>> seen;
     for (std::size_t i = 0; i < jf.size(); ++i) {
       const std::string p = index_path("free", i);
-      in.only_keys(jf[i], {"matrix", "row", "col", "lo", "hi"}, p);
-      const std::string m = in.string(in.required(jf[i], "matrix", p), p + ".matrix");
-      if (m != "A" && m != "B" && m != "C" && m != "c")
-        in.fail(p + ".matrix", "expected \"A\", \"B\", \"C\" or \"c\", got \"" + m + "\"");
-      const char mat = m[0];
-      const int rows = mat == 'C' ? ny : nx;
-      const int cols = mat == 'A' || mat == 'C' ? nx : mat == 'B' ? nu : 1;
-      if (cols == 0) in.fail(p + ".matrix", "the base model has no input, so B has no entries");
-      FreeEntry e;
-      e.matrix = mat;
-      e.row = bounded_int(in, in.required(jf[i], "row", p), p + ".row", 1, rows) - 1;
-      if (mat == 'c') {
-        if (const json* jc = in.member(jf[i], "col", p)) e.col = bounded_int(in, *jc, p + ".col", 1, 1) - 1;
-      } else {
-        e.col = bounded_int(in, in.required(jf[i], "col", p), p + ".col", 1, cols) - 1;
-      }
-      const json* jl = in.member(jf[i], "lo", p);
-      const json* jh = in.member(jf[i], "hi", p);
-      if ((!jl || !jh) && !have_bounds) in.fail(p, "needs lo and hi (or a spec-wide \"bounds\")");
-      e.lo = jl ? in.number(*jl, p + ".lo") : spec.lo;
-      e.hi = jh ? in.number(*jh, p + ".hi") : spec.hi;
-      if (!(e.lo < e.hi)) in.fail(p, "needs lo < hi");
-      if (!std::isfinite(e.hi - e.lo)) in.fail(p, "the width hi - lo overflows");
+      const FreeEntry e = read_free_entry(in, jf[i], p, spec, have_bounds);
       if (!seen.emplace(e.matrix, e.row, e.col).second) in.fail(p, "entry listed twice");
-      if (spec.offset && mat == 'c') in.fail(p, "offset entries are already free with \"offset\": true");
+      if (spec.offset && e.matrix == 'c') in.fail(p, "offset entries are already free with \"offset\": true");
       spec.free.push_back(e);
     }
   } else {
     in.fail("free", "expected \"nonzeros_of_A\", \"all\", \"observable-canonical\" or a list of entries");
   }
+}
+
+// "box", "box_width" and "initial".
+void read_box_and_initial(const JsonFields& in, const json& j, LearnSpec& spec) {
   if (const json* v = in.member(j, "box", "")) {
     const std::string s = in.string(*v, "box");
     if (s == "around-initial")
@@ -294,28 +305,23 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
       in.fail("initial", "expected \"none\", \"base\" or \"subspace\", got \"" + s + "\"");
     }
   }
-  // "observable-canonical": the base in canonical form, Q, P0, x0 with it. With "initial": "subspace"
-  // the base gives only the order and the shapes (the identified model replaces it and is put in
-  // canonical form, cmd_learn.cpp), so it is not converted and need not be observable.
-  if (spec.free_set == FreeSet::observable_canonical && !spec.initial_subspace) {
-    try {
-      const ObservableCanonical oc = observable_canonical(*spec.base);
-      spec.base = std::make_shared<const LinearModel>(oc.model);
-      spec.canonical_free_A = oc.free_A();
-      spec.canonical_indices = oc.indices;
-      mhe.Q = oc.T * mhe.Q * oc.T.transpose();
-      mhe.P0 = oc.T * mhe.P0 * oc.T.transpose();
-      mhe.x0 = oc.T * mhe.x0;
-    } catch (const InvalidInput& e) {
-      in.fail("free", e.what());
-    }
-  }
+}
+
+// The run's start in canonical form (engine/canonical_start.hpp) replaces the base.
+void use_canonical_start(const CanonicalStart& start, LearnSpec& spec) {
+  spec.base = start.base;
+  spec.canonical_free_A = start.free_A;
+  spec.canonical_indices = start.indices;
+}
+
+// The linear learner's own settings: "learn_noise", "noise_bounds", "refine_method",
+// "stability_margin", "allow_unstable".
+void read_linear_options(const JsonFields& in, const json& j, LearnSpec& spec) {
   if (const json* v = in.member(j, "learn_noise", "")) spec.learn_noise = in.boolean(*v, "learn_noise");
   if (const json* v = in.member(j, "noise_bounds", "")) {
     std::tie(spec.noise_lo, spec.noise_hi) = interval(in, *v, "noise_bounds");
     spec.noise_bounds_given = true;
   }
-
   LearnerOptions& o = spec.options;
   read_search_options(in, j, o);
   if (const json* v = in.member(j, "refine_method", "")) {
@@ -335,30 +341,64 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
   if (const json* v = in.member(j, "allow_unstable", "")) o.allow_unstable = in.boolean(*v, "allow_unstable");
   if (spec.learn_noise && o.objective != LearnObjective::likelihood)
     in.fail("learn_noise", "needs \"objective\": \"likelihood\" (J(θ) only decreases as the variances grow)");
-  if (const json* v = in.member(j, "initial_theta", "")) {
-    if (spec.initial_subspace)
-      in.fail("initial_theta",
-              "not with \"initial\": \"subspace\" (the identified model is the first point, and its "
-              "canonical form, known only after identification, fixes the layout of θ)");
-    const Mat T = in.matrix(*v, "initial_theta");
-    int d = static_cast<int>(spec.free.size());
-    if (spec.free_set == FreeSet::nonzeros_of_A)
-      d = static_cast<int>((spec.base->A().array() != 0.0).count());
-    if (spec.free_set == FreeSet::all) d = nx * nx + nx * nu + (spec.free_C ? ny * nx : 0);
-    if (spec.free_set == FreeSet::observable_canonical) {
-      d = static_cast<int>(spec.canonical_free_A.size()) + nx * nu;
-      for (int i = 0; i < ny; ++i)
-        if (spec.canonical_indices[static_cast<std::size_t>(i)] == 0)
-          d += static_cast<int>((spec.base->C().row(i).array() != 0.0).count());
-    }
-    if (spec.offset) d += nx;
-    if (spec.learn_noise) d += nx + ny;
-    if (T.cols() != d)
-      in.fail("initial_theta", "each point needs " + std::to_string(d) +
-                                   " numbers (one per free entry), got " + std::to_string(T.cols()));
-    for (Eigen::Index i = 0; i < T.rows(); ++i) o.initial_theta.push_back(T.row(i).transpose());
+}
+
+// The number of free entries the spec describes (make_parametrization's, before it is built).
+int free_count(const LearnSpec& spec) {
+  const int nx = spec.base->nx(), nu = spec.base->nu(), ny = spec.base->ny();
+  int d = static_cast<int>(spec.free.size());
+  if (spec.free_set == FreeSet::nonzeros_of_A) d = static_cast<int>((spec.base->A().array() != 0.0).count());
+  if (spec.free_set == FreeSet::all) d = nx * nx + nx * nu + (spec.free_C ? ny * nx : 0);
+  if (spec.free_set == FreeSet::observable_canonical) {
+    d = static_cast<int>(spec.canonical_free_A.size()) + nx * nu;
+    for (int i = 0; i < ny; ++i)
+      if (spec.canonical_indices[static_cast<std::size_t>(i)] == 0)
+        d += static_cast<int>((spec.base->C().row(i).array() != 0.0).count());
   }
-  spec.mae_states = mae_states(in, j, nx);
+  if (spec.offset) d += nx;
+  if (spec.learn_noise) d += nx + ny;
+  return d;
+}
+
+// "initial_theta": the listed points, one number per free entry.
+void read_initial_theta(const JsonFields& in, const json& j, LearnSpec& spec) {
+  const json* v = in.member(j, "initial_theta", "");
+  if (!v) return;
+  if (spec.initial_subspace)
+    in.fail("initial_theta",
+            "not with \"initial\": \"subspace\" (the identified model is the first point, and its "
+            "canonical form, known only after identification, fixes the layout of θ)");
+  const Mat T = in.matrix(*v, "initial_theta");
+  const int d = free_count(spec);
+  if (T.cols() != d)
+    in.fail("initial_theta", "each point needs " + std::to_string(d) + " numbers (one per free entry), got " +
+                                 std::to_string(T.cols()));
+  for (Eigen::Index i = 0; i < T.rows(); ++i) spec.options.initial_theta.push_back(T.row(i).transpose());
+}
+
+}  // namespace
+
+LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
+  const json j = parse_json_text(text, file);
+  const JsonFields in(file);
+  in.only_keys(j, kSpecKeys, "");
+  LearnSpec spec;
+  read_base(in, j, file, spec);
+  read_free(in, j, spec);
+  read_box_and_initial(in, j, spec);
+  // "observable-canonical": the base in canonical form, Q, P0, x0 with it. With "initial": "subspace"
+  // the base gives only the order and the shapes (the identified model replaces it and is put in
+  // canonical form, prepare_learn), so it is not converted and need not be observable.
+  if (spec.free_set == FreeSet::observable_canonical && !spec.initial_subspace) {
+    try {
+      use_canonical_start(canonical_start(*spec.base, spec.options.mhe), spec);
+    } catch (const InvalidInput& e) {
+      in.fail("free", e.what());
+    }
+  }
+  read_linear_options(in, j, spec);
+  read_initial_theta(in, j, spec);
+  spec.mae_states = mae_states(in, j, spec.base->nx());
   spec.columns = column_map(in, j, file);
   return spec;
 }
@@ -380,6 +420,7 @@ const std::vector<std::string> kGreyBoxKeys = {"system",
                                                "refine",
                                                "refine_starts",
                                                "refine_evaluations",
+                                               "batch",
                                                "threads",
                                                "initial_points",
                                                "initial_theta",
@@ -474,23 +515,11 @@ GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file
 namespace {
 
 // "initial": "subspace": the model identify_learner_start chooses (engine/subspace_start.hpp)
-// replaces the base, in observable canonical form (z = T x), with its Q, R, x0 (estimated for this
-// record, not carried over) and steady-state prediction covariance P0.
+// replaces the base, in observable canonical form, with its Q, R, x0 (estimated for this record, not
+// carried over) and steady-state prediction covariance P0 (engine/canonical_start.hpp).
 std::vector<std::string> start_from_subspace(LearnSpec& spec, const Record& record) {
   SubspaceStart start = identify_learner_start(record, spec.base->nx(), spec.offset, spec.options);
-  const IdentifiedModel& best = start.model;
-  const ObservableCanonical oc = observable_canonical(best.model());
-  spec.base = std::make_shared<const LinearModel>(oc.model);
-  spec.canonical_free_A = oc.free_A();
-  spec.canonical_indices = oc.indices;
-  MheOptions& mhe = spec.options.mhe;
-  mhe.Q = oc.T * best.Q * oc.T.transpose();
-  mhe.R = best.R;
-  mhe.P0 = oc.T * best.P0 * oc.T.transpose();
-  mhe.x0 = oc.T * best.x0;
-  // Symmetrise what the transformations left slightly asymmetric.
-  mhe.Q = 0.5 * (mhe.Q + mhe.Q.transpose()).eval();
-  mhe.P0 = 0.5 * (mhe.P0 + mhe.P0.transpose()).eval();
+  use_canonical_start(canonical_start(start.model, spec.options.mhe), spec);
   return std::move(start.notes);
 }
 

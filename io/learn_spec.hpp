@@ -9,8 +9,9 @@
 //     "offset": false, "offset_bounds": [-10, 10]   (learn the offset c as well),
 //     "Q", "R", "P0", "x0", "horizon"   (override those of the base),
 //     "budget": 200, "seed": 1, "objective": "mhe-cost" | "likelihood", "refine": true,
-//     "refine_starts": 5, "refine_evaluations": 0 (auto: 100 d^2), "threads": 1, "initial_points": -1,
-//     "initial_theta": [[..], ..], "xi": 0.01, "log_transform": true,
+//     "refine_starts": 5, "refine_evaluations": 0 (auto: 100 d^2), "batch": 1 (proposals per BO
+//     iteration: with the seed it fixes the result), "threads": 1 (evaluations at once: only the
+//     speed), "initial_points": -1, "initial_theta": [[..], ..], "xi": 0.01, "log_transform": true,
 //     "mae_states": [3, 5]        (1-based states for the reported MAE; default all),
 //     "columns": {"t": "t_s", "u": ["u_V"], "y": ["y_V"], "x": [..]}  (the record's column names for
 //                 each role, as `--columns`; a single name may be a string; --columns overrides),
@@ -21,9 +22,9 @@
 //                in canonical form, replaces the base, with its Q, R, x0 and steady-state P0),
 //     "box": "given" | "around-initial", "box_width": 0.5 }
 //
-// "free": "observable-canonical" converts the base to the observable canonical form (SPEC §8,
-// models/observable_canonical.hpp); its α entries, all of B (and c with "offset") are free. Q, P0
-// and x0 (spec or base) are read in the base's coordinates and transformed with it (z = T x). Its
+// "free": "observable-canonical" converts the base to the observable canonical form
+// (engine/canonical_start.hpp, docs/identification.md); its α entries, all of B (and c with "offset") are
+// free. Q, P0 and x0 (spec or base) are read in the base's coordinates and transformed with it (z = T x). Its
 // box is "bounds" when given, else around the base ("box": "around-initial" is then implied).
 // "around-initial": every entry's box is θ0 ± box_width · max(|θ0_i|, 0.1 · mean |θ0| of its
 // matrix, 1e-2), θ0 the base model's θ.
@@ -39,7 +40,6 @@
 #include "bomhe/engine/bomhe_learner.hpp"
 #include "bomhe/engine/grey_box_learner.hpp"
 #include "bomhe/engine/model_parametrization.hpp"
-#include "bomhe/models/observable_canonical.hpp"
 #include "io/json_fields.hpp"
 #include "io/record_csv.hpp"
 
@@ -72,16 +72,16 @@ struct LearnSpec {
 LearnSpec parse_learn_spec(const std::string& text, const std::string& file);
 LearnSpec read_learn_spec(const std::string& path);
 
-// Grey-box specs (issue 11): a built-in parametrised system with named free constants in place of
-// "base" (engine/grey_box_learner.hpp):
+// Grey-box specs (docs/learning-from-data.md): a built-in parametrised system with named free constants in
+// place of "base" (engine/grey_box_learner.hpp):
 //
 //   { "system": "reactor",
 //     "free": {"k1": [lo, hi], "k2": [lo, hi]}  (free constants and their boxes; the others keep
-//              SPEC's values; the reactor's names: "k1", "km1", "k2", "km2"),
-//     "Q", "R", "P0", "x0", "horizon"  (default: the system's estimator settings, SPEC §6),
+//              system's values; the reactor's names: "k1", "km1", "k2", "km2"),
+//     "Q", "R", "P0", "x0", "horizon"  (default: the system's estimator settings),
 //     "state_bounds": true  (the system's state bounds, c >= 0 for the reactor; false: none),
 //     "budget": 40, "seed": 1, "refine": true, "refine_starts": 3, "refine_evaluations": 0 (auto:
-//     100 d^2, an upper bound), "threads": 1, "initial_points": -1, "initial_theta": [[..], ..]
+//     100 d^2, an upper bound), "batch": 1, "threads": 1, "initial_points": -1, "initial_theta": [[..], ..]
 //     (θ in the order of the system's names), "xi": 0.01, "log_transform": true,
 //     "hessian_step": 1e-3 (fraction of each box width), "mae_states", "columns", "description" }
 //
@@ -146,25 +146,8 @@ inline ModelParametrization make_parametrization(const LearnSpec& spec) {
                       spec.noise_bounds_given ? spec.noise_hi : v + spread});
     }
   }
-  if (spec.box_around_initial) {
-    const Vec theta0 = ModelParametrization(base, free).theta(base, &mhe.Q, &mhe.R);
-    for (std::size_t i = 0; i < free.size(); ++i) {
-      FreeEntry& e = free[i];
-      if (e.matrix == 'Q' || e.matrix == 'R') continue;  // noise entries keep their own bounds
-      double mean = 0.0;
-      int count = 0;
-      for (std::size_t j = 0; j < free.size(); ++j)
-        if (free[j].matrix == e.matrix) {
-          mean += std::abs(theta0[static_cast<Eigen::Index>(j)]);
-          ++count;
-        }
-      const double t = theta0[static_cast<Eigen::Index>(i)];
-      const double half = spec.box_width * std::max({std::abs(t), 0.1 * mean / count, 1e-2});
-      e.lo = t - half;
-      e.hi = t + half;
-    }
-  }
-  return ModelParametrization(base, std::move(free));
+  ModelParametrization param(base, std::move(free));
+  return spec.box_around_initial ? param.around_base(spec.box_width, &mhe.Q, &mhe.R) : param;
 }
 
 // The spec's initial design: θ of the base model first when "initial": "base", then the listed points.
@@ -184,7 +167,7 @@ inline void add_initial_design(const LearnSpec& spec, const ModelParametrization
 // "subspace" the base, Q, R, P0 and x0 replaced by the identified model in canonical form
 // (identify_learner_start, engine/subspace_start.hpp), then the spec's options, the
 // parametrisation, and the initial design (add_initial_design). notes: for the user (the block
-// rows chosen, the identification's warnings). Callers apply their overrides (threads, budget,
+// rows chosen, the identification's warnings). Callers apply their overrides (batch, threads, budget,
 // seed, checkpoint) to `options` afterwards.
 struct LearnSetup {
   ModelParametrization param;

@@ -83,7 +83,7 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
              {"acquisition_seconds", result.acquisition_seconds},
              {"evaluation_seconds", result.evaluation_seconds},
              {"gp_fits", result.gp_fits},
-             {"strategy", result.trust_region ? "trust-region" : "global"},
+             {"strategy", result.bo_strategy},
              {"trust_region_restarts", result.trust_region_restarts}};
   j["final"] = {{"theta", to_json(result.theta)},
                 {"value", finite_or_null(result.value)},
@@ -94,11 +94,9 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
                 {"spectral_radius", finite_or_null(result.spectral_radius)}};
   j["infeasible"] = {{"bo", result.bo_infeasible}, {"refinement", result.refine_infeasible}};
   j["states_up_to_similarity"] = result.similarity_freedom;
-  j["settings"] = {{"budget", options.budget},
-                   {"seed", options.seed},
-                   {"refine", options.refine},
-                   {"threads", options.threads},
-                   {"horizon", options.mhe.horizon}};
+  j["settings"] = {{"budget", options.budget},   {"seed", options.seed},
+                   {"refine", options.refine},   {"batch", options.batch},
+                   {"threads", options.threads}, {"horizon", options.mhe.horizon}};
   if (metrics)
     j["metrics"] = {{"mae", finite_or_null(metrics->mae)},
                     {"rmse", finite_or_null(metrics->rmse)},
@@ -158,7 +156,7 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
   j["bo"] = {{"theta", to_json(result.bo_theta)},
              {"value", finite_or_null(result.bo_value)},
              {"gp_fits", result.gp_fits},
-             {"strategy", result.trust_region ? "trust-region" : "global"},
+             {"strategy", result.bo_strategy},
              {"trust_region_restarts", result.trust_region_restarts}};
   j["final"] = {{"theta", to_json(result.theta)},
                 {"value", finite_or_null(result.value)},
@@ -178,9 +176,13 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
     j["metrics"] = {{"mae", finite_or_null(metrics->mae)},
                     {"rmse", finite_or_null(metrics->rmse)},
                     {"mae_states", states_json(metrics->mae_states)}};
-  j["settings"] = {{"budget", options.budget},       {"seed", options.seed},
-                   {"refine", options.refine},       {"threads", options.threads},
-                   {"horizon", options.mhe.horizon}, {"hessian_step", options.hessian_step}};
+  j["settings"] = {{"budget", options.budget},
+                   {"seed", options.seed},
+                   {"refine", options.refine},
+                   {"batch", options.batch},
+                   {"threads", options.threads},
+                   {"horizon", options.mhe.horizon},
+                   {"hessian_step", options.hessian_step}};
   json est = json::object();
   estimator_to_json(options.mhe, est);
   j["estimator_settings"] = std::move(est);

@@ -106,7 +106,7 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
     const double mae = mean_absolute_error(rec.x, r.estimates.x_hat, sys.mae_states);
     // The same record with the paper's global GP-EI loop as the BO phase ("bo_strategy": "global").
     LearnerOptions o_g = o;
-    o_g.bo_strategy = BayesOptOptions::Strategy::global;
+    o_g.bo_strategy = "global";
     const LearnResult r_g = BomheLearner(p, o_g).learn(rec);
     SearchResult ref = long_local_search(p, rec, mhe, p.theta(*sys.linear), 8, 1500);
     if (r.value < ref.value) ref = {r.value, r.theta};

@@ -33,7 +33,7 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-double bo_regret(BayesOptOptions::Strategy strategy, std::uint64_t seed, double& seconds, int& restarts) {
+double bo_regret(const std::string& strategy, std::uint64_t seed, double& seconds, int& restarts) {
   BayesOptOptions o;
   o.budget = kBudget;
   o.seed = seed;
@@ -41,7 +41,7 @@ double bo_regret(BayesOptOptions::Strategy strategy, std::uint64_t seed, double&
   const BayesOptResult r = BayesianOptimizer(o).minimize(embedded, Vec::Zero(kDim), Vec::Ones(kDim));
   seconds += r.wall_seconds;
   restarts += r.trust_region_restarts;
-  EXPECT_EQ(r.trust_region, strategy != BayesOptOptions::Strategy::global);
+  EXPECT_EQ(r.trust_region, strategy != "global");
   return r.best_value - kMinimum;
 }
 
@@ -50,8 +50,8 @@ TEST(TrustRegionAccuracy, ThompsonTrustRegionBeatsGlobalBoIn20Dimensions) {
   double t_trust = 0, t_global = 0;
   int restarts = 0, unused = 0;
   for (std::uint64_t seed = 1; seed <= kSeeds; ++seed) {
-    trust.push_back(bo_regret(BayesOptOptions::Strategy::automatic, seed, t_trust, restarts));  // the default
-    global.push_back(bo_regret(BayesOptOptions::Strategy::global, seed, t_global, unused));
+    trust.push_back(bo_regret("automatic", seed, t_trust, restarts));  // the default
+    global.push_back(bo_regret("global", seed, t_global, unused));
     Rng rng(100 + seed);
     double best = INFINITY;
     for (int i = 0; i < kBudget; ++i) {

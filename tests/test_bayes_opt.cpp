@@ -1,13 +1,19 @@
-// Bayesian optimiser: resume equality, batch determinism across thread counts, non-finite objective
-// values, user designs, callbacks and input validation.
+// Bayesian optimiser: resume equality, batch determinism across thread counts and executors, the
+// strategy seam (a strategy registered from here), the thread executor, non-finite objective values,
+// user designs, callbacks and input validation.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 
 #include "bomhe/solvers/bo/bayesian_optimizer.hpp"
+#include "bomhe/solvers/bo/bo_strategy.hpp"
+#include "bomhe/solvers/bo/executor.hpp"
 #include "bomhe/solvers/bo/test_functions.hpp"
+#include "support/strided_executor.hpp"
 
 namespace bomhe {
 namespace {
@@ -144,6 +150,134 @@ TEST(BayesianOptimizer, BatchResultsIndependentOfThreadCount) {
   // Batch members are distinct points proposed by kriging believer.
   for (int i = 10; i + 1 < 24; i += 2)
     EXPECT_GT((serial.history[i].x - serial.history[i + 1].x).norm(), 1e-6);
+}
+
+// The sequence is fixed by the batch size: one thread, two threads and an executor that runs the tasks
+// as three processes would (in another order, results through a flat buffer) give the same bits,
+// for both strategies; the initial design is evaluated in chunks of the executor's width.
+TEST(BayesianOptimizer, BatchSequenceDoesNotDependOnWhereEvaluationsRun) {
+  const auto p = branin_problem();
+  for (const char* strategy : {"global", "trust-region"}) {
+    BayesOptOptions o = small_options(25);
+    o.strategy = strategy;
+    o.batch_size = 3;
+    o.threads = 1;
+    const BayesOptResult serial = BayesianOptimizer(o).minimize(p.f, p.lo, p.hi);
+    EXPECT_EQ(serial.strategy, strategy);
+    o.threads = 2;
+    const BayesOptResult threads = BayesianOptimizer(o).minimize(p.f, p.lo, p.hi);
+    auto ranks = std::make_shared<test_support::StridedExecutor>(3);
+    o.executor = ranks;
+    const BayesOptResult strided = BayesianOptimizer(o).minimize(p.f, p.lo, p.hi);
+    expect_same_history(serial.history, threads.history);
+    expect_same_history(serial.history, strided.history);
+    EXPECT_EQ(ranks->tasks(), 25);
+    EXPECT_GE(ranks->calls(), 4 + 5);  // the design of 10 in chunks of 3, then batches of 3
+  }
+}
+
+// A strategy of the test tree through the seam: registered by name, run by the loop, resumed exactly.
+// Its proposals: the best recorded point moved by a normal step whose size halves after every batch
+// without improvement (state rebuilt from the records in observe()).
+class HalvingSteps final : public BoStrategy {
+ public:
+  void observe(const BoRun& run, int n) override {
+    for (; seen_ < n; ++seen_) {
+      const BayesOptEvaluation& e = run.history()[static_cast<std::size_t>(seen_)];
+      if (e.finite && e.value < best_) {
+        best_ = e.value;
+        best_x_ = e.x;
+        improved_ = true;
+      }
+      if (seen_ + 1 == n && seen_ >= run.design_size()) {
+        if (!improved_) step_ *= 0.5;
+        improved_ = false;
+      }
+    }
+  }
+  BoBatch propose(BoRun& run, int b, int q) override {
+    BoBatch batch{q, {}};
+    for (int j = 0; j < q; ++j) {
+      if (b + j < run.resumed()) continue;
+      Rng rng(iteration_seed(run.options().seed, static_cast<std::uint64_t>(b + j), kAcquisitionStream));
+      Vec u = run.to_unit(best_x_);
+      for (Eigen::Index i = 0; i < u.size(); ++i)
+        u[i] = std::min(1.0, std::max(0.0, u[i] + step_ * rng.normal()));
+      BayesOptEvaluation e;
+      e.x = run.to_box(u);
+      e.iteration = b + j;
+      batch.proposals.push_back(e);
+    }
+    return batch;
+  }
+
+ private:
+  int seen_ = 0;
+  double best_ = INFINITY, step_ = 0.2;
+  Vec best_x_;
+  bool improved_ = false;
+};
+
+TEST(BoStrategy, ANewStrategyPlugsInThroughTheRegistry) {
+  static const bool registered = [] {
+    register_bo_strategy({"halving-steps", [](const BoRun&) { return std::make_unique<HalvingSteps>(); }});
+    return true;
+  }();
+  ASSERT_TRUE(registered);
+  EXPECT_THROW(
+      register_bo_strategy({"halving-steps", [](const BoRun&) { return std::make_unique<HalvingSteps>(); }}),
+      InvalidInput);
+  const std::vector<std::string> names = bo_strategy_names();
+  EXPECT_NE(std::find(names.begin(), names.end(), "halving-steps"), names.end());
+  const auto p = branin_problem();
+  BayesOptOptions o = small_options(40);
+  o.strategy = "halving-steps";
+  o.batch_size = 2;
+  const BayesOptResult full = BayesianOptimizer(o).minimize(p.f, p.lo, p.hi);
+  ASSERT_EQ(full.history.size(), 40u);
+  EXPECT_EQ(full.strategy, "halving-steps");
+  EXPECT_FALSE(full.trust_region);
+  double design_best = INFINITY;
+  for (int i = 0; i < 10; ++i) design_best = std::min(design_best, full.history[i].value);
+  EXPECT_LT(full.best_value, design_best);  // it searches
+  for (int cut : {10, 17, 23}) {            // at the design's end, inside a batch, between batches
+    const std::vector<BayesOptEvaluation> checkpoint(full.history.begin(), full.history.begin() + cut);
+    expect_same_history(BayesianOptimizer(o).minimize(p.f, p.lo, p.hi, {}, checkpoint).history, full.history);
+  }
+  o.strategy = "no-such-strategy";
+  try {
+    BayesianOptimizer(o).minimize(p.f, p.lo, p.hi);
+    ADD_FAILURE() << "an unknown strategy must be refused";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("\"halving-steps\""), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("\"no-such-strategy\""), std::string::npos) << e.what();
+  }
+}
+
+TEST(ThreadExecutor, ResultsInTaskOrderAndTheFirstFailureAfterAllTasks) {
+  for (int threads : {1, 2, 3}) {
+    ThreadExecutor executor(threads);
+    EXPECT_EQ(executor.width(), threads);
+    const auto out =
+        executor.map(7, [](int i) { return std::vector<double>(static_cast<std::size_t>(i), i); });
+    ASSERT_EQ(out.size(), 7u);
+    for (int i = 0; i < 7; ++i)
+      EXPECT_EQ(out[static_cast<std::size_t>(i)], std::vector<double>(static_cast<std::size_t>(i), i));
+    std::atomic<int> ran{0};
+    try {
+      executor.map(6, [&](int i) -> std::vector<double> {
+        ++ran;
+        if (i == 4 || i == 2) throw std::runtime_error("task " + std::to_string(i));
+        return {};
+      });
+      ADD_FAILURE() << "expected the tasks' exception";
+    } catch (const std::runtime_error& e) {
+      EXPECT_STREQ(e.what(), "task 2");
+    }
+    EXPECT_EQ(ran.load(), 6);
+    EXPECT_TRUE(executor.map(0, [](int) { return std::vector<double>{}; }).empty());
+  }
+  EXPECT_THROW(ThreadExecutor(0), InvalidInput);
 }
 
 TEST(BayesianOptimizer, NonFiniteValuesAreRecordedAndTheRunContinues) {

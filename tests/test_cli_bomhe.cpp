@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "io/record_csv.hpp"
@@ -189,6 +190,55 @@ TEST_F(Cli, LearnReportAndEstimateWithTheLearnedModel) {
   for (const char* f : {"estimates.svg", "estimates.png", "error.svg", "error.png", "cost.svg", "cost.png"})
     EXPECT_GT(fs::file_size(work_dir() / "figs" / f), 1000u) << f;
   EXPECT_EQ(bomhe("report rec.csv").status, 2);  // not a result file
+}
+
+// The result depends on the spec, not on --threads: "batch" (proposals per BO iteration) fixes the
+// sequence, and one or two threads give the same bits, BO phase, refinement and estimates. The
+// checkpoint's fingerprint holds the batch where it held the thread count: a batch-1 run keeps the
+// fingerprint one thread gave before "batch" existed, a batch-2 run the one of two threads (the
+// values below were written by that version), so those checkpoints still resume.
+TEST_F(Cli, LearnGivesTheSameBitsWithAnyThreadCount) {
+  ASSERT_EQ(bomhe("simulate --system leak --seed 7 -o leak7.csv --model-out leak7.json").status, 0);
+  const std::string spec = R"({"base": "leak7.json", "free": "nonzeros_of_A", "bounds": [0, 1.2],
+    "budget": 14, "refine": true, "refine_evaluations": 60, "seed": 9, "mae_states": [3, 5])";
+  write("b1.json", spec + "}");
+  write("b2.json", spec + R"(, "batch": 2})");
+  auto header = [](const std::string& file) {
+    std::istringstream in(slurp(work_dir() / file));
+    std::string line;
+    std::getline(in, line);
+    return line;
+  };
+  // Everything but the timings.
+  auto result = [](const std::string& file) {
+    nlohmann::json j = nlohmann::json::parse(slurp(work_dir() / file));
+    for (const char* k : {"seconds", "fit_seconds", "acquisition_seconds", "evaluation_seconds"}) {
+      j["bo"].erase(k);
+      j["final"].erase(k);
+    }
+    for (auto& h : j["history"]) h.erase("seconds");
+    j.erase("settings");
+    return j;
+  };
+  for (const char* batch : {"b1", "b2"}) {
+    for (const char* threads : {"1", "2"}) {
+      const std::string name = std::string(batch) + "_t" + threads;
+      const Outcome r = bomhe("learn --record leak7.csv --spec " + std::string(batch) + ".json -o " + name +
+                              ".json --checkpoint " + name + ".jsonl --threads " + threads + " --quiet");
+      ASSERT_EQ(r.status, 0) << r.err;
+    }
+    const std::string one = std::string(batch) + "_t1", two = std::string(batch) + "_t2";
+    EXPECT_EQ(result(one + ".json"), result(two + ".json")) << batch;
+    EXPECT_EQ(header(one + ".jsonl"), header(two + ".jsonl")) << batch;
+    EXPECT_EQ(nlohmann::json::parse(slurp(work_dir() / (two + ".json")))["settings"]["threads"], 2);
+  }
+  EXPECT_NE(result("b1_t1.json"), result("b2_t1.json"));  // the batch does change the sequence
+  EXPECT_EQ(header("b1_t1.jsonl"), R"({"bomhe_checkpoint":2,"fingerprint":"1c7f4abb674760ef"})");
+  EXPECT_EQ(header("b2_t1.jsonl"), R"({"bomhe_checkpoint":2,"fingerprint":"0aa7591244e2dc8e"})");
+  // --batch overrides the spec's, as --threads does; out of range is a usage error.
+  ASSERT_EQ(bomhe("learn --record leak7.csv --spec b1.json -o b2_cli.json --batch 2 --quiet").status, 0);
+  EXPECT_EQ(result("b2_cli.json"), result("b2_t1.json"));
+  EXPECT_EQ(bomhe("learn --record leak7.csv --spec b1.json -o x.json --batch 0 --quiet").status, 2);
 }
 
 TEST_F(Cli, DemoPrintsTableOne) {

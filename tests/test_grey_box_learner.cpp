@@ -6,12 +6,14 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 
 #include "bomhe/engine/grey_box_learner.hpp"
 #include "bomhe/engine/reference_study.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
+#include "support/strided_executor.hpp"
 
 namespace {
 
@@ -74,6 +76,37 @@ TEST(GreyBoxLearner, RejectsBadOptions) {
   EXPECT_NE(with([](GreyBoxOptions& o) { o.initial_theta = {Vec::Ones(2)}; }).find("initial_theta"),
             std::string::npos);
   EXPECT_NE(with([](GreyBoxOptions& o) { o.threads = 0; }).find("threads"), std::string::npos);
+}
+
+// The grey-box learner through the same skeleton: with a batch of 2, two threads and the strided
+// executor (three "ranks") give the one-thread bits, BO phase, refinement and covariance.
+TEST(GreyBoxLearner, TheBatchFixesTheResultTheThreadsDoNot) {
+  const ReferenceSystem sys = reactor_system();
+  const Record rec = simulate(sys, 4, 40);
+  const GreyBoxParametrization p(reactor_family(), {{"k1", 0.25, 1.0}, {"k2", 0.1, 0.4}});
+  GreyBoxOptions o;
+  o.mhe = estimator_options(sys);
+  o.budget = 12;
+  o.initial_points = 6;
+  o.batch = 2;
+  o.refine_evaluations = 24;
+  o.refine_starts = 2;
+  const GreyBoxResult one = GreyBoxLearner(p, o).learn(rec);
+  o.threads = 2;
+  const GreyBoxResult two = GreyBoxLearner(p, o).learn(rec);
+  o.threads = 1;
+  o.executor = std::make_shared<test_support::StridedExecutor>(3);
+  const GreyBoxResult ranks = GreyBoxLearner(p, o).learn(rec);
+  for (const GreyBoxResult* r : {&two, &ranks}) {
+    ASSERT_EQ(r->history.size(), one.history.size());
+    for (std::size_t i = 0; i < one.history.size(); ++i) {
+      EXPECT_EQ(r->history[i].theta, one.history[i].theta) << "evaluation " << i;
+      EXPECT_EQ(r->history[i].value, one.history[i].value) << "evaluation " << i;
+    }
+    EXPECT_EQ(r->theta, one.theta);
+    EXPECT_EQ(r->hessian, one.hessian);
+  }
+  EXPECT_GT(one.history.size(), 12u);  // the refinement ran
 }
 
 // The central-difference Hessian against closed forms: exact (to rounding) for a quadratic, second

@@ -191,10 +191,10 @@ const char* kLeakLikeBase =
 TEST(LearnSpec, NonzerosOfAWithSettings) {
   const LearnSpec s = parse_learn_spec(std::string("{") + kLeakLikeBase + R"(, "free": "nonzeros_of_A",
     "bounds": [0, 5], "budget": 40, "seed": 7, "objective": "likelihood", "refine": false, "threads": 2,
-    "initial_points": 12, "horizon": 6, "mae_states": [1, 3], "x0": [1, 2, 3], "bo_strategy": "trust-region"})",
+    "batch": 3, "initial_points": 12, "horizon": 6, "mae_states": [1, 3], "x0": [1, 2, 3], "bo_strategy": "trust-region"})",
                                        "learn.json");
   EXPECT_EQ(s.free_set, FreeSet::nonzeros_of_A);
-  EXPECT_EQ(s.options.bo_strategy, BayesOptOptions::Strategy::trust_region);
+  EXPECT_EQ(s.options.bo_strategy, "trust-region");
   EXPECT_EQ(s.lo, 0.0);
   EXPECT_EQ(s.hi, 5.0);
   EXPECT_EQ(s.base->nx(), 3);
@@ -203,6 +203,7 @@ TEST(LearnSpec, NonzerosOfAWithSettings) {
   EXPECT_EQ(s.options.objective, LearnObjective::likelihood);
   EXPECT_FALSE(s.options.refine);
   EXPECT_EQ(s.options.threads, 2);
+  EXPECT_EQ(s.options.batch, 3);
   EXPECT_EQ(s.options.initial_points, 12);
   EXPECT_EQ(s.options.mhe.horizon, 6);
   EXPECT_EQ(s.options.mhe.Q(2, 2), 2.0);
@@ -227,6 +228,7 @@ TEST(LearnSpec, ListedEntriesAreOneBased) {
   EXPECT_EQ(s.free[1].lo, -1.0);  // the spec-wide bounds
   ASSERT_EQ(s.options.initial_theta.size(), 1u);
   EXPECT_EQ(s.options.initial_theta[0], Eigen::Vector2d(1, 0.5));
+  EXPECT_EQ(s.options.batch, 1);  // the default: one proposal per BO iteration
 }
 
 TEST(LearnSpec, BaseFromAModelFileRelativeToTheSpec) {
@@ -249,6 +251,12 @@ TEST(LearnSpec, BadInput) {
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "bo_strategy": "turbo"})"),
             "learn.json: field 'bo_strategy': expected \"automatic\", \"global\" or \"trust-region\", got "
             "\"turbo\"");
+  EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "batch": 0})"),
+            "learn.json: field 'batch': must be in [1, 1024], got 0");
+  EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "batch": 1025})"),
+            "learn.json: field 'batch': must be in [1, 1024], got 1025");
+  EXPECT_NE(spec_error(b + R"("free": "all", "bounds": [0, 1], "batch": 1.5})").find("field 'batch'"),
+            std::string::npos);
   EXPECT_EQ(spec_error(b + R"("free": "nonzeros_of_A"})"),
             "learn.json: field 'bounds': missing (required with \"free\": \"nonzeros_of_A\")");
   EXPECT_EQ(spec_error(b + R"("free": "some", "bounds": [0, 1]})"),

@@ -1,5 +1,6 @@
-// The BOMHE learner's mechanics: θ ↔ model, checkpoint and resume, two-thread determinism,
-// failing θ, bad input. (Accuracy on the reference systems: tests/accuracy_learner.cpp.)
+// The BOMHE learner's mechanics: θ ↔ model, checkpoint and resume, the result's independence of
+// threads and executors, failing θ, bad input. (Accuracy on the reference systems:
+// tests/accuracy_learner.cpp.)
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -14,6 +15,7 @@
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
 #include "engine/learner_support.hpp"
+#include "support/strided_executor.hpp"
 
 using namespace bomhe;
 
@@ -109,7 +111,7 @@ TEST(BomheLearner, ResumeAfterAKillGivesTheIdenticalResult) {
   LearnerOptions other = o;
   other.seed = 99;
   LearnerOptions global = o;
-  global.bo_strategy = BayesOptOptions::Strategy::global;
+  global.bo_strategy = "global";
   for (const LearnerOptions& changed : {other, global}) {
     try {
       BomheLearner(p, changed).learn(rec);
@@ -161,18 +163,48 @@ TEST(RefinementStarts, CoverEveryTrustRegionRunThenTheBestPoints) {
   EXPECT_TRUE(learner_support::refinement_starts({}, width, 3).empty());
 }
 
-TEST(BomheLearner, TwoThreadsAreDeterministic) {
+void expect_same_result(const LearnResult& a, const LearnResult& b, const std::string& what) {
+  ASSERT_EQ(a.history.size(), b.history.size()) << what;
+  for (std::size_t i = 0; i < a.history.size(); ++i) {
+    ASSERT_EQ(a.history[i].theta, b.history[i].theta) << what << ": evaluation " << i;  // bitwise
+    ASSERT_EQ(a.history[i].value, b.history[i].value) << what << ": evaluation " << i;
+    ASSERT_EQ(a.history[i].refinement, b.history[i].refinement) << what << ": evaluation " << i;
+  }
+  EXPECT_EQ(a.bo_theta, b.bo_theta) << what;
+  EXPECT_EQ(a.theta, b.theta) << what;
+  EXPECT_EQ(a.value, b.value) << what;
+  EXPECT_EQ(a.estimates.x_hat, b.estimates.x_hat) << what;
+  EXPECT_EQ(a.projected_gradient, b.projected_gradient) << what;
+}
+
+// The result depends on the spec (the batch), not on where the evaluations run: one thread, two
+// threads and an executor that runs the tasks as three processes would (another order, results
+// through a flat buffer) give the same bits, the refinement included (its per-start searches are
+// tasks merged in start order). With batch 1, two threads give the one-thread result.
+TEST(BomheLearner, TheBatchFixesTheResultTheThreadsDoNot) {
   const ReferenceSystem sys = leak_system();
   const Record rec = simulate(sys, 5);
-  const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, 0.0, 5.0);
-  LearnerOptions o = leak_options(sys, 20);
-  o.threads = 2;
-  o.allow_unstable = true;  // the [0, 5] box is almost all unstable; this test is about determinism
-  const LearnResult a = BomheLearner(p, o).learn(rec);
-  const LearnResult b = BomheLearner(p, o).learn(rec);
-  ASSERT_EQ(a.history.size(), b.history.size());
-  for (std::size_t i = 0; i < a.history.size(); ++i) EXPECT_EQ(a.history[i].value, b.history[i].value);
-  EXPECT_EQ(a.theta, b.theta);
+  const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, 0.0, 1.2);
+  for (const RefineMethod method : {RefineMethod::lbfgs, RefineMethod::bobyqa}) {
+    for (const int batch : {1, 2}) {
+      if (method == RefineMethod::bobyqa && batch == 1) continue;
+      LearnerOptions o = leak_options(sys, 16);
+      o.refine = true;
+      o.refine_evaluations = 120;
+      o.refine_starts = 3;
+      o.refine_method = method;
+      o.batch = batch;
+      const LearnResult one = BomheLearner(p, o).learn(rec);
+      int refined = 0;
+      for (const LearnEvaluation& e : one.history) refined += e.refinement;
+      EXPECT_GT(refined, 40);
+      o.threads = 2;
+      expect_same_result(one, BomheLearner(p, o).learn(rec), "two threads, batch " + std::to_string(batch));
+      o.threads = 1;
+      o.executor = std::make_shared<test_support::StridedExecutor>(3);
+      expect_same_result(one, BomheLearner(p, o).learn(rec), "three 'ranks', batch " + std::to_string(batch));
+    }
+  }
 }
 
 TEST(BomheLearner, NonFiniteJDoesNotStopTheRun) {

@@ -189,7 +189,8 @@ class _TqdmProgress:
         self._bar.close()
 
 
-def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=None, budget=None, seed=None):
+def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=None, budget=None, seed=None,
+          batch=None):
     """BOMHE (the paper's Algorithm 1): learn the free entries of a linear model from a record.
 
     ``spec`` is a dict in the JSON schema of ``bomhe learn --spec`` (its "base" may be a
@@ -198,7 +199,9 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
     budget, theta, value, finite, best, refinement, seconds). ``checkpoint`` (a path) appends every
     evaluation; ``resume=True`` continues from it. Ctrl-C (KeyboardInterrupt) stops the run at the
     next evaluation and leaves the checkpoint resumable; an exception raised by the callback stops
-    it the same way and propagates. threads, budget, seed override the spec's, as the CLI's options do.
+    it the same way and propagates. batch, threads, budget, seed override the spec's, as the CLI's
+    options do: batch (proposals per BO iteration) and the seed fix the result; threads only says how
+    many evaluations run at once, so any threads gives the same result.
     """
     text = _spec_text(spec)
     path = ""
@@ -219,7 +222,7 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
         callback = progress
     try:
         return _bomhe.learn(record, text, path, progress=callback, checkpoint="" if checkpoint is None else str(checkpoint),
-                            resume=resume, threads=threads or 0, budget=budget or 0,
+                            resume=resume, batch=batch or 0, threads=threads or 0, budget=budget or 0,
                             seed=-1 if seed is None else seed)
     finally:
         if bar is not None:

@@ -224,7 +224,7 @@ struct LearnInterrupted : std::runtime_error {
 
 std::shared_ptr<Learned> learn(const Record& record, const std::string& spec_text,
                                const std::string& spec_path, const py::object& progress,
-                               const std::string& checkpoint, bool resume, int threads, int budget,
+                               const std::string& checkpoint, bool resume, int batch, int threads, int budget,
                                long long seed) {
   const std::string source = spec_path.empty() ? std::string("spec") : spec_path;
   io::LearnSpec spec =
@@ -236,6 +236,7 @@ std::shared_ptr<Learned> learn(const Record& record, const std::string& spec_tex
   for (const std::string& note : setup.notes) std::cerr << "identify: " << note << "\n";
   LearnerOptions& options = setup.options;
   const ModelParametrization& param = setup.param;
+  if (batch > 0) options.batch = batch;
   if (threads > 0) options.threads = threads;
   if (budget > 0) options.budget = budget;
   if (seed >= 0) options.seed = static_cast<std::uint64_t>(seed);
@@ -713,6 +714,6 @@ PYBIND11_MODULE(_bomhe, mod) {
   bind_identify_validate(mod);
 
   mod.def("learn", &learn, "record"_a, "spec"_a = "", "spec_path"_a = "", "progress"_a = py::none(),
-          "checkpoint"_a = "", "resume"_a = false, "threads"_a = 0, "budget"_a = 0, "seed"_a = -1,
-          "BOMHE over the record; spec is the JSON text of a learn specification");
+          "checkpoint"_a = "", "resume"_a = false, "batch"_a = 0, "threads"_a = 0, "budget"_a = 0,
+          "seed"_a = -1, "BOMHE over the record; spec is the JSON text of a learn specification");
 }

@@ -169,6 +169,26 @@ def test_learn_matches_cli(leak_files, cli, tmp_path):
     np.testing.assert_array_equal(bomhe.learn(rec, inline, progress=False).theta, res.theta)
 
 
+def test_batch_fixes_the_result_and_threads_do_not(leak_files):
+    """`batch` (proposals per BO iteration) and the seed fix the result; `threads` only the speed."""
+    rec = bomhe.read_record(str(leak_files[0]))
+    spec = spec_for(leak_files[1])
+
+    def same(a, b):
+        np.testing.assert_array_equal(a.theta, b.theta)
+        np.testing.assert_array_equal(a.history["value"], b.history["value"])
+        np.testing.assert_array_equal(a.estimates.x_hat, b.estimates.x_hat)
+
+    one = bomhe.learn(rec, spec, progress=False)
+    same(one, bomhe.learn(rec, spec, progress=False, threads=2))
+    two = bomhe.learn(rec, dict(spec, batch=2), progress=False)
+    same(two, bomhe.learn(rec, dict(spec, batch=2), progress=False, threads=2))
+    same(two, bomhe.learn(rec, spec, progress=False, batch=2, threads=2))  # the override, as --batch
+    assert not np.array_equal(one.history["value"], two.history["value"])
+    with pytest.raises(ValueError, match="batch"):
+        bomhe.learn(rec, dict(spec, batch=0), progress=False)
+
+
 def test_keyboard_interrupt_then_resume_gives_the_uninterrupted_result(leak_files, tmp_path):
     rec = bomhe.read_record(str(leak_files[0]))
     spec = spec_for(leak_files[1])

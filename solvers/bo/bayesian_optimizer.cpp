@@ -84,7 +84,8 @@ void evaluate_batch(const std::function<double(const Vec&)>& objective, Executor
         }
       });
   for (std::size_t j = 0; j < batch.size(); ++j) {
-    if (out[j].size() != 3) throw std::logic_error("BayesianOptimizer: an executor returned a malformed result");
+    if (out[j].size() != 3)
+      throw std::logic_error("BayesianOptimizer: an executor returned a malformed result");
     if (out[j][2] != 0.0) {
       if (errors[j]) std::rethrow_exception(errors[j]);
       throw std::runtime_error("BayesianOptimizer: the objective failed at iteration " +

@@ -91,8 +91,8 @@ BoRun::BoRun(const BayesOptOptions& options, const Vec& lo, const Vec& hi,
   }
   resumed_ = static_cast<int>(resume.size());
   const int n_user = static_cast<int>(options.initial_design.size());
-  const int n0 = options.initial_points > 0 ? options.initial_points
-                                            : (n_user > 0 ? n_user : std::max(10, d + 1));
+  const int n0 =
+      options.initial_points > 0 ? options.initial_points : (n_user > 0 ? n_user : std::max(10, d + 1));
   design_size_ = std::min(n0, options.budget);
   fit_options_ = options.gp_fit;
   fit_options_.random_starts = options.hyper_restarts;
@@ -219,9 +219,11 @@ BoBatch BoRun::believer_batch(int b, int q, const BoModel& model, const Rule& ru
 
 void register_bo_strategy(BoStrategyEntry entry) {
   if (entry.name == "automatic" || !entry.make)
-    throw InvalidInput("register_bo_strategy: \"" + entry.name + "\" needs a factory and a name other than \"automatic\"");
+    throw InvalidInput("register_bo_strategy: \"" + entry.name +
+                       "\" needs a factory and a name other than \"automatic\"");
   for (const BoStrategyEntry& e : registry())
-    if (e.name == entry.name) throw InvalidInput("register_bo_strategy: \"" + entry.name + "\" is registered already");
+    if (e.name == entry.name)
+      throw InvalidInput("register_bo_strategy: \"" + entry.name + "\" is registered already");
   registry().push_back(std::move(entry));
 }
 

@@ -32,8 +32,9 @@ void TrustRegion::observe(const BoRun& run, int n) {
     // infeasible, the region would otherwise only ever shrink and restart).
     const double violation = e.finite || !o.violation ? kInf : o.violation(e.x);
     if (e.hyperparameters.size() != 0) {  // model-based: a success or a failure
-      const bool better = std::isfinite(v) ? !std::isfinite(best_) || v < best_ - 1e-3 * std::abs(best_)
-                                           : !std::isfinite(best_) && violation < best_violation_ * (1.0 - 1e-3);
+      const bool better = std::isfinite(v)
+                              ? !std::isfinite(best_) || v < best_ - 1e-3 * std::abs(best_)
+                              : !std::isfinite(best_) && violation < best_violation_ * (1.0 - 1e-3);
       if (better) {
         ++success_;
         failure_ = 0;
@@ -113,8 +114,9 @@ BoBatch TrustRegion::propose(BoRun& run, int b, int q) {
     if (thompson)
       return thompson_in_box(gp, lo, hi, center, existing, rng, candidates, o.tr_features,
                              o.acquisition.duplicate_tolerance, unit_violation);
-    return maximize_acquisition_in_box(ExpectedImprovement(gp, o.xi), lo, hi, center, existing, rng, candidates,
-                                       o.acquisition.polish_evaluations, o.acquisition.duplicate_tolerance);
+    return maximize_acquisition_in_box(ExpectedImprovement(gp, o.xi), lo, hi, center, existing, rng,
+                                       candidates, o.acquisition.polish_evaluations,
+                                       o.acquisition.duplicate_tolerance);
   });
 }
 

@@ -1,6 +1,6 @@
 #pragma once
-// Grey-box learning (beyond the paper; docs/learning-from-data.md): θ = the free physical constants of a parametrised
-// nonlinear model (a ModelFamily, models/parametrized_model.hpp; the others stay at the family's
+// Grey-box learning (beyond the paper; docs/learning-from-data.md): θ = the free physical constants of a
+// parametrised nonlinear model (a ModelFamily, models/parametrized_model.hpp; the others stay at the family's
 // nominal values), J(θ) = the summed MHE cost Σ_t J'_t (or −log L, GreyBoxOptions::objective) of a
 // nonlinear MHE pass over the record on the estimator's fast path (Gauss–Newton SQP, Ipopt as its
 // fallback), minimised by Bayesian optimisation and a BOBYQA refinement inside the box, as

@@ -43,6 +43,10 @@ class ModelParametrization {
   Mat noise_Q(const Vec& theta, const Mat& Q) const;
   Mat noise_R(const Vec& theta, const Mat& R) const;
   const LinearModel& base() const { return base_; }
+  // The same entries with their boxes around θ0 = theta(base(), Q, R): θ0_i ± width · max(|θ0_i|,
+  // 0.1 · mean |θ0| over the entries of its matrix, 1e-2) (a learn spec's "box": "around-initial");
+  // the noise entries ('Q', 'R') keep their boxes.
+  ModelParametrization around_base(double width, const Mat* Q = nullptr, const Mat* R = nullptr) const;
   // True when a change of state coordinates x → T x can keep the free structure and the
   // input–output behaviour: A fully free and C free somewhere or nx > ny. The states of such a
   // parametrization are defined only up to that change; physical states need a structured

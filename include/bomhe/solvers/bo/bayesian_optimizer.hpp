@@ -75,13 +75,13 @@ struct BayesOptOptions {
   int tr_success_tolerance = 3;
   int tr_failure_tolerance = -1;
   int tr_candidates = -1;  // −1: min(5000, 100·d)
-  int batch_size = 1;  // proposals per iteration (kriging believer beyond the first): fixes the sequence
+  int batch_size = 1;      // proposals per iteration (kriging believer beyond the first): fixes the sequence
   // Where the evaluations run: `executor` when set, else `threads` threads (the objective must then be
   // thread-safe). The initial design is evaluated in chunks of the executor's width; neither changes
   // the sequence, only how fast it is computed.
   int threads = 1;
   std::shared_ptr<Executor> executor;
-  GpFitOptions gp_fit;     // hyperparameter bounds and evaluations per start (random_starts unused)
+  GpFitOptions gp_fit;  // hyperparameter bounds and evaluations per start (random_starts unused)
   AcquisitionOptimizerOptions acquisition;
   // Optional constraint violation (>= 0) of a point whose value is not finite (e.g. the learner's
   // unstable θ): the GP then sees it at worst + violation · (worst − best) (span 1 when there is no

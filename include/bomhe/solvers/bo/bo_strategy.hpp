@@ -80,7 +80,8 @@ class BoRun {
   // A proposal rule: the next point (unit cube) given the model to use (the GP, or the kriging
   // believer holding the batch's earlier points at their posterior mean), the points it must not
   // duplicate (observed and pending) and the iteration's random stream.
-  using Rule = std::function<AcquisitionProposal(const GaussianProcess& model, const Mat& existing, Rng& rng)>;
+  using Rule =
+      std::function<AcquisitionProposal(const GaussianProcess& model, const Mat& existing, Rng& rng)>;
   // q model-based proposals for the iterations b..b+q−1 by the kriging believer, each by `rule`.
   BoBatch believer_batch(int b, int q, const BoModel& model, const Rule& rule) const;
 
@@ -93,8 +94,8 @@ class BoRun {
   int resumed_ = 0, design_size_ = 0;
   GaussianProcess gp_;
   GpFitOptions fit_options_;
-  Vec last_h_;         // the previous fit's optimum: the warm start
-  int fits_ = 0;       // fits so far
+  Vec last_h_;          // the previous fit's optimum: the warm start
+  int fits_ = 0;        // fits so far
   int fitted_at_ = -1;  // records in the last fit (−1: none, the next fit is a refit)
   int surprise_refits_ = 0;
 };
