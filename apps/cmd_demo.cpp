@@ -83,7 +83,7 @@ Command add_demo(CLI::App& parent) {
         // unstable: a short demo budget would find no stable θ at all.
         options.allow_unstable = true;
         // The paper's search, global GP-EI, rather than the learner's default trust region: the demo
-        // reproduces the paper's Table 1 (SPEC §5: the GP-EI loop stays available as such).
+        // reproduces the paper's Table 1 (docs/gaussian-process.md: the GP-EI loop stays available as such).
         options.bo_strategy = "global";
         BomheLearner learner(param, options);
         const LearnResult result = learn_with_progress(learner, record, a->quiet);
