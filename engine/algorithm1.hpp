@@ -85,28 +85,35 @@ void check_options(const LearnerBaseOptions& options, const std::string& name, c
 // The refinement's evaluation budget: refine_evaluations, or min(100·d², 20000); 0 without refinement.
 int refinement_budget(const LearnerBaseOptions& options, int d);
 
+// Step 2, the BO side: the shared settings, the problem's constraint, one executor for the run.
 BayesOptOptions bo_settings(const Problem& problem, const LearnerBaseOptions& options,
                             std::shared_ptr<Executor> executor);
+// Step 3: the fingerprint of everything that determines the BO sequence (docs/design.md, "Checkpoint
+// and resume").
 std::string run_fingerprint(const Problem& problem, const LearnerBaseOptions& options,
                             const BayesOptOptions& bo);
+// Step 4: the BO phase, checkpointed; fills the result's BO fields and history, returns the BO's own
+// result (its records feed the refinement's starts). InvalidInput when no value was finite.
 BayesOptResult bo_phase(const Problem& problem, const LearnerBaseOptions& options, const BayesOptOptions& bo,
                         const std::string& fingerprint, Reporter& report, LearnerBaseResult& result);
+// Step 5: the refinement; appends its evaluations to the history and keeps the best point.
 void refinement(const Problem& problem, const LearnerBaseOptions& options, Executor& executor,
                 const std::vector<BayesOptEvaluation>& bo_history, Reporter& report,
                 LearnerBaseResult& result);
 
+// Steps 2–7 (step 1 and the objectives are the problem's construction).
 template <class Result>
 Result run(const LearningProblem<Result>& problem, const LearnerBaseOptions& options,
            const Progress& progress) {
   const std::shared_ptr<Executor> executor = executor_or_threads(options.executor, options.threads);
-  const BayesOptOptions bo = bo_settings(problem, options, executor);
-  const std::string fingerprint = run_fingerprint(problem, options, bo);
+  const BayesOptOptions bo = bo_settings(problem, options, executor);     // 2
+  const std::string fingerprint = run_fingerprint(problem, options, bo);  // 3
   Result result;
   Reporter report(progress);
-  const BayesOptResult bo_result = bo_phase(problem, options, bo, fingerprint, report, result);
-  if (options.refine) refinement(problem, options, *executor, bo_result.history, report, result);
-  problem.local_minimum_check(result);
-  problem.estimates(result);
+  const BayesOptResult bo_result = bo_phase(problem, options, bo, fingerprint, report, result);    // 4
+  if (options.refine) refinement(problem, options, *executor, bo_result.history, report, result);  // 5
+  problem.local_minimum_check(result);                                                             // 6
+  problem.estimates(result);                                                                       // 7
   return result;
 }
 

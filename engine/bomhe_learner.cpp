@@ -92,7 +92,8 @@ const char* objective_name(LearnObjective o) {
   return o == LearnObjective::mhe_cost ? "mhe-cost" : "likelihood";
 }
 
-void check_record(const Record& record, const LinearModel& base) {
+// The record, once it is known to fit the model and to hold measurements.
+const Record& checked_record(const Record& record, const LinearModel& base) {
   record.validate();
   if (record.ny() != base.ny() || record.nu() != base.nu())
     throw InvalidInput("learner: the record has " + std::to_string(record.nu()) + " inputs and " +
@@ -100,6 +101,7 @@ void check_record(const Record& record, const LinearModel& base) {
                        " and " + std::to_string(base.ny()));
   if (!record.y.array().isFinite().any())
     throw InvalidInput("learner: the record has no observed output (every y is missing)");
+  return record;
 }
 
 // The linear learner's side of Algorithm 1 (algorithm1.hpp): θ the free entries of (A, B, C, c) and
@@ -109,11 +111,11 @@ void check_record(const Record& record, const LinearModel& base) {
 class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
  public:
   LinearProblem(const Record& record, const ModelParametrization& param, const LearnerOptions& options)
-      : record_((check_record(record, param.base()), record)),
+      : record_(checked_record(record, param.base())),
         param_(param),
         o_(options),
-        passes_([&] { return std::make_unique<LinearMhePass>(record, options.mhe); }),  // validates Q, R, …
-        kalman_([&] { return std::make_unique<KalmanObjective>(record, options.mhe, param); }) {}
+        passes_([this] { return std::make_unique<LinearMhePass>(record_, o_.mhe); }),  // validates Q, R, …
+        kalman_([this] { return std::make_unique<KalmanObjective>(record_, o_.mhe, param_); }) {}
 
   std::string name() const override { return "learner"; }
   Vec lower() const override { return param_.lower(); }

@@ -141,10 +141,10 @@ void refinement_schedule(const std::vector<Vec>& starts, int budget, int d, Exec
                          const std::function<std::pair<Vec, double>()>& best) {
   if (starts.empty()) return;
   const int per_start = std::max(2 * d + 2, 3 * budget / 4 / static_cast<int>(starts.size()));
-  const std::vector<std::vector<double>> runs = executor.map(static_cast<int>(starts.size()), [&](int i) {
-    return pack(search(starts[static_cast<std::size_t>(i)], per_start, 0.05, false));
-  });
-  for (const std::vector<double>& run : runs) merge(unpack(run, d));
+  executor.map_ordered(
+      static_cast<int>(starts.size()),
+      [&](int i) { return pack(search(starts[static_cast<std::size_t>(i)], per_start, 0.05, false)); },
+      [&](int, std::vector<double>&& run) { merge(unpack(run, d)); });
   const int per_polish = std::max(2 * d + 2, budget / 4 / 3);
   for (int restart = 0; restart < 3; ++restart) {
     const std::pair<Vec, double> before = best();

@@ -111,8 +111,9 @@ using LocalSearch = std::function<std::vector<LocalEvaluation>(const Vec& start,
 // The refinement schedule: three quarters of `budget` for runs from each start (first step 5 % of
 // the box), the rest for up to three restarts from the best point so far with a smaller first step
 // (1 %: BOBYQA can stall on a long narrow valley), each only while the previous one improved it.
-// The runs from the starts are independent tasks on `executor`, handed to merge() in start order,
-// then each restart's run: so the result has the same bits however the tasks were executed.
+// The runs from the starts are independent tasks on `executor`, handed to merge() in start order
+// (each as soon as the runs before it are merged: map_ordered), then each restart's run: so the
+// result has the same bits however the tasks were executed.
 // best(): the best (θ, value) after the merges so far.
 void refinement_schedule(const std::vector<Vec>& starts, int budget, int d, Executor& executor,
                          const LocalSearch& search,

@@ -254,7 +254,7 @@ TEST(BoStrategy, ANewStrategyPlugsInThroughTheRegistry) {
   }
 }
 
-TEST(ThreadExecutor, ResultsInTaskOrderAndTheFirstFailureAfterAllTasks) {
+TEST(ThreadExecutor, ResultsInTaskOrderAndFailuresPropagate) {
   for (int threads : {1, 2, 3}) {
     ThreadExecutor executor(threads);
     EXPECT_EQ(executor.width(), threads);
@@ -276,6 +276,40 @@ TEST(ThreadExecutor, ResultsInTaskOrderAndTheFirstFailureAfterAllTasks) {
     }
     EXPECT_EQ(ran.load(), 6);
     EXPECT_TRUE(executor.map(0, [](int) { return std::vector<double>{}; }).empty());
+    // map_ordered: the results in task order on the calling thread; after a failure (of a task or of
+    // ready()) the ones before it were delivered and no task is left running.
+    std::vector<int> order;
+    executor.map_ordered(
+        9, [](int i) { return std::vector<double>{2.0 * i}; },
+        [&](int i, std::vector<double>&& r) {
+          EXPECT_EQ(r, std::vector<double>{2.0 * i});
+          order.push_back(i);
+        });
+    EXPECT_EQ(order, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7, 8}));
+    order.clear();
+    ran = 0;
+    EXPECT_THROW(executor.map_ordered(
+                     8,
+                     [&](int i) -> std::vector<double> {
+                       ++ran;
+                       if (i == 3) throw std::runtime_error("task 3");
+                       return {};
+                     },
+                     [&](int i, std::vector<double>&&) { order.push_back(i); }),
+                 std::runtime_error);
+    EXPECT_EQ(order, (std::vector<int>{0, 1, 2}));
+    if (threads == 1) {
+      EXPECT_EQ(ran.load(), 4);  // in the calling thread: nothing after the failure
+    }
+    order.clear();
+    EXPECT_THROW(executor.map_ordered(
+                     8, [](int) { return std::vector<double>{}; },
+                     [&](int i, std::vector<double>&&) {
+                       order.push_back(i);
+                       if (i == 1) throw std::logic_error("stop");
+                     }),
+                 std::logic_error);
+    EXPECT_EQ(order, (std::vector<int>{0, 1}));
   }
   EXPECT_THROW(ThreadExecutor(0), InvalidInput);
 }

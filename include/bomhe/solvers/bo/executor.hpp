@@ -11,6 +11,7 @@
 
 #include <functional>
 #include <memory>
+#include <utility>
 #include <vector>
 
 namespace bomhe {
@@ -26,6 +27,17 @@ class Executor {
   // must be independent (no task reads what another writes). When tasks throw, the exception of the
   // lowest-numbered one is rethrown after every task has ended.
   virtual std::vector<std::vector<double>> map(int n, const Task& task) = 0;
+
+  // The same tasks, each result handed to ready(i, result) on the calling thread in task order, as
+  // soon as it and every task before it are done (so a caller can report progress while later tasks
+  // run). When a task or ready() throws, no further task starts, the running ones end, and the
+  // exception propagates (from the lowest-numbered failed task). The default delivers the results of
+  // map() when it returns.
+  using Ready = std::function<void(int index, std::vector<double>&& result)>;
+  virtual void map_ordered(int n, const Task& task, const Ready& ready) {
+    std::vector<std::vector<double>> results = map(n, task);
+    for (int i = 0; i < n; ++i) ready(i, std::move(results[static_cast<std::size_t>(i)]));
+  }
 };
 
 // Tasks on up to `threads` threads of this process (1: in the calling thread, in order).
@@ -34,6 +46,7 @@ class ThreadExecutor final : public Executor {
   explicit ThreadExecutor(int threads);  // throws InvalidInput unless threads >= 1
   int width() const override { return threads_; }
   std::vector<std::vector<double>> map(int n, const Task& task) override;
+  void map_ordered(int n, const Task& task, const Ready& ready) override;
 
  private:
   int threads_;
