@@ -27,8 +27,8 @@ std::vector<BoStrategyEntry>& registry() {
   return entries;
 }
 
-// GP targets from the recorded values: non-finite values capped at the worst finite one (docs/
-// gaussian-process.md), plus the scaled violation when the options give one, then the optional log
+// GP targets from the recorded values: non-finite values capped at the worst finite one
+// (docs/conventions.md), plus the scaled violation when the options give one, then the optional log
 // transform. Records [first, n).
 Vec fit_targets(const std::vector<BayesOptEvaluation>& h, std::size_t first, std::size_t n,
                 BayesOptOptions::Transform transform, const std::function<double(const Vec&)>& violation) {
