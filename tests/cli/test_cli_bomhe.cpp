@@ -64,9 +64,9 @@ TEST_F(Cli, VersionHelpAndUsageErrors) {
 TEST_F(Cli, SimulateIsSeeded) {
   ASSERT_EQ(bomhe("simulate --system leak --seed 3 -o a.csv --model-out leak.json").status, 0);
   ASSERT_EQ(bomhe("simulate --system leak --seed 3 -o b.csv").status, 0);
-  ASSERT_EQ(bomhe("simulate --system leak --seed 4 -o c.csv").status, 0);
+  ASSERT_EQ(bomhe("simulate --system leak --seed 4 -o seed4.csv").status, 0);
   EXPECT_EQ(slurp(work_dir() / "a.csv"), slurp(work_dir() / "b.csv"));
-  EXPECT_NE(slurp(work_dir() / "a.csv"), slurp(work_dir() / "c.csv"));
+  EXPECT_NE(slurp(work_dir() / "a.csv"), slurp(work_dir() / "seed4.csv"));
   const bomhe::Record r = bomhe::io::read_record_csv((work_dir() / "a.csv").string());
   EXPECT_EQ(r.samples(), 91);  // T = 90
   EXPECT_EQ(r.ny(), 5);
