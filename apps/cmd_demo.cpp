@@ -55,10 +55,13 @@ Command add_demo(CLI::App& parent) {
         using clock = std::chrono::steady_clock;
         const auto start = clock::now();
         a->seed = parse_seed(a->seed_text, "--seed");
-        make_directory(a->out);
+        OutputDirectory out(a->out, "--out");
         const std::string record_file = a->out + "/record.csv", result_file = a->out + "/result.json";
         io::claim_output(record_file, "--out");
         io::claim_output(result_file, "--out");
+        if (!a->no_figures)
+          for (const std::string& stem : figure_stems(a->out, true, true)) io::claim_figure(stem, "--out");
+        out.keep();
 
         const ReferenceSystem sys = leak_system();
         if (!sys.linear) throw std::logic_error("the leak system has no linear model");

@@ -114,6 +114,7 @@ Command add_estimate(CLI::App& parent) {
         io::ModelFile& m = std::get<io::ModelFile>(file);
         const LinearModel& model = *m.model;
         io::check_record_fits(record, a->record, model, a->model);
+        io::claim_output(a->output, "-o");
         if (a->horizon > 0) m.mhe.horizon = a->horizon;
         // The horizon is MHE's; the Kalman filter runs on any record, one sample included.
         if (a->method == "mhe")
@@ -136,8 +137,7 @@ Command add_estimate(CLI::App& parent) {
         if (ic.x0.size() == 0 && slow_initial_state(model.nx(), record.samples()))
           std::cerr << "bomhe estimate: estimating x0 for the record (RTS smoother, n = " << model.nx()
                     << ", " << record.samples() << " samples); this takes a while (--x0 model skips it)\n";
-        m.mhe.x0 = ic.x0.size() ? ic.x0 : smoothed_initial_state(model, record.u, record.y, m.mhe.Q, m.mhe.R);
-        io::claim_output(a->output, "-o");
+        m.mhe.x0 = io::resolved_x0(ic, model, record, m.mhe.Q, m.mhe.R);
         std::cout << ic.describe() << "\n";
 
         Mat x_hat, y_pred, var_x, x_smooth;
@@ -177,7 +177,7 @@ Command add_estimate(CLI::App& parent) {
                                            {"var_x", var_x}};
         if (a->smooth) table.push_back({"xsmooth", x_smooth});
         if (extra.size()) table.push_back({"window_cost", extra.transpose(), false});
-        io::write_file_atomically(a->output, io::format_table_csv(table));
+        io::write_output(a->output, io::format_table_csv(table));
 
         if (record.has_truth()) {
           if (record.samples() < 2) {

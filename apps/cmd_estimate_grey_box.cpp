@@ -24,6 +24,7 @@ int estimate_grey_box(const EstimateArgs& a, io::GreyBoxModelFile g) {
   const Record record = io::read_record(a.record, a.columns);
   const Model& model = *g.model;
   io::check_record_fits(record, a.record, model, a.model);
+  io::claim_output(a.output, "-o");
   if (a.horizon > 0) g.mhe.horizon = a.horizon;
   io::check_horizon(g.mhe.horizon, record, a.horizon > 0 ? "--horizon" : a.model);
   if (!a.bounds.empty())
@@ -39,7 +40,6 @@ int estimate_grey_box(const EstimateArgs& a, io::GreyBoxModelFile g) {
   const InitialCondition ic = resolve_initial_condition(initial, model.nx(), g.mhe, false, record, a.model);
   g.mhe.x0 = ic.x0;
   g.mhe.P0 = ic.P0;
-  io::claim_output(a.output, "-o");
   std::cout << g.system << " with the learned constants:";
   for (std::size_t i = 0; i < g.parameter_names.size(); ++i)
     std::cout << " " << g.parameter_names[i] << " = " << g.parameters[static_cast<Eigen::Index>(i)];
@@ -58,7 +58,7 @@ int estimate_grey_box(const EstimateArgs& a, io::GreyBoxModelFile g) {
                                            {"ypred", r.y_predicted},
                                            {"var_x", r.P_filtered_diagonal},
                                            {"window_cost", r.window_cost.transpose(), false}};
-  io::write_file_atomically(a.output, io::format_table_csv(table));
+  io::write_output(a.output, io::format_table_csv(table));
   if (record.has_truth() && record.samples() >= 2 && record.x.rows() == model.nx())
     std::printf("MAE %.6g  RMSE %.6g\n", mean_absolute_error(record.x, r.x_hat, states),
                 root_mean_square_error(record.x, r.x_hat, states));

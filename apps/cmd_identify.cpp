@@ -72,6 +72,7 @@ Command add_identify(CLI::App& parent) {
                      : a->method == "n4sid" ? SubspaceMethod::n4sid
                                             : SubspaceMethod::combined;
         io::claim_output(a->output, "-o");
+        if (!a->figure.empty()) io::claim_figure(io::figure_stem(a->figure), "--figure");
 
         const int nu = record.nu(), ny = record.ny();
         IdentifiedModel im;
@@ -128,9 +129,7 @@ Command add_identify(CLI::App& parent) {
         std::cout << "model -> " << a->output << "\n";
 
         if (!a->figure.empty()) {
-          std::string stem = a->figure;
-          for (const char* ext : {".svg", ".png"})
-            if (stem.size() > 4 && stem.compare(stem.size() - 4, 4, ext) == 0) stem.resize(stem.size() - 4);
+          const std::string stem = io::figure_stem(a->figure);
           try {
             for (const std::string& f :
                  io::plot_singular_values(r.singular_values, n, "Singular values (" + a->method + ")", stem))

@@ -47,7 +47,7 @@ Command add_learn(CLI::App& parent) {
                                  ": no observed output (every y is missing); learn needs measurements");
             if (a->resume && a->checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
             io::check_horizon(spec.options.mhe.horizon, record, a->spec);
-            io::LearnSetup setup = io::prepare_learn(spec, record);
+            io::LearnSetup setup = io::prepare_learn(spec, record, a->spec);
             for (const std::string& note : setup.notes) std::fprintf(stderr, "identify: %s\n", note.c_str());
             LearnerOptions& options = setup.options;
             const ModelParametrization& param = setup.param;
@@ -56,7 +56,7 @@ Command add_learn(CLI::App& parent) {
             if (!a->seed.empty()) options.seed = parse_seed(a->seed, "--seed");
             options.checkpoint = a->checkpoint;
             options.resume = a->resume;
-            if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint");
+            if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint", io::OutputKind::appended);
             io::claim_output(a->output, "-o");
 
             io::warn_extreme_values(record, a->record);

@@ -32,7 +32,7 @@ int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   if (!a.seed.empty()) options.seed = parse_seed(a.seed, "--seed");
   options.checkpoint = a.checkpoint;
   options.resume = a.resume;
-  if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint");
+  if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint", io::OutputKind::appended);
   io::claim_output(a.output, "-o");
   io::warn_extreme_values(record, a.record);
 

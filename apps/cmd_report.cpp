@@ -8,6 +8,7 @@
 #include "commands.hpp"
 #include "io/file_error.hpp"
 #include "io/result_json.hpp"
+#include "io/run_files.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
@@ -40,7 +41,16 @@ Command add_report(CLI::App& parent) {
             if (r.x_hat.size() == 0 || !r.x_hat.array().isFinite().any())
               throw io::FileError(a->result, 0, "trajectory.x_hat", "nothing to draw: no finite estimate");
             const std::string dir = a->out.empty() ? directory_of(a->result) : a->out;
-            make_directory(dir);
+            io::TrajectoryFigure fig;
+            fig.title = "Learned estimator: estimates vs truth vs measurement";
+            fig.t = r.t;
+            fig.x_true = r.x;
+            fig.y = r.y;
+            fig.C = r.C;
+            fig.estimates = {{"BOMHE", r.x_hat}};
+            OutputDirectory out(dir, "--out");
+            claim_figures(dir, fig, r.values, "--out");
+            out.keep();
             // The figures and this line name the objective as it is: J(θ) or the negative log-likelihood.
             const bool likelihood = r.objective == "likelihood";
             std::printf("objective %s, %zu evaluations; %s: BO %.6g, final %.6g\n", r.objective.c_str(),
@@ -76,13 +86,6 @@ Command add_report(CLI::App& parent) {
                 std::printf("  output MAE %.6g", r.metrics->output_mae);
               std::printf("\n");
             }
-            io::TrajectoryFigure fig;
-            fig.title = "Learned estimator: estimates vs truth vs measurement";
-            fig.t = r.t;
-            fig.x_true = r.x;
-            fig.y = r.y;
-            fig.C = r.C;
-            fig.estimates = {{"BOMHE", r.x_hat}};
             // Figures are the point of this command: a missing gnuplot is an error here.
             try {
               write_figures(dir, fig, r.values, r.refinement, true, likelihood ? "-log L" : "J(theta)");

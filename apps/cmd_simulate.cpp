@@ -10,6 +10,7 @@
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
+#include "io/record_mat.hpp"
 #include "io/run_files.hpp"
 #include "support.hpp"
 
@@ -31,7 +32,7 @@ struct SimulateArgs {
 Record read_inputs(const std::string& path, const std::string& columns) {
   const io::ColumnMap map =
       columns.empty() ? io::ColumnMap() : io::parse_column_map(columns, "--columns", io::Outputs::optional);
-  Record r = io::read_record_csv(path, map, io::Outputs::optional);
+  Record r = io::read_record_file(path, map, io::Outputs::optional);  // CSV or MATLAB .mat
   r.y = Mat(0, r.samples());  // the model's outputs are simulated; measured ones are ignored
   const std::string warning = io::irregular_time_warning(r, path);
   if (!warning.empty()) std::cerr << warning << "\n";
@@ -70,7 +71,8 @@ Command add_simulate(CLI::App& parent) {
                             ->capture_default_str();
   CLI::Option* model =
       app->add_option("--model", a->model, "Model file to simulate on the inputs of --record");
-  CLI::Option* record = app->add_option("--record", a->record, "Record whose t and u columns drive --model");
+  CLI::Option* record =
+      app->add_option("--record", a->record, "Record (CSV or MATLAB .mat) whose t and u drive --model");
   CLI::Option* columns = app->add_option(
       "--columns", a->columns, "With --record: its columns by role, e.g. t=t_s,u=u_V (y not needed)");
   columns->needs(record);

@@ -2,6 +2,7 @@
 // simulation and one-step RMS, innovation whiteness, input–innovation correlation, log-likelihood.
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "bomhe/engine/model_validation.hpp"
 #include "commands.hpp"
@@ -74,7 +75,11 @@ Command add_validate(CLI::App& parent) {
                              std::to_string(record.samples()) + " samples)");
         const InitialCondition ic = resolve_initial_condition(a->initial, m, record, a->model);
         if (!a->json.empty()) io::claim_output(a->json, "--json");
-        if (!a->figures.empty()) make_directory(a->figures);
+        std::optional<OutputDirectory> figures;
+        if (!a->figures.empty()) {
+          figures.emplace(a->figures, "--figures");
+          io::claim_figure(a->figures + "/validation", "--figures");
+        }
 
         ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags};
         const ValidationResult v = validate_model(*m.model, record, opt);
@@ -82,10 +87,11 @@ Command add_validate(CLI::App& parent) {
                   << " samples; " << ic.describe() << ")\n"
                   << v.report();
         if (!a->json.empty()) {
-          io::write_file_atomically(a->json, validation_json(v, ic, a->record, a->model).dump(2) + "\n");
+          io::write_output(a->json, validation_json(v, ic, a->record, a->model).dump(2) + "\n");
           std::cout << "metrics -> " << a->json << "\n";
         }
-        if (!a->figures.empty()) {
+        if (figures) {
+          figures->keep();
           io::TrajectoryFigure fig;
           fig.title = "validation: " + a->model + " on " + a->record;
           fig.t = record.times();

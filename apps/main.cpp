@@ -1,16 +1,28 @@
 // bomhe: the command-line tool. Exit status 0 ok, 2 bad input (one message on stderr, no partial
-// output), 1 internal error.
+// output), 1 a failure of the machine (out of memory, disk full, a file size limit, stdout that
+// cannot be written) or an internal error. The whole process is one run of the output rule
+// (io/run_files.hpp), with `-` meaning the data alone on stdout.
 #include <CLI/CLI.hpp>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
 #include <exception>
 #include <iostream>
+#include <new>
 #include <vector>
 
 #include "bomhe/models/types.hpp"
 #include "commands.hpp"
 #include "io/file_error.hpp"
+#include "io/run_files.hpp"
 
 int main(int argc, char** argv) {
   using namespace bomhe::cli;
+  // A file size limit (ulimit -f) makes write(2) fail with EFBIG instead of killing the process, so
+  // the temporary is removed and the message says which file.
+  std::signal(SIGXFSZ, SIG_IGN);
+  const bomhe::io::RunScope run(bomhe::io::Stdout::data);
   CLI::App app{"bomhe: data-driven moving horizon estimation learned by Bayesian optimisation", "bomhe"};
   app.set_version_flag("--version", std::string("bomhe ") + BOMHE_VERSION);
   app.require_subcommand(1);
@@ -25,8 +37,21 @@ int main(int argc, char** argv) {
   }
   for (const Command& c : commands) {
     if (!c.app->parsed()) continue;
+    const std::string name = "bomhe " + c.app->get_name() + ": ";
     try {
-      return c.run();
+      const int status = c.run();
+      // Reports lost to a full or closed stdout are a failure, not a silent success.
+      errno = 0;
+      std::cout.flush();
+      if (std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout) {
+        std::cerr << name << "standard output: cannot write the report"
+                  << (errno ? std::string(": ") + std::strerror(errno) : std::string()) << "\n";
+        return 1;
+      }
+      return status;
+    } catch (const std::bad_alloc&) {
+      std::cerr << name << "out of memory (the machine's, or a limit such as ulimit -v)\n";
+      return 1;
     } catch (const bomhe::InvalidInput& e) {
       std::cerr << "bomhe " << c.app->get_name() << ": " << e.what() << "\n";
       return 2;

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <system_error>
 
+#include "io/arguments.hpp"
 #include "io/file_error.hpp"
 #include "io/number_format.hpp"
 
@@ -66,18 +67,32 @@ void parse_state_bounds(const std::string& text, int nx, const std::string& opti
   }
 }
 
+std::vector<std::string> figure_stems(const std::string& dir, bool truth, bool values) {
+  std::vector<std::string> stems = {dir + "/estimates"};
+  if (truth) stems.push_back(dir + "/error");
+  if (values) stems.push_back(dir + "/cost");
+  return stems;
+}
+
+void claim_figures(const std::string& dir, const io::TrajectoryFigure& trajectory,
+                   const std::vector<double>& values, const std::string& option) {
+  for (const std::string& stem : figure_stems(dir, trajectory.x_true.size() > 0, !values.empty()))
+    io::claim_figure(stem, option);
+}
+
 bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajectory,
                    const std::vector<double>& values, const std::vector<bool>& refinement, bool required,
                    const std::string& value_label) {
+  const std::vector<std::string> stems = figure_stems(dir, trajectory.x_true.size() > 0, !values.empty());
   try {
-    std::vector<std::string> files = io::plot_trajectories(trajectory, dir + "/estimates");
+    std::vector<std::string> files = io::plot_trajectories(trajectory, stems[0]);
     if (trajectory.x_true.size()) {
-      const auto e = io::plot_errors(trajectory, dir + "/error");
+      const auto e = io::plot_errors(trajectory, stems[1]);
       files.insert(files.end(), e.begin(), e.end());
     }
     if (!values.empty()) {
-      const auto j = io::plot_cost_history(values, refinement, value_label + " per evaluation", dir + "/cost",
-                                           value_label);
+      const auto j =
+          io::plot_cost_history(values, refinement, value_label + " per evaluation", stems.back(), value_label);
       files.insert(files.end(), j.begin(), j.end());
     }
     std::cout << "figures:";
@@ -92,19 +107,33 @@ bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajector
 }
 
 std::uint64_t parse_seed(const std::string& text, const std::string& option) {
-  std::uint64_t v = 0;
-  const char* end = text.data() + text.size();
-  const auto r = std::from_chars(text.data(), end, v);
-  if (text.empty() || text.front() == '-' || text.front() == '+' || r.ec != std::errc() || r.ptr != end)
-    throw InvalidInput(option + ": \"" + text + "\" is not a seed (an integer in 0.." +
-                       std::to_string(std::numeric_limits<std::uint64_t>::max()) + ")");
-  return v;
+  return io::parse_seed(text, option);
 }
 
-void make_directory(const std::string& dir) {
+OutputDirectory::OutputDirectory(const std::string& dir, const std::string& option) {
+  namespace fs = std::filesystem;
+  if (dir == "-")
+    throw io::FileError(dir, 0, "", option + ": names a directory of files; '-' (standard output) is not one");
   std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw io::FileError(dir, 0, "", "cannot create the directory: " + ec.message());
+  for (fs::path p = fs::path(dir); !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+    created_.insert(created_.begin(), p.string());
+    if (p == p.parent_path()) break;
+  }
+  fs::create_directories(dir, ec);
+  if (ec) {
+    created_.clear();
+    throw io::FileError(dir, 0, "", option + ": cannot create the directory: " + ec.message());
+  }
+  if (!fs::is_directory(dir, ec)) {
+    created_.clear();
+    throw io::FileError(dir, 0, "", option + ": not a directory");
+  }
+}
+
+OutputDirectory::~OutputDirectory() {
+  std::error_code ec;
+  for (auto it = created_.rbegin(); it != created_.rend(); ++it)
+    if (std::filesystem::is_empty(*it, ec)) std::filesystem::remove(*it, ec);
 }
 
 }  // namespace bomhe::cli

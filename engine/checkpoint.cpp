@@ -225,34 +225,42 @@ Checkpoint::Checkpoint(const std::string& path, bool must_exist) : path_(path) {
   }
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     const int err = errno;
+    if (err != EWOULDBLOCK) {
+      ::close(fd_);
+      fd_ = -1;
+      throw InvalidInput(where + "cannot lock: " + std::strerror(err));
+    }
+    // The holder's PID comes from the record lock it also holds (below): no file beside the
+    // checkpoint is needed, so none can be a user's file. It takes that lock just after flock.
+    long pid = 0;
+    for (int attempt = 0; attempt < 20 && pid == 0; ++attempt) {
+      struct flock probe {};
+      probe.l_type = F_WRLCK;
+      probe.l_whence = SEEK_SET;
+      if (::fcntl(fd_, F_GETLK, &probe) == 0) {
+        if (probe.l_type != F_UNLCK)
+          pid = probe.l_pid;
+        else if (attempt >= 4)
+          pid = ::getpid();  // no other process holds it: another run of this process does
+      }
+      if (pid == 0) ::usleep(10000);
+    }
     ::close(fd_);
     fd_ = -1;
-    if (err != EWOULDBLOCK) throw InvalidInput(where + "cannot lock: " + std::strerror(err));
-    std::string pid;
-    for (int attempt = 0; attempt < 20 && pid.empty();
-         ++attempt) {  // the holder writes it just after locking
-      if (FILE* f = std::fopen((path + ".pid").c_str(), "r")) {
-        char buf[32] = {0};
-        if (std::fgets(buf, sizeof buf, f)) pid = buf;
-        std::fclose(f);
-        while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
-      }
-      if (pid.empty()) ::usleep(10000);
-    }
-    throw InvalidInput(where + "in use by another bomhe run (PID " + (pid.empty() ? "unknown" : pid) +
-                       ", see " + path + ".pid); wait for it to end or use another --checkpoint");
+    throw InvalidInput(where + "in use by another bomhe run (PID " + (pid ? std::to_string(pid) : "unknown") +
+                       "); wait for it to end or use another --checkpoint");
   }
-  const std::string pid = std::to_string(::getpid()) + "\n";
-  if (FILE* f = std::fopen((path + ".pid").c_str(), "w")) {
-    wrote_pid_ = std::fputs(pid.c_str(), f) >= 0;
-    std::fclose(f);
-  }
+  // A POSIX record lock on the whole file publishes this process's PID to the run refused above
+  // (fcntl F_GETLK reports it). The exclusion itself is flock's, which also holds between threads.
+  struct flock mark {};
+  mark.l_type = F_WRLCK;
+  mark.l_whence = SEEK_SET;
+  ::fcntl(fd_, F_SETLK, &mark);
 }
 
 Checkpoint::~Checkpoint() {
   if (fd_ < 0) return;
-  if (wrote_pid_) ::unlink((path_ + ".pid").c_str());
-  ::close(fd_);  // releases the lock
+  ::close(fd_);  // releases both locks
 }
 
 std::vector<BayesOptEvaluation> Checkpoint::read(const std::string& fingerprint, const CheckpointBox& box) {

@@ -38,20 +38,6 @@ std::string base_name(const std::string& path) {
   throw FileError(path, 0, "", what + ": " + std::strerror(err));
 }
 
-// Writes all bytes or returns the errno of the failure (0 on success).
-int write_all(int fd, const char* data, std::size_t size) {
-  while (size > 0) {
-    const ssize_t n = ::write(fd, data, size);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return errno;
-    }
-    data += n;
-    size -= static_cast<std::size_t>(n);
-  }
-  return 0;
-}
-
 // Makes the rename itself durable; failure here does not undo a completed rename, so it is ignored.
 void sync_directory(const std::string& dir) {
   const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
@@ -107,28 +93,34 @@ void untrack_temporary(const std::string& path) {
     }
 }
 
-// Removes a temporary and forgets it.
+}  // namespace
+
 void remove_temporary(const std::string& path) {
   ::unlink(path.c_str());
   untrack_temporary(path);
 }
 
-}  // namespace
-
 std::string make_temporary_beside(const std::string& path) {
   if (path.empty() || path.back() == '/') throw FileError(path, 0, "", "not a file name");
-  std::string templ = directory_of(path) + "/." + base_name(path) + ".tmp.XXXXXX";
+  const std::string dir = directory_of(path);
+  // `.<name>.tmp.XXXXXX` must itself be a valid name: shorten <name> to the directory's limit.
+  const long limit = ::pathconf(dir.c_str(), _PC_NAME_MAX);
+  const std::size_t name_max = limit > 0 ? static_cast<std::size_t>(limit) : 255;
+  const std::string suffix = ".tmp.XXXXXX";
+  std::string name = base_name(path);
+  if (1 + name.size() + suffix.size() > name_max) name.resize(name_max - 1 - suffix.size());
+  std::string templ = dir + "/." + name + suffix;
   std::vector<char> buf(templ.begin(), templ.end());
   buf.push_back('\0');
   const int fd = ::mkstemp(buf.data());
-  if (fd < 0) fail(path, "cannot create a temporary file in " + directory_of(path), errno);
+  if (fd < 0) fail(path, "cannot create a temporary file in " + dir, errno);
   ::close(fd);
   track_temporary(buf.data());
   return std::string(buf.data());
 }
 
 void commit_temporary(const std::string& temporary, const std::string& path) {
-  const int fd = ::open(temporary.c_str(), O_RDONLY);
+  const int fd = ::open(temporary.c_str(), O_RDONLY | O_CLOEXEC);
   int err = 0;
   if (fd < 0 || ::fsync(fd) != 0) err = errno;
   if (fd >= 0) ::close(fd);
@@ -146,7 +138,7 @@ void commit_temporary(const std::string& temporary, const std::string& path) {
   }
   if (err != 0) {
     remove_temporary(temporary);
-    fail(path, "cannot write", err);
+    throw MachineError(path + ": cannot write: " + std::strerror(err));
   }
   untrack_temporary(temporary);
   sync_directory(directory_of(path));
@@ -158,46 +150,14 @@ void check_writable(const std::string& path) {
   remove_temporary(make_temporary_beside(path));
 }
 
-namespace {
-
-// Devices, FIFOs and stdout are written straight: renaming over them would replace them.
-void write_straight(const std::string& path, const std::string& content) {
-  const bool out = path == "-";
-  const int fd = out ? STDOUT_FILENO : ::open(path.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
-  if (fd < 0) fail(path, "cannot open for writing", errno);
-  int err = write_all(fd, content.data(), content.size());
-  if (!out && ::close(fd) != 0 && err == 0) err = errno;
-  if (err != 0) fail(path, "cannot write", err);
-}
-
-}  // namespace
-
 void write_file_atomically(const std::string& path, const std::string& content) {
-  if (is_stream_target(path)) return write_straight(path, content);
-  // Through a symlink to an existing file: replace the file it points to, keep the link.
-  std::string target = path;
-  struct stat lst;
-  if (::lstat(path.c_str(), &lst) == 0 && S_ISLNK(lst.st_mode)) {
-    if (char* real = ::realpath(path.c_str(), nullptr)) {
-      target = real;
-      std::free(real);
-    }
-  }
-  const std::string tmp = make_temporary_beside(target);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_TRUNC);
-  int err = fd < 0 ? errno : write_all(fd, content.data(), content.size());
-  if (fd >= 0 && ::close(fd) != 0 && err == 0) err = errno;
-  if (err != 0) {
-    remove_temporary(tmp);
-    fail(path, "cannot write", err);
-  }
-  commit_temporary(tmp, target);
+  write_output(path, content);
 }
 
 void write_file_atomically(const std::string& path, const std::function<void(std::ostream&)>& produce) {
   std::ostringstream os;
   produce(os);  // an exception here leaves no trace on disk
-  write_file_atomically(path, os.str());
+  write_output(path, os.str());
 }
 
 std::string read_text_file(const std::string& path) {

@@ -12,6 +12,7 @@
 #include "io/file_error.hpp"
 #include "io/json_fields.hpp"
 #include "io/model_json.hpp"
+#include "io/number_format.hpp"
 
 namespace bomhe::io {
 
@@ -496,12 +497,24 @@ std::vector<std::string> start_from_subspace(LearnSpec& spec, const Record& reco
 
 }  // namespace
 
-LearnSetup prepare_learn(LearnSpec& spec, const Record& record) {
+LearnSetup prepare_learn(LearnSpec& spec, const Record& record, const std::string& file) {
   std::vector<std::string> notes;
   // Before the options are copied: the identified model brings its own Q, R, P0 and x0.
   if (spec.initial_subspace) notes = start_from_subspace(spec, record);
   LearnerOptions options = spec.options;
+  const JsonFields in(file);
+  if (spec.free_set == FreeSet::nonzeros_of_A && (spec.base->A().array() != 0.0).count() == 0)
+    in.fail("free", "\"nonzeros_of_A\" frees nothing: the base model's A has no non-zero entry (list the "
+                    "entries, or use \"all\")");
   ModelParametrization param = make_parametrization(spec);
+  for (std::size_t p = 0; p < options.initial_theta.size(); ++p) {
+    const Vec& theta = options.initial_theta[p];
+    for (int i = 0; i < param.dimension() && i < theta.size(); ++i)
+      if (!(theta[i] >= param.lower()[i] && theta[i] <= param.upper()[i]))
+        in.fail(index_path(index_path("initial_theta", p), static_cast<std::size_t>(i)),
+                param.describe(i) + " = " + format_number(theta[i]) + " lies outside its box [" +
+                    format_number(param.lower()[i]) + ", " + format_number(param.upper()[i]) + "]");
+  }
   add_initial_design(spec, param, options);
   return {std::move(param), std::move(options), std::move(notes)};
 }

@@ -185,12 +185,13 @@ inline void add_initial_design(const LearnSpec& spec, const ModelParametrization
 // (identify_learner_start, engine/subspace_start.hpp), then the spec's options, the
 // parametrisation, and the initial design (add_initial_design). notes: for the user (the block
 // rows chosen, the identification's warnings). Callers apply their overrides (threads, budget,
-// seed, checkpoint) to `options` afterwards.
+// seed, checkpoint) to `options` afterwards. A spec that frees nothing (`"nonzeros_of_A"` on an A
+// of zeros) or an initial point outside the box is a FileError naming `file` and the field.
 struct LearnSetup {
   ModelParametrization param;
   LearnerOptions options;
   std::vector<std::string> notes;
 };
-LearnSetup prepare_learn(LearnSpec& spec, const Record& record);
+LearnSetup prepare_learn(LearnSpec& spec, const Record& record, const std::string& file);
 
 }  // namespace bomhe::io

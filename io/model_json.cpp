@@ -5,6 +5,7 @@
 #include "bomhe/models/validation.hpp"
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
+#include "io/run_files.hpp"
 #include "io/json_fields.hpp"
 
 namespace bomhe::io {
@@ -151,7 +152,7 @@ json model_to_json(const LinearModel& model, const MheOptions& mhe) {
 }
 
 void write_model_json(const std::string& path, const LinearModel& model, const MheOptions& mhe) {
-  write_file_atomically(path, model_to_json(model, mhe).dump(2) + "\n");
+  write_output(path, model_to_json(model, mhe).dump(2) + "\n");
 }
 
 }  // namespace bomhe::io

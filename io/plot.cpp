@@ -15,6 +15,7 @@
 
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
+#include "io/run_files.hpp"
 
 extern char** environ;
 
@@ -27,7 +28,7 @@ class TempFile {
  public:
   explicit TempFile(std::string path) : path_(std::move(path)) {}
   ~TempFile() {
-    if (!path_.empty()) ::unlink(path_.c_str());
+    if (!path_.empty()) remove_temporary(path_);
   }
   TempFile(const TempFile&) = delete;
   TempFile& operator=(const TempFile&) = delete;
@@ -106,10 +107,11 @@ const char* kMissing =
 // Renders `body` (plot commands that use the datablocks in `data`) to <stem>.svg and <stem>.png.
 std::vector<std::string> render(const std::string& data, const std::string& body, int width, int height,
                                 const std::string& stem) {
-  const std::string svg = stem + ".svg", png = stem + ".png";
-  // Outputs go to temporaries beside the targets and are renamed only once gnuplot succeeded.
-  TempFile svg_tmp(make_temporary_beside(svg));
-  TempFile png_tmp(make_temporary_beside(png));
+  const std::vector<std::string> files = figure_files(stem);
+  const std::string &svg = files[0], &png = files[1];
+  // Outputs go to temporaries (beside the targets) and are committed only once gnuplot succeeded.
+  TempFile svg_tmp(output_temporary(svg));
+  TempFile png_tmp(output_temporary(png));
   std::ostringstream s;
   s << "set encoding utf8\nset datafile missing \"NaN\"\n" << data;
   s << "set terminal svg size " << width << "," << height
@@ -141,11 +143,12 @@ std::vector<std::string> render(const std::string& data, const std::string& body
   if (::stat(svg_tmp.path().c_str(), &st_svg) != 0 || st_svg.st_size == 0 ||
       ::stat(png_tmp.path().c_str(), &st_png) != 0 || st_png.st_size == 0)
     throw PlotError("gnuplot produced no output for " + stem + ": " + errors.substr(0, 600));
-  commit_temporary(svg_tmp.path(), svg);
+  const std::string svg_path = svg_tmp.path(), png_path = png_tmp.path();
   svg_tmp.release();
-  commit_temporary(png_tmp.path(), png);
+  commit_output(svg_path, svg);  // removes the temporary on failure
   png_tmp.release();
-  return {svg, png};
+  commit_output(png_path, png);
+  return files;
 }
 
 std::vector<int> states_of(const TrajectoryFigure& fig, int nx) {
@@ -205,6 +208,21 @@ std::string trajectory_data(const TrajectoryFigure& fig, int nx) {
 const char* kColors[] = {"#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"};
 
 }  // namespace
+
+std::vector<std::string> figure_files(const std::string& stem) { return {stem + ".svg", stem + ".png"}; }
+
+std::vector<std::string> claim_figure(const std::string& stem, const std::string& option) {
+  if (stem == "-") throw FileError(stem, 0, "", option + ": a figure is two files (.svg and .png); give a name, not -");
+  std::vector<std::string> files = figure_files(stem);
+  for (const std::string& f : files) claim_output(f, option);
+  return files;
+}
+
+std::string figure_stem(const std::string& name) {
+  for (const char* ext : {".svg", ".png"})
+    if (name.size() > 4 && name.compare(name.size() - 4, 4, ext) == 0) return name.substr(0, name.size() - 4);
+  return name;
+}
 
 bool gnuplot_available() {
   std::string errors;

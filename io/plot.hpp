@@ -1,7 +1,8 @@
 #pragma once
 // Figures through gnuplot (the paper's Figs. 2–4): estimate vs truth vs measurement per state, the
 // estimation error, and J(θ) per iteration with the running best. Each figure is written as
-// <stem>.svg and <stem>.png (pngcairo when gnuplot has it, else png), atomically.
+// <stem>.svg and <stem>.png (pngcairo when gnuplot has it, else png), by the output rule
+// (io/run_files.hpp): atomically, or straight onto a device or FIFO.
 
 #include <stdexcept>
 #include <string>
@@ -16,6 +17,14 @@ class PlotError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+// The files a figure of stem `stem` is written as, in order: <stem>.svg, <stem>.png. Each is an output
+// of the run (io/run_files.hpp): claim_figure claims them all before the work, so that a sibling
+// (`f.png` beside `--figure f.svg`) is checked like the file named; "-" is refused (two files).
+std::vector<std::string> figure_files(const std::string& stem);
+std::vector<std::string> claim_figure(const std::string& stem, const std::string& option);
+// `name` without a trailing .svg or .png (the stem `--figure f.svg` names).
+std::string figure_stem(const std::string& name);
 
 // True when a `gnuplot` executable is on PATH and runs.
 bool gnuplot_available();

@@ -11,6 +11,7 @@
 
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
+#include "io/run_files.hpp"
 #include "io/number_format.hpp"
 
 namespace bomhe::io {
@@ -209,7 +210,7 @@ std::string format_record_csv(const Record& r) {
 }
 
 void write_record_csv(const std::string& path, const Record& r) {
-  write_file_atomically(path, format_record_csv(r));
+  write_output(path, format_record_csv(r));
 }
 
 std::string format_estimate_csv(const Vec& t, const Mat& x_hat, const Vec& extra,

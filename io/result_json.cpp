@@ -6,6 +6,7 @@
 
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
+#include "io/run_files.hpp"
 #include "io/json_fields.hpp"
 #include "io/learn_spec.hpp"
 #include "io/model_json.hpp"
@@ -122,7 +123,7 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
 void write_learn_result(const std::string& path, const LearnResult& result, const LearnerOptions& options,
                         const std::vector<std::string>& theta_names, const Record& record,
                         const std::optional<LearnMetrics>& metrics, const std::string& version) {
-  write_file_atomically(path, format_learn_result(result, options, theta_names, record, metrics, version));
+  write_output(path, format_learn_result(result, options, theta_names, record, metrics, version));
 }
 
 std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxParametrization& param,
@@ -199,7 +200,7 @@ void write_grey_box_result(const std::string& path, const GreyBoxResult& result,
                            const GreyBoxParametrization& param, const GreyBoxOptions& options,
                            const Record& record, const std::optional<GreyBoxMetrics>& metrics,
                            const std::string& version) {
-  write_file_atomically(path, format_grey_box_result(result, param, options, record, metrics, version));
+  write_output(path, format_grey_box_result(result, param, options, record, metrics, version));
 }
 
 LearnResultFile parse_learn_result(const std::string& text, const std::string& file) {

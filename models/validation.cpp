@@ -1,6 +1,8 @@
 #include "bomhe/models/validation.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 
@@ -36,6 +38,18 @@ void require_spd(const Mat& M, const std::string& what, int n) {
   Eigen::LLT<Mat> llt(M);
   if (llt.info() != Eigen::Success || !(llt.matrixL().toDenseMatrix().diagonal().array() > 0.0).all())
     throw InvalidInput(what + ": must be positive definite");
+  // A covariance whose scale leaves double precision's range makes every cost meaningless: its
+  // inverse weight under- or overflows, or its products with the others do (docs/user-guide.md,
+  // "Model file").
+  const Eigen::SelfAdjointEigenSolver<Mat> eig(M, Eigen::EigenvaluesOnly);
+  const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
+  if (!(lo >= kMinCovarianceScale && hi <= kMaxCovarianceScale)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.3g", lo < kMinCovarianceScale ? lo : hi);
+    throw InvalidInput(what + ": eigenvalue " + buf +
+                       " is outside [1e-100, 1e100]: the arithmetic with it is meaningless in double "
+                       "precision (rescale the data's units)");
+  }
 }
 
 void require_bounds(const Vec& lo, const Vec& hi, int n, const std::string& what) {

@@ -134,7 +134,9 @@ TEST(Checkpoint, OneHolderAtATime) {
   const std::string path = temp_path("lock.jsonl");
   {
     Checkpoint first(path, false);
-    EXPECT_EQ(slurp(path + ".pid"), std::to_string(::getpid()) + "\n");
+    // No file beside the checkpoint: the PID is published by a record lock (a sidecar could be a
+    // user's file).
+    EXPECT_FALSE(std::filesystem::exists(path + ".pid"));
     try {
       Checkpoint second(path, true);
       ADD_FAILURE() << "a second holder got the lock";
@@ -146,7 +148,6 @@ TEST(Checkpoint, OneHolderAtATime) {
           << m;
     }
   }
-  EXPECT_FALSE(std::filesystem::exists(path + ".pid"));
   Checkpoint again(path, true);  // released with its holder
   std::filesystem::remove(path);
   // Resume of a missing file does not create it.

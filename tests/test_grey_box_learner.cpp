@@ -152,7 +152,6 @@ TEST(GreyBoxLearner, ShortRunRefinesAndResumesFromItsCheckpoint) {
   GreyBoxLearner other(GreyBoxParametrization(reactor_family(), {{"k1", 0.3, 1.0}}), o);
   EXPECT_THROW(other.learn(rec), InvalidInput);
   std::filesystem::remove(cp);
-  std::filesystem::remove(cp + ".pid");
 }
 
 }  // namespace

@@ -14,6 +14,7 @@ import numpy as _np
 from . import _bomhe
 from ._bomhe import (  # noqa: F401  (re-exported)
     EstimateResult,
+    FilterSummary,
     IdentifyResult,
     LearnResult,
     LinearModel,
@@ -35,7 +36,7 @@ __version__ = _bomhe.__version__
 
 __all__ = [
     "LinearModel", "Model", "Record", "MovingHorizonEstimator", "EstimateResult", "LearnResult",
-    "IdentifyResult", "ValidationResult",
+    "IdentifyResult", "ValidationResult", "MheSummary", "FilterSummary",
     "simulate", "estimate", "learn", "identify", "validate", "read_model", "write_model", "read_record", "write_record",
     "reference_system", "reference_system_names", "__version__",
 ]
@@ -89,52 +90,63 @@ def _from_mat(path, columns="", Ts=None):
 
 
 Record.from_mat = staticmethod(_from_mat)
-Record.from_csv = staticmethod(lambda path: read_record(str(path)))
+Record.from_csv = staticmethod(lambda path: read_record(path))
 
 
 def simulate(system, seed=1, steps=None, u=None, x0=None, Q=None, R=None, dt=1.0):
-    """Seeded simulation (the CLI's ``bomhe simulate`` for a reference system).
+    """Seeded simulation (the CLI's ``bomhe simulate``).
 
     ``system`` is a reference system's name ("leak", "heat", "reactor"; its own noise, inputs and
-    initial state) or a model (LinearModel or Model) simulated with inputs ``u`` (samples x nu),
-    or ``steps`` when it has no input, from ``x0`` with process noise covariance ``Q`` and
-    measurement noise covariance ``R`` (zero when None). Returns a Record with the true state x.
+    initial state), a model (LinearModel or Model) or a model file's path, simulated with inputs
+    ``u`` (samples x nu), or ``steps`` when it has no input, from ``x0`` (None: a model file's x0,
+    zeros for a LinearModel; a nonlinear Model needs it) with process noise covariance ``Q`` and
+    measurement noise covariance ``R`` (zero when None). ``seed`` is an integer in 0..2**64-1.
+    Returns a Record with the true state x.
     """
-    if isinstance(system, str):
+    if isinstance(system, str) and (system in reference_system_names() or not _os.path.exists(system)):
         if u is not None or x0 is not None or Q is not None or R is not None:
             raise ValueError("simulate: a reference system uses its own u, x0, Q and R")
-        return _bomhe.simulate_system(system, seed, -1 if steps is None else steps)
-    return _bomhe.simulate_model(system, u=u, steps=-1 if steps is None else steps, x0=x0, Q=Q, R=R,
-                                 seed=seed, dt=dt)
+        return _bomhe.simulate_system(system, seed, steps)
+    return _bomhe.simulate_model(system, u=u, steps=steps, x0=x0, Q=Q, R=R, seed=seed, dt=dt)
 
 
-def estimate(record, model, method="mhe", horizon=10, Q=None, R=None, P0=None, x0=None, bounds=None,
+def estimate(record, model, method="mhe", horizon=None, Q=None, R=None, P0=None, x0=None, bounds=None,
              arrival="filtering", solver="automatic"):
     """State estimates over a record: MHE (``method="mhe"``), Kalman filter ("kf") or EKF ("ekf").
 
-    Q, R, P0 are covariances (a number, a diagonal or a matrix; SPD), x0 the prior mean (zeros when
-    None; ``"estimate"``: estimated for this record, as ``bomhe estimate`` does by default, linear
-    models only). ``bounds``: (x_lo, x_hi) on the states or a dict with x_lo, x_hi, w_lo, w_hi (MHE only).
-    ``bomhe.estimate(record, **bomhe.read_model(path))`` uses a model file's settings.
+    ``model`` is a LinearModel, a Model, or a model file's path: then every setting left None is the
+    file's, exactly as ``bomhe estimate --model <file>`` (the same defaults, the same numbers).
+    Q, R, P0 are covariances (a number, a diagonal or a matrix; SPD). ``x0``: None (the default)
+    estimates x0 for this record, as ``bomhe estimate`` does (linear models; a nonlinear model
+    needs x0); "model" takes a model file's; or the vector. ``P0``: None is a model file's (needed
+    with a model object), "diffuse", or a covariance. ``horizon``: None is a model file's, else 10.
+    ``bounds``: (x_lo, x_hi) on the states or a dict with x_lo, x_hi, w_lo, w_hi (MHE only).
     Returns an EstimateResult: x_hat, y_hat, x_variance (samples x channels), window_cost,
-    total_cost, neg_log_likelihood, windows (per-window statistics) and summary.
+    total_cost, neg_log_likelihood, windows (per-window statistics) and summary (MheSummary, or a
+    FilterSummary for "kf" and "ekf").
     """
     return _bomhe.estimate(record, model, method=method, horizon=horizon, Q=Q, R=R, P0=P0, x0=x0,
                            arrival=arrival, solver=solver, **_bounds_kwargs(bounds))
 
 
 class MovingHorizonEstimator(_MovingHorizonEstimator):
-    """Online MHE: ``step(y, u=None)`` takes one sample and returns the estimate x_hat_{t|t}."""
+    """Online MHE: ``step(y, u=None)`` takes one sample and returns the estimate x_hat_{t|t}.
 
-    def __init__(self, model, horizon=10, Q=None, R=None, P0=None, x0=None, bounds=None,
+    ``model``: a LinearModel, a Model or a model file's path (its settings are the defaults).
+    ``x0`` None: a model file's x0, zeros for a LinearModel (online there is no record to estimate
+    it from); a nonlinear Model needs x0. One estimator may be used from several threads: its calls
+    take turns (a call from inside its own model callback raises ValueError).
+    """
+
+    def __init__(self, model, horizon=None, Q=None, R=None, P0=None, x0=None, bounds=None,
                  arrival="filtering", solver="automatic"):
         super().__init__(model, horizon=horizon, Q=Q, R=R, P0=P0, x0=x0, arrival=arrival, solver=solver,
                          **_bounds_kwargs(bounds))
 
 
 def write_model(path, model, Q, R, P0, x0=None, horizon=10, bounds=None):
-    """A model file in the CLI's JSON (``bomhe estimate --model`` reads it), written atomically."""
-    _bomhe.write_model(str(path), model, Q, R, P0, x0=x0, horizon=horizon, **_bounds_kwargs(bounds))
+    """A model file in the CLI's JSON (``bomhe estimate --model`` reads it), by the CLI's output rule."""
+    _bomhe.write_model(path, model, Q, R, P0, x0=x0, horizon=horizon, **_bounds_kwargs(bounds))
 
 
 def _model_dict(m):
@@ -198,7 +210,9 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
     budget, theta, value, finite, best, refinement, seconds). ``checkpoint`` (a path) appends every
     evaluation; ``resume=True`` continues from it. Ctrl-C (KeyboardInterrupt) stops the run at the
     next evaluation and leaves the checkpoint resumable; an exception raised by the callback stops
-    it the same way and propagates. threads, budget, seed override the spec's, as the CLI's options do.
+    it the same way and propagates. threads (1..64), budget (1..100000), seed (0..2**64-1) override
+    the spec's, as the CLI's options do, with their ranges and messages. The checkpoint may not be
+    the spec, its base model or the file the record was read from (the CLI's output rule).
     """
     text = _spec_text(spec)
     path = ""
@@ -208,19 +222,20 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
     callback = None
     if progress is None:
         try:
-            total = budget or (_json.loads(text).get("budget", 200) if text else 200)
+            total = budget if isinstance(budget, int) and not isinstance(budget, bool) and budget > 0 else (
+                _json.loads(text).get("budget", 200) if text else 200)
             bar = _TqdmProgress(total)
             callback = bar
-        except ImportError:
+        except (ImportError, ValueError, AttributeError):
             callback = None
     elif progress is not False:
         if not callable(progress):
             raise ValueError("progress: expected None, False or a callable")
         callback = progress
     try:
-        return _bomhe.learn(record, text, path, progress=callback, checkpoint="" if checkpoint is None else str(checkpoint),
-                            resume=resume, threads=threads or 0, budget=budget or 0,
-                            seed=-1 if seed is None else seed)
+        return _bomhe.learn(record, text, path, progress=callback,
+                            checkpoint="" if checkpoint is None else _os.fspath(checkpoint),
+                            resume=resume, threads=threads, budget=budget, seed=seed)
     finally:
         if bar is not None:
             bar.close()
@@ -269,7 +284,7 @@ def validate(record, model, Q=None, R=None, x0=None, P0=None, lags=25):
         Q = d.get("Q") if Q is None else Q
         R = d.get("R") if R is None else R
         if P0 is None and d.get("P0") is not None:
-            P0 = "diffuse" if d["P0"].size == 0 else d["P0"]
+            P0 = d["P0"]
         if isinstance(x0, str) and x0 == "model":
             x0 = d.get("x0") if d.get("x0") is not None and d["x0"].size else None
             if x0 is None:

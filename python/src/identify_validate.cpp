@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "bomhe/engine/initial_state.hpp"
@@ -13,8 +14,12 @@
 #include "bomhe/models/validation.hpp"
 #include "bomhe/solvers/identification/identified_model.hpp"
 #include "convert.hpp"
+#include "files.hpp"
+#include "results.hpp"
+#include "state.hpp"
 #include "io/model_json.hpp"
 #include "io/record_checks.hpp"
+#include "io/run_files.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -22,28 +27,6 @@ using namespace pybind11::literals;
 namespace bomhe::python {
 
 namespace {
-
-// What bomhe.identify returns: the identification and the model file `bomhe identify -o` writes.
-struct Identified {
-  IdentifiedModel im;
-  std::shared_ptr<LinearModel> model;
-  std::string method;
-  MheOptions file_options() const {
-    MheOptions o;
-    o.Q = im.Q;
-    o.R = im.R;
-    o.P0 = im.P0;
-    o.x0 = im.x0;
-    return o;
-  }
-};
-
-// What bomhe.validate returns: the metrics and the prior used.
-struct Validated {
-  ValidationResult v;
-  Mat P0;
-  bool P0_diffuse = false;
-};
 
 int parse_order(const py::object& order) {
   if (py::isinstance<py::str>(order)) {
@@ -71,8 +54,9 @@ int parse_block_rows(const py::object& block_rows) {
   return static_cast<int>(s);
 }
 
-std::shared_ptr<Identified> identify(const Record& record, const py::object& order, const std::string& method,
-                                     const py::object& block_rows, bool detrend) {
+std::shared_ptr<Identified> identify(const py::object& record_obj, const py::object& order,
+                                     const std::string& method, const py::object& block_rows, bool detrend) {
+  const Record& record = record_argument(record_obj);
   SubspaceOptions opt;
   opt.order = parse_order(order);
   opt.block_rows = parse_block_rows(block_rows);
@@ -86,6 +70,7 @@ std::shared_ptr<Identified> identify(const Record& record, const py::object& ord
     throw InvalidInput("method: expected \"combined\", \"moesp\" or \"n4sid\", got \"" + method + "\"");
   auto out = std::make_shared<Identified>();
   out->method = method;
+  out->inputs = sources_of(record_obj);
   try {
     py::gil_scoped_release release;
     out->im = identify_model(record.u, record.y, opt, detrend);
@@ -104,14 +89,16 @@ Mat given_covariance(const py::object& obj, const char* name, int n) {
   return M;
 }
 
-std::shared_ptr<Validated> validate(const Record& record, const py::object& model_obj, const py::object& Q,
+std::shared_ptr<Validated> validate(const py::object& record_obj, const py::object& model_obj, const py::object& Q,
                                     const py::object& R, const py::object& x0, const py::object& P0,
                                     int lags) {
+  const Record& record = record_argument(record_obj);
   io::ModelFile file;
   std::string model_name = "model";
-  const bool from_file = py::isinstance<py::str>(model_obj);
+  const std::optional<std::string> path = path_argument(model_obj);
+  const bool from_file = path.has_value();
   if (from_file) {
-    model_name = model_obj.cast<std::string>();
+    model_name = *path;
     file = io::read_model_json(model_name);
   } else {
     std::shared_ptr<LinearModel> m;
@@ -194,7 +181,8 @@ py::array cross_correlation_array(const Mat& m, int ny, int nu) {
 
 void bind_identify_validate(py::module_& mod) {
   using I = Identified;
-  py::class_<I, std::shared_ptr<I>>(mod, "IdentifyResult")
+  py::class_<I, std::shared_ptr<I>> identified(mod, "IdentifyResult");
+  identified
       .def_property_readonly("model", [](const I& r) { return r.model; })
       .def_readonly("method", &I::method)
       .def_property_readonly("A",
@@ -232,8 +220,20 @@ void bind_identify_validate(py::module_& mod) {
       .def_property_readonly("gain_difference", [](const I& r) { return r.im.gain_difference; })
       .def(
           "save",
-          [](const I& r, const std::string& path) { io::write_model_json(path, *r.model, r.file_options()); },
+          [](const I& r, const py::object& path_obj) {
+            const std::string path = output_path_argument(path_obj);
+            py::gil_scoped_release release;
+            io::RunScope run(io::Stdout::refuse, r.inputs);  // not onto the record it came from
+            io::claim_output(path, "path");
+            io::write_model_json(path, *r.model, r.file_options());
+          },
           "path"_a, "The model file `bomhe identify -o` writes (JSON)")
+      .def(py::pickle([](const I& r) { return py::make_tuple(state_of(r)); },
+                      [](const py::tuple& t) {
+                        if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
+                          throw InvalidInput("IdentifyResult.__setstate__: not the state of a bomhe IdentifyResult");
+                        return identified_from_state(t[0].cast<std::string>());
+                      }))
       .def("__repr__", [](const I& r) {
         return "IdentifyResult(method=" + r.method + ", order=" + std::to_string(r.im.subspace.order) +
                ", block_rows=" + std::to_string(r.im.subspace.block_rows) + ")";
@@ -243,6 +243,12 @@ void bind_identify_validate(py::module_& mod) {
 
   using V = Validated;
   py::class_<V, std::shared_ptr<V>>(mod, "ValidationResult")
+      .def(py::pickle([](const V& r) { return py::make_tuple(state_of(r)); },
+                      [](const py::tuple& t) {
+                        if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
+                          throw InvalidInput("ValidationResult.__setstate__: not the state of a bomhe ValidationResult");
+                        return validated_from_state(t[0].cast<std::string>());
+                      }))
       .def_property_readonly("fit_percent",
                              [](py::object s) { return vector_view(s.cast<const V&>().v.fit_percent, s); })
       .def_property_readonly("one_step_rms",

@@ -1,11 +1,13 @@
 // The extension module bomhe._bomhe: conversions and the Python surface over the engine (and the
-// bomhe command's file formats in io, so that files and messages are the CLI's). No numerics
-// here. Every C++ run releases the GIL; callbacks into Python re-acquire it.
+// bomhe command's file formats in io, so that files, defaults and messages are the CLI's). No
+// numerics here. Every C++ run releases the GIL; callbacks into Python re-acquire it. Every
+// function that writes a file is one run of the output rule (io/run_files.hpp, RunScope).
 #include <pybind11/functional.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <chrono>
 #include <iostream>
 #include <limits>
 #include <memory>
@@ -20,16 +22,25 @@
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
+#include "bomhe/models/validation.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "convert.hpp"
+#include "files.hpp"
 #include "identify_validate.hpp"
+#include "io/arguments.hpp"
+#include "io/file_error.hpp"
+#include "io/initial_condition.hpp"
 #include "io/learn_spec.hpp"
+#include "io/number_format.hpp"
 #include "io/model_json.hpp"
 #include "io/record_checks.hpp"
 #include "io/record_csv.hpp"
 #include "io/record_mat.hpp"
 #include "io/result_json.hpp"
+#include "io/run_files.hpp"
 #include "python_model.hpp"
+#include "results.hpp"
+#include "state.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -83,17 +94,6 @@ const char* solver_name(WindowSolver s) {
   return "?";
 }
 
-// What bomhe.estimate returns.
-struct Estimate {
-  std::string method;
-  Mat x_hat, y_hat, x_variance;  // channels x samples
-  Vec window_cost;
-  double total_cost = std::numeric_limits<double>::quiet_NaN();
-  double neg_log_likelihood = 0.0;
-  std::vector<WindowStats> windows;
-  MheSummary summary;
-};
-
 Mat outputs_of(const Model& model, const Mat& x_hat) {
   Mat y(model.ny(), x_hat.cols());
   for (Eigen::Index k = 0; k < x_hat.cols(); ++k) y.col(k) = model.h(x_hat.col(k));
@@ -135,16 +135,7 @@ Bounds make_bounds(int nx, const py::object& x_lo, const py::object& x_hi, const
   return b;
 }
 
-MheOptions make_options(const Model& model, int horizon, const py::object& Q, const py::object& R,
-                        const py::object& P0, const py::object& x0, const Bounds& bounds,
-                        const std::string& arrival, const std::string& solver) {
-  MheOptions o;
-  o.horizon = horizon;
-  o.Q = covariance(Q, "Q", model.nx());
-  o.R = covariance(R, "R", model.ny());
-  o.P0 = covariance(P0, "P0", model.nx());
-  o.x0 = x0.is_none() ? Vec(Vec::Zero(model.nx())) : vector(x0, "x0", model.nx());
-  o.bounds = bounds;
+void set_arrival_and_solver(MheOptions& o, const std::string& arrival, const std::string& solver) {
   if (arrival == "filtering")
     o.arrival = ArrivalUpdate::filtering;
   else if (arrival == "smoothing")
@@ -155,16 +146,120 @@ MheOptions make_options(const Model& model, int horizon, const py::object& Q, co
     throw InvalidInput("arrival: expected \"filtering\", \"smoothing\" or \"fixed\", got \"" + arrival +
                        "\"");
   o.solver = parse_solver_choice(solver);
+}
+
+// A model argument: a Model, or a model file's path (str or os.PathLike), whose settings then are
+// the defaults of every argument left None — as `--model` is for the CLI.
+struct ModelArgument {
+  ModelPtr model;
+  std::optional<io::ModelFile> file;
+  std::string name = "model";  // for messages: the path, or "model"
+};
+
+ModelArgument model_argument(const py::object& obj) {
+  ModelArgument m;
+  const std::optional<std::string> path = path_argument(obj);
+  if (path) {
+    m.file = io::read_model_json(*path);
+    m.model = std::const_pointer_cast<Model>(std::static_pointer_cast<const Model>(m.file->model));
+    m.name = *path;
+    return m;
+  }
+  if (obj.is_none()) throw InvalidInput("model: missing (None)");
+  try {
+    m.model = obj.cast<ModelPtr>();
+  } catch (const py::cast_error&) {
+    throw InvalidInput("model: expected a LinearModel, a Model or a model file's path, got " +
+                       std::string(py::str(obj.get_type().attr("__name__"))));
+  }
+  return m;
+}
+
+// Q and R: given, else the model file's, else missing.
+Mat weight(const py::object& given, const char* name, int n, const ModelArgument& m, const Mat& file_value) {
+  if (!given.is_none()) return covariance(given, name, n);
+  if (m.file && file_value.size()) return file_value;
+  throw InvalidInput(std::string(name) + ": missing (needed with a model object; a model file gives its own)");
+}
+
+// The x0 / P0 arguments as the shared InitialOptions (io/initial_condition.hpp): None is the
+// default, "estimate" / "model" / "diffuse" the CLI's words, an array the numbers.
+io::InitialOptions initial_options(const py::object& x0, const py::object& P0, int nx, bool from_file) {
+  io::InitialOptions o;
+  o.x0_option = "x0";
+  o.P0_option = "P0";
+  if (py::isinstance<py::str>(x0)) {
+    o.x0 = x0.cast<std::string>();
+    if (o.x0 != "estimate" && !(o.x0 == "model" && from_file))
+      throw InvalidInput("x0: expected None or \"estimate\" (estimated for the record), " +
+                         std::string(from_file ? "\"model\" (the model file's), " : "") + "or " +
+                         std::to_string(nx) + " numbers, got \"" + o.x0 + "\"");
+  } else if (!x0.is_none()) {
+    o.x0_value = vector(x0, "x0", nx);
+  }
+  if (py::isinstance<py::str>(P0)) {
+    o.P0 = P0.cast<std::string>();
+    if (o.P0 != "diffuse" && !(o.P0 == "model" && from_file))
+      throw InvalidInput("P0: expected None, \"diffuse\"" + std::string(from_file ? ", \"model\"" : "") +
+                         " or a covariance, got \"" + o.P0 + "\"");
+  } else if (!P0.is_none()) {
+    o.P0_value = covariance(P0, "P0", nx);
+  } else if (!from_file) {
+    throw InvalidInput("P0: missing (needed with a model object; a model file gives its own)");
+  }
   return o;
+}
+
+// MheOptions for an online estimator: x0 None is the model file's, zeros for a LinearModel
+// (online there is no record to estimate it from), and required for a nonlinear model.
+MheOptions online_options(const ModelArgument& m, const py::object& horizon, const py::object& Q,
+                          const py::object& R, const py::object& P0, const py::object& x0, const Bounds& bounds,
+                          const std::string& arrival, const std::string& solver) {
+  const Model& model = *m.model;
+  MheOptions o = m.file ? m.file->mhe : MheOptions();
+  o.horizon = horizon.is_none() ? (m.file ? o.horizon : 10)
+                                : static_cast<int>(int_argument(horizon, "horizon", 1, io::kMaxHorizon));
+  o.Q = weight(Q, "Q", model.nx(), m, m.file ? m.file->mhe.Q : Mat());
+  o.R = weight(R, "R", model.ny(), m, m.file ? m.file->mhe.R : Mat());
+  if (!P0.is_none())
+    o.P0 = covariance(P0, "P0", model.nx());
+  else if (!m.file || m.file->P0_diffuse || o.P0.size() == 0)
+    throw InvalidInput(m.file ? "P0: the model file's is \"diffuse\", sized from a record; give P0 for online use"
+                              : "P0: missing (needed with a model object; a model file gives its own)");
+  if (!x0.is_none())
+    o.x0 = vector(x0, "x0", model.nx());
+  else if (m.file)
+    o.x0 = o.x0.size() ? o.x0 : Vec(Vec::Zero(model.nx()));
+  else if (model.as_linear())
+    o.x0 = Vec::Zero(model.nx());
+  else
+    throw InvalidInput("x0: needed for a nonlinear model (the prior mean of x_0 has no default)");
+  if (bounds.any() || !m.file) o.bounds = bounds;
+  set_arrival_and_solver(o, arrival, solver);
+  return o;
+}
+
+// A decreasing or repeated time is refused as the CSV reader refuses it.
+void require_increasing_time(const Vec& t) {
+  for (Eigen::Index k = 0; k < t.size(); ++k) {
+    if (!std::isfinite(t[k])) throw InvalidInput("t: not finite at sample " + std::to_string(k));
+    if (k > 0 && !(t[k] > t[k - 1]))
+      throw InvalidInput("t: not increasing at sample " + std::to_string(k) + ": " + io::format_number(t[k]) +
+                         " after " + io::format_number(t[k - 1]));
+  }
 }
 
 Record make_record(const py::object& t, const py::object& u, const py::object& y, const py::object& x) {
   Record r;
-  r.y = signal(y, "y");
-  const int T = static_cast<int>(r.y.cols());
-  r.t = t.is_none() ? Vec(Vec::LinSpaced(T, 0, T - 1)) : vector(t, "t", T);
-  r.u = u.is_none() ? Mat(0, T) : signal(u, "u", -1, T);
-  if (!x.is_none()) r.x = signal(x, "x", -1, T);
+  // The number of samples: t's length when t is given (so that a transposed u or y is what is
+  // blamed), else y's rows.
+  const int T = t.is_none() ? -1 : static_cast<int>(vector(t, "t").size());
+  r.y = signal(y, "y", -1, T);
+  const int samples = static_cast<int>(r.y.cols());
+  r.t = t.is_none() ? Vec(Vec::LinSpaced(samples, 0, samples - 1)) : vector(t, "t", samples);
+  require_increasing_time(r.t);
+  r.u = u.is_none() ? Mat(0, samples) : signal(u, "u", -1, samples);
+  if (!x.is_none()) r.x = signal(x, "x", -1, samples);
   for (Eigen::Index k = 0; k < r.u.cols(); ++k)
     for (Eigen::Index i = 0; i < r.u.rows(); ++i)
       if (!std::isfinite(r.u(i, k)))
@@ -179,7 +274,7 @@ py::dict model_file_dict(const io::ModelFile& m) {
   d["model"] = std::const_pointer_cast<Model>(std::static_pointer_cast<const Model>(m.model));
   d["Q"] = matrix_array(m.mhe.Q);
   d["R"] = matrix_array(m.mhe.R);
-  d["P0"] = matrix_array(m.mhe.P0);
+  d["P0"] = m.P0_diffuse ? py::object(py::str("diffuse")) : py::object(matrix_array(m.mhe.P0));
   d["x0"] = vector_array(m.mhe.x0);
   d["horizon"] = m.mhe.horizon;
   py::dict b;
@@ -195,14 +290,73 @@ py::dict model_file_dict(const io::ModelFile& m) {
   return d;
 }
 
-// What bomhe.learn returns; save() writes the file `bomhe learn -o` writes.
-struct Learned {
-  LearnResult result;
-  LearnerOptions options;
-  std::vector<std::string> theta_names;
-  std::vector<int> mae_states;
-  Record record;
-  Estimate estimates, bo_estimates;
+std::shared_ptr<Estimate> estimate(const py::object& record_obj, const py::object& model_obj,
+                                   const std::string& method, const py::object& horizon_obj, const py::object& Q,
+                                   const py::object& R, const py::object& P0, const py::object& x0,
+                                   const py::object& x_lo, const py::object& x_hi, const py::object& w_lo,
+                                   const py::object& w_hi, const std::string& arrival, const std::string& solver) {
+  const Record& record = record_argument(record_obj);
+  const ModelArgument m = model_argument(model_obj);
+  const ModelPtr& model = m.model;
+  if (method != "mhe" && method != "kf" && method != "ekf")
+    throw InvalidInput("method: expected \"mhe\", \"kf\" or \"ekf\", got \"" + method + "\"");
+  io::check_record_fits(record, "record", *model, m.name);
+  Bounds bounds = make_bounds(model->nx(), x_lo, x_hi, w_lo, w_hi);
+  if (method != "mhe" && bounds.any()) throw InvalidInput("bounds: apply to method \"mhe\" only");
+  if (method == "kf" && !model->as_linear()) throw InvalidInput("method: \"kf\" needs a linear model (use \"ekf\")");
+  // The defaults of `bomhe estimate --model <file>`: the file's settings, x0 estimated for the
+  // record (io/initial_condition.hpp decides them for both).
+  MheOptions o = m.file ? m.file->mhe : MheOptions();
+  o.horizon = horizon_obj.is_none() ? (m.file ? o.horizon : 10)
+                                    : static_cast<int>(int_argument(horizon_obj, "horizon", 1, io::kMaxHorizon));
+  if (bounds.any() || !m.file) o.bounds = bounds;
+  o.Q = weight(Q, "Q", model->nx(), m, m.file ? m.file->mhe.Q : Mat());
+  o.R = weight(R, "R", model->ny(), m, m.file ? m.file->mhe.R : Mat());
+  set_arrival_and_solver(o, arrival, solver);
+  // Checked before x0 is estimated with them, in the estimator's words.
+  require_spd(o.Q, "process noise covariance Q", model->nx());
+  require_spd(o.R, "measurement noise covariance R", model->ny());
+  const io::InitialOptions init = initial_options(x0, P0, model->nx(), m.file.has_value());
+  const bool estimate_x0 = init.x0 == "estimate" && init.x0_value.size() == 0;
+  if (estimate_x0 && !model->as_linear())
+    throw InvalidInput("x0: needed for a nonlinear model (it is not estimated for the record; give an array)");
+  MheOptions file_mhe = o;
+  if (!m.file) file_mhe.P0 = init.P0_value;
+  const io::InitialCondition ic = io::resolve_initial_condition(
+      init, model->nx(), file_mhe, m.file && m.file->P0_diffuse, record, m.name);
+  o.P0 = ic.P0;
+  if (method == "mhe") io::check_horizon(o.horizon, record, horizon_obj.is_none() && m.file ? m.name : "horizon");
+  auto out = std::make_shared<Estimate>();
+  *out = run_model(*model, [&] {
+    if (estimate_x0)
+      o.x0 = io::resolved_x0(ic, *model->as_linear(), record, o.Q, o.R);
+    else
+      o.x0 = ic.x0;
+    if (method == "mhe") {
+      MovingHorizonEstimator mhe(model, o);
+      return from_mhe(*model, mhe.run(record));
+    }
+    const auto start = std::chrono::steady_clock::now();
+    KalmanResult r = kalman_filter(*model, record.u, record.y, KalmanOptions{o.Q, o.R, o.P0, o.x0});
+    Estimate e;
+    e.method = method;
+    e.x_variance.resize(model->nx(), r.x_filtered.cols());
+    for (std::size_t i = 0; i < r.P_filtered.size(); ++i)
+      e.x_variance.col(static_cast<Eigen::Index>(i)) = r.P_filtered[i].diagonal();
+    e.y_hat = outputs_of(*model, r.x_filtered);
+    e.x_hat = std::move(r.x_filtered);
+    e.neg_log_likelihood = r.neg_log_likelihood;
+    e.filter_summary = FilterSummary{method, record.samples(), r.neg_log_likelihood,
+                                     std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
+    return e;
+  });
+  return out;
+}
+
+// The progress callback's state: the first Python error (KeyboardInterrupt from the signal check or
+// anything the user's callback raised) stops the learner; later reports throw at once.
+struct LearnInterrupted : std::runtime_error {
+  LearnInterrupted() : std::runtime_error("learning interrupted from Python") {}
 };
 
 std::optional<io::LearnMetrics> learn_metrics(const Learned& l) {
@@ -216,36 +370,50 @@ std::optional<io::LearnMetrics> learn_metrics(const Learned& l) {
   return m;
 }
 
-// The progress callback's state: the first Python error (KeyboardInterrupt from the signal check or
-// anything the user's callback raised) stops the learner; later reports throw at once.
-struct LearnInterrupted : std::runtime_error {
-  LearnInterrupted() : std::runtime_error("learning interrupted from Python") {}
-};
+// The result file's text (what save() writes and `bomhe learn -o` writes).
+std::string learn_result_text(const Learned& l) {
+  if (!l.file.empty()) return l.file;
+  return io::format_learn_result(l.result, l.options, l.theta_names, l.record, learn_metrics(l), BOMHE_VERSION);
+}
 
-std::shared_ptr<Learned> learn(const Record& record, const std::string& spec_text,
+std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& spec_text,
                                const std::string& spec_path, const py::object& progress,
-                               const std::string& checkpoint, bool resume, int threads, int budget,
-                               long long seed) {
+                               const std::string& checkpoint, bool resume, const py::object& threads,
+                               const py::object& budget, const py::object& seed) {
+  const Record& record = record_argument(record_obj);
+  // One run of the output rule: the record's files, the spec and its base are inputs; the
+  // checkpoint may be none of them.
+  io::RunScope run(io::Stdout::refuse, sources_of(record_obj));
   const std::string source = spec_path.empty() ? std::string("spec") : spec_path;
   io::LearnSpec spec =
       spec_path.empty() ? io::parse_learn_spec(spec_text, source) : io::read_learn_spec(spec_path);
   io::check_record_fits(record, "record", *spec.base, source + " (base)");
+  if (!record.y.array().isFinite().any())
+    throw InvalidInput("record: no observed output (every y is missing); learn needs measurements");
   if (resume && checkpoint.empty()) throw InvalidInput("resume: needs a checkpoint file");
+  // The CLI's ranges and messages (io/arguments.hpp).
+  const std::optional<long long> n_threads =
+      threads.is_none() ? std::nullopt : std::optional<long long>(int_argument(threads, "threads", 1, kMaxThreads));
+  const std::optional<long long> n_budget =
+      budget.is_none() ? std::nullopt : std::optional<long long>(int_argument(budget, "budget", 1, io::kMaxBudget));
+  const std::optional<std::uint64_t> the_seed = seed_argument(seed);
   io::check_horizon(spec.options.mhe.horizon, record, source);
-  io::LearnSetup setup = io::prepare_learn(spec, record);  // the CLI's steps, its notes on stderr
+  io::LearnSetup setup = io::prepare_learn(spec, record, source);  // the CLI's steps, its notes on stderr
   for (const std::string& note : setup.notes) std::cerr << "identify: " << note << "\n";
   LearnerOptions& options = setup.options;
   const ModelParametrization& param = setup.param;
-  if (threads > 0) options.threads = threads;
-  if (budget > 0) options.budget = budget;
-  if (seed >= 0) options.seed = static_cast<std::uint64_t>(seed);
+  if (n_threads) options.threads = static_cast<int>(*n_threads);
+  if (n_budget) options.budget = static_cast<int>(*n_budget);
+  if (the_seed) options.seed = *the_seed;
   options.checkpoint = checkpoint;
   options.resume = resume;
+  if (!checkpoint.empty()) io::claim_output(checkpoint, "checkpoint", io::OutputKind::appended);
 
   auto out = std::make_shared<Learned>();
   out->options = options;
   out->mae_states = spec.mae_states;
   out->record = record;
+  out->inputs = run.inputs();
   for (int i = 0; i < param.dimension(); ++i) out->theta_names.push_back(param.describe(i));
 
   CallbackError error;
@@ -273,18 +441,64 @@ std::shared_ptr<Learned> learn(const Record& record, const std::string& spec_tex
     throw;
   }
   error.rethrow_if_set();  // interrupted during the refinement, which stops at once but returns
-  const LinearModel& m = *out->result.model;
-  out->estimates = from_mhe(m, out->result.estimates);
-  out->bo_estimates = from_mhe(m, out->result.bo_estimates);
+  const LinearModel& lm = *out->result.model;
+  out->estimates = from_mhe(lm, out->result.estimates);
+  out->bo_estimates = from_mhe(lm, out->result.bo_estimates);
   return out;
 }
 
-template <class T>
-py::array field_view(py::handle self, const T& m, bool signal_layout) {
-  if constexpr (std::is_same_v<T, Vec>)
-    return vector_view(m, self);
-  else
-    return signal_layout ? signal_view(m, self) : matrix_view(m, self);
+// ---- bomhe.MovingHorizonEstimator: its lock (results.hpp).
+class EstimatorUse {
+ public:
+  explicit EstimatorUse(Estimator& e, const char* method) : e_(e) {
+    if (e.owner.load() == std::this_thread::get_id())
+      throw InvalidInput(std::string("MovingHorizonEstimator.") + method +
+                         ": called from inside its own model callback; an estimator cannot be re-entered "
+                         "(use another estimator)");
+  }
+  // With the GIL released: waits for the estimator, then owns it until destroyed.
+  struct Lock {
+    explicit Lock(Estimator& e) : e(e), guard(e.mutex) { e.owner.store(std::this_thread::get_id()); }
+    ~Lock() { e.owner.store(std::thread::id()); }
+    Estimator& e;
+    std::lock_guard<std::mutex> guard;
+  };
+  Estimator& estimator() { return e_; }
+
+ private:
+  Estimator& e_;
+};
+
+// Creating or destroying an estimator takes Ipopt's process-wide lock (it owns an Ipopt
+// application): never with the GIL held, or a thread solving with a Python model, which needs the
+// GIL for its callbacks, would wait for this one and this one for it.
+std::shared_ptr<Estimator> make_estimator(const ModelPtr& model, MheOptions options) {
+  auto* e = new Estimator;
+  try {
+    py::gil_scoped_release release;
+    e->mhe = std::make_unique<MovingHorizonEstimator>(model, std::move(options));
+  } catch (...) {
+    delete e;
+    throw;
+  }
+  return std::shared_ptr<Estimator>(e, [](Estimator* p) {
+    if (PyGILState_Check()) {
+      py::gil_scoped_release release;
+      delete p;
+    } else {
+      delete p;
+    }
+  });
+}
+
+template <class T, class Class>
+void add_pickle(Class& cls, std::string (*get)(const T&), std::shared_ptr<T> (*set)(const std::string&)) {
+  cls.def(py::pickle([get](const T& v) { return py::make_tuple(get(v)); },
+                     [set](const py::tuple& t) {
+                       if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
+                         throw InvalidInput("__setstate__: not the state of a bomhe object");
+                       return set(t[0].cast<std::string>());
+                     }));
 }
 
 }  // namespace
@@ -302,6 +516,8 @@ PYBIND11_MODULE(_bomhe, mod) {
       if (p) std::rethrow_exception(p);
     } catch (const InvalidInput& e) {  // io::FileError included
       PyErr_SetString(PyExc_ValueError, e.what());
+    } catch (const io::MachineError& e) {  // disk full, a file size limit, an I/O error
+      PyErr_SetString(PyExc_OSError, e.what());
     }
   });
 
@@ -342,8 +558,9 @@ PYBIND11_MODULE(_bomhe, mod) {
           },
           "x"_a);
 
-  py::class_<LinearModel, Model, std::shared_ptr<LinearModel>>(mod, "LinearModel",
-                                                               "x+ = A x + B u + c + w,  y = C x + v")
+  py::class_<LinearModel, Model, std::shared_ptr<LinearModel>> linear(mod, "LinearModel",
+                                                                      "x+ = A x + B u + c + w,  y = C x + v");
+  linear
       .def(py::init([](const py::object& A, const py::object& B, const py::object& C, const py::object& c) {
              const Mat a = matrix(A, "A");
              if (a.rows() == 0 || a.rows() != a.cols())
@@ -368,21 +585,14 @@ PYBIND11_MODULE(_bomhe, mod) {
         return "LinearModel(nx=" + std::to_string(m.nx()) + ", nu=" + std::to_string(m.nu()) +
                ", ny=" + std::to_string(m.ny()) + ")";
       });
+  add_pickle<LinearModel>(linear, state_of, linear_model_from_state);
 
   py::class_<PythonModel, Model, std::shared_ptr<PythonModel>>(mod, "Model",
                                                                "A nonlinear model from Python callables")
       .def(py::init([](py::object f, py::object h, int nx, int nu, int ny, py::object jf, py::object jh,
                        const std::string& hessian) {
-             HessianMode mode;
-             if (hessian == "gauss-newton")
-               mode = HessianMode::gauss_newton;
-             else if (hessian == "finite-difference")
-               mode = HessianMode::finite_difference;
-             else
-               throw InvalidInput("hessian: expected \"gauss-newton\" or \"finite-difference\", got \"" +
-                                  hessian + "\"");
              return std::make_shared<PythonModel>(std::move(f), std::move(h), nx, nu, ny, std::move(jf),
-                                                  std::move(jh), mode);
+                                                  std::move(jh), parse_hessian_mode(hessian));
            }),
            "f"_a, "h"_a, "nx"_a, "nu"_a, "ny"_a, "jacobian_f"_a = py::none(), "jacobian_h"_a = py::none(),
            "hessian"_a = "gauss-newton")
@@ -391,14 +601,28 @@ PYBIND11_MODULE(_bomhe, mod) {
                                return m.hessian() == HessianMode::gauss_newton ? "gauss-newton"
                                                                                : "finite-difference";
                              })
+      // Pickled as its callables (a Python model has no JSON form): module-level functions pickle,
+      // lambdas do not (pickle says so).
+      .def(py::pickle(
+          [](const PythonModel& m) {
+            return py::make_tuple(m.f_callable(), m.h_callable(), m.nx(), m.nu(), m.ny(), m.jacobian_f_callable(),
+                                  m.jacobian_h_callable(),
+                                  m.hessian() == HessianMode::gauss_newton ? "gauss-newton" : "finite-difference");
+          },
+          [](const py::tuple& t) {
+            if (t.size() != 8) throw InvalidInput("Model.__setstate__: not the state of a bomhe Model");
+            return std::make_shared<PythonModel>(t[0], t[1], t[2].cast<int>(), t[3].cast<int>(), t[4].cast<int>(),
+                                                 t[5], t[6], parse_hessian_mode(t[7].cast<std::string>()));
+          }))
       .def("__repr__", [](const PythonModel& m) {
         return "Model(nx=" + std::to_string(m.nx()) + ", nu=" + std::to_string(m.nu()) +
                ", ny=" + std::to_string(m.ny()) + ")";
       });
 
-  // ---- records
-  py::class_<Record, std::shared_ptr<Record>>(
-      mod, "Record", "A record: t (T,), u (T, nu), y (T, ny; NaN = missing), x (T, nx)")
+  // ---- records (dynamic attributes: a record read from a file remembers it, io/run_files.hpp)
+  py::class_<Record, std::shared_ptr<Record>> record_class(
+      mod, "Record", py::dynamic_attr(), "A record: t (T,), u (T, nu), y (T, ny; NaN = missing), x (T, nx)");
+  record_class
       .def(py::init([](const py::object& t, const py::object& u, const py::object& y, const py::object& x) {
              return std::make_shared<Record>(make_record(t, u, y, x));
            }),
@@ -419,6 +643,12 @@ PYBIND11_MODULE(_bomhe, mod) {
       .def_property_readonly("nu", &Record::nu)
       .def_property_readonly("ny", &Record::ny)
       .def_property_readonly("has_truth", &Record::has_truth)
+      .def(py::pickle([](const Record& r) { return py::make_tuple(state_of(r)); },
+                      [](const py::tuple& t) {
+                        if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
+                          throw InvalidInput("Record.__setstate__: not the state of a bomhe Record");
+                        return record_from_state(t[0].cast<std::string>());
+                      }))
       .def("__repr__", [](const Record& r) {
         return "Record(samples=" + std::to_string(r.samples()) + ", nu=" + std::to_string(r.nu()) +
                ", ny=" + std::to_string(r.ny()) + (r.has_truth() ? ", with truth" : "") + ")";
@@ -426,19 +656,35 @@ PYBIND11_MODULE(_bomhe, mod) {
 
   mod.def(
       "read_record",
-      [](const std::string& path, const std::string& columns) {
-        py::gil_scoped_release release;
-        return std::make_shared<Record>(io::read_record_file(
-            path, columns.empty() ? io::ColumnMap() : io::parse_column_map(columns, "columns")));
+      [](const py::object& path_obj, const std::string& columns) {
+        const std::string path = path_argument(path_obj).value_or(std::string());
+        if (path.empty()) throw InvalidInput("path: expected a file name");
+        std::shared_ptr<Record> r;
+        std::vector<io::InputFile> inputs;
+        {
+          py::gil_scoped_release release;
+          io::RunScope run;
+          r = std::make_shared<Record>(io::read_record_file(
+              path, columns.empty() ? io::ColumnMap() : io::parse_column_map(columns, "columns")));
+          inputs = run.inputs();
+        }
+        py::object o = py::cast(r);
+        set_sources(o, inputs);
+        return o;
       },
       "path"_a, "columns"_a = "", "A record file as `--record` reads it (CSV, or MATLAB .mat with columns)");
   mod.def(
       "write_record",
-      [](const std::string& path, const Record& r) {
+      [](const py::object& path_obj, const py::object& record_obj) {
+        const std::string path = output_path_argument(path_obj);
+        const Record& r = record_argument(record_obj);
+        const std::vector<io::InputFile> inputs = sources_of(record_obj);
         py::gil_scoped_release release;
+        io::RunScope run(io::Stdout::refuse, inputs);  // a record may not overwrite the file it came from
+        io::claim_output(path, "path");
         io::write_record_csv(path, r);
       },
-      "path"_a, "record"_a, "The record as CSV (t,u1..,y1..[,x1..]), written atomically");
+      "path"_a, "record"_a, "The record as CSV (t,u1..,y1..[,x1..]), by the CLI's output rule");
 
   // ---- reference systems and simulation
   mod.def("reference_system_names", &reference_system_names);
@@ -470,20 +716,26 @@ PYBIND11_MODULE(_bomhe, mod) {
         d["mae_states"] = sys.mae_states;
         return d;
       },
-      "name"_a, "A reference system (SPEC §6): its model and the estimator settings");
+      "name"_a, "A reference system (docs/user-guide.md): its model and the estimator settings");
   mod.def(
       "simulate_system",
-      [](const std::string& name, std::uint64_t seed, int steps) {
+      [](const std::string& name, const py::object& seed, const py::object& steps) {
         const ReferenceSystem sys = reference_system(name);
+        const std::uint64_t s = seed_argument(seed).value_or(1);
+        const int n = steps.is_none() ? -1 : static_cast<int>(int_argument(steps, "steps", 1, io::kMaxSteps));
         py::gil_scoped_release release;
-        return std::make_shared<Record>(simulate(sys, seed, steps));
+        return std::make_shared<Record>(simulate(sys, s, n));
       },
-      "name"_a, "seed"_a = 1, "steps"_a = -1);
+      "name"_a, "seed"_a = 1, "steps"_a = py::none());
   mod.def(
       "simulate_model",
-      [](const ModelPtr& model, const py::object& u, int steps, const py::object& x0, const py::object& Q,
-         const py::object& R, std::uint64_t seed, double dt) {
-        if (!model) throw InvalidInput("model: missing (None)");
+      [](const py::object& model_obj, const py::object& u, const py::object& steps_obj, const py::object& x0,
+         const py::object& Q, const py::object& R, const py::object& seed, double dt) {
+        const ModelArgument m = model_argument(model_obj);
+        const ModelPtr& model = m.model;
+        const int steps =
+            steps_obj.is_none() ? -1 : static_cast<int>(int_argument(steps_obj, "steps", 1, io::kMaxSteps));
+        const std::uint64_t s = seed_argument(seed).value_or(1);
         Mat inputs;
         if (!u.is_none()) {
           inputs = signal(u, "u", model->nu(), steps >= 0 ? steps + 1 : -1);
@@ -493,15 +745,25 @@ PYBIND11_MODULE(_bomhe, mod) {
           if (steps < 0) throw InvalidInput("steps: needed when the model has no input");
           inputs = Mat(0, steps + 1);
         }
-        const Vec x = x0.is_none() ? Vec(Vec::Zero(model->nx())) : vector(x0, "x0", model->nx());
+        // x0: given; else a model file's (zeros when it has none, as `bomhe simulate --model`), zeros
+        // for a LinearModel; a nonlinear model's has no default.
+        Vec x;
+        if (!x0.is_none())
+          x = vector(x0, "x0", model->nx());
+        else if (m.file && m.file->mhe.x0.size())
+          x = m.file->mhe.x0;
+        else if (model->as_linear())
+          x = Vec::Zero(model->nx());
+        else
+          throw InvalidInput("x0: needed for a nonlinear model (the initial state has no default)");
         const Mat q =
             Q.is_none() ? Mat(Mat::Zero(model->nx(), model->nx())) : covariance(Q, "Q", model->nx());
         const Mat r =
             R.is_none() ? Mat(Mat::Zero(model->ny(), model->ny())) : covariance(R, "R", model->ny());
-        return run_model(
-            *model, [&] { return std::make_shared<Record>(simulate(*model, inputs, x, q, r, seed, dt)); });
+        return run_model(*model,
+                         [&] { return std::make_shared<Record>(simulate(*model, inputs, x, q, r, s, dt)); });
       },
-      "model"_a, "u"_a = py::none(), "steps"_a = -1, "x0"_a = py::none(), "Q"_a = py::none(),
+      "model"_a, "u"_a = py::none(), "steps"_a = py::none(), "x0"_a = py::none(), "Q"_a = py::none(),
       "R"_a = py::none(), "seed"_a = 1, "dt"_a = 1.0);
 
   // ---- estimation
@@ -528,8 +790,17 @@ PYBIND11_MODULE(_bomhe, mod) {
       .def("full_report", &MheSummary::full_report)
       .def("__repr__", &MheSummary::brief_report);
 
-  py::class_<Estimate, std::shared_ptr<Estimate>>(mod, "EstimateResult")
-      .def_readonly("method", &Estimate::method)
+  py::class_<FilterSummary>(mod, "FilterSummary", "What a Kalman filter or EKF pass reports (it has no windows)")
+      .def_readonly("method", &FilterSummary::method)
+      .def_readonly("samples", &FilterSummary::samples)
+      .def_readonly("neg_log_likelihood", &FilterSummary::neg_log_likelihood)
+      .def_readonly("total_seconds", &FilterSummary::total_seconds)
+      .def("brief_report", &FilterSummary::brief_report)
+      .def("full_report", &FilterSummary::brief_report)
+      .def("__repr__", &FilterSummary::brief_report);
+
+  py::class_<Estimate, std::shared_ptr<Estimate>> estimate_class(mod, "EstimateResult");
+  estimate_class.def_readonly("method", &Estimate::method)
       .def_property_readonly("x_hat",
                              [](py::object s) { return signal_view(s.cast<const Estimate&>().x_hat, s); })
       .def_property_readonly("y_hat",
@@ -541,128 +812,122 @@ PYBIND11_MODULE(_bomhe, mod) {
       .def_readonly("total_cost", &Estimate::total_cost)
       .def_readonly("neg_log_likelihood", &Estimate::neg_log_likelihood)
       .def_readonly("windows", &Estimate::windows)
-      .def_readonly("summary", &Estimate::summary)
+      // MHE: the window counts (MheSummary); a filter: its own summary (no windows to count).
+      .def_property_readonly("summary",
+                             [](py::object s) -> py::object {
+                               const Estimate& e = s.cast<const Estimate&>();
+                               if (e.method == "mhe")
+                                 return py::cast(&e.summary, py::return_value_policy::reference_internal, s);
+                               return py::cast(&e.filter_summary, py::return_value_policy::reference_internal, s);
+                             })
       .def("__repr__", [](const Estimate& e) {
         return "EstimateResult(method=" + e.method + ", samples=" + std::to_string(e.x_hat.cols()) + ")";
       });
+  add_pickle<Estimate>(estimate_class, state_of, estimate_from_state);
 
-  mod.def(
-      "estimate",
-      [](const Record& record, const ModelPtr& model, const std::string& method, int horizon,
-         const py::object& Q, const py::object& R, const py::object& P0, const py::object& x0,
-         const py::object& x_lo, const py::object& x_hi, const py::object& w_lo, const py::object& w_hi,
-         const std::string& arrival, const std::string& solver) {
-        if (!model) throw InvalidInput("model: missing (None)");
-        if (method != "mhe" && method != "kf" && method != "ekf")
-          throw InvalidInput("method: expected \"mhe\", \"kf\" or \"ekf\", got \"" + method + "\"");
-        io::check_record_fits(record, "record", *model, "model");
-        const Bounds bounds = make_bounds(model->nx(), x_lo, x_hi, w_lo, w_hi);
-        if (method != "mhe" && bounds.any()) throw InvalidInput("bounds: apply to method \"mhe\" only");
-        if (method == "kf" && !model->as_linear())
-          throw InvalidInput("method: \"kf\" needs a linear model (use \"ekf\")");
-        // x0="estimate": the state at k = 0 estimated for this record, as `bomhe estimate` does by
-        // default (engine/initial_state.hpp; linear models).
-        const bool estimate_x0 = py::isinstance<py::str>(x0) && x0.cast<std::string>() == "estimate";
-        if (py::isinstance<py::str>(x0) && !estimate_x0)
-          throw InvalidInput("x0: expected \"estimate\", an array or None, got \"" + x0.cast<std::string>() +
-                             "\"");
-        if (estimate_x0 && !model->as_linear())
-          throw InvalidInput("x0: \"estimate\" needs a linear model (give x0 for a nonlinear one)");
-        MheOptions o =
-            make_options(*model, horizon, Q, R, P0, estimate_x0 ? py::none() : x0, bounds, arrival, solver);
-        if (estimate_x0) o.x0 = smoothed_initial_state(*model->as_linear(), record.u, record.y, o.Q, o.R);
-        auto out = std::make_shared<Estimate>();
-        if (method == "mhe") {
-          io::check_horizon(horizon, record, "horizon");
-          *out = run_model(*model, [&] {
-            MovingHorizonEstimator mhe(model, o);
-            return from_mhe(*model, mhe.run(record));
-          });
-        } else {
-          const KalmanOptions k{o.Q, o.R, o.P0, o.x0};
-          *out = run_model(*model, [&] {
-            KalmanResult r = kalman_filter(*model, record.u, record.y, k);
-            Estimate e;
-            e.method = method;
-            e.x_variance.resize(model->nx(), r.x_filtered.cols());
-            for (std::size_t i = 0; i < r.P_filtered.size(); ++i)
-              e.x_variance.col(static_cast<Eigen::Index>(i)) = r.P_filtered[i].diagonal();
-            e.y_hat = outputs_of(*model, r.x_filtered);
-            e.x_hat = std::move(r.x_filtered);
-            e.neg_log_likelihood = r.neg_log_likelihood;
-            return e;
-          });
-        }
-        return out;
-      },
-      "record"_a, "model"_a, "method"_a = "mhe", "horizon"_a = 10, "Q"_a = py::none(), "R"_a = py::none(),
-      "P0"_a = py::none(), "x0"_a = py::none(), "x_lo"_a = py::none(), "x_hi"_a = py::none(),
-      "w_lo"_a = py::none(), "w_hi"_a = py::none(), "arrival"_a = "filtering", "solver"_a = "automatic");
+  mod.def("estimate", &estimate, "record"_a, "model"_a, "method"_a = "mhe", "horizon"_a = py::none(),
+          "Q"_a = py::none(), "R"_a = py::none(), "P0"_a = py::none(), "x0"_a = py::none(), "x_lo"_a = py::none(),
+          "x_hi"_a = py::none(), "w_lo"_a = py::none(), "w_hi"_a = py::none(), "arrival"_a = "filtering",
+          "solver"_a = "automatic");
 
-  py::class_<MovingHorizonEstimator, std::shared_ptr<MovingHorizonEstimator>>(mod, "MovingHorizonEstimator")
-      .def(py::init([](const ModelPtr& model, int horizon, const py::object& Q, const py::object& R,
-                       const py::object& P0, const py::object& x0, const py::object& x_lo,
+  py::class_<Estimator, std::shared_ptr<Estimator>>(mod, "MovingHorizonEstimator")
+      .def(py::init([](const py::object& model_obj, const py::object& horizon, const py::object& Q,
+                       const py::object& R, const py::object& P0, const py::object& x0, const py::object& x_lo,
                        const py::object& x_hi, const py::object& w_lo, const py::object& w_hi,
                        const std::string& arrival, const std::string& solver) {
-             if (!model) throw InvalidInput("model: missing (None)");
-             const Bounds bounds = make_bounds(model->nx(), x_lo, x_hi, w_lo, w_hi);
-             return std::make_shared<MovingHorizonEstimator>(
-                 model, make_options(*model, horizon, Q, R, P0, x0, bounds, arrival, solver));
+             const ModelArgument m = model_argument(model_obj);
+             const Bounds bounds = make_bounds(m.model->nx(), x_lo, x_hi, w_lo, w_hi);
+             return make_estimator(m.model, online_options(m, horizon, Q, R, P0, x0, bounds, arrival, solver));
            }),
-           "model"_a, "horizon"_a = 10, "Q"_a = py::none(), "R"_a = py::none(), "P0"_a = py::none(),
+           "model"_a, "horizon"_a = py::none(), "Q"_a = py::none(), "R"_a = py::none(), "P0"_a = py::none(),
            "x0"_a = py::none(), "x_lo"_a = py::none(), "x_hi"_a = py::none(), "w_lo"_a = py::none(),
            "w_hi"_a = py::none(), "arrival"_a = "filtering", "solver"_a = "automatic")
       .def(
           "step",
-          [](MovingHorizonEstimator& mhe, const py::object& y, const py::object& u) {
-            const Model& m = mhe.model();
+          [](Estimator& e, const py::object& y, const py::object& u) {
+            EstimatorUse use(e, "step");
+            const Model& m = e.mhe->model();
             const Vec yv = vector(y, "y", m.ny());
             const Vec uv = u.is_none() ? Vec() : vector(u, "u", m.nu());
             if (u.is_none() && m.nu() > 0)
               throw InvalidInput("u: missing (the model has " + std::to_string(m.nu()) + " inputs)");
-            return vector_array(run_model(m, [&] { return mhe.step(yv, uv); }));
+            return vector_array(run_model(m, [&] {
+              EstimatorUse::Lock lock(e);
+              return e.mhe->step(yv, uv);
+            }));
           },
           "y"_a, "u"_a = py::none(), "One sample: y_t (NaN = missing) and u_t; returns x̂_{t|t}")
       .def(
           "run",
-          [](MovingHorizonEstimator& mhe, const Record& record) {
-            const Model& m = mhe.model();
-            return std::make_shared<Estimate>(run_model(m, [&] { return from_mhe(m, mhe.run(record)); }));
+          [](Estimator& e, const py::object& record_obj) {
+            EstimatorUse use(e, "run");
+            const Record& record = record_argument(record_obj);
+            const Model& m = e.mhe->model();
+            return std::make_shared<Estimate>(run_model(m, [&] {
+              EstimatorUse::Lock lock(e);
+              return from_mhe(m, e.mhe->run(record));
+            }));
           },
           "record"_a, "The whole record from a fresh start (C++ loop of step); an EstimateResult")
-      .def("reset", &MovingHorizonEstimator::reset)
-      .def_property_readonly("time", &MovingHorizonEstimator::time)
-      .def("result", [](const MovingHorizonEstimator& mhe) {
-        return std::make_shared<Estimate>(from_mhe(mhe.model(), mhe.result()));
+      .def("reset",
+           [](Estimator& e) {
+             EstimatorUse use(e, "reset");
+             py::gil_scoped_release release;
+             EstimatorUse::Lock lock(e);
+             e.mhe->reset();
+           })
+      .def_property_readonly("time",
+                             [](Estimator& e) {
+                               EstimatorUse use(e, "time");
+                               py::gil_scoped_release release;
+                               EstimatorUse::Lock lock(e);
+                               return e.mhe->time();
+                             })
+      .def("result", [](Estimator& e) {
+        EstimatorUse use(e, "result");
+        const Model& m = e.mhe->model();
+        return std::make_shared<Estimate>(run_model(m, [&] {
+          EstimatorUse::Lock lock(e);
+          return from_mhe(m, e.mhe->result());
+        }));
       });
 
   // ---- model files
   mod.def(
-      "read_model", [](const std::string& path) { return model_file_dict(io::read_model_json(path)); },
+      "read_model",
+      [](const py::object& path_obj) {
+        const std::string path = path_argument(path_obj).value_or(std::string());
+        if (path.empty()) throw InvalidInput("path: expected a file name");
+        return model_file_dict(io::read_model_json(path));
+      },
       "path"_a, "A model file (or a `bomhe learn` result) as a dict: model, Q, R, P0, x0, horizon, bounds");
   mod.def(
       "write_model",
-      [](const std::string& path, const std::shared_ptr<LinearModel>& model, const py::object& Q,
-         const py::object& R, const py::object& P0, const py::object& x0, int horizon, const py::object& x_lo,
-         const py::object& x_hi, const py::object& w_lo, const py::object& w_hi) {
+      [](const py::object& path_obj, const std::shared_ptr<LinearModel>& model, const py::object& Q,
+         const py::object& R, const py::object& P0, const py::object& x0, const py::object& horizon,
+         const py::object& x_lo, const py::object& x_hi, const py::object& w_lo, const py::object& w_hi) {
+        const std::string path = output_path_argument(path_obj);
         if (!model) throw InvalidInput("model: missing (None)");
         MheOptions o;
         if (!Q.is_none()) o.Q = covariance(Q, "Q", model->nx());
         if (!R.is_none()) o.R = covariance(R, "R", model->ny());
         if (!P0.is_none()) o.P0 = covariance(P0, "P0", model->nx());
         if (!x0.is_none()) o.x0 = vector(x0, "x0", model->nx());
-        if (horizon < 1) throw InvalidInput("horizon: must be at least 1, got " + std::to_string(horizon));
-        o.horizon = horizon;
+        o.horizon = static_cast<int>(int_argument(horizon, "horizon", 1, io::kMaxHorizon));
         o.bounds = make_bounds(model->nx(), x_lo, x_hi, w_lo, w_hi);
         // Reading the file back must succeed: check what the reader checks, before writing.
         io::parse_model_json(io::model_to_json(*model, o).dump(), path);
+        py::gil_scoped_release release;
+        io::RunScope run;
+        io::claim_output(path, "path");
         io::write_model_json(path, *model, o);
       },
       "path"_a, "model"_a, "Q"_a, "R"_a, "P0"_a, "x0"_a = py::none(), "horizon"_a = 10, "x_lo"_a = py::none(),
       "x_hi"_a = py::none(), "w_lo"_a = py::none(), "w_hi"_a = py::none());
 
   // ---- learning
-  py::class_<Learned, std::shared_ptr<Learned>>(mod, "LearnResult")
+  py::class_<Learned, std::shared_ptr<Learned>> learned(mod, "LearnResult");
+  learned
       .def_property_readonly("objective",
                              [](const Learned& l) {
                                return l.result.objective == LearnObjective::mhe_cost ? "mhe-cost"
@@ -702,17 +967,27 @@ PYBIND11_MODULE(_bomhe, mod) {
       .def("full_report", [](const Learned& l) { return l.result.full_report(); })
       .def(
           "save",
-          [](const Learned& l, const std::string& path) {
-            io::write_learn_result(path, l.result, l.options, l.theta_names, l.record, learn_metrics(l),
-                                   BOMHE_VERSION);
+          [](const Learned& l, const py::object& path_obj) {
+            const std::string path = output_path_argument(path_obj);
+            const std::string text = learn_result_text(l);
+            py::gil_scoped_release release;
+            io::RunScope run(io::Stdout::refuse, l.inputs);  // not onto the learn run's inputs
+            io::claim_output(path, "path");
+            io::write_output(path, text);
           },
           "path"_a, "The result file `bomhe learn -o` writes (JSON; `estimate --model` reads it)")
+      .def(py::pickle([](const Learned& l) { return py::make_tuple(state_of(l, learn_result_text(l))); },
+                      [](const py::tuple& t) {
+                        if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
+                          throw InvalidInput("LearnResult.__setstate__: not the state of a bomhe LearnResult");
+                        return learned_from_state(t[0].cast<std::string>());
+                      }))
       .def("__repr__", [](const Learned& l) { return l.result.brief_report(); });
 
   // ---- identification and validation
   bind_identify_validate(mod);
 
   mod.def("learn", &learn, "record"_a, "spec"_a = "", "spec_path"_a = "", "progress"_a = py::none(),
-          "checkpoint"_a = "", "resume"_a = false, "threads"_a = 0, "budget"_a = 0, "seed"_a = -1,
-          "BOMHE over the record; spec is the JSON text of a learn specification");
+          "checkpoint"_a = "", "resume"_a = false, "threads"_a = py::none(), "budget"_a = py::none(),
+          "seed"_a = py::none(), "BOMHE over the record; spec is the JSON text of a learn specification");
 }

@@ -10,22 +10,40 @@
 namespace bomhe::python {
 
 void CallbackError::store(py::error_already_set&& e) {
+  const std::thread::id me = std::this_thread::get_id();
   std::lock_guard<std::mutex> lock(mutex_);
-  if (!error_) error_.emplace(std::move(e));
+  for (const auto& entry : errors_)
+    if (entry.first == me) return;
+  errors_.emplace_back(me, std::move(e));
 }
 
 bool CallbackError::set() const {
+  const std::thread::id me = std::this_thread::get_id();
   std::lock_guard<std::mutex> lock(mutex_);
-  return error_.has_value();
+  for (const auto& entry : errors_)
+    if (entry.first == me) return true;
+  return false;
 }
 
 void CallbackError::rethrow_if_set() {
+  const std::thread::id me = std::this_thread::get_id();
   std::optional<py::error_already_set> e;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    e.swap(error_);
+    for (auto it = errors_.begin(); it != errors_.end(); ++it)
+      if (it->first == me) {
+        e.emplace(std::move(it->second));
+        errors_.erase(it);
+        break;
+      }
   }
   if (e) throw py::error_already_set(*e);
+}
+
+HessianMode parse_hessian_mode(const std::string& text) {
+  if (text == "gauss-newton") return HessianMode::gauss_newton;
+  if (text == "finite-difference") return HessianMode::finite_difference;
+  throw InvalidInput("hessian: expected \"gauss-newton\" or \"finite-difference\", got \"" + text + "\"");
 }
 
 namespace {
@@ -96,7 +114,9 @@ Vec PythonModel::call_vector(const py::object& fn, const char* name, const Vec& 
   try {
     py::object r = u ? fn(copy_to_numpy(x), copy_to_numpy(*u)) : fn(copy_to_numpy(x));
     try {
-      return vector(r, std::string(name) + " (return value)", n);
+      Vec v = vector(r, std::string(name) + " (return value)", n);
+      if (!v.allFinite()) warn_non_finite(name);
+      return v;
     } catch (const InvalidInput& e) {
       PyErr_SetString(PyExc_ValueError, e.what());
       throw py::error_already_set();
@@ -114,7 +134,9 @@ Mat PythonModel::call_matrix(const py::object& fn, const char* name, const Vec& 
   try {
     py::object r = u ? fn(copy_to_numpy(x), copy_to_numpy(*u)) : fn(copy_to_numpy(x));
     try {
-      return matrix(r, std::string(name) + " (return value)", rows, nx_);
+      Mat m = matrix(r, std::string(name) + " (return value)", rows, nx_);
+      if (!m.allFinite()) warn_non_finite(name);
+      return m;
     } catch (const InvalidInput& e) {
       PyErr_SetString(PyExc_ValueError, e.what());
       throw py::error_already_set();
@@ -123,6 +145,14 @@ Mat PythonModel::call_matrix(const py::object& fn, const char* name, const Vec& 
     error_->store(std::move(e));
     throw CallbackFailed();
   }
+}
+
+void PythonModel::warn_non_finite(const char* name) const {
+  if (warned_.exchange(true)) return;
+  const std::string text = std::string("bomhe.Model: ") + name +
+                           " returned a NaN or infinite value; the windows that see it fail and their "
+                           "estimates are the prediction (warned once per model)";
+  if (PyErr_WarnEx(PyExc_RuntimeWarning, text.c_str(), 1) != 0) throw py::error_already_set();  // -W error
 }
 
 Vec PythonModel::f(const Vec& x, const Vec& u) const {

@@ -84,7 +84,7 @@ def test_callback_that_raises_surfaces_as_its_exception(record):
         bomhe.estimate(record, model, **SETTINGS)
     calls["n"] = 0
     with pytest.raises(ModelBroke):
-        bomhe.estimate(record, model, method="ekf", Q=Q, R=R, P0=SETTINGS["P0"])
+        bomhe.estimate(record, model, method="ekf", Q=Q, R=R, P0=SETTINGS["P0"], x0=[0.0, 0.0])
     calls["n"] = -10**9  # the model works again after an error
     assert bomhe.estimate(record, model, **SETTINGS).x_hat.shape == (81, 2)
 
@@ -96,7 +96,7 @@ def test_callback_that_raises_surfaces_as_its_exception(record):
 def test_wrong_return_shape_is_a_value_error(record):
     model = bomhe.Model(lambda x, u: np.zeros(3), h, 2, 0, 1)
     with pytest.raises(ValueError, match=r"^f \(return value\): expected length 2"):
-        bomhe.estimate(record, model, method="ekf", Q=Q, R=R, P0=1)
+        bomhe.estimate(record, model, method="ekf", Q=Q, R=R, P0=1, x0=[0.0, 0.0])
     with pytest.raises(ValueError, match="^f: must be callable"):
         bomhe.Model(1, h, 2, 0, 1)
 
@@ -108,6 +108,20 @@ def test_a_model_returning_nan_fails_windows_without_a_crash(record):
         calls["n"] += 1
         return np.full(2, np.nan) if calls["n"] > 40 else f(x, u)
 
-    r = bomhe.estimate(record, bomhe.Model(nan_f, h, 2, 0, 1, jacobian_f=jf, jacobian_h=jh), **SETTINGS)
+    with pytest.warns(RuntimeWarning, match="^bomhe.Model: f returned a NaN or infinite value"):
+        r = bomhe.estimate(record, bomhe.Model(nan_f, h, 2, 0, 1, jacobian_f=jf, jacobian_h=jh), **SETTINGS)
     assert r.summary.failed_windows > 0  # Ipopt 3.11 used to crash on such a trial point
     assert r.x_hat.shape == (81, 2)
+
+
+def test_a_nonlinear_model_needs_x0(record):
+    """x0 has no silent default for a nonlinear model: estimate, the online estimator and simulate ask
+    for it (a linear model's x0 is estimated for the record, as `bomhe estimate` does)."""
+    model = bomhe.Model(f, h, 2, 0, 1)
+    for method in ("mhe", "ekf"):
+        with pytest.raises(ValueError, match="^x0: needed for a nonlinear model"):
+            bomhe.estimate(record, model, method=method, Q=Q, R=R, P0=1)
+    with pytest.raises(ValueError, match="^x0: needed for a nonlinear model"):
+        bomhe.MovingHorizonEstimator(model, Q=Q, R=R, P0=1)
+    with pytest.raises(ValueError, match="^x0: needed for a nonlinear model"):
+        bomhe.simulate(model, steps=5)

@@ -60,9 +60,13 @@ const char* ipopt_status_name(int status) {
 
 namespace {
 
-// Serialises all use of Ipopt 3.11 + MUMPS across solver objects (see the header).
-std::mutex& ipopt_mutex() {
-  static std::mutex m;
+// Serialises all use of Ipopt 3.11 + MUMPS across solver objects (see the header). Recursive: a
+// model evaluated inside a window may itself run an estimator (a Python model calling
+// bomhe.estimate), whose solver is made, used and destroyed on the same thread while the outer
+// solve waits in its callback — serial use, which Ipopt allows; with a plain mutex it would wait
+// for itself.
+std::recursive_mutex& ipopt_mutex() {
+  static std::recursive_mutex m;
   return m;
 }
 
@@ -140,7 +144,7 @@ struct IpoptWindowSolver::Impl {
 
   ~Impl() {
     // Destroying the application destroys its MUMPS instance: under the lock as well.
-    std::lock_guard<std::mutex> lock(ipopt_mutex());
+    std::lock_guard<std::recursive_mutex> lock(ipopt_mutex());
     app = Ipopt::SmartPtr<Ipopt::IpoptApplication>();
     nlp = Ipopt::SmartPtr<detail::WindowNlp>();
   }
@@ -172,7 +176,7 @@ IpoptWindowSolver::IpoptWindowSolver(IpoptOptions options)
                        o.mu_strategy + "\"");
   if (!(o.warm_start_mu_init > 0.0)) throw InvalidInput("IpoptOptions.warm_start_mu_init must be > 0");
 
-  std::lock_guard<std::mutex> lock(ipopt_mutex());
+  std::lock_guard<std::recursive_mutex> lock(ipopt_mutex());
   Impl& im = *impl_;
   // Without a console journal nothing reaches stdout at print level 0; "sb" drops the banner
   // when a journal is there.
@@ -273,7 +277,7 @@ void IpoptWindowSolver::solve(const WindowProblem& problem, const WindowSolution
   Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
   int iterations = 0;
   {
-    std::lock_guard<std::mutex> lock(ipopt_mutex());
+    std::lock_guard<std::recursive_mutex> lock(ipopt_mutex());
     try {
       const Ipopt::SmartPtr<Ipopt::TNLP> tnlp = Ipopt::GetRawPtr(im.nlp);
       status = reoptimize ? im.app->ReOptimizeTNLP(tnlp) : im.app->OptimizeTNLP(tnlp);

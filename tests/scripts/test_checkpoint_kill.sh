@@ -53,5 +53,5 @@ if ! diff <(strip ref.json) <(strip out.json) >/dev/null; then
   diff <(strip ref.json) <(strip out.json) | head
   exit 1
 fi
-[ ! -e run.jsonl.pid ] || { echo "FAIL: the lock sidecar was left behind by a normal end"; exit 1; }
+[ "$(ls -A | grep -c '\.pid$')" = 0 ] || { echo "FAIL: a file was written beside the checkpoint"; exit 1; }
 echo "checkpoint kill test: ok ($kills kills in $attempts attempts within ${span_ms} ms of a ${run_ms} ms run, result identical)"

@@ -10,9 +10,8 @@
 //
 // Safety (issue 10):
 //   * The file is held under an exclusive flock(2) for the whole run; a second run on it fails at
-//     once, naming the file and the holder's PID, which the holder writes to the sidecar
-//     `<checkpoint>.pid` (removed when the holder ends normally; a stale one after a kill is
-//     harmless: the lock, not the sidecar, decides).
+//     once, naming the file and the holder's PID, which a POSIX record lock on the same file
+//     publishes (fcntl F_GETLK). Nothing is written beside the checkpoint: no sidecar file.
 //   * On resume every line is validated (header and fingerprint; iteration sequence; θ size, finite
 //     and inside the box; "finite" agreeing with "value"; sizes of the hyperparameters; the
 //     checksum). Any inconsistent line, the last one included, is an InvalidInput naming the file
@@ -61,7 +60,6 @@ class Checkpoint {
   std::string path_;
   std::string fingerprint_;
   int fd_ = -1;
-  bool wrote_pid_ = false;
   std::size_t kept_ = 0;
   bool newline_ = true;
   bool read_done_ = false;

@@ -7,7 +7,12 @@
 
 namespace bomhe {
 
-// Symmetric (to 1e-10 relative) and positive definite, of size n x n (n < 0: any size).
+// The eigenvalues a covariance may have: beyond, its inverse weight or its products with the data
+// and the other covariances leave double precision's range (P0 = 1e308, Q = 5e-324).
+inline constexpr double kMinCovarianceScale = 1e-100, kMaxCovarianceScale = 1e100;
+
+// Symmetric (to 1e-10 relative) and positive definite, of size n x n (n < 0: any size), with every
+// eigenvalue in [kMinCovarianceScale, kMaxCovarianceScale]: every caller passes a covariance.
 void require_spd(const Mat& M, const std::string& what, int n = -1);
 void require_size(const Vec& v, int n, const std::string& what);
 void require_size(const Mat& M, int rows, int cols, const std::string& what);
