@@ -83,9 +83,13 @@ void Progress::update(const LearnEvaluation& e, double best) {
   if (tty_) {
     std::fprintf(stream_, "\r\033[K%s", line);
     open_line_ = true;
-  } else if (e.refinement ? (done - budget_) % 250 == 0
-                          : (done == 1 || done % every_ == 0 || done == budget_)) {
+  } else if ((e.refinement ? (done - budget_) % 250 == 0
+                           : (done == 1 || done % every_ == 0 || done == budget_)) ||
+             eta_.elapsed() - last_line_ >= kQuietSeconds || (e.refinement && done - budget_ == 1)) {
+    // A line every few evaluations, the first of the refinement, and at least one every
+    // kQuietSeconds whatever the phase: a slow phase (d = 210: seconds per evaluation) is never silent.
     std::fprintf(stream_, "%s\n", line);
+    last_line_ = eta_.elapsed();
   }
   std::fflush(stream_);
 }

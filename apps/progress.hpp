@@ -1,6 +1,7 @@
 #pragma once
 // Learner progress on stderr: one updating line (iteration, value, best, ETA) on a terminal, otherwise
-// a plain line every few evaluations so that logs stay readable. The objective is named as it is
+// a plain line every few evaluations so that logs stay readable — and at least every 5 s, in the BO
+// phase as in the refinement, so that a slow run always shows where its time goes. The objective is named as it is
 // ("J(θ)" for the MHE cost, "−log L" for the likelihood objective); the ETA comes from the measured
 // iteration times (bomhe/engine/learn_eta.hpp) and covers the BO phase and the refinement (whose
 // budget is an upper bound: "≤").
@@ -36,6 +37,8 @@ class Progress {
   int every_;
   bool open_line_ = false;
   bool header_ = false;
+  double last_line_ = 0.0;  // elapsed seconds at the last line written (not a terminal)
+  static constexpr double kQuietSeconds = 5.0;
   LearnEta eta_;
   std::mutex mutex_;
 };

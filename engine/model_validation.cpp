@@ -202,7 +202,12 @@ std::string ValidationResult::report() const {
   os << "output    fit %   sim RMS  1-step RMS  whiteness  u-e corr\n";
   for (Eigen::Index i = 0; i < fit_percent.size(); ++i) {
     os << std::left << std::setw(6) << ("y" + std::to_string(i + 1)) << std::right << std::fixed
-       << std::setprecision(2) << std::setw(9) << fit_percent[i] << std::defaultfloat << std::setprecision(4)
+       << std::setprecision(2) << std::setw(9);
+    if (std::isfinite(fit_percent[i]))
+      os << fit_percent[i];
+    else
+      os << "-";  // undefined: the output does not vary (explained below)
+    os << std::defaultfloat << std::setprecision(4)
        << std::setw(10) << simulation_rms[i] << std::setw(12) << one_step_rms[i] << std::fixed
        << std::setprecision(2) << std::setw(11) << whiteness_fraction_inside[i];
     if (cross_correlation_fraction_inside.size())
@@ -211,6 +216,9 @@ std::string ValidationResult::report() const {
       os << std::setw(10) << "-";
     os << std::defaultfloat << "\n";
   }
+  for (Eigen::Index i = 0; i < fit_percent.size(); ++i)
+    if (!std::isfinite(fit_percent[i]))
+      os << "y" << i + 1 << ": fit % undefined (the measured output does not vary; fit compares with its mean)\n";
   os << std::setprecision(10) << "log-likelihood " << log_likelihood << " (full Gaussian, "
      << innovation_samples << " innovations";
   if (diffuse_samples) os << ", " << diffuse_samples << " diffuse samples left out";

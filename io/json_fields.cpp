@@ -87,6 +87,21 @@ json parse_json_text(const std::string& text, const std::string& file) {
   if (text.size() >= 2 &&
       ((text[0] == '\xff' && text[1] == '\xfe') || (text[0] == '\xfe' && text[1] == '\xff')))
     throw FileError(file, 1, "", "UTF-16 text (byte order mark); save the file as UTF-8");
+  if (const auto nul = text.find('\0'); nul != std::string::npos) {
+    // nlohmann reports a NUL as an invalid literal; say what it is and where.
+    int line = 1;
+    std::size_t line_start = 0;
+    for (std::size_t i = 0; i < nul; ++i)
+      if (text[i] == '\n') {
+        ++line;
+        line_start = i + 1;
+      }
+    const bool after = json::accept(text.substr(0, nul));
+    throw FileError(file, line, "",
+                    "column " + std::to_string(nul - line_start + 1) +
+                        (after ? ": NUL bytes after the JSON document (a file padded with zeros?)"
+                               : ": a NUL byte (not JSON text)"));
+  }
   try {
     return json::parse(text, KeyTracker());
   } catch (const DuplicateKey& d) {

@@ -86,7 +86,9 @@ std::size_t width_of(std::uint32_t type) {
 class V5File final : public MatSource {
  public:
   V5File(std::string file, std::string bytes) : file_(std::move(file)), data_(std::move(bytes)) {
-    if (data_.size() < 128) fail("", "too short for a MATLAB file (no 128-byte header)");
+    if (data_.size() < 128)
+      fail("", "truncated or not a MATLAB file: " + std::to_string(data_.size()) +
+                   " bytes, shorter than the 128-byte header");
     const char e0 = data_[126], e1 = data_[127];
     std::uint16_t probe = 1;
     unsigned char first = 0;
@@ -419,9 +421,6 @@ class H5File final : public MatSource {
     silence_hdf5();
     id_ = H5Fopen(file_.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     if (id_ < 0) throw FileError(file_, 0, "", "truncated or corrupt MATLAB v7.3 (HDF5) file: cannot open it");
-    H5Handle plist(H5Fget_create_plist(id_), H5Pclose);
-    hsize_t block = 0;
-    if (plist.ok() && H5Pget_userblock(plist.get(), &block) >= 0) userblock_ = static_cast<double>(block);
   }
   ~H5File() override {
     std::lock_guard<std::mutex> lock(hdf5_mutex());
@@ -550,10 +549,11 @@ class H5File final : public MatSource {
       const haddr_t at = H5Dget_offset(ds);
       if (stored < declared || at == HADDR_UNDEF)
         fail(name, "truncated or corrupt: " + claim + "the file stores " + format_number(stored));
-      if (userblock_ + static_cast<double>(at) + declared > file_size_)
+      // H5Dget_offset is the data's address in the file (the user block, MATLAB's 512-byte header,
+      // included).
+      if (static_cast<double>(at) + declared > file_size_)
         fail(name, "truncated: " + claim + "the file ends " +
-                       format_number(userblock_ + static_cast<double>(at) + declared - file_size_) +
-                       " bytes before them");
+                       format_number(static_cast<double>(at) + declared - file_size_) + " bytes before them");
     } else if (layout == H5D_CHUNKED) {
       if (stored == 0 || declared > kMaxDeflateRatio * stored || stored > file_size_)
         fail(name, "truncated or corrupt: " + claim + "the file stores " + format_number(stored));
@@ -566,7 +566,6 @@ class H5File final : public MatSource {
 
   std::string file_;
   double file_size_;
-  double userblock_ = 0;
   hid_t id_ = -1;
 };
 

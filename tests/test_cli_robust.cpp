@@ -2,6 +2,7 @@
 // binary: one test per defect of the issue (its number in the test name), plus the same-file rule
 // through every spelling, outputs onto a FIFO and a device, and two runs on one checkpoint.
 #include <gtest/gtest.h>
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 #include <sys/wait.h>
@@ -190,8 +191,19 @@ TEST_F(Robust, D04_SecondRunOnACheckpointIsLockedOut) {
                             "--resume -q > a.out 2> a.err; echo $? > a.rc";
   std::thread runner([&] { (void)std::system(first.c_str()); });
   const auto start = std::chrono::steady_clock::now();
-  while (!fs::exists(dir / "run.jsonl.pid") &&
-         std::chrono::steady_clock::now() - start < std::chrono::seconds(20))
+  // Wait until the first run holds the checkpoint (its record lock tells, without taking it: there
+  // is no sidecar file).
+  auto locked = [&] {
+    const int fd = ::open((dir / "run.jsonl").c_str(), O_RDONLY);
+    if (fd < 0) return false;
+    struct flock probe {};
+    probe.l_type = F_WRLCK;
+    probe.l_whence = SEEK_SET;
+    const bool busy = ::fcntl(fd, F_GETLK, &probe) == 0 && probe.l_type != F_UNLCK;
+    ::close(fd);
+    return busy;
+  };
+  while (!locked() && std::chrono::steady_clock::now() - start < std::chrono::seconds(20))
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   const Outcome second =
       bomhe("learn --record rec.csv --spec long.json -o b.json --checkpoint run.jsonl --resume -q");
@@ -201,7 +213,7 @@ TEST_F(Robust, D04_SecondRunOnACheckpointIsLockedOut) {
   EXPECT_FALSE(fs::exists(dir / "b.json"));
   EXPECT_EQ(read("a.rc"), "0\n") << read("a.err");
   EXPECT_EQ(without_timings(read("a.json")), without_timings(read("ref.json")));
-  EXPECT_FALSE(fs::exists(dir / "run.jsonl.pid"));  // removed by the holder at its end
+  EXPECT_FALSE(fs::exists(dir / "run.jsonl.pid"));  // nothing beside the checkpoint
   ASSERT_EQ(
       bomhe("learn --record rec.csv --spec long.json -o c.json --checkpoint run.jsonl --resume -q").status,
       0);

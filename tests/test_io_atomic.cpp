@@ -84,7 +84,8 @@ TEST(AtomicFile, MissingDirectory) {
     write_file_atomically(path, "x");
     FAIL() << "no error";
   } catch (const FileError& e) {
-    EXPECT_EQ(std::string(e.what()), path + ": cannot create a temporary file in " + (dir / "no").string() +
+    // Refused as an output is (io/run_files.hpp): before anything is written.
+    EXPECT_EQ(std::string(e.what()), path + ": output: cannot write: directory " + (dir / "no").string() +
                                          ": No such file or directory");
   }
 }
@@ -97,7 +98,7 @@ TEST(AtomicFile, TargetIsADirectoryNothingLeft) {
     write_file_atomically((dir / "target").string(), "x");
     FAIL() << "no error";
   } catch (const FileError& e) {
-    EXPECT_EQ(std::string(e.what()), (dir / "target").string() + ": cannot write: Is a directory");
+    EXPECT_EQ(std::string(e.what()), (dir / "target").string() + ": output: is a directory");
   }
   EXPECT_EQ(entries(dir), std::vector<std::string>{"target"});
   EXPECT_EQ(slurp(dir / "target" / "inside"), "data");
