@@ -98,7 +98,10 @@ Mat signal(const py::handle& obj, const std::string& name, int channels, int sam
     fail(name, "expected a (samples x channels) array, got shape " + shape_of(a));
   const Eigen::Index T = a.shape(0), k = a.ndim() == 2 ? a.shape(1) : 1;
   if (samples >= 0 && T != samples)
-    fail(name, "expected " + std::to_string(samples) + " samples (rows), got shape " + shape_of(a));
+    fail(name, "expected " + std::to_string(samples) + " samples (rows), got shape " + shape_of(a) +
+                   (a.ndim() == 2 && a.shape(1) == samples
+                        ? " (transposed? signals are (samples x channels): give " + name + ".T)"
+                        : std::string()));
   if (channels >= 0 && k != channels)
     fail(name, "expected " + std::to_string(channels) + " channels (columns), got shape " + shape_of(a));
   if (a.ndim() == 1 || (a.flags() & py::array::c_style)) return Eigen::Map<const Mat>(a.data(), k, T);
