@@ -8,8 +8,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev gnuplot-nox
   clang libclang-rt-14-dev clang-format
-  libslicot-dev gfortran libmatio-dev
-  python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
+  libslicot-dev gfortran libmatio-dev libhdf5-dev zlib1g-dev valgrind
+  python3-dev python3-pybind11 python3-numpy python3-scipy python3-pytest python3-matplotlib python3-h5py
 )
 missing=()
 for p in "${packages[@]}"; do

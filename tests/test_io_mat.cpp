@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <limits>
 
 #include "io/file_error.hpp"
@@ -28,7 +30,9 @@ fs::path temp_file(const std::string& name) {
 }
 
 #ifdef BOMHE_TEST_HAVE_MATIO
-void write_mat(const fs::path& path, mat_ft version, const std::vector<std::pair<std::string, Mat>>& vars) {
+// libmatio writes the files: an implementation independent of the reader under test.
+void write_mat(const fs::path& path, mat_ft version, const std::vector<std::pair<std::string, Mat>>& vars,
+               matio_compression compression = MAT_COMPRESSION_NONE) {
   mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, version);
   ASSERT_NE(mat, nullptr) << path;
   for (const auto& [name, m] : vars) {
@@ -36,10 +40,15 @@ void write_mat(const fs::path& path, mat_ft version, const std::vector<std::pair
     Mat copy = m;  // column-major, as MATLAB
     matvar_t* v = Mat_VarCreate(name.c_str(), MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, copy.data(), 0);
     ASSERT_NE(v, nullptr);
-    ASSERT_EQ(Mat_VarWrite(mat, v, MAT_COMPRESSION_NONE), 0);
+    ASSERT_EQ(Mat_VarWrite(mat, v, compression), 0);
     Mat_VarFree(v);
   }
   Mat_Close(mat);
+}
+
+std::string bytes_of(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 #endif
 
@@ -123,6 +132,62 @@ TEST(RecordMat, ErrorsNameFileAndVariable) {
   EXPECT_EQ(read_record_mat(path.string()).samples(), 5);  // default names: y
   EXPECT_THROW(read_record_file(temp_file("none.mat").string(), "y=y"), bomhe::io::FileError);
   EXPECT_THROW(read_record_file("x.csv", "y=y"), bomhe::io::FileError);  // maps are for .mat
+}
+
+// Cut at every byte, a file gives the record it holds exactly or a FileError naming the file — never
+// a shorter record, zeros or stale values (plain and zlib-compressed elements).
+TEST(RecordMat, CutAnywhereIsTheRecordOrAnError) {
+  const int T = 9;
+  Mat u(T, 1), y(T, 2);
+  for (int k = 0; k < T; ++k) {
+    u(k, 0) = 0.5 * k - 1;
+    y(k, 0) = std::sin(k);
+    y(k, 1) = std::cos(k) * 1e3;
+  }
+  for (const matio_compression c : {MAT_COMPRESSION_NONE, MAT_COMPRESSION_ZLIB}) {
+    const fs::path path = temp_file(c == MAT_COMPRESSION_NONE ? "whole.mat" : "whole_z.mat");
+    write_mat(path, MAT_FT_MAT5, {{"u", u}, {"y", y}}, c);
+    const std::string bytes = bytes_of(path);
+    int refused = 0;
+    for (std::size_t n = 0; n < bytes.size(); ++n) {
+      try {
+        const bomhe::Record r = bomhe::io::parse_record_mat(bytes.substr(0, n), "cut.mat",
+                                                            bomhe::io::parse_column_map("u=u,y=y"));
+        EXPECT_EQ(r.u, u.transpose()) << n;
+        EXPECT_EQ(r.y, y.transpose()) << n;
+      } catch (const bomhe::io::FileError& e) {
+        EXPECT_EQ(e.file(), "cut.mat");
+        ++refused;
+      }
+    }
+    EXPECT_GE(refused, static_cast<int>(bytes.size()) - 8) << "only the padding may be cut";
+    const bomhe::Record whole = bomhe::io::parse_record_mat(bytes, "whole.mat", bomhe::io::parse_column_map("u=u,y=y"));
+    EXPECT_EQ(whole.y, y.transpose());
+  }
+}
+
+// Columns of a matrix variable (samples x channels) as channels: name:k and name:j-k.
+TEST(RecordMat, ColumnsOfAMatrixVariable) {
+  const int T = 6;
+  Mat data(T, 4);
+  for (int k = 0; k < T; ++k)
+    for (int j = 0; j < 4; ++j) data(k, j) = 10.0 * j + k;
+  const fs::path path = temp_file("columns.mat");
+  write_mat(path, MAT_FT_MAT5, {{"data", data}});
+  const bomhe::Record r = read_record_file(path.string(), "u=data:1,y=data:2-3,x=data:4");
+  ASSERT_EQ(r.nu(), 1);
+  ASSERT_EQ(r.ny(), 2);
+  EXPECT_EQ(r.u.row(0), data.col(0).transpose());
+  EXPECT_EQ(r.y.row(0), data.col(1).transpose());
+  EXPECT_EQ(r.y.row(1), data.col(2).transpose());
+  EXPECT_EQ(r.x.row(0), data.col(3).transpose());
+  try {
+    read_record_file(path.string(), "y=data:3-5");
+    ADD_FAILURE() << "column 5 of 4 accepted";
+  } catch (const bomhe::io::FileError& e) {
+    EXPECT_EQ(std::string(e.what()), path.string() + ": field 'data:3-5': selects column 5, but data has 4 columns "
+                                                     "(as samples x channels)");
+  }
 }
 
 TEST(RecordMat, CascadedTanksOriginalHasTheBenchmarkSize) {
