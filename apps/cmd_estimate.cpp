@@ -105,96 +105,97 @@ Command add_estimate(CLI::App& parent) {
                   "Estimate file to write (t,xhat1..,yhat1..,ypred1..,var_x1..[,xsmooth1..][,window_cost])")
       ->required();
 
-  return {
-      app, [a]() {
-        // A grey-box learn result names a built-in nonlinear system: MHE with its learned constants.
-        auto file = io::parse_estimate_model(io::read_text_file(a->model), a->model);
-        if (auto* g = std::get_if<io::GreyBoxModelFile>(&file)) return estimate_grey_box(*a, std::move(*g));
-        const Record record = io::read_record(a->record, a->columns);
-        io::ModelFile& m = std::get<io::ModelFile>(file);
-        const LinearModel& model = *m.model;
-        io::check_record_fits(record, a->record, model, a->model);
-        io::claim_output(a->output, "-o");
-        if (a->horizon > 0) m.mhe.horizon = a->horizon;
-        // The horizon is MHE's; the Kalman filter runs on any record, one sample included.
-        if (a->method == "mhe")
-          io::check_horizon(m.mhe.horizon, record, a->horizon > 0 ? "--horizon" : a->model);
-        if (!a->bounds.empty()) {
-          if (a->method != "mhe") throw InvalidInput("--bounds: state bounds apply to --method mhe only");
-          parse_state_bounds(a->bounds, model.nx(), "--bounds", m.mhe.bounds.x_lo, m.mhe.bounds.x_hi);
-        }
-        if (!a->solver.empty()) {
-          if (a->method != "mhe")
-            throw InvalidInput("--solver: the window solver applies to --method mhe only");
-          m.mhe.solver = parse_solver_choice(a->solver, "--solver");
-        }
-        std::vector<int> states;
-        if (!a->mae_states.empty()) states = parse_states(a->mae_states, model.nx(), "--mae-states");
-        if (a->smooth && a->method == "mhe" && m.mhe.bounds.any())
-          throw InvalidInput("--smooth: the full-information smoother of --method mhe takes no bounds");
-        const InitialCondition ic = resolve_initial_condition(a->initial, m, record, a->model);
-        m.mhe.P0 = ic.P0;
-        if (ic.x0.size() == 0 && slow_initial_state(model.nx(), record.samples()))
-          std::cerr << "bomhe estimate: estimating x0 for the record (RTS smoother, n = " << model.nx()
-                    << ", " << record.samples() << " samples); this takes a while (--x0 model skips it)\n";
-        m.mhe.x0 = io::resolved_x0(ic, model, record, m.mhe.Q, m.mhe.R);
-        std::cout << ic.describe() << "\n";
+  return {app, [a]() {
+            // A grey-box learn result names a built-in nonlinear system: MHE with its learned constants.
+            auto file = io::parse_estimate_model(io::read_text_file(a->model), a->model);
+            if (auto* g = std::get_if<io::GreyBoxModelFile>(&file))
+              return estimate_grey_box(*a, std::move(*g));
+            const Record record = io::read_record(a->record, a->columns);
+            io::ModelFile& m = std::get<io::ModelFile>(file);
+            const LinearModel& model = *m.model;
+            io::check_record_fits(record, a->record, model, a->model);
+            io::claim_output(a->output, "-o");
+            if (a->horizon > 0) m.mhe.horizon = a->horizon;
+            // The horizon is MHE's; the Kalman filter runs on any record, one sample included.
+            if (a->method == "mhe")
+              io::check_horizon(m.mhe.horizon, record, a->horizon > 0 ? "--horizon" : a->model);
+            if (!a->bounds.empty()) {
+              if (a->method != "mhe") throw InvalidInput("--bounds: state bounds apply to --method mhe only");
+              parse_state_bounds(a->bounds, model.nx(), "--bounds", m.mhe.bounds.x_lo, m.mhe.bounds.x_hi);
+            }
+            if (!a->solver.empty()) {
+              if (a->method != "mhe")
+                throw InvalidInput("--solver: the window solver applies to --method mhe only");
+              m.mhe.solver = parse_solver_choice(a->solver, "--solver");
+            }
+            std::vector<int> states;
+            if (!a->mae_states.empty()) states = parse_states(a->mae_states, model.nx(), "--mae-states");
+            if (a->smooth && a->method == "mhe" && m.mhe.bounds.any())
+              throw InvalidInput("--smooth: the full-information smoother of --method mhe takes no bounds");
+            const InitialCondition ic = resolve_initial_condition(a->initial, m, record, a->model);
+            m.mhe.P0 = ic.P0;
+            if (ic.x0.size() == 0 && slow_initial_state(model.nx(), record.samples()))
+              std::cerr << "bomhe estimate: estimating x0 for the record (RTS smoother, n = " << model.nx()
+                        << ", " << record.samples()
+                        << " samples); this takes a while (--x0 model skips it)\n";
+            m.mhe.x0 = io::resolved_x0(ic, model, record, m.mhe.Q, m.mhe.R);
+            std::cout << ic.describe() << "\n";
 
-        Mat x_hat, y_pred, var_x, x_smooth;
-        Vec extra;
-        if (a->method == "mhe") {
-          io::warn_extreme_values(record, a->record);
-          const MheResult r = run_estimate_mhe(*a, m.model, m.mhe, record);
-          x_hat = r.x_hat;
-          y_pred = r.y_predicted;
-          var_x = r.P_filtered_diagonal;
-          extra = r.window_cost;
-          if (a->smooth)
-            x_smooth = solve_full_information(model, MeasurementData::build(record.y, m.mhe.R), record.u,
-                                              m.mhe.x0, m.mhe.P0, m.mhe.Q)
-                           .x;
-        } else {
-          KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};
-          KalmanResult r;
-          try {
-            r = kalman_filter(model, record.u, record.y, k);
-          } catch (const InvalidInput& e) {
-            throw InvalidInput(a->model + ": " + e.what());
-          }
-          x_hat = r.x_filtered;
-          y_pred = model.C() * r.x_predicted;
-          var_x.resize(model.nx(), record.samples());
-          for (int j = 0; j < record.samples(); ++j)
-            var_x.col(j) = r.P_filtered[static_cast<std::size_t>(j)].diagonal();
-          if (a->smooth) x_smooth = rts_smoother(model, record.u, record.y, k).x_smoothed;
-          std::cout << (a->method == "kf" ? "Kalman filter" : "EKF") << ", " << record.samples()
-                    << " samples: innovation negative log-likelihood = " << r.neg_log_likelihood << "\n";
-        }
-        std::vector<io::CsvBlock> table = {{"t", record.times().transpose(), false},
-                                           {"xhat", x_hat},
-                                           {"yhat", model.C() * x_hat},
-                                           {"ypred", y_pred},
-                                           {"var_x", var_x}};
-        if (a->smooth) table.push_back({"xsmooth", x_smooth});
-        if (extra.size()) table.push_back({"window_cost", extra.transpose(), false});
-        io::write_output(a->output, io::format_table_csv(table));
+            Mat x_hat, y_pred, var_x, x_smooth;
+            Vec extra;
+            if (a->method == "mhe") {
+              io::warn_extreme_values(record, a->record);
+              const MheResult r = run_estimate_mhe(*a, m.model, m.mhe, record);
+              x_hat = r.x_hat;
+              y_pred = r.y_predicted;
+              var_x = r.P_filtered_diagonal;
+              extra = r.window_cost;
+              if (a->smooth)
+                x_smooth = solve_full_information(model, MeasurementData::build(record.y, m.mhe.R), record.u,
+                                                  m.mhe.x0, m.mhe.P0, m.mhe.Q)
+                               .x;
+            } else {
+              KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};
+              KalmanResult r;
+              try {
+                r = kalman_filter(model, record.u, record.y, k);
+              } catch (const InvalidInput& e) {
+                throw InvalidInput(a->model + ": " + e.what());
+              }
+              x_hat = r.x_filtered;
+              y_pred = model.C() * r.x_predicted;
+              var_x.resize(model.nx(), record.samples());
+              for (int j = 0; j < record.samples(); ++j)
+                var_x.col(j) = r.P_filtered[static_cast<std::size_t>(j)].diagonal();
+              if (a->smooth) x_smooth = rts_smoother(model, record.u, record.y, k).x_smoothed;
+              std::cout << (a->method == "kf" ? "Kalman filter" : "EKF") << ", " << record.samples()
+                        << " samples: innovation negative log-likelihood = " << r.neg_log_likelihood << "\n";
+            }
+            std::vector<io::CsvBlock> table = {{"t", record.times().transpose(), false},
+                                               {"xhat", x_hat},
+                                               {"yhat", model.C() * x_hat},
+                                               {"ypred", y_pred},
+                                               {"var_x", var_x}};
+            if (a->smooth) table.push_back({"xsmooth", x_smooth});
+            if (extra.size()) table.push_back({"window_cost", extra.transpose(), false});
+            io::write_output(a->output, io::format_table_csv(table));
 
-        if (record.has_truth()) {
-          if (record.samples() < 2) {
-            std::cout << "one sample: no state errors\n";
-          } else if (record.x.rows() != model.nx()) {
-            std::cout << "truth has " << record.x.rows() << " states, the model " << model.nx()
-                      << ": no state errors\n";
-          } else {
-            std::printf("MAE %.6g  RMSE %.6g  output MAE %.6g\n",
-                        mean_absolute_error(record.x, x_hat, states),
-                        root_mean_square_error(record.x, x_hat, states),
-                        output_mean_absolute_error(model.C(), record.x, x_hat));
-          }
-        }
-        std::cout << "estimates -> " << a->output << "\n";
-        return 0;
-      }};
+            if (record.has_truth()) {
+              if (record.samples() < 2) {
+                std::cout << "one sample: no state errors\n";
+              } else if (record.x.rows() != model.nx()) {
+                std::cout << "truth has " << record.x.rows() << " states, the model " << model.nx()
+                          << ": no state errors\n";
+              } else {
+                std::printf("MAE %.6g  RMSE %.6g  output MAE %.6g\n",
+                            mean_absolute_error(record.x, x_hat, states),
+                            root_mean_square_error(record.x, x_hat, states),
+                            output_mean_absolute_error(model.C(), record.x, x_hat));
+              }
+            }
+            std::cout << "estimates -> " << a->output << "\n";
+            return 0;
+          }};
 }
 
 }  // namespace bomhe::cli

@@ -56,7 +56,8 @@ Command add_learn(CLI::App& parent) {
             if (!a->seed.empty()) options.seed = parse_seed(a->seed, "--seed");
             options.checkpoint = a->checkpoint;
             options.resume = a->resume;
-            if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint", io::OutputKind::appended);
+            if (!options.checkpoint.empty())
+              io::claim_output(options.checkpoint, "--checkpoint", io::OutputKind::appended);
             io::claim_output(a->output, "-o");
 
             io::warn_extreme_values(record, a->record);

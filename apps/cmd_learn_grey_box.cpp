@@ -10,8 +10,8 @@
 #include "bomhe/engine/grey_box_learner.hpp"
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
-#include "io/number_format.hpp"
 #include "io/learn_spec.hpp"
+#include "io/number_format.hpp"
 #include "io/result_json.hpp"
 #include "io/run_files.hpp"
 #include "progress.hpp"
@@ -30,19 +30,22 @@ int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   GreyBoxOptions options = spec.options;
   io::check_horizon(options.mhe.horizon, record, a.spec);
   for (std::size_t p = 0; p < options.initial_theta.size(); ++p)
-    for (std::size_t i = 0; i < spec.free.size() && i < static_cast<std::size_t>(options.initial_theta[p].size()); ++i) {
+    for (std::size_t i = 0;
+         i < spec.free.size() && i < static_cast<std::size_t>(options.initial_theta[p].size()); ++i) {
       const double v = options.initial_theta[p][static_cast<Eigen::Index>(i)];
       if (!(v >= spec.free[i].lo && v <= spec.free[i].hi))
         throw io::FileError(a.spec, 0, "initial_theta[" + std::to_string(p) + "][" + std::to_string(i) + "]",
                             spec.free[i].name + " = " + io::format_number(v) + " lies outside its box [" +
-                                io::format_number(spec.free[i].lo) + ", " + io::format_number(spec.free[i].hi) + "]");
+                                io::format_number(spec.free[i].lo) + ", " +
+                                io::format_number(spec.free[i].hi) + "]");
     }
   if (a.threads > 0) options.threads = a.threads;
   if (a.budget > 0) options.budget = a.budget;
   if (!a.seed.empty()) options.seed = parse_seed(a.seed, "--seed");
   options.checkpoint = a.checkpoint;
   options.resume = a.resume;
-  if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint", io::OutputKind::appended);
+  if (!options.checkpoint.empty())
+    io::claim_output(options.checkpoint, "--checkpoint", io::OutputKind::appended);
   io::claim_output(a.output, "-o");
   io::warn_extreme_values(record, a.record);
 

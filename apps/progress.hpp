@@ -1,7 +1,8 @@
 #pragma once
 // Learner progress on stderr: one updating line (iteration, value, best, ETA) on a terminal, otherwise
 // a plain line every few evaluations so that logs stay readable — and at least every 5 s, in the BO
-// phase as in the refinement, so that a slow run always shows where its time goes. The objective is named as it is
+// phase as in the refinement, so that a slow run always shows where its time goes. The objective is named as
+// it is
 // ("J(θ)" for the MHE cost, "−log L" for the likelihood objective); the ETA comes from the measured
 // iteration times (bomhe/engine/learn_eta.hpp) and covers the BO phase and the refinement (whose
 // budget is an upper bound: "≤").

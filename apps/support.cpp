@@ -91,8 +91,8 @@ bool write_figures(const std::string& dir, const io::TrajectoryFigure& trajector
       files.insert(files.end(), e.begin(), e.end());
     }
     if (!values.empty()) {
-      const auto j =
-          io::plot_cost_history(values, refinement, value_label + " per evaluation", stems.back(), value_label);
+      const auto j = io::plot_cost_history(values, refinement, value_label + " per evaluation", stems.back(),
+                                           value_label);
       files.insert(files.end(), j.begin(), j.end());
     }
     std::cout << "figures:";
@@ -113,7 +113,8 @@ std::uint64_t parse_seed(const std::string& text, const std::string& option) {
 OutputDirectory::OutputDirectory(const std::string& dir, const std::string& option) {
   namespace fs = std::filesystem;
   if (dir == "-")
-    throw io::FileError(dir, 0, "", option + ": names a directory of files; '-' (standard output) is not one");
+    throw io::FileError(dir, 0, "",
+                        option + ": names a directory of files; '-' (standard output) is not one");
   std::error_code ec;
   for (fs::path p = fs::path(dir); !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
     created_.insert(created_.begin(), p.string());

@@ -207,9 +207,9 @@ std::string ValidationResult::report() const {
       os << fit_percent[i];
     else
       os << "-";  // undefined: the output does not vary (explained below)
-    os << std::defaultfloat << std::setprecision(4)
-       << std::setw(10) << simulation_rms[i] << std::setw(12) << one_step_rms[i] << std::fixed
-       << std::setprecision(2) << std::setw(11) << whiteness_fraction_inside[i];
+    os << std::defaultfloat << std::setprecision(4) << std::setw(10) << simulation_rms[i] << std::setw(12)
+       << one_step_rms[i] << std::fixed << std::setprecision(2) << std::setw(11)
+       << whiteness_fraction_inside[i];
     if (cross_correlation_fraction_inside.size())
       os << std::setw(10) << cross_correlation_fraction_inside[i];
     else
@@ -218,7 +218,8 @@ std::string ValidationResult::report() const {
   }
   for (Eigen::Index i = 0; i < fit_percent.size(); ++i)
     if (!std::isfinite(fit_percent[i]))
-      os << "y" << i + 1 << ": fit % undefined (the measured output does not vary; fit compares with its mean)\n";
+      os << "y" << i + 1
+         << ": fit % undefined (the measured output does not vary; fit compares with its mean)\n";
   os << std::setprecision(10) << "log-likelihood " << log_likelihood << " (full Gaussian, "
      << innovation_samples << " innovations";
   if (diffuse_samples) os << ", " << diffuse_samples << " diffuse samples left out";

@@ -9,8 +9,8 @@ namespace bomhe::io {
 
 long long require_in_range(long long value, long long lo, long long hi, const std::string& option) {
   if (value < lo || value > hi)
-    throw InvalidInput(option + ": " + std::to_string(value) + " not in range " + std::to_string(lo) + " to " +
-                       std::to_string(hi));
+    throw InvalidInput(option + ": " + std::to_string(value) + " not in range " + std::to_string(lo) +
+                       " to " + std::to_string(hi));
   return value;
 }
 

@@ -8,9 +8,9 @@
 namespace bomhe::io {
 
 // Ranges of the shared options (the CLI's CLI::Range checks use the same numbers).
-inline constexpr long long kMaxBudget = 100000;      // --budget
-inline constexpr long long kMaxHorizon = 1000000;    // --horizon
-inline constexpr long long kMaxSteps = 10000000;     // simulate --steps
+inline constexpr long long kMaxBudget = 100000;    // --budget
+inline constexpr long long kMaxHorizon = 1000000;  // --horizon
+inline constexpr long long kMaxSteps = 10000000;   // simulate --steps
 
 // `value` when lo <= value <= hi; InvalidInput "<option>: <value> not in range <lo> to <hi>" else.
 long long require_in_range(long long value, long long lo, long long hi, const std::string& option);

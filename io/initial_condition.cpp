@@ -28,8 +28,8 @@ std::vector<double> numbers(const std::string& text, const std::string& option) 
 
 }  // namespace
 
-InitialCondition resolve_initial_condition(const InitialOptions& o, const ModelFile& m,
-                                           const Record& record, const std::string& model_file) {
+InitialCondition resolve_initial_condition(const InitialOptions& o, const ModelFile& m, const Record& record,
+                                           const std::string& model_file) {
   return resolve_initial_condition(o, m.model->nx(), m.mhe, m.P0_diffuse, record, model_file);
 }
 
@@ -48,8 +48,8 @@ InitialCondition resolve_initial_condition(const InitialOptions& o, int nx, cons
   } else if (o.x0 != "estimate") {
     const auto v = numbers(o.x0, o.x0_option);
     if (static_cast<int>(v.size()) != nx)
-      throw InvalidInput(o.x0_option + ": expected " + std::to_string(nx) + " numbers (one per state of " + model_file +
-                         "), got " + std::to_string(v.size()));
+      throw InvalidInput(o.x0_option + ": expected " + std::to_string(nx) + " numbers (one per state of " +
+                         model_file + "), got " + std::to_string(v.size()));
     ic.x0 = Eigen::Map<const Vec>(v.data(), nx);
   }
   if (o.P0_value.size()) {

@@ -504,8 +504,9 @@ LearnSetup prepare_learn(LearnSpec& spec, const Record& record, const std::strin
   LearnerOptions options = spec.options;
   const JsonFields in(file);
   if (spec.free_set == FreeSet::nonzeros_of_A && (spec.base->A().array() != 0.0).count() == 0)
-    in.fail("free", "\"nonzeros_of_A\" frees nothing: the base model's A has no non-zero entry (list the "
-                    "entries, or use \"all\")");
+    in.fail("free",
+            "\"nonzeros_of_A\" frees nothing: the base model's A has no non-zero entry (list the "
+            "entries, or use \"all\")");
   ModelParametrization param = make_parametrization(spec);
   for (std::size_t p = 0; p < options.initial_theta.size(); ++p) {
     const Vec& theta = options.initial_theta[p];

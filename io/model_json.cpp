@@ -5,8 +5,8 @@
 #include "bomhe/models/validation.hpp"
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
-#include "io/run_files.hpp"
 #include "io/json_fields.hpp"
+#include "io/run_files.hpp"
 
 namespace bomhe::io {
 

@@ -212,7 +212,8 @@ const char* kColors[] = {"#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", 
 std::vector<std::string> figure_files(const std::string& stem) { return {stem + ".svg", stem + ".png"}; }
 
 std::vector<std::string> claim_figure(const std::string& stem, const std::string& option) {
-  if (stem == "-") throw FileError(stem, 0, "", option + ": a figure is two files (.svg and .png); give a name, not -");
+  if (stem == "-")
+    throw FileError(stem, 0, "", option + ": a figure is two files (.svg and .png); give a name, not -");
   std::vector<std::string> files = figure_files(stem);
   for (const std::string& f : files) claim_output(f, option);
   return files;

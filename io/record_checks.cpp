@@ -22,8 +22,10 @@ void check_record_fits(const Record& record, const std::string& record_file, con
 void check_horizon(int horizon, const Record& record, const std::string& source) {
   if (horizon < 1) throw InvalidInput(source + ": horizon N must be >= 1, got " + std::to_string(horizon));
   if (record.samples() < 2)
-    throw InvalidInput(source + ": MHE needs a record of at least 2 samples (a horizon N >= 1, a window of N + 1), this one has " +
-                       std::to_string(record.samples()) + " (the Kalman filter, method kf, runs on one sample)");
+    throw InvalidInput(
+        source +
+        ": MHE needs a record of at least 2 samples (a horizon N >= 1, a window of N + 1), this one has " +
+        std::to_string(record.samples()) + " (the Kalman filter, method kf, runs on one sample)");
   if (horizon >= record.samples())
     throw InvalidInput(source + ": horizon N = " + std::to_string(horizon) + " is longer than the record (" +
                        std::to_string(record.samples()) + " samples)");

@@ -11,8 +11,8 @@
 
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
-#include "io/run_files.hpp"
 #include "io/number_format.hpp"
+#include "io/run_files.hpp"
 
 namespace bomhe::io {
 
@@ -209,9 +209,7 @@ std::string format_record_csv(const Record& r) {
   return s;
 }
 
-void write_record_csv(const std::string& path, const Record& r) {
-  write_output(path, format_record_csv(r));
-}
+void write_record_csv(const std::string& path, const Record& r) { write_output(path, format_record_csv(r)); }
 
 std::string format_estimate_csv(const Vec& t, const Mat& x_hat, const Vec& extra,
                                 const std::string& extra_name) {

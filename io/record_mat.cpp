@@ -56,8 +56,21 @@ class MatSource {
 // ---- v5 / v7: the MAT-file format's data elements (tag: type, byte count; 8-byte aligned;
 // a "small" element packs both and up to 4 bytes of data into 8 bytes).
 enum : std::uint32_t {
-  miINT8 = 1, miUINT8, miINT16, miUINT16, miINT32, miUINT32, miSINGLE, miDOUBLE = 9,
-  miINT64 = 12, miUINT64, miMATRIX, miCOMPRESSED, miUTF8, miUTF16, miUTF32
+  miINT8 = 1,
+  miUINT8,
+  miINT16,
+  miUINT16,
+  miINT32,
+  miUINT32,
+  miSINGLE,
+  miDOUBLE = 9,
+  miINT64 = 12,
+  miUINT64,
+  miMATRIX,
+  miCOMPRESSED,
+  miUTF8,
+  miUTF16,
+  miUTF32
 };
 // MATLAB array classes (the array flags' low byte).
 enum : std::uint32_t { mxCELL = 1, mxSTRUCT, mxOBJECT, mxCHAR, mxSPARSE, mxDOUBLE, mxUINT64 = 15 };
@@ -216,8 +229,8 @@ class V5File final : public MatSource {
                                     : inflated_header(p + pos + 8, end - pos - 8, "").name;
           } catch (const FileError&) {
           }
-          fail(name, "truncated: its data element claims " + std::to_string(declared) + " bytes, the file holds " +
-                         std::to_string(end - pos - 8) + " more");
+          fail(name, "truncated: its data element claims " + std::to_string(declared) +
+                         " bytes, the file holds " + std::to_string(end - pos - 8) + " more");
         }
       }
       const Element e = element(p, pos, end, "", "a data element");
@@ -301,7 +314,8 @@ class V5File final : public MatSource {
       ret = ::inflate(&zs, Z_NO_FLUSH);
       if (ret == Z_STREAM_END) break;
       if (ret == Z_BUF_ERROR && zs.avail_in == 0 && in_left == 0) break;  // input exhausted
-      if (ret != Z_OK) fail(name, "corrupt: compressed data damaged (zlib: " + std::string(zs.msg ? zs.msg : "error") + ")");
+      if (ret != Z_OK)
+        fail(name, "corrupt: compressed data damaged (zlib: " + std::string(zs.msg ? zs.msg : "error") + ")");
     }
     const std::size_t produced = out_size - out_left - zs.avail_out;
     if (!exact) {
@@ -367,17 +381,38 @@ class V5File final : public MatSource {
       }
     };
     switch (type) {
-      case miINT8: run(std::int8_t{}); break;
-      case miUINT8: run(std::uint8_t{}); break;
-      case miINT16: run(std::int16_t{}); break;
-      case miUINT16: run(std::uint16_t{}); break;
-      case miINT32: run(std::int32_t{}); break;
-      case miUINT32: run(std::uint32_t{}); break;
-      case miSINGLE: run(float{}); break;
-      case miDOUBLE: run(double{}); break;
-      case miINT64: run(std::int64_t{}); break;
-      case miUINT64: run(std::uint64_t{}); break;
-      default: break;
+      case miINT8:
+        run(std::int8_t{});
+        break;
+      case miUINT8:
+        run(std::uint8_t{});
+        break;
+      case miINT16:
+        run(std::int16_t{});
+        break;
+      case miUINT16:
+        run(std::uint16_t{});
+        break;
+      case miINT32:
+        run(std::int32_t{});
+        break;
+      case miUINT32:
+        run(std::uint32_t{});
+        break;
+      case miSINGLE:
+        run(float{});
+        break;
+      case miDOUBLE:
+        run(double{});
+        break;
+      case miINT64:
+        run(std::int64_t{});
+        break;
+      case miUINT64:
+        run(std::uint64_t{});
+        break;
+      default:
+        break;
     }
   }
 
@@ -420,7 +455,8 @@ class H5File final : public MatSource {
     std::lock_guard<std::mutex> lock(hdf5_mutex());
     silence_hdf5();
     id_ = H5Fopen(file_.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-    if (id_ < 0) throw FileError(file_, 0, "", "truncated or corrupt MATLAB v7.3 (HDF5) file: cannot open it");
+    if (id_ < 0)
+      throw FileError(file_, 0, "", "truncated or corrupt MATLAB v7.3 (HDF5) file: cannot open it");
   }
   ~H5File() override {
     std::lock_guard<std::mutex> lock(hdf5_mutex());
@@ -456,7 +492,8 @@ class H5File final : public MatSource {
     if (!type.ok()) fail(name, "truncated or corrupt: cannot read the variable's type");
     const H5T_class_t tc = H5Tget_class(type.get());
     if (tc == H5T_COMPOUND) fail(name, "complex values (expected real numbers)");
-    if (tc != H5T_INTEGER && tc != H5T_FLOAT) fail(name, "not a numeric array (struct, cell, char, sparse or object)");
+    if (tc != H5T_INTEGER && tc != H5T_FLOAT)
+      fail(name, "not a numeric array (struct, cell, char, sparse or object)");
     H5Handle space(H5Dget_space(ds.get()), H5Sclose);
     const int rank = space.ok() ? H5Sget_simple_extent_ndims(space.get()) : -1;
     if (rank < 0) fail(name, "truncated or corrupt: cannot read the variable's dimensions");
@@ -514,7 +551,8 @@ class H5File final : public MatSource {
     if (H5Aexists(ds, "MATLAB_class") <= 0) return "";
     H5Handle attr(H5Aopen(ds, "MATLAB_class", H5P_DEFAULT), H5Aclose);
     H5Handle type(attr.ok() ? H5Aget_type(attr.get()) : -1, H5Tclose);
-    if (!type.ok() || H5Tget_class(type.get()) != H5T_STRING) fail(name, "corrupt: invalid MATLAB_class attribute");
+    if (!type.ok() || H5Tget_class(type.get()) != H5T_STRING)
+      fail(name, "corrupt: invalid MATLAB_class attribute");
     std::string text;
     if (H5Tis_variable_str(type.get()) > 0) {
       H5Handle mem(H5Tcopy(H5T_C_S1), H5Tclose);
@@ -530,7 +568,8 @@ class H5File final : public MatSource {
       H5Tset_size(mem.get(), size);
       H5Tset_strpad(mem.get(), H5T_STR_NULLPAD);
       std::vector<char> buf(size + 1, '\0');
-      if (H5Aread(attr.get(), mem.get(), buf.data()) < 0) fail(name, "corrupt: unreadable MATLAB_class attribute");
+      if (H5Aread(attr.get(), mem.get(), buf.data()) < 0)
+        fail(name, "corrupt: unreadable MATLAB_class attribute");
       text.assign(buf.data(), std::strlen(buf.data()));
     }
     while (!text.empty() && (text.back() == ' ' || text.back() == '\0')) text.pop_back();
@@ -650,12 +689,14 @@ Record assemble(MatSource& file, const std::string& path, const ColumnMap& map, 
       const Eigen::Index width = vector ? 1 : a.cols;
       if (c1 > width)
         throw FileError(path, 0, r.variable,
-                        "selects column " + std::to_string(c1) + ", but " + name + " has " + std::to_string(width) +
-                            (width == 1 ? " column" : " columns") + " (as samples x channels)");
+                        "selects column " + std::to_string(c1) + ", but " + name + " has " +
+                            std::to_string(width) + (width == 1 ? " column" : " columns") +
+                            " (as samples x channels)");
       c = vector ? Mat(Eigen::Map<const Mat>(a.values.data(), 1, a.values.size()))
                  : Mat(a.values.middleCols(c0 - 1, c1 - c0 + 1).transpose());
     } else {
-      c = vector ? Mat(Eigen::Map<const Mat>(a.values.data(), 1, a.values.size())) : Mat(a.values.transpose());
+      c = vector ? Mat(Eigen::Map<const Mat>(a.values.data(), 1, a.values.size()))
+                 : Mat(a.values.transpose());
     }
     data.push_back(Read{&r, std::move(c)});
   }
@@ -666,8 +707,10 @@ Record assemble(MatSource& file, const std::string& path, const ColumnMap& map, 
     const Role* r = d.role;
     if (d.channels.cols() != T)
       throw FileError(path, 0, r->variable,
-                      "has " + std::to_string(d.channels.cols()) + (d.channels.rows() > 1 ? " rows (samples), " : " samples, ") +
-                          (first->role == 'y' ? std::string("y") : first->variable) + " has " + std::to_string(T) +
+                      "has " + std::to_string(d.channels.cols()) +
+                          (d.channels.rows() > 1 ? " rows (samples), " : " samples, ") +
+                          (first->role == 'y' ? std::string("y") : first->variable) + " has " +
+                          std::to_string(T) +
                           (d.channels.rows() > 1 ? " samples (matrices are samples x channels)" : ""));
     if (r->role != 'y' && !d.channels.allFinite())
       throw FileError(path, 0, r->variable,

@@ -6,10 +6,10 @@
 
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
-#include "io/run_files.hpp"
 #include "io/json_fields.hpp"
 #include "io/learn_spec.hpp"
 #include "io/model_json.hpp"
+#include "io/run_files.hpp"
 
 namespace bomhe::io {
 

@@ -92,9 +92,11 @@ void reserve_stdout_for_data() {
     std::cout.flush();
     std::fflush(stdout);
     const int data = ::fcntl(STDOUT_FILENO, F_DUPFD_CLOEXEC, 3);
-    if (data < 0) throw MachineError(std::string("standard output: cannot duplicate: ") + std::strerror(errno));
+    if (data < 0)
+      throw MachineError(std::string("standard output: cannot duplicate: ") + std::strerror(errno));
     if (::dup2(STDERR_FILENO, STDOUT_FILENO) < 0)
-      throw MachineError(std::string("standard output: cannot redirect the reports: ") + std::strerror(errno));
+      throw MachineError(std::string("standard output: cannot redirect the reports: ") +
+                         std::strerror(errno));
     g_stdout_data.store(data);
   });
 }
@@ -163,8 +165,9 @@ void add_input(const struct stat& st, const std::string& path) {
   const Identity id{st.st_dev, st.st_ino, ""};
   for (const Output& o : run->outputs)
     if (o.id == id)
-      throw FileError(path, 0, "",
-                      "is also the output of " + o.option + " (" + o.path + "); refusing to read and overwrite it");
+      throw FileError(
+          path, 0, "",
+          "is also the output of " + o.option + " (" + o.path + "); refusing to read and overwrite it");
   for (const InputFile& e : run->inputs)
     if (e.dev == st.st_dev && e.ino == st.st_ino) return;
   run->inputs.push_back(InputFile{st.st_dev, st.st_ino, path});
@@ -182,11 +185,14 @@ std::string temporary_in_tmpdir() {
 // Straight onto `-`, a device or a FIFO (opening a FIFO waits for its reader).
 void write_straight(const std::string& path, const std::string& content) {
   const bool out = path == "-";
-  const int fd = out ? g_stdout_data.load() : ::open(resolve_output_path(path).c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
+  const int fd =
+      out ? g_stdout_data.load() : ::open(resolve_output_path(path).c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
   if (fd < 0) throw MachineError(path + ": cannot open for writing: " + std::strerror(errno));
   int err = write_all(fd, content.data(), content.size());
   if (!out && ::close(fd) != 0 && err == 0) err = errno;
-  if (err != 0) throw MachineError((out ? std::string("standard output") : path) + ": cannot write: " + std::strerror(err));
+  if (err != 0)
+    throw MachineError((out ? std::string("standard output") : path) +
+                       ": cannot write: " + std::strerror(err));
 }
 
 }  // namespace
@@ -230,7 +236,8 @@ std::string resolve_output_path(const std::string& path) {
     if (::lstat(p.c_str(), &st) != 0 || !S_ISLNK(st.st_mode)) return p;
     std::string target(static_cast<std::size_t>(st.st_size > 0 ? st.st_size : 255) + 1, '\0');
     const ssize_t n = ::readlink(p.c_str(), target.data(), target.size());
-    if (n < 0 || static_cast<std::size_t>(n) >= target.size()) return p;  // changed under us: leave it to the OS
+    if (n < 0 || static_cast<std::size_t>(n) >= target.size())
+      return p;  // changed under us: leave it to the OS
     target.resize(static_cast<std::size_t>(n));
     p = target.front() == '/' ? target : directory_of(p) + "/" + target;
   }

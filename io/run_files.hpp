@@ -85,8 +85,7 @@ void note_input_fd(int fd, const std::string& path);
 bool identify_input(const std::string& path, InputFile& out);
 
 // Rule 2. `option` names the output in messages ("-o", "--checkpoint", "path").
-void claim_output(const std::string& path, const std::string& option,
-                  OutputKind kind = OutputKind::replaced);
+void claim_output(const std::string& path, const std::string& option, OutputKind kind = OutputKind::replaced);
 
 // Rule 3: writes `content` to `path` ("-" = stdout).
 void write_output(const std::string& path, const std::string& content);

@@ -7,8 +7,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -31,7 +31,9 @@ const char* cli() {
 
 fs::path dir() { return bomhe::test::process_work_dir(BOMHE_BINARY_DIR, "test_cli_hostile"); }
 CliOutcome bomhe_run(const std::string& args) { return bomhe::test::run_cli(cli(), dir(), args); }
-void write(const std::string& name, const std::string& text) { std::ofstream(dir() / name, std::ios::binary) << text; }
+void write(const std::string& name, const std::string& text) {
+  std::ofstream(dir() / name, std::ios::binary) << text;
+}
 std::string read(const std::string& name) { return slurp(dir() / name); }
 bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 int lines_of(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
@@ -78,10 +80,12 @@ class Hostile : public ::testing::Test {
  protected:
   void SetUp() override {
     if (std::string(cli()).empty() || !fs::exists(cli())) GTEST_SKIP() << "the bomhe binary is not built";
-    ASSERT_EQ(bomhe_run("simulate --system leak --steps 40 --seed 2 -o rec.csv --model-out model.json").status, 0);
+    ASSERT_EQ(
+        bomhe_run("simulate --system leak --steps 40 --seed 2 -o rec.csv --model-out model.json").status, 0);
   }
   // exit 2, one line holding every part, no output written.
-  void refused(const std::string& args, std::initializer_list<const char*> parts, const char* output = "out.x") {
+  void refused(const std::string& args, std::initializer_list<const char*> parts,
+               const char* output = "out.x") {
     fs::remove(dir() / output);
     const CliOutcome r = bomhe_run(args);
     EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
@@ -119,12 +123,15 @@ TEST_F(Hostile, MeaninglessCovariancesNameTheirField) {
 
 // Learn specs whose faults used to be reported by the engine without the field.
 TEST_F(Hostile, LearnSpecFaultsNameTheirField) {
-  write("zero.json", R"({"base": {"A": [[0,0],[0,0]], "C": [[1,0]]}, "free": "nonzeros_of_A", "bounds": [0,1],)"
-                     R"( "Q": 1, "R": 1, "P0": 1})");
+  write("zero.json",
+        R"({"base": {"A": [[0,0],[0,0]], "C": [[1,0]]}, "free": "nonzeros_of_A", "bounds": [0,1],)"
+        R"( "Q": 1, "R": 1, "P0": 1})");
   write("r1.csv", "t,y1\n0,1\n1,2\n2,0\n3,1\n4,2\n5,0\n6,1\n7,2\n8,0\n9,1\n10,2\n11,0\n12,1\n");
-  refused("learn --record r1.csv --spec zero.json -o out.x", {"zero.json: field 'free'", "no non-zero entry"});
-  write("init.json", R"({"base": {"A": [[0.5,0],[0,0.5]], "C": [[1,0]]}, "free": "nonzeros_of_A",)"
-                     R"( "bounds": [0,1], "Q": 1, "R": 1, "P0": 1, "initial_theta": [[0.5, 0.5], [2, 0.5]]})");
+  refused("learn --record r1.csv --spec zero.json -o out.x",
+          {"zero.json: field 'free'", "no non-zero entry"});
+  write("init.json",
+        R"({"base": {"A": [[0.5,0],[0,0.5]], "C": [[1,0]]}, "free": "nonzeros_of_A",)"
+        R"( "bounds": [0,1], "Q": 1, "R": 1, "P0": 1, "initial_theta": [[0.5, 0.5], [2, 0.5]]})");
   refused("learn --record r1.csv --spec init.json -o out.x",
           {"init.json: field 'initial_theta[1][0]'", "A(1,1) = 2 lies outside its box [0, 1]"});
 }
@@ -139,7 +146,8 @@ TEST_F(Hostile, HorizonOnOneSample) {
 
 TEST_F(Hostile, NulBytesAfterAJsonDocumentAreNamed) {
   write("nul.json", read("model.json") + std::string(16, '\0'));
-  refused("estimate --record rec.csv --model nul.json -o out.x", {"nul.json:", "NUL bytes after the JSON document"});
+  refused("estimate --record rec.csv --model nul.json -o out.x",
+          {"nul.json:", "NUL bytes after the JSON document"});
   std::string inside = read("model.json");
   inside[inside.find("\"A\"") + 1] = '\0';
   write("nul2.json", inside);
@@ -205,12 +213,14 @@ TEST_F(Hostile, MatRecordsForSimulateAndMatrixColumns) {
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(read("s_mat.csv"), read("s_csv.csv"));
   ASSERT_EQ(bomhe_run("estimate --record d.csv --model m2.json -o e_csv.csv").status, 0);
-  const CliOutcome m = bomhe_run("estimate --record d.mat --columns u=data:1,y=data:2 --model m2.json -o e_mat.csv");
+  const CliOutcome m =
+      bomhe_run("estimate --record d.mat --columns u=data:1,y=data:2 --model m2.json -o e_mat.csv");
   ASSERT_EQ(m.status, 0) << m.err;
   EXPECT_EQ(read("e_mat.csv"), read("e_csv.csv"));
   // Columns 2-3: two outputs.
   write("m3.json", R"({"A": [[0.9]], "B": [[0.5]], "C": [[1], [1]], "Q": 1, "R": 1, "P0": 1})");
-  EXPECT_EQ(bomhe_run("estimate --record d.mat --columns u=data:1,y=data:2-3 --model m3.json -o e2.csv").status, 0);
+  EXPECT_EQ(
+      bomhe_run("estimate --record d.mat --columns u=data:1,y=data:2-3 --model m3.json -o e2.csv").status, 0);
   refused("estimate --record d.mat --columns u=data:1,y=data:4 --model m2.json -o out.x",
           {"d.mat: field 'data:4': selects column 4, but data has 3 columns"});
 }

@@ -118,21 +118,47 @@ struct Case {
 
 const std::vector<Case>& cases() {
   static const std::vector<Case> c = {
-      {"estimate", "-o", "estimate --record rec.csv --model model.json -o {OUT}", {"rec.csv", "model.json"}, Kind::file},
-      {"estimate --method kf", "-o", "estimate --method kf --record rec.csv --model model.json -o {OUT}",
-       {"rec.csv", "model.json"}, Kind::file},
-      {"simulate --model", "-o", "simulate --model model.json --record rec.csv -o {OUT}", {"model.json", "rec.csv"},
+      {"estimate",
+       "-o",
+       "estimate --record rec.csv --model model.json -o {OUT}",
+       {"rec.csv", "model.json"},
        Kind::file},
-      {"learn", "-o", "learn --record rec.csv --spec spec.json -o {OUT} -q", {"rec.csv", "spec.json", "base.json"},
+      {"estimate --method kf",
+       "-o",
+       "estimate --method kf --record rec.csv --model model.json -o {OUT}",
+       {"rec.csv", "model.json"},
        Kind::file},
-      {"learn", "--checkpoint", "learn --record rec.csv --spec spec.json -o out.json --checkpoint {OUT} -q",
-       {"rec.csv", "spec.json", "base.json"}, Kind::appended},
+      {"simulate --model",
+       "-o",
+       "simulate --model model.json --record rec.csv -o {OUT}",
+       {"model.json", "rec.csv"},
+       Kind::file},
+      {"learn",
+       "-o",
+       "learn --record rec.csv --spec spec.json -o {OUT} -q",
+       {"rec.csv", "spec.json", "base.json"},
+       Kind::file},
+      {"learn",
+       "--checkpoint",
+       "learn --record rec.csv --spec spec.json -o out.json --checkpoint {OUT} -q",
+       {"rec.csv", "spec.json", "base.json"},
+       Kind::appended},
       {"identify", "-o", "identify --record heat.csv -o {OUT}", {"heat.csv"}, Kind::file},
-      {"identify", "--figure", "identify --record fig.png -o m.json --figure {OUT}", {"fig.png"}, Kind::figure},
-      {"validate", "--json", "validate --record rec.csv --model model.json --json {OUT}", {"rec.csv", "model.json"},
+      {"identify",
+       "--figure",
+       "identify --record fig.png -o m.json --figure {OUT}",
+       {"fig.png"},
+       Kind::figure},
+      {"validate",
+       "--json",
+       "validate --record rec.csv --model model.json --json {OUT}",
+       {"rec.csv", "model.json"},
        Kind::file},
-      {"validate", "--figures", "validate --record validation.svg --model model.json --figures {OUT}",
-       {"validation.svg"}, Kind::directory},
+      {"validate",
+       "--figures",
+       "validate --record validation.svg --model model.json --figures {OUT}",
+       {"validation.svg"},
+       Kind::directory},
       {"report", "--out", "report estimates.svg --out {OUT}", {"estimates.svg"}, Kind::directory},
   };
   return c;
@@ -148,45 +174,66 @@ struct Spelling {
 
 const std::vector<Spelling>& spellings() {
   static const std::vector<Spelling> s = {
-      {"the same path", true, {Kind::file, Kind::appended, Kind::figure},
+      {"the same path",
+       true,
+       {Kind::file, Kind::appended, Kind::figure},
        [](const fs::path&, const std::string& in) { return in; }},
-      {"./ spelling", true, {Kind::file, Kind::appended, Kind::figure},
+      {"./ spelling",
+       true,
+       {Kind::file, Kind::appended, Kind::figure},
        [](const fs::path&, const std::string& in) { return "./" + in; }},
-      {"a symlink", true, {Kind::file, Kind::appended, Kind::figure},
+      {"a symlink",
+       true,
+       {Kind::file, Kind::appended, Kind::figure},
        [](const fs::path& dir, const std::string& in) {
          const std::string link = "via-link" + extension_of(in);
          fs::create_symlink(in, dir / link);
          return link;
        }},
-      {"a hard link", true, {Kind::file, Kind::appended, Kind::figure},
+      {"a hard link",
+       true,
+       {Kind::file, Kind::appended, Kind::figure},
        [](const fs::path& dir, const std::string& in) {
          const std::string link = "via-hard" + extension_of(in);
          fs::create_hard_link(dir / in, dir / link);
          return link;
        }},
-      {"the figure's sibling", true, {Kind::figure},
+      {"the figure's sibling",
+       true,
+       {Kind::figure},
        [](const fs::path&, const std::string& in) { return in.substr(0, in.size() - 4) + ".svg"; }},
       // The checkpoint has no file beside it (its PID comes from a lock): nothing named so is touched.
-      {"the checkpoint's sidecar", false, {Kind::appended},
+      {"the checkpoint's sidecar",
+       false,
+       {Kind::appended},
        [](const fs::path& dir, const std::string& in) {
          fs::create_hard_link(dir / in, dir / "ck.jsonl.pid");
          fs::create_symlink(in, dir / "ck.jsonl.lock");
          return std::string("ck.jsonl");
        }},
       // Directories of figures whose file is an input.
-      {"the directory itself", true, {Kind::directory}, [](const fs::path&, const std::string&) { return std::string("."); }},
-      {"a symlink to the directory", true, {Kind::directory},
+      {"the directory itself",
+       true,
+       {Kind::directory},
+       [](const fs::path&, const std::string&) { return std::string("."); }},
+      {"a symlink to the directory",
+       true,
+       {Kind::directory},
        [](const fs::path& dir, const std::string&) {
          fs::create_directory_symlink(".", dir / "dir-link");
          return std::string("dir-link");
        }},
-      {"a directory with a hard link", true, {Kind::directory},
+      {"a directory with a hard link",
+       true,
+       {Kind::directory},
        [](const fs::path& dir, const std::string& in) {
          fs::create_directory(dir / "hard-dir");
          fs::create_hard_link(dir / in, dir / "hard-dir" / in);
          return std::string("hard-dir");
        }},
-      {"a directory with a symlink", true, {Kind::directory},
+      {"a directory with a symlink",
+       true,
+       {Kind::directory},
        [](const fs::path& dir, const std::string& in) {
          fs::create_directory(dir / "link-dir");
          fs::create_symlink("../" + in, dir / "link-dir" / in);
@@ -245,7 +292,8 @@ TEST_P(OutputRuleProperty, AnOutputSpelledAsAnInputIsRefusedAndEveryInputIsUncha
         }
         for (const auto& entry : after) {
           const std::string& name = entry.first;
-          EXPECT_TRUE(before.count(name) || name == "out.json" || name == "ck.jsonl") << what << " wrote " << name;
+          EXPECT_TRUE(before.count(name) || name == "out.json" || name == "ck.jsonl")
+              << what << " wrote " << name;
         }
       }
       fs::remove_all(dir);
@@ -319,12 +367,16 @@ TEST_F(OutputRule, DashIsTheDataAloneOnStdoutOrRefused) {
       {"simulate --system leak --steps 20 -o -", "simulate --system leak --steps 20 -o out.x", true},
       {"simulate --system leak --steps 20 -o r.csv --model-out -",
        "simulate --system leak --steps 20 -o r.csv --model-out out.x", true},
-      {"simulate --model model.json --record rec.csv -o -", "simulate --model model.json --record rec.csv -o out.x", true},
-      {"estimate --record rec.csv --model model.json -o -", "estimate --record rec.csv --model model.json -o out.x", true},
+      {"simulate --model model.json --record rec.csv -o -",
+       "simulate --model model.json --record rec.csv -o out.x", true},
+      {"estimate --record rec.csv --model model.json -o -",
+       "estimate --record rec.csv --model model.json -o out.x", true},
       {"estimate --record rec.csv --model model.json --method kf -o -",
        "estimate --record rec.csv --model model.json --method kf -o out.x", true},
-      {"learn --record rec.csv --spec spec.json -o -", "learn --record rec.csv --spec spec.json -o out.x", true},
-      {"learn --record rec.csv --spec spec.json -o - -q", "learn --record rec.csv --spec spec.json -o out.x -q", true},
+      {"learn --record rec.csv --spec spec.json -o -", "learn --record rec.csv --spec spec.json -o out.x",
+       true},
+      {"learn --record rec.csv --spec spec.json -o - -q",
+       "learn --record rec.csv --spec spec.json -o out.x -q", true},
       {"identify --record heat.csv -o -", "identify --record heat.csv -o out.x", true},
       {"validate --record rec.csv --model model.json --json -",
        "validate --record rec.csv --model model.json --json out.x", true},
@@ -385,12 +437,14 @@ TEST_F(OutputRule, ResourceLimitsAreExitOneAndKeepThePreviousFile) {
   const fs::path dir = fresh("limits");
   write(dir / "e.csv", "previous");
   // stdout on a full device: the report cannot be written, so nothing is replaced.
-  CliOutcome r =
-      run(dir, "estimate --record rec.csv --model model.json -o e.csv > /dev/full 2> err.txt; echo $? > rc.txt; true");
+  CliOutcome r = run(
+      dir,
+      "estimate --record rec.csv --model model.json -o e.csv > /dev/full 2> err.txt; echo $? > rc.txt; true");
   EXPECT_EQ(slurp(dir / "rc.txt"), "1\n");
   EXPECT_TRUE(contains(slurp(dir / "err.txt"), "standard output: cannot write")) << slurp(dir / "err.txt");
   EXPECT_EQ(slurp(dir / "e.csv"), "previous");
-  r = run(dir, "estimate --record rec.csv --model model.json -o - > /dev/full 2> err.txt; echo $? > rc.txt; true");
+  r = run(dir,
+          "estimate --record rec.csv --model model.json -o - > /dev/full 2> err.txt; echo $? > rc.txt; true");
   EXPECT_EQ(slurp(dir / "rc.txt"), "1\n");
   EXPECT_TRUE(contains(slurp(dir / "err.txt"), "standard output: cannot write: No space left on device"))
       << slurp(dir / "err.txt");

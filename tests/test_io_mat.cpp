@@ -161,7 +161,8 @@ TEST(RecordMat, CutAnywhereIsTheRecordOrAnError) {
       }
     }
     EXPECT_GE(refused, static_cast<int>(bytes.size()) - 8) << "only the padding may be cut";
-    const bomhe::Record whole = bomhe::io::parse_record_mat(bytes, "whole.mat", bomhe::io::parse_column_map("u=u,y=y"));
+    const bomhe::Record whole =
+        bomhe::io::parse_record_mat(bytes, "whole.mat", bomhe::io::parse_column_map("u=u,y=y"));
     EXPECT_EQ(whole.y, y.transpose());
   }
 }
@@ -185,8 +186,9 @@ TEST(RecordMat, ColumnsOfAMatrixVariable) {
     read_record_file(path.string(), "y=data:3-5");
     ADD_FAILURE() << "column 5 of 4 accepted";
   } catch (const bomhe::io::FileError& e) {
-    EXPECT_EQ(std::string(e.what()), path.string() + ": field 'data:3-5': selects column 5, but data has 4 columns "
-                                                     "(as samples x channels)");
+    EXPECT_EQ(std::string(e.what()), path.string() +
+                                         ": field 'data:3-5': selects column 5, but data has 4 columns "
+                                         "(as samples x channels)");
   }
 }
 

@@ -23,7 +23,8 @@ std::optional<std::string> path_argument(const py::handle& obj) {
 
 std::string output_path_argument(const py::handle& obj) {
   const std::optional<std::string> p = path_argument(obj);
-  if (!p || p->empty()) throw InvalidInput("path: expected a file name (str or os.PathLike), got " + type_name(obj));
+  if (!p || p->empty())
+    throw InvalidInput("path: expected a file name (str or os.PathLike), got " + type_name(obj));
   return *p;
 }
 
@@ -41,7 +42,8 @@ std::vector<io::InputFile> sources_of(const py::handle& record) {
   for (const py::handle item : record.attr(kSources)) {
     const auto t = item.cast<py::tuple>();
     out.push_back(io::InputFile{static_cast<dev_t>(t[0].cast<unsigned long long>()),
-                                static_cast<ino_t>(t[1].cast<unsigned long long>()), t[2].cast<std::string>()});
+                                static_cast<ino_t>(t[1].cast<unsigned long long>()),
+                                t[2].cast<std::string>()});
   }
   return out;
 }
@@ -49,7 +51,8 @@ std::vector<io::InputFile> sources_of(const py::handle& record) {
 void set_sources(const py::handle& record, const std::vector<io::InputFile>& files) {
   py::list l;
   for (const io::InputFile& f : files)
-    l.append(py::make_tuple(static_cast<unsigned long long>(f.dev), static_cast<unsigned long long>(f.ino), f.path));
+    l.append(py::make_tuple(static_cast<unsigned long long>(f.dev), static_cast<unsigned long long>(f.ino),
+                            f.path));
   record.attr(kSources) = py::tuple(l);
 }
 
@@ -61,8 +64,8 @@ long long int_argument(const py::handle& obj, const char* name, long long lo, lo
   int overflow = 0;
   const long long x = PyLong_AsLongLongAndOverflow(v.ptr(), &overflow);
   if (overflow != 0)
-    throw InvalidInput(std::string(name) + ": " + std::string(py::str(static_cast<py::handle>(v))) + " not in range " + std::to_string(lo) +
-                       " to " + std::to_string(hi));
+    throw InvalidInput(std::string(name) + ": " + std::string(py::str(static_cast<py::handle>(v))) +
+                       " not in range " + std::to_string(lo) + " to " + std::to_string(hi));
   return io::require_in_range(x, lo, hi, name);
 }
 

@@ -15,11 +15,11 @@
 #include "bomhe/solvers/identification/identified_model.hpp"
 #include "convert.hpp"
 #include "files.hpp"
-#include "results.hpp"
-#include "state.hpp"
 #include "io/model_json.hpp"
 #include "io/record_checks.hpp"
 #include "io/run_files.hpp"
+#include "results.hpp"
+#include "state.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -89,9 +89,9 @@ Mat given_covariance(const py::object& obj, const char* name, int n) {
   return M;
 }
 
-std::shared_ptr<Validated> validate(const py::object& record_obj, const py::object& model_obj, const py::object& Q,
-                                    const py::object& R, const py::object& x0, const py::object& P0,
-                                    int lags) {
+std::shared_ptr<Validated> validate(const py::object& record_obj, const py::object& model_obj,
+                                    const py::object& Q, const py::object& R, const py::object& x0,
+                                    const py::object& P0, int lags) {
   const Record& record = record_argument(record_obj);
   io::ModelFile file;
   std::string model_name = "model";
@@ -182,8 +182,7 @@ py::array cross_correlation_array(const Mat& m, int ny, int nu) {
 void bind_identify_validate(py::module_& mod) {
   using I = Identified;
   py::class_<I, std::shared_ptr<I>> identified(mod, "IdentifyResult");
-  identified
-      .def_property_readonly("model", [](const I& r) { return r.model; })
+  identified.def_property_readonly("model", [](const I& r) { return r.model; })
       .def_readonly("method", &I::method)
       .def_property_readonly("A",
                              [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.A, s); })
@@ -231,7 +230,8 @@ void bind_identify_validate(py::module_& mod) {
       .def(py::pickle([](const I& r) { return py::make_tuple(state_of(r)); },
                       [](const py::tuple& t) {
                         if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
-                          throw InvalidInput("IdentifyResult.__setstate__: not the state of a bomhe IdentifyResult");
+                          throw InvalidInput(
+                              "IdentifyResult.__setstate__: not the state of a bomhe IdentifyResult");
                         return identified_from_state(t[0].cast<std::string>());
                       }))
       .def("__repr__", [](const I& r) {
@@ -246,7 +246,8 @@ void bind_identify_validate(py::module_& mod) {
       .def(py::pickle([](const V& r) { return py::make_tuple(state_of(r)); },
                       [](const py::tuple& t) {
                         if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
-                          throw InvalidInput("ValidationResult.__setstate__: not the state of a bomhe ValidationResult");
+                          throw InvalidInput(
+                              "ValidationResult.__setstate__: not the state of a bomhe ValidationResult");
                         return validated_from_state(t[0].cast<std::string>());
                       }))
       .def_property_readonly("fit_percent",

@@ -31,8 +31,8 @@
 #include "io/file_error.hpp"
 #include "io/initial_condition.hpp"
 #include "io/learn_spec.hpp"
-#include "io/number_format.hpp"
 #include "io/model_json.hpp"
+#include "io/number_format.hpp"
 #include "io/record_checks.hpp"
 #include "io/record_csv.hpp"
 #include "io/record_mat.hpp"
@@ -179,7 +179,8 @@ ModelArgument model_argument(const py::object& obj) {
 Mat weight(const py::object& given, const char* name, int n, const ModelArgument& m, const Mat& file_value) {
   if (!given.is_none()) return covariance(given, name, n);
   if (m.file && file_value.size()) return file_value;
-  throw InvalidInput(std::string(name) + ": missing (needed with a model object; a model file gives its own)");
+  throw InvalidInput(std::string(name) +
+                     ": missing (needed with a model object; a model file gives its own)");
 }
 
 // The x0 / P0 arguments as the shared InitialOptions (io/initial_condition.hpp): None is the
@@ -213,8 +214,8 @@ io::InitialOptions initial_options(const py::object& x0, const py::object& P0, i
 // MheOptions for an online estimator: x0 None is the model file's, zeros for a LinearModel
 // (online there is no record to estimate it from), and required for a nonlinear model.
 MheOptions online_options(const ModelArgument& m, const py::object& horizon, const py::object& Q,
-                          const py::object& R, const py::object& P0, const py::object& x0, const Bounds& bounds,
-                          const std::string& arrival, const std::string& solver) {
+                          const py::object& R, const py::object& P0, const py::object& x0,
+                          const Bounds& bounds, const std::string& arrival, const std::string& solver) {
   const Model& model = *m.model;
   MheOptions o = m.file ? m.file->mhe : MheOptions();
   o.horizon = horizon.is_none() ? (m.file ? o.horizon : 10)
@@ -224,8 +225,9 @@ MheOptions online_options(const ModelArgument& m, const py::object& horizon, con
   if (!P0.is_none())
     o.P0 = covariance(P0, "P0", model.nx());
   else if (!m.file || m.file->P0_diffuse || o.P0.size() == 0)
-    throw InvalidInput(m.file ? "P0: the model file's is \"diffuse\", sized from a record; give P0 for online use"
-                              : "P0: missing (needed with a model object; a model file gives its own)");
+    throw InvalidInput(
+        m.file ? "P0: the model file's is \"diffuse\", sized from a record; give P0 for online use"
+               : "P0: missing (needed with a model object; a model file gives its own)");
   if (!x0.is_none())
     o.x0 = vector(x0, "x0", model.nx());
   else if (m.file)
@@ -291,10 +293,11 @@ py::dict model_file_dict(const io::ModelFile& m) {
 }
 
 std::shared_ptr<Estimate> estimate(const py::object& record_obj, const py::object& model_obj,
-                                   const std::string& method, const py::object& horizon_obj, const py::object& Q,
-                                   const py::object& R, const py::object& P0, const py::object& x0,
-                                   const py::object& x_lo, const py::object& x_hi, const py::object& w_lo,
-                                   const py::object& w_hi, const std::string& arrival, const std::string& solver) {
+                                   const std::string& method, const py::object& horizon_obj,
+                                   const py::object& Q, const py::object& R, const py::object& P0,
+                                   const py::object& x0, const py::object& x_lo, const py::object& x_hi,
+                                   const py::object& w_lo, const py::object& w_hi, const std::string& arrival,
+                                   const std::string& solver) {
   const Record& record = record_argument(record_obj);
   const ModelArgument m = model_argument(model_obj);
   const ModelPtr& model = m.model;
@@ -303,12 +306,14 @@ std::shared_ptr<Estimate> estimate(const py::object& record_obj, const py::objec
   io::check_record_fits(record, "record", *model, m.name);
   Bounds bounds = make_bounds(model->nx(), x_lo, x_hi, w_lo, w_hi);
   if (method != "mhe" && bounds.any()) throw InvalidInput("bounds: apply to method \"mhe\" only");
-  if (method == "kf" && !model->as_linear()) throw InvalidInput("method: \"kf\" needs a linear model (use \"ekf\")");
+  if (method == "kf" && !model->as_linear())
+    throw InvalidInput("method: \"kf\" needs a linear model (use \"ekf\")");
   // The defaults of `bomhe estimate --model <file>`: the file's settings, x0 estimated for the
   // record (io/initial_condition.hpp decides them for both).
   MheOptions o = m.file ? m.file->mhe : MheOptions();
-  o.horizon = horizon_obj.is_none() ? (m.file ? o.horizon : 10)
-                                    : static_cast<int>(int_argument(horizon_obj, "horizon", 1, io::kMaxHorizon));
+  o.horizon = horizon_obj.is_none()
+                  ? (m.file ? o.horizon : 10)
+                  : static_cast<int>(int_argument(horizon_obj, "horizon", 1, io::kMaxHorizon));
   if (bounds.any() || !m.file) o.bounds = bounds;
   o.Q = weight(Q, "Q", model->nx(), m, m.file ? m.file->mhe.Q : Mat());
   o.R = weight(R, "R", model->ny(), m, m.file ? m.file->mhe.R : Mat());
@@ -319,13 +324,15 @@ std::shared_ptr<Estimate> estimate(const py::object& record_obj, const py::objec
   const io::InitialOptions init = initial_options(x0, P0, model->nx(), m.file.has_value());
   const bool estimate_x0 = init.x0 == "estimate" && init.x0_value.size() == 0;
   if (estimate_x0 && !model->as_linear())
-    throw InvalidInput("x0: needed for a nonlinear model (it is not estimated for the record; give an array)");
+    throw InvalidInput(
+        "x0: needed for a nonlinear model (it is not estimated for the record; give an array)");
   MheOptions file_mhe = o;
   if (!m.file) file_mhe.P0 = init.P0_value;
-  const io::InitialCondition ic = io::resolve_initial_condition(
-      init, model->nx(), file_mhe, m.file && m.file->P0_diffuse, record, m.name);
+  const io::InitialCondition ic = io::resolve_initial_condition(init, model->nx(), file_mhe,
+                                                                m.file && m.file->P0_diffuse, record, m.name);
   o.P0 = ic.P0;
-  if (method == "mhe") io::check_horizon(o.horizon, record, horizon_obj.is_none() && m.file ? m.name : "horizon");
+  if (method == "mhe")
+    io::check_horizon(o.horizon, record, horizon_obj.is_none() && m.file ? m.name : "horizon");
   auto out = std::make_shared<Estimate>();
   *out = run_model(*model, [&] {
     if (estimate_x0)
@@ -346,8 +353,9 @@ std::shared_ptr<Estimate> estimate(const py::object& record_obj, const py::objec
     e.y_hat = outputs_of(*model, r.x_filtered);
     e.x_hat = std::move(r.x_filtered);
     e.neg_log_likelihood = r.neg_log_likelihood;
-    e.filter_summary = FilterSummary{method, record.samples(), r.neg_log_likelihood,
-                                     std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
+    e.filter_summary =
+        FilterSummary{method, record.samples(), r.neg_log_likelihood,
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
     return e;
   });
   return out;
@@ -373,7 +381,8 @@ std::optional<io::LearnMetrics> learn_metrics(const Learned& l) {
 // The result file's text (what save() writes and `bomhe learn -o` writes).
 std::string learn_result_text(const Learned& l) {
   if (!l.file.empty()) return l.file;
-  return io::format_learn_result(l.result, l.options, l.theta_names, l.record, learn_metrics(l), BOMHE_VERSION);
+  return io::format_learn_result(l.result, l.options, l.theta_names, l.record, learn_metrics(l),
+                                 BOMHE_VERSION);
 }
 
 std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& spec_text,
@@ -393,9 +402,11 @@ std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& 
   if (resume && checkpoint.empty()) throw InvalidInput("resume: needs a checkpoint file");
   // The CLI's ranges and messages (io/arguments.hpp).
   const std::optional<long long> n_threads =
-      threads.is_none() ? std::nullopt : std::optional<long long>(int_argument(threads, "threads", 1, kMaxThreads));
+      threads.is_none() ? std::nullopt
+                        : std::optional<long long>(int_argument(threads, "threads", 1, kMaxThreads));
   const std::optional<long long> n_budget =
-      budget.is_none() ? std::nullopt : std::optional<long long>(int_argument(budget, "budget", 1, io::kMaxBudget));
+      budget.is_none() ? std::nullopt
+                       : std::optional<long long>(int_argument(budget, "budget", 1, io::kMaxBudget));
   const std::optional<std::uint64_t> the_seed = seed_argument(seed);
   io::check_horizon(spec.options.mhe.horizon, record, source);
   io::LearnSetup setup = io::prepare_learn(spec, record, source);  // the CLI's steps, its notes on stderr
@@ -605,14 +616,16 @@ PYBIND11_MODULE(_bomhe, mod) {
       // lambdas do not (pickle says so).
       .def(py::pickle(
           [](const PythonModel& m) {
-            return py::make_tuple(m.f_callable(), m.h_callable(), m.nx(), m.nu(), m.ny(), m.jacobian_f_callable(),
-                                  m.jacobian_h_callable(),
-                                  m.hessian() == HessianMode::gauss_newton ? "gauss-newton" : "finite-difference");
+            return py::make_tuple(
+                m.f_callable(), m.h_callable(), m.nx(), m.nu(), m.ny(), m.jacobian_f_callable(),
+                m.jacobian_h_callable(),
+                m.hessian() == HessianMode::gauss_newton ? "gauss-newton" : "finite-difference");
           },
           [](const py::tuple& t) {
             if (t.size() != 8) throw InvalidInput("Model.__setstate__: not the state of a bomhe Model");
-            return std::make_shared<PythonModel>(t[0], t[1], t[2].cast<int>(), t[3].cast<int>(), t[4].cast<int>(),
-                                                 t[5], t[6], parse_hessian_mode(t[7].cast<std::string>()));
+            return std::make_shared<PythonModel>(t[0], t[1], t[2].cast<int>(), t[3].cast<int>(),
+                                                 t[4].cast<int>(), t[5], t[6],
+                                                 parse_hessian_mode(t[7].cast<std::string>()));
           }))
       .def("__repr__", [](const PythonModel& m) {
         return "Model(nx=" + std::to_string(m.nx()) + ", nu=" + std::to_string(m.nu()) +
@@ -736,6 +749,8 @@ PYBIND11_MODULE(_bomhe, mod) {
         const int steps =
             steps_obj.is_none() ? -1 : static_cast<int>(int_argument(steps_obj, "steps", 1, io::kMaxSteps));
         const std::uint64_t s = seed_argument(seed).value_or(1);
+        if (!(dt > 0.0 && std::isfinite(dt)))
+          throw InvalidInput("dt: expected a positive finite sample time, got " + io::format_number(dt));
         Mat inputs;
         if (!u.is_none()) {
           inputs = signal(u, "u", model->nu(), steps >= 0 ? steps + 1 : -1);
@@ -790,7 +805,8 @@ PYBIND11_MODULE(_bomhe, mod) {
       .def("full_report", &MheSummary::full_report)
       .def("__repr__", &MheSummary::brief_report);
 
-  py::class_<FilterSummary>(mod, "FilterSummary", "What a Kalman filter or EKF pass reports (it has no windows)")
+  py::class_<FilterSummary>(mod, "FilterSummary",
+                            "What a Kalman filter or EKF pass reports (it has no windows)")
       .def_readonly("method", &FilterSummary::method)
       .def_readonly("samples", &FilterSummary::samples)
       .def_readonly("neg_log_likelihood", &FilterSummary::neg_log_likelihood)
@@ -818,7 +834,8 @@ PYBIND11_MODULE(_bomhe, mod) {
                                const Estimate& e = s.cast<const Estimate&>();
                                if (e.method == "mhe")
                                  return py::cast(&e.summary, py::return_value_policy::reference_internal, s);
-                               return py::cast(&e.filter_summary, py::return_value_policy::reference_internal, s);
+                               return py::cast(&e.filter_summary, py::return_value_policy::reference_internal,
+                                               s);
                              })
       .def("__repr__", [](const Estimate& e) {
         return "EstimateResult(method=" + e.method + ", samples=" + std::to_string(e.x_hat.cols()) + ")";
@@ -826,18 +843,19 @@ PYBIND11_MODULE(_bomhe, mod) {
   add_pickle<Estimate>(estimate_class, state_of, estimate_from_state);
 
   mod.def("estimate", &estimate, "record"_a, "model"_a, "method"_a = "mhe", "horizon"_a = py::none(),
-          "Q"_a = py::none(), "R"_a = py::none(), "P0"_a = py::none(), "x0"_a = py::none(), "x_lo"_a = py::none(),
-          "x_hi"_a = py::none(), "w_lo"_a = py::none(), "w_hi"_a = py::none(), "arrival"_a = "filtering",
-          "solver"_a = "automatic");
+          "Q"_a = py::none(), "R"_a = py::none(), "P0"_a = py::none(), "x0"_a = py::none(),
+          "x_lo"_a = py::none(), "x_hi"_a = py::none(), "w_lo"_a = py::none(), "w_hi"_a = py::none(),
+          "arrival"_a = "filtering", "solver"_a = "automatic");
 
   py::class_<Estimator, std::shared_ptr<Estimator>>(mod, "MovingHorizonEstimator")
       .def(py::init([](const py::object& model_obj, const py::object& horizon, const py::object& Q,
-                       const py::object& R, const py::object& P0, const py::object& x0, const py::object& x_lo,
-                       const py::object& x_hi, const py::object& w_lo, const py::object& w_hi,
-                       const std::string& arrival, const std::string& solver) {
+                       const py::object& R, const py::object& P0, const py::object& x0,
+                       const py::object& x_lo, const py::object& x_hi, const py::object& w_lo,
+                       const py::object& w_hi, const std::string& arrival, const std::string& solver) {
              const ModelArgument m = model_argument(model_obj);
              const Bounds bounds = make_bounds(m.model->nx(), x_lo, x_hi, w_lo, w_hi);
-             return make_estimator(m.model, online_options(m, horizon, Q, R, P0, x0, bounds, arrival, solver));
+             return make_estimator(m.model,
+                                   online_options(m, horizon, Q, R, P0, x0, bounds, arrival, solver));
            }),
            "model"_a, "horizon"_a = py::none(), "Q"_a = py::none(), "R"_a = py::none(), "P0"_a = py::none(),
            "x0"_a = py::none(), "x_lo"_a = py::none(), "x_hi"_a = py::none(), "w_lo"_a = py::none(),
@@ -979,7 +997,8 @@ PYBIND11_MODULE(_bomhe, mod) {
       .def(py::pickle([](const Learned& l) { return py::make_tuple(state_of(l, learn_result_text(l))); },
                       [](const py::tuple& t) {
                         if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
-                          throw InvalidInput("LearnResult.__setstate__: not the state of a bomhe LearnResult");
+                          throw InvalidInput(
+                              "LearnResult.__setstate__: not the state of a bomhe LearnResult");
                         return learned_from_state(t[0].cast<std::string>());
                       }))
       .def("__repr__", [](const Learned& l) { return l.result.brief_report(); });

@@ -54,7 +54,8 @@ void get(const json& j, Vec& v) {
 void get(const json& j, Mat& m) {
   const auto rows = j.at("rows").get<Eigen::Index>(), cols = j.at("cols").get<Eigen::Index>();
   const json& a = j.at("values");
-  if (rows < 0 || cols < 0 || static_cast<double>(rows) * static_cast<double>(cols) != static_cast<double>(a.size()))
+  if (rows < 0 || cols < 0 ||
+      static_cast<double>(rows) * static_cast<double>(cols) != static_cast<double>(a.size()))
     throw std::invalid_argument("a matrix of the wrong size");
   m.resize(rows, cols);
   for (std::size_t i = 0; i < a.size(); ++i) get(a.at(i), m.data()[i]);
@@ -275,7 +276,9 @@ void get(const json& j, SubspaceResult& v) { get_struct(j, v); }
 void get(const json& j, IdentifiedModel& v) { get_struct(j, v); }
 void get(const json& j, ValidationResult& v) { get_struct(j, v); }
 
-json put_model(const LinearModel& m) { return json{{"A", put(m.A())}, {"B", put(m.B())}, {"C", put(m.C())}, {"c", put(m.c())}}; }
+json put_model(const LinearModel& m) {
+  return json{{"A", put(m.A())}, {"B", put(m.B())}, {"C", put(m.C())}, {"c", put(m.c())}};
+}
 std::shared_ptr<LinearModel> get_model(const json& j) {
   Mat A, B, C;
   Vec c;
@@ -293,7 +296,8 @@ T parse_state(const std::string& text, const char* cls, T (*read)(const json&)) 
   } catch (const InvalidInput& e) {
     throw InvalidInput(std::string(cls) + ".__setstate__: " + e.what());
   } catch (const std::exception& e) {
-    throw InvalidInput(std::string(cls) + ".__setstate__: not the state of a bomhe " + cls + " (" + e.what() + ")");
+    throw InvalidInput(std::string(cls) + ".__setstate__: not the state of a bomhe " + cls + " (" + e.what() +
+                       ")");
   }
 }
 
@@ -301,7 +305,8 @@ T parse_state(const std::string& text, const char* cls, T (*read)(const json&)) 
 
 std::string FilterSummary::brief_report() const {
   char buf[200];
-  std::snprintf(buf, sizeof buf, "%s: %d samples, innovation negative log-likelihood %.6g, %.3g ms (a filter: no windows)",
+  std::snprintf(buf, sizeof buf,
+                "%s: %d samples, innovation negative log-likelihood %.6g, %.3g ms (a filter: no windows)",
                 method == "kf" ? "Kalman filter" : "EKF", samples, neg_log_likelihood, 1e3 * total_seconds);
   return buf;
 }
@@ -409,9 +414,7 @@ std::shared_ptr<Learned> learned_from_state(const std::string& text) {
   });
 }
 
-std::string state_of(const Identified& i) {
-  return json{{"im", put(i.im)}, {"method", i.method}}.dump();
-}
+std::string state_of(const Identified& i) { return json{{"im", put(i.im)}, {"method", i.method}}.dump(); }
 std::shared_ptr<Identified> identified_from_state(const std::string& text) {
   return parse_state<std::shared_ptr<Identified>>(text, "IdentifyResult", [](const json& j) {
     auto i = std::make_shared<Identified>();

@@ -18,7 +18,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       r.validate();
       // The record holds no more values than the bytes (8 per double at most, from 1-byte
       // integers, or 1032 x for zlib-compressed data).
-      if (static_cast<double>(r.y.size() + r.u.size()) > 1032.0 * static_cast<double>(size) + 8.0) __builtin_trap();
+      if (static_cast<double>(r.y.size() + r.u.size()) > 1032.0 * static_cast<double>(size) + 8.0)
+        __builtin_trap();
     } catch (const bomhe::io::FileError&) {
     }
   }

@@ -30,7 +30,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
           *columns ? bomhe::io::parse_column_map(columns, "--columns") : bomhe::io::ColumnMap();
       const bomhe::Record r = bomhe::io::read_record_mat(path, map);
       r.validate();
-      if (static_cast<double>(r.y.size() + r.u.size()) > 1032.0 * static_cast<double>(size) + 8.0) __builtin_trap();
+      if (static_cast<double>(r.y.size() + r.u.size()) > 1032.0 * static_cast<double>(size) + 8.0)
+        __builtin_trap();
     } catch (const bomhe::io::FileError&) {
     } catch (const bomhe::io::MachineError&) {  // out of memory on a huge but consistent claim
     }
