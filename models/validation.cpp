@@ -39,8 +39,8 @@ void require_spd(const Mat& M, const std::string& what, int n) {
   if (llt.info() != Eigen::Success || !(llt.matrixL().toDenseMatrix().diagonal().array() > 0.0).all())
     throw InvalidInput(what + ": must be positive definite");
   // A covariance whose scale leaves double precision's range makes every cost meaningless: its
-  // inverse weight under- or overflows, or its products with the others do (docs/user-guide.md,
-  // "Model file").
+  // inverse weight under- or overflows, or its products with the others do (docs/conventions.md,
+  // "Estimation").
   const Eigen::SelfAdjointEigenSolver<Mat> eig(M, Eigen::EigenvaluesOnly);
   const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
   if (!(lo >= kMinCovarianceScale && hi <= kMaxCovarianceScale)) {
