@@ -201,7 +201,8 @@ class _TqdmProgress:
         self._bar.close()
 
 
-def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=None, budget=None, seed=None):
+def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=None, budget=None, seed=None,
+          batch=None):
     """BOMHE (the paper's Algorithm 1): learn the free entries of a linear model from a record.
 
     ``spec`` is a dict in the JSON schema of ``bomhe learn --spec`` (its "base" may be a
@@ -210,9 +211,11 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
     budget, theta, value, finite, best, refinement, seconds). ``checkpoint`` (a path) appends every
     evaluation; ``resume=True`` continues from it. Ctrl-C (KeyboardInterrupt) stops the run at the
     next evaluation and leaves the checkpoint resumable; an exception raised by the callback stops
-    it the same way and propagates. threads (1..64), budget (1..100000), seed (0..2**64-1) override
-    the spec's, as the CLI's options do, with their ranges and messages. The checkpoint may not be
-    the spec, its base model or the file the record was read from (the CLI's output rule).
+    it the same way and propagates. batch (1..1024), threads (1..64), budget (1..100000), seed
+    (0..2**64-1) override the spec's, as the CLI's options do, with their ranges and messages: batch
+    (proposals per BO iteration) and the seed fix the result; threads only says how many evaluations
+    run at once, so any threads gives the same result. The checkpoint may not be the spec, its base
+    model or the file the record was read from (the CLI's output rule).
     """
     text = _spec_text(spec)
     path = ""
@@ -235,7 +238,7 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
     try:
         return _bomhe.learn(record, text, path, progress=callback,
                             checkpoint="" if checkpoint is None else _os.fspath(checkpoint),
-                            resume=resume, threads=threads, budget=budget, seed=seed)
+                            resume=resume, batch=batch, threads=threads, budget=budget, seed=seed)
     finally:
         if bar is not None:
             bar.close()

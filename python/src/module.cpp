@@ -387,7 +387,8 @@ std::string learn_result_text(const Learned& l) {
 
 std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& spec_text,
                                const std::string& spec_path, const py::object& progress,
-                               const std::string& checkpoint, bool resume, const py::object& threads,
+                               const std::string& checkpoint, bool resume, const py::object& batch,
+                               const py::object& threads,
                                const py::object& budget, const py::object& seed) {
   const Record& record = record_argument(record_obj);
   // One run of the output rule: the record's files, the spec and its base are inputs; the
@@ -401,6 +402,8 @@ std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& 
     throw InvalidInput("record: no observed output (every y is missing); learn needs measurements");
   if (resume && checkpoint.empty()) throw InvalidInput("resume: needs a checkpoint file");
   // The CLI's ranges and messages (io/arguments.hpp).
+  const std::optional<long long> n_batch =
+      batch.is_none() ? std::nullopt : std::optional<long long>(int_argument(batch, "batch", 1, kMaxBatch));
   const std::optional<long long> n_threads =
       threads.is_none() ? std::nullopt
                         : std::optional<long long>(int_argument(threads, "threads", 1, kMaxThreads));
@@ -413,6 +416,7 @@ std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& 
   for (const std::string& note : setup.notes) std::cerr << "identify: " << note << "\n";
   LearnerOptions& options = setup.options;
   const ModelParametrization& param = setup.param;
+  if (n_batch) options.batch = static_cast<int>(*n_batch);
   if (n_threads) options.threads = static_cast<int>(*n_threads);
   if (n_budget) options.budget = static_cast<int>(*n_budget);
   if (the_seed) options.seed = *the_seed;
@@ -1007,6 +1011,6 @@ PYBIND11_MODULE(_bomhe, mod) {
   bind_identify_validate(mod);
 
   mod.def("learn", &learn, "record"_a, "spec"_a = "", "spec_path"_a = "", "progress"_a = py::none(),
-          "checkpoint"_a = "", "resume"_a = false, "threads"_a = py::none(), "budget"_a = py::none(),
+          "checkpoint"_a = "", "resume"_a = false, "batch"_a = py::none(), "threads"_a = py::none(), "budget"_a = py::none(),
           "seed"_a = py::none(), "BOMHE over the record; spec is the JSON text of a learn specification");
 }
