@@ -402,8 +402,7 @@ std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& 
     throw InvalidInput("record: no observed output (every y is missing); learn needs measurements");
   if (resume && checkpoint.empty()) throw InvalidInput("resume: needs a checkpoint file");
   // The CLI's ranges and messages (io/arguments.hpp).
-  const std::optional<long long> n_batch =
-      batch.is_none() ? std::nullopt : std::optional<long long>(int_argument(batch, "batch", 1, kMaxBatch));
+  const int n_batch = batch.is_none() ? 0 : static_cast<int>(int_argument(batch, "batch", 1, kMaxBatch));
   const std::optional<long long> n_threads =
       threads.is_none() ? std::nullopt
                         : std::optional<long long>(int_argument(threads, "threads", 1, kMaxThreads));
@@ -416,7 +415,7 @@ std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& 
   for (const std::string& note : setup.notes) std::cerr << "identify: " << note << "\n";
   LearnerOptions& options = setup.options;
   const ModelParametrization& param = setup.param;
-  if (n_batch) options.batch = static_cast<int>(*n_batch);
+  if (n_batch > 0) options.batch = n_batch;
   if (n_threads) options.threads = static_cast<int>(*n_threads);
   if (n_budget) options.budget = static_cast<int>(*n_budget);
   if (the_seed) options.seed = *the_seed;
