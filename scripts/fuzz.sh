@@ -10,7 +10,8 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 seconds=${1:-10}
 seed=${BOMHE_FUZZ_SEED:-1}
 # target:corpus folder (tests/fuzz/corpus/<folder>)
-targets=(fuzz_record_csv:csv fuzz_json:json fuzz_learn_spec:spec fuzz_checkpoint:checkpoint)
+targets=(fuzz_record_csv:csv fuzz_json:json fuzz_learn_spec:spec fuzz_checkpoint:checkpoint
+         fuzz_record_mat:mat fuzz_record_mat73:mat73)
 # The fuzz targets are part of the sanitizer configuration (scripts/build.sh asan: clang, ASan+UBSan).
 build="$root/build/asan"
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/lsan.supp}
@@ -18,10 +19,11 @@ export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/lsan.supp}
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]%%:*}"
 
 run_one() {  # target corpus-folder
-  local target=$1 kind=$2 corpus="$build/corpus/$2"
+  local target=$1 kind=$2 corpus="$build/corpus/$2" max_len=4096
+  [ "$kind" = mat73 ] && max_len=8192  # HDF5 files are a few KB
   mkdir -p "$corpus"
   cp -n "$root/tests/fuzz/corpus/$kind"/* "$corpus"/
-  if "$build/$target" -max_total_time="$seconds" -seed="$seed" -max_len=4096 -print_final_stats=1 \
+  if "$build/$target" -max_total_time="$seconds" -seed="$seed" -max_len="$max_len" -print_final_stats=1 \
        -artifact_prefix="$build/$target-" "$corpus" 2>"$build/$target.log"; then
     echo "fuzz: $target ran ${seconds} s: $(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "$build/$target.log" | grep -o '[0-9]*$') inputs, no failure"
   else
