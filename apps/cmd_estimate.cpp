@@ -10,6 +10,7 @@
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "bomhe/solvers/window/full_information.hpp"
 #include "cmd_estimate_grey_box.hpp"
+#include "cmd_estimate_symbolic.hpp"
 #include "commands.hpp"
 #include "initial_condition.hpp"
 #include "io/atomic_file.hpp"
@@ -110,6 +111,7 @@ Command add_estimate(CLI::App& parent) {
         // A grey-box learn result names a built-in nonlinear system: MHE with its learned constants.
         auto file = io::parse_estimate_model(io::read_text_file(a->model), a->model);
         if (auto* g = std::get_if<io::GreyBoxModelFile>(&file)) return estimate_grey_box(*a, std::move(*g));
+        if (auto* s = std::get_if<io::SymbolicModelFile>(&file)) return estimate_symbolic(*a, std::move(*s));
         const Record record = io::read_record(a->record, a->columns);
         io::ModelFile& m = std::get<io::ModelFile>(file);
         const LinearModel& model = *m.model;

@@ -41,11 +41,12 @@ Record read_inputs(const std::string& path, const std::string& columns) {
 // The model file on the record's inputs from the model file's x0: noise-free, or with w ~ N(0, Q) and
 // v ~ N(0, R) drawn from Rng(seed) in simulate()'s documented order.
 int simulate_model_file(const SimulateArgs& a) {
-  const io::ModelFile m = io::read_model_json(a.model);
+  const io::AnyModelFile m = io::read_any_model_json(a.model);
   const Record inputs = read_inputs(a.record, a.columns);
   if (inputs.nu() != m.model->nu())
     throw InvalidInput(a.record + " has " + std::to_string(inputs.nu()) + " input columns (u1..), but " +
-                       a.model + " has " + std::to_string(m.model->nu()) + " inputs (columns of B)");
+                       a.model + " has " + std::to_string(m.model->nu()) +
+                       (m.linear ? " inputs (columns of B)" : " inputs"));
   io::claim_output(a.output, "-o");
   const std::uint64_t seed = parse_seed(a.seed, "--seed");
   const int nx = m.model->nx(), ny = m.model->ny();

@@ -67,19 +67,26 @@ Command add_validate(CLI::App& parent) {
   return {
       app, [a]() {
         const Record record = io::read_record(a->record, a->columns);
-        const io::ModelFile m = io::read_model_json(a->model);
+        const io::AnyModelFile m = io::read_any_model_json(a->model);
         io::check_record_fits(record, a->record, *m.model, a->model);
         if (a->lags >= record.samples())
           throw InvalidInput("--lags: " + std::to_string(a->lags) + " is not shorter than the record (" +
                              std::to_string(record.samples()) + " samples)");
-        const InitialCondition ic = resolve_initial_condition(a->initial, m, record, a->model);
+        // A nonlinear model's x0 is not estimated: "estimate" (the default) is then the model file's.
+        InitialOptions initial = a->initial;
+        const bool prior_x0 = !m.linear && initial.x0 == "estimate";
+        if (prior_x0) initial.x0 = "model";
+        const InitialCondition ic =
+            resolve_initial_condition(initial, m.model->nx(), m.mhe, m.P0_diffuse, record, a->model);
         if (!a->json.empty()) io::claim_output(a->json, "--json");
         if (!a->figures.empty()) make_directory(a->figures);
 
         ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags};
         const ValidationResult v = validate_model(*m.model, record, opt);
+        std::string initial_text = ic.describe();  // "x0 given, P0 ..."
+        if (prior_x0) initial_text.replace(0, 8, "x0 the model file's (a nonlinear model's is not estimated)");
         std::cout << "validate " << a->model << " on " << a->record << " (" << record.samples()
-                  << " samples; " << ic.describe() << ")\n"
+                  << " samples; " << initial_text << ")\n"
                   << v.report();
         if (!a->json.empty()) {
           io::write_file_atomically(a->json, validation_json(v, ic, a->record, a->model).dump(2) + "\n");

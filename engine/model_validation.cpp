@@ -108,8 +108,50 @@ double fraction_inside(const Vec& r, double band) {
   return static_cast<double>(inside) / static_cast<double>(r.size());
 }
 
-ValidationResult validate_model(const LinearModel& model, const Record& record,
-                                const ValidationOptions& opt) {
+namespace {
+
+// Fit %, RMS, whiteness and input–innovation correlation from res.y_simulated and res.innovations.
+void finish_validation(const Record& record, const Mat& u, int max_lag, ValidationResult& res) {
+  const int ny = record.ny(), nu = static_cast<int>(u.rows());
+  const Eigen::Index n = record.samples();
+  ValidationOptions opt;
+  opt.max_lag = max_lag;
+  res.fit_percent.resize(ny);
+  res.simulation_rms.resize(ny);
+  res.one_step_rms.resize(ny);
+  res.whiteness_fraction_inside.resize(ny);
+  res.autocorrelation.resize(ny, opt.max_lag);
+  for (int i = 0; i < ny; ++i) {
+    const Vec yi = record.y.row(i).transpose();
+    res.fit_percent[i] = fit_percent(yi, res.y_simulated.row(i).transpose());
+    res.simulation_rms[i] = rms_difference(yi, res.y_simulated.row(i).transpose());
+    // The innovations, not y − ŷ: the diffuse part is left out of them.
+    res.one_step_rms[i] = rms_difference(res.innovations.row(i).transpose(), Vec::Zero(n));
+    res.innovation_samples =
+        std::max(res.innovation_samples, count_finite(res.innovations.row(i).transpose()));
+  }
+  res.band =
+      res.innovation_samples > 0 ? 2.58 / std::sqrt(static_cast<double>(res.innovation_samples)) : kNaN;
+  for (int i = 0; i < ny; ++i) {
+    res.autocorrelation.row(i) = normalized_autocorrelation(res.innovations.row(i).transpose(), opt.max_lag);
+    res.whiteness_fraction_inside[i] = fraction_inside(res.autocorrelation.row(i).transpose(), res.band);
+  }
+  res.cross_correlation.resize(ny * nu, opt.max_lag + 1);
+  res.cross_correlation_fraction_inside.resize(nu > 0 ? ny : 0);
+  for (int i = 0; i < ny && nu > 0; ++i) {
+    Vec all(nu * (opt.max_lag + 1));
+    for (int j = 0; j < nu; ++j) {
+      const Vec r =
+          normalized_cross_correlation(u.row(j).transpose(), res.innovations.row(i).transpose(), opt.max_lag);
+      res.cross_correlation.row(i * nu + j) = r.transpose();
+      all.segment(j * (opt.max_lag + 1), opt.max_lag + 1) = r;
+    }
+    res.cross_correlation_fraction_inside[i] = fraction_inside(all, res.band);
+  }
+}
+
+// The checks both forms share.
+void check_validation_input(const Model& model, const Record& record, const ValidationOptions& opt) {
   record.validate();
   const int nx = model.nx(), ny = model.ny(), nu = model.nu();
   if (record.ny() != ny || record.nu() != nu)
@@ -127,6 +169,15 @@ ValidationResult validate_model(const LinearModel& model, const Record& record,
   if (opt.max_lag < 1 || opt.max_lag >= n)
     throw InvalidInput("validate_model: max_lag must be in 1.." + std::to_string(n - 1) + ", got " +
                        std::to_string(opt.max_lag));
+}
+
+}  // namespace
+
+ValidationResult validate_model(const LinearModel& model, const Record& record,
+                                const ValidationOptions& opt) {
+  check_validation_input(model, record, opt);
+  const int nu = model.nu();
+  const Eigen::Index n = record.samples();
   const Mat u = nu > 0 ? record.u : Mat(0, n);
 
   ValidationResult res;
@@ -162,38 +213,57 @@ ValidationResult validate_model(const LinearModel& model, const Record& record,
                           0.5 * static_cast<double>(obs.size()) * kLog2Pi;
   }
 
-  res.fit_percent.resize(ny);
-  res.simulation_rms.resize(ny);
-  res.one_step_rms.resize(ny);
-  res.whiteness_fraction_inside.resize(ny);
-  res.autocorrelation.resize(ny, opt.max_lag);
-  for (int i = 0; i < ny; ++i) {
-    const Vec yi = record.y.row(i).transpose();
-    res.fit_percent[i] = fit_percent(yi, res.y_simulated.row(i).transpose());
-    res.simulation_rms[i] = rms_difference(yi, res.y_simulated.row(i).transpose());
-    // The innovations, not y − ŷ: the diffuse part is left out of them.
-    res.one_step_rms[i] = rms_difference(res.innovations.row(i).transpose(), Vec::Zero(n));
-    res.innovation_samples =
-        std::max(res.innovation_samples, count_finite(res.innovations.row(i).transpose()));
+  finish_validation(record, u, opt.max_lag, res);
+  return res;
+}
+
+ValidationResult validate_model(const Model& model, const Record& record, const ValidationOptions& opt) {
+  if (const LinearModel* linear = model.as_linear()) return validate_model(*linear, record, opt);
+  check_validation_input(model, record, opt);
+  if (!opt.x0.size())
+    throw InvalidInput(
+        "validate_model: a nonlinear model needs x0 (its initial state is not estimated for the record)");
+  const int ny = model.ny(), nu = model.nu();
+  const Eigen::Index n = record.samples();
+  const Mat u = nu > 0 ? record.u : Mat(0, n);
+
+  ValidationResult res;
+  // Free run of the model itself from x0.
+  res.x0_simulation = opt.x0;
+  res.y_simulated.resize(ny, n);
+  Vec x = opt.x0, y;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    model.h_into(x, y);
+    res.y_simulated.col(k) = y;
+    if (k + 1 < n) x = model.f(x, nu > 0 ? Vec(u.col(k)) : Vec());
   }
-  res.band =
-      res.innovation_samples > 0 ? 2.58 / std::sqrt(static_cast<double>(res.innovation_samples)) : kNaN;
-  for (int i = 0; i < ny; ++i) {
-    res.autocorrelation.row(i) = normalized_autocorrelation(res.innovations.row(i).transpose(), opt.max_lag);
-    res.whiteness_fraction_inside[i] = fraction_inside(res.autocorrelation.row(i).transpose(), res.band);
-  }
-  res.cross_correlation.resize(ny * nu, opt.max_lag + 1);
-  res.cross_correlation_fraction_inside.resize(nu > 0 ? ny : 0);
-  for (int i = 0; i < ny && nu > 0; ++i) {
-    Vec all(nu * (opt.max_lag + 1));
-    for (int j = 0; j < nu; ++j) {
-      const Vec r =
-          normalized_cross_correlation(u.row(j).transpose(), res.innovations.row(i).transpose(), opt.max_lag);
-      res.cross_correlation.row(i * nu + j) = r.transpose();
-      all.segment(j * (opt.max_lag + 1), opt.max_lag + 1) = r;
+
+  // EKF predictor: e_k = y_k − h(x̂_{k|k−1}), S_k = H_k P⁻_k H_kᵀ + R with H_k = ∂h/∂x at x̂_{k|k−1}.
+  res.x0_predictor = opt.x0;
+  const KalmanResult kf = kalman_filter(model, u, record.y, KalmanOptions{opt.Q, opt.R, opt.P0, opt.x0});
+  res.y_one_step.resize(ny, n);
+  for (Eigen::Index k = 0; k < n; ++k) res.y_one_step.col(k) = model.h(kf.x_predicted.col(k));
+  res.innovations = record.y - res.y_one_step;  // NaN where y is missing
+
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Vec yk = record.y.col(k);
+    const std::vector<int> obs = observed_indices(yk);
+    if (obs.empty()) continue;
+    const auto& Pp = kf.P_predicted[static_cast<std::size_t>(k)];
+    const Mat H = model.h_jacobian(kf.x_predicted.col(k));
+    if (opt.P0_diffuse) {
+      const double threshold = 1e-4 * opt.P0.diagonal().maxCoeff() * H.rowwise().squaredNorm().maxCoeff();
+      const Mat S = H * Pp * H.transpose() + opt.R;
+      if (Eigen::SelfAdjointEigenSolver<Mat>(S, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff() > threshold) {
+        ++res.diffuse_samples;
+        res.innovations.col(k).setConstant(kNaN);
+        continue;
+      }
     }
-    res.cross_correlation_fraction_inside[i] = fraction_inside(all, res.band);
+    res.log_likelihood -= innovation_nll(yk, res.y_one_step.col(k), H, Pp, opt.R, obs) +
+                          0.5 * static_cast<double>(obs.size()) * kLog2Pi;
   }
+  finish_validation(record, u, opt.max_lag, res);
   return res;
 }
 

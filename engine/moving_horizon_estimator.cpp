@@ -496,4 +496,17 @@ double output_mean_absolute_error(const Mat& C, const Mat& x_true, const Mat& x_
   return e.cwiseAbs().mean();
 }
 
+double output_mean_absolute_error(const Model& model, const Mat& x_true, const Mat& x_hat) {
+  check_same_shape(x_true, x_hat);
+  if (model.nx() != x_true.rows()) throw InvalidInput("output error: the model has another number of states");
+  double sum = 0.0;
+  Vec a, b;
+  for (Eigen::Index t = 1; t < x_true.cols(); ++t) {
+    model.h_into(x_true.col(t), a);
+    model.h_into(x_hat.col(t), b);
+    sum += (a - b).cwiseAbs().sum();
+  }
+  return sum / (static_cast<double>(model.ny()) * static_cast<double>(x_true.cols() - 1));
+}
+
 }  // namespace bomhe

@@ -6,6 +6,7 @@
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
 #include "io/json_fields.hpp"
+#include "io/symbolic_model_json.hpp"
 
 namespace bomhe::io {
 
@@ -153,5 +154,29 @@ json model_to_json(const LinearModel& model, const MheOptions& mhe) {
 void write_model_json(const std::string& path, const LinearModel& model, const MheOptions& mhe) {
   write_file_atomically(path, model_to_json(model, mhe).dump(2) + "\n");
 }
+
+AnyModelFile any_model_file_from_json(const json& j, const std::string& text, const std::string& file) {
+  AnyModelFile out;
+  if (is_symbolic_model_json(j)) {
+    SymbolicModelFile s = symbolic_model_from_json(j, text, file);
+    out.symbolic = s.model;
+    out.model = s.model;
+    out.mhe = std::move(s.mhe);
+    out.P0_diffuse = s.P0_diffuse;
+    return out;
+  }
+  ModelFile m = model_file_from_json(j, file);
+  out.linear = m.model;
+  out.model = m.model;
+  out.mhe = std::move(m.mhe);
+  out.P0_diffuse = m.P0_diffuse;
+  return out;
+}
+
+AnyModelFile parse_any_model_json(const std::string& text, const std::string& file) {
+  return any_model_file_from_json(parse_json_text(text, file), text, file);
+}
+
+AnyModelFile read_any_model_json(const std::string& path) { return parse_any_model_json(read_text_file(path), path); }
 
 }  // namespace bomhe::io

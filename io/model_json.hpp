@@ -16,6 +16,7 @@
 
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/models/linear_model.hpp"
+#include "bomhe/models/symbolic_model.hpp"
 
 namespace bomhe::io {
 
@@ -43,5 +44,19 @@ void estimator_to_json(const MheOptions& mhe, nlohmann::json& j);
 // The inverse of parse_model_json (what `bomhe learn` writes for the learned model).
 nlohmann::json model_to_json(const LinearModel& model, const MheOptions& mhe);
 void write_model_json(const std::string& path, const LinearModel& model, const MheOptions& mhe);  // atomic
+
+// Any model file, told apart by "format": a symbolic model file ("bomhe-symbolic-model",
+// symbolic_model_json.hpp), else a linear model file or a linear learn result (as above).
+struct AnyModelFile {
+  std::shared_ptr<const Model> model;              // always set
+  std::shared_ptr<const LinearModel> linear;       // a linear model file (null otherwise)
+  std::shared_ptr<const SymbolicModel> symbolic;   // a symbolic model file (null otherwise)
+  MheOptions mhe;
+  bool P0_diffuse = false;
+};
+AnyModelFile any_model_file_from_json(const nlohmann::json& document, const std::string& text,
+                                      const std::string& file);
+AnyModelFile parse_any_model_json(const std::string& text, const std::string& file);
+AnyModelFile read_any_model_json(const std::string& path);
 
 }  // namespace bomhe::io

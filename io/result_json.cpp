@@ -311,10 +311,11 @@ GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string
   return grey_box_model_from_json(parse_json_text(text, file), file);
 }
 
-std::variant<ModelFile, GreyBoxModelFile> parse_estimate_model(const std::string& text,
-                                                               const std::string& file) {
+std::variant<ModelFile, GreyBoxModelFile, SymbolicModelFile> parse_estimate_model(const std::string& text,
+                                                                                  const std::string& file) {
   const json j = parse_json_text(text, file);
   if (has_grey_box_format(j)) return grey_box_model_from_json(j, file);
+  if (is_symbolic_model_json(j)) return symbolic_model_from_json(j, text, file);
   return model_file_from_json(j, file);
 }
 

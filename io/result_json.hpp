@@ -22,6 +22,7 @@
 #include "bomhe/engine/bomhe_learner.hpp"
 #include "bomhe/engine/grey_box_learner.hpp"
 #include "io/model_json.hpp"
+#include "io/symbolic_model_json.hpp"
 
 namespace bomhe::io {
 
@@ -104,10 +105,11 @@ struct GreyBoxModelFile {
   MheOptions mhe;
 };
 GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string& file);
-// `bomhe estimate --model`: a grey-box result, or else a model file or linear learn result
-// (parse_model_json), told apart by "format" in one parse of the text.
-std::variant<ModelFile, GreyBoxModelFile> parse_estimate_model(const std::string& text,
-                                                               const std::string& file);
+// `bomhe estimate --model`: a grey-box result, a symbolic model file (symbolic_model_json.hpp), or
+// else a model file or linear learn result (parse_model_json), told apart by "format" in one parse of
+// the text.
+std::variant<ModelFile, GreyBoxModelFile, SymbolicModelFile> parse_estimate_model(const std::string& text,
+                                                                                  const std::string& file);
 LearnResultFile read_learn_result(const std::string& path);
 
 }  // namespace bomhe::io

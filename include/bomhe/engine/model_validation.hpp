@@ -63,5 +63,10 @@ struct ValidationResult {
 // max_lag < 1 or too large for the record.
 ValidationResult validate_model(const LinearModel& model, const Record& record,
                                 const ValidationOptions& options);
+// Any model (a symbolic one, docs/user-guide.md): a linear model as above; a nonlinear one with the
+// free run of f and h from x0 and the EKF predictor (e_k = y_k − h(x̂_{k|k−1}), S_k = H_k P⁻_k H_kᵀ + R,
+// H_k = ∂h/∂x at x̂_{k|k−1}; the diffuse part judged with H_k in place of C). x0 is required for a
+// nonlinear model (InvalidInput otherwise): its initial state is not estimated.
+ValidationResult validate_model(const Model& model, const Record& record, const ValidationOptions& options);
 
 }  // namespace bomhe

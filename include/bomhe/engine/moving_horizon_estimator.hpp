@@ -170,5 +170,7 @@ double mean_absolute_error(const Mat& x_true, const Mat& x_hat, const std::vecto
 double root_mean_square_error(const Mat& x_true, const Mat& x_hat, const std::vector<int>& states = {});
 // Output-space error mean |C x_t − C x̂_t| over t = 1..T and all outputs.
 double output_mean_absolute_error(const Mat& C, const Mat& x_true, const Mat& x_hat);
+// The same for any model: mean |h(x_t) − h(x̂_t)| over t = 1..T and all outputs.
+double output_mean_absolute_error(const Model& model, const Mat& x_true, const Mat& x_hat);
 
 }  // namespace bomhe
