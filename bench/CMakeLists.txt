@@ -12,5 +12,8 @@ if(BOMHE_BENCH_SOURCES)
   # The hand-written block-tridiagonal floor that bench_mhe holds the CHOLMOD path to.
   if(TARGET bench_mhe)
     target_sources(bench_mhe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/block_tridiagonal_reference.cpp)
+    # The symbolic reactor is read from docs/examples/reactor.json through io/.
+    target_link_libraries(bench_mhe PRIVATE bomhe_io)
+    target_compile_definitions(bench_mhe PRIVATE BOMHE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   endif()
 endif()

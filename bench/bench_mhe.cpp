@@ -5,6 +5,9 @@
 //   pass/<path>/<system>               a whole-record pass (one J(θ) evaluation)
 //   throughput/<path>/<system>         independent estimators on 1 and 2 threads
 //   scaling_T/..., scaling_N/...       J(θ) cost versus record length T and horizon N
+//   pass/<path>/reactor_symbolic       the reactor as a symbolic model file, with its CPU time over the
+//                                      built-in reactor's (cpu_ratio_to_builtin, measured in the same run)
+//   model/<map>/<reactor|reactor_symbolic>  one evaluation of f, ∂f/∂x or Σλᵢ∇²fᵢ
 //
 // Allocation counting: this binary replaces malloc/calloc/realloc/memalign (forwarding to glibc's
 // own implementation) and the global operator new/delete. Eigen and CHOLMOD allocate through malloc
@@ -24,6 +27,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <limits>
 #include <map>
 #include <memory>
@@ -40,6 +44,8 @@
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "bomhe/solvers/window/cholmod_window_solver.hpp"
 #include "bomhe/solvers/window/ipopt_window_solver.hpp"
+#include "io/atomic_file.hpp"
+#include "io/symbolic_model_json.hpp"
 
 // ---------------------------------------------------------------------------------------------
 // Heap accounting.
@@ -545,6 +551,77 @@ void BM_PassMhe(benchmark::State& state, std::string system, SolverChoice solver
   state.counters["N"] = N;
 }
 
+// ---- the reactor as a symbolic model file (docs/examples/reactor.json) against the built-in ---------
+// Its f and h are the built-in's arithmetic; the derivatives come from its compiled tapes instead of
+// nested AutoDiff. The timed loop runs the symbolic model; `cpu_ratio_to_builtin` is the CPU time of a
+// symbolic pass over that of a built-in pass, the two interleaved (kRatioRounds each) in this run so that
+// the load of the machine changes both alike; `max_abs_diff_builtin` compares the estimates.
+
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+const std::shared_ptr<const SymbolicModel>& symbolic_reactor() {
+  static const std::shared_ptr<const SymbolicModel> model = [] {
+    const std::string path = std::string(BOMHE_SOURCE_DIR) + "/docs/examples/reactor.json";
+    return io::parse_symbolic_model_json(io::read_text_file(path), path).model;
+  }();
+  return model;
+}
+
+void BM_PassMheSymbolicReactor(benchmark::State& state, SolverChoice solver) {
+  constexpr int kRatioRounds = 3;
+  const PassCase& c = pass_case("reactor");
+  const MheOptions o = mhe_options(c.sys, c.sys.horizon, solver);
+  MovingHorizonEstimator symbolic(symbolic_reactor(), o), builtin(c.sys.model, o);
+  const MheResult a = symbolic.run(c.record), b = builtin.run(c.record);
+  state.counters["max_abs_diff_builtin"] = (a.x_hat - b.x_hat).cwiseAbs().maxCoeff();
+  double t_symbolic = 0.0, t_builtin = 0.0;
+  for (int i = 0; i < kRatioRounds; ++i) {
+    double t0 = thread_cpu_seconds();
+    benchmark::DoNotOptimize(symbolic.run(c.record).total_cost);
+    t_symbolic += thread_cpu_seconds() - t0;
+    t0 = thread_cpu_seconds();
+    benchmark::DoNotOptimize(builtin.run(c.record).total_cost);
+    t_builtin += thread_cpu_seconds() - t0;
+  }
+  state.counters["cpu_ratio_to_builtin"] = t_symbolic / t_builtin;
+  double failed = 0.0, runs = 0.0;
+  for (auto _ : state) {
+    const MheResult r = symbolic.run(c.record);
+    failed += r.summary.failed_windows;
+    runs += 1.0;
+  }
+  const double windows = c.record.samples();
+  state.counters["windows"] = windows;
+  state.counters["windows_per_s"] =
+      benchmark::Counter(windows, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["failed_windows"] = failed / std::max(1.0, runs);
+}
+
+// Model evaluation alone at the reactor's states: f, ∂f/∂x and Σλᵢ∇²fᵢ per call, built-in (nested
+// AutoDiff) or symbolic (tape).
+void BM_ModelEvaluation(benchmark::State& state, bool symbolic, int which) {
+  const PassCase& c = pass_case("reactor");
+  const Model& m = symbolic ? static_cast<const Model&>(*symbolic_reactor()) : *c.sys.model;
+  const Vec u(0), lambda = (Vec(3) << 0.3, -1.2, 2.0).finished();
+  std::vector<Vec> states;
+  for (Eigen::Index k = 0; k < c.record.x.cols(); ++k) states.push_back(c.record.x.col(k));
+  Vec v;
+  Mat M;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const Vec& x = states[k];
+    if (which == 0) m.f_into(x, u, v);
+    if (which == 1) m.f_jacobian_into(x, u, M);
+    if (which == 2) m.f_hessian_into(x, u, lambda, M);
+    benchmark::ClobberMemory();
+    k = (k + 1) % states.size();
+  }
+}
+
 // ---- throughput: independent estimators, one per thread ----------------------------------------
 // Every thread builds its own estimator before the timed loop; records are shared read-only.
 // items_per_second (windows) is summed over the threads and divided by the wall-clock time.
@@ -600,6 +677,14 @@ void register_all() {
   }
   RegisterBenchmark("pass/mhe_ipopt/reactor", BM_PassMhe, "reactor", SolverChoice::ipopt, -1, 10);
   RegisterBenchmark("pass/mhe_sqp/reactor", BM_PassMhe, "reactor", SolverChoice::sqp, -1, 10);
+  RegisterBenchmark("pass/mhe_sqp/reactor_symbolic", BM_PassMheSymbolicReactor, SolverChoice::sqp);
+  RegisterBenchmark("pass/mhe_ipopt/reactor_symbolic", BM_PassMheSymbolicReactor, SolverChoice::ipopt);
+  for (const bool symbolic : {false, true}) {
+    const std::string tail = symbolic ? "/reactor_symbolic" : "/reactor";
+    RegisterBenchmark(("model/f" + tail).c_str(), BM_ModelEvaluation, symbolic, 0);
+    RegisterBenchmark(("model/f_jacobian" + tail).c_str(), BM_ModelEvaluation, symbolic, 1);
+    RegisterBenchmark(("model/f_hessian" + tail).c_str(), BM_ModelEvaluation, symbolic, 2);
+  }
   RegisterBenchmark("window/qp_ipm/leak_bounded/N:10", BM_WindowQpBounded, 10);
   RegisterBenchmark("window/ipopt_warm/leak_bounded/N:10", BM_WindowIpoptWarmBounded, 10);
   RegisterBenchmark("window/sqp/reactor/N:10", BM_WindowSqp, "reactor", 10);

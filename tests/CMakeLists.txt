@@ -52,6 +52,11 @@ if(TARGET PkgConfig::MATIO)
 endif()
 
 
+# The symbolic reactor reads the shipped model file (docs/examples/reactor.json) with io/.
+if(TARGET accuracy_symbolic_reactor)
+  target_link_libraries(accuracy_symbolic_reactor PRIVATE bomhe_io)
+endif()
+
 # The real-data acceptance test and the heat study from the identified model drive the bomhe
 # command (identify → learn → validate; simulate → learn → estimate).
 foreach(name accuracy_real_data accuracy_heat_subspace)

@@ -17,10 +17,12 @@
 #include "bomhe/engine/linear_mhe_pass.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
+#include "bomhe/models/symbolic_model.hpp"
 #include "bomhe/solvers/window/cholmod_window_solver.hpp"
 #include "bomhe/solvers/window/full_information.hpp"
 #include "bomhe/solvers/window/gauss_newton_sqp.hpp"
 #include "bomhe/solvers/window/qp_interior_point.hpp"
+#include "support/symbolic_systems.hpp"
 #include "test_cholmod_window_systems.hpp"
 
 namespace {
@@ -315,13 +317,13 @@ TEST_F(NoAllocation, QpInteriorPointRandomSystemWindows) {
 // each warm-started from the previous solution of its length; after the first pass (which sizes the
 // solver's buffers and the model's per-thread AutoDiff/RK4 stages) full-length windows allocate
 // nothing, model evaluations and Jacobians included.
-TEST_F(NoAllocation, SqpReactorWindows) {
+void expect_sqp_reactor_windows_allocate_nothing(const bomhe::Model& model) {
   const bomhe::ReferenceSystem sys = bomhe::reactor_system();
   const bomhe::Record rec = bomhe::simulate(sys, 3);
   const MeasurementData meas = MeasurementData::build(rec.y, sys.R);
   const Mat Q_inv = sys.Q.inverse();
   WindowProblem p =
-      bomhe::full_information_problem(*sys.model, meas, rec.u, sys.x0_prior, sys.P0.inverse(), Q_inv, 0);
+      bomhe::full_information_problem(model, meas, rec.u, sys.x0_prior, sys.P0.inverse(), Q_inv, 0);
   p.bounds.x_lo = sys.x_lo;
   p.bounds.x_hi = sys.x_hi;
   const int T = static_cast<int>(rec.y.cols()) - 1, N = sys.horizon;
@@ -355,6 +357,14 @@ TEST_F(NoAllocation, SqpReactorWindows) {
   EXPECT_TRUE(all_ok);
   EXPECT_EQ(used.total(), 0) << "new " << used.news << ", malloc " << used.mallocs << ", SuiteSparse "
                              << used.suitesparse;
+}
+
+TEST_F(NoAllocation, SqpReactorWindows) { expect_sqp_reactor_windows_allocate_nothing(*bomhe::reactor_system().model); }
+
+// The same reactor as a symbolic model (models/symbolic_model.hpp): its tapes run on a per-thread
+// frame that only grows, so windows allocate nothing after the first pass either.
+TEST_F(NoAllocation, SqpSymbolicReactorWindows) {
+  expect_sqp_reactor_windows_allocate_nothing(bomhe::SymbolicModel(bomhe::testing::symbolic_reactor_text()));
 }
 
 }  // namespace

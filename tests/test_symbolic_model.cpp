@@ -188,6 +188,51 @@ TEST(ExpressionTape, ComputesExactlyTheGraphsArithmetic) {
   }
 }
 
+TEST(ExpressionTape, FusedProductsRoundAsTheGraphDoes) {
+  // Random graphs of sums, differences, products and negations (the fused forms a·b ± c, c − a·b,
+  // a·b ± c·d, (a·b)·c, −(a·b)) with a few roots, so that interior products are fused: the tape equals
+  // evaluating the graph node by node with symbolic::apply, bit for bit.
+  Rng rng(6);
+  int fused = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    ExpressionGraph g;
+    const std::vector<Id> vars = {g.variable("a"), g.variable("b"), g.variable("c"), g.variable("d")};
+    std::vector<Id> pool = vars;
+    pool.push_back(g.constant(0.7));
+    const Op ops[] = {Op::add, Op::sub, Op::mul, Op::mul, Op::neg, Op::div, Op::sin};
+    for (int i = 0; i < 60; ++i) {
+      const int size = static_cast<int>(pool.size());
+      const Id x = pool[static_cast<std::size_t>(rng.uniform_int(size))];
+      const Id y = pool[static_cast<std::size_t>(rng.uniform_int(size))];
+      const Op op = ops[rng.uniform_int(7)];
+      pool.push_back(bomhe::symbolic::is_binary(op) ? g.make(op, x, y) : g.make(op, x));
+    }
+    const std::vector<Id> roots(pool.end() - 3, pool.end());
+    const ExpressionTape tape(g, roots, {vars}, {});
+    const double in[] = {rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-2, 2)};
+    std::unordered_map<Id, double> value;
+    for (Id n : g.postorder(roots)) {
+      const bomhe::symbolic::Node& nd = g.node(n);
+      value[n] = nd.op == Op::constant   ? nd.value
+                 : nd.op == Op::variable ? in[nd.a]
+                                         : bomhe::symbolic::apply(nd.op, value[nd.a], nd.b >= 0 ? value[nd.b] : 0.0);
+    }
+    const double* blocks[] = {in};
+    const std::vector<double> preset = tape.preset({});
+    double out[3];
+    tape.evaluate(blocks, preset.data(), out);
+    for (int k = 0; k < 3; ++k) {
+      const double ref = value[roots[static_cast<std::size_t>(k)]];
+      EXPECT_TRUE((std::isnan(out[k]) && std::isnan(ref)) || std::memcmp(&out[k], &ref, sizeof ref) == 0)
+          << tape.listing();
+    }
+    const std::string listing = tape.listing();
+    for (const char* form : {"madd", "msub", "nmsub", "dot2", "mul3", "negmul"})
+      fused += listing.find(std::string(" = ") + form + " ") != std::string::npos ? 1 : 0;
+  }
+  EXPECT_GT(fused, 20);  // the fused forms did occur
+}
+
 Vec uniform(Rng& rng, int n, double lo, double hi) {
   Vec v(n);
   for (int i = 0; i < n; ++i) v[i] = rng.uniform(lo, hi);

@@ -10,7 +10,9 @@
 // roots is one instruction, in the graph's post-order (operands before their users, in argument
 // order), so the tape depends only on the structure of the roots, not on how the graph was built.
 // Instructions compute exactly the graph's operation (symbolic::apply), so a tape and constant
-// folding agree to the last bit.
+// folding agree to the last bit. A product used once, by a sum, a difference or another product, is
+// fused into that instruction (a·b + c, a·b − c, c − a·b, a·b ± c·d, (a·b)·c, −(a·b)): fewer
+// dispatches, the same two roundings (no fused multiply-add).
 
 #include <cstdint>
 #include <string>
@@ -44,9 +46,21 @@ class ExpressionTape {
   std::string listing() const;
 
  private:
+  // The tape's own operation codes: the graph's operations and the fused forms.
+  enum class Code : std::uint8_t {
+    add, sub, mul, div, neg, other,  // other: symbolic::apply(op, a, b)
+    madd,    // a·b + c
+    msub,    // a·b − c
+    nmsub,   // c − a·b
+    dot2,    // a·b + c·d
+    dot2sub, // a·b − c·d
+    mul3,    // (a·b)·c
+    negmul,  // −(a·b)
+  };
   struct Instr {
-    Op op;
-    std::int32_t out, a, b;
+    Code code;
+    Op op;  // for Code::other
+    std::int32_t out, a, b, c, d;
   };
   std::vector<int> block_sizes_;
   int preset_offset_ = 0, preset_size_ = 0, frame_size_ = 0;
