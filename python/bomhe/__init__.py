@@ -12,6 +12,7 @@ import os as _os
 import numpy as _np
 
 from . import _bomhe
+from . import sym  # noqa: F401  (bomhe.sym: symbolic models)
 from ._bomhe import (  # noqa: F401  (re-exported)
     EstimateResult,
     IdentifyResult,
@@ -22,6 +23,7 @@ from ._bomhe import (  # noqa: F401  (re-exported)
     ModelBase,
     MovingHorizonEstimator as _MovingHorizonEstimator,
     Record,
+    SymbolicModel,
     ValidationResult,
     WindowStats,
     read_model,
@@ -34,7 +36,7 @@ from ._bomhe import (  # noqa: F401  (re-exported)
 __version__ = _bomhe.__version__
 
 __all__ = [
-    "LinearModel", "Model", "Record", "MovingHorizonEstimator", "EstimateResult", "LearnResult",
+    "LinearModel", "Model", "SymbolicModel", "sym", "Record", "MovingHorizonEstimator", "EstimateResult", "LearnResult",
     "IdentifyResult", "ValidationResult",
     "simulate", "estimate", "learn", "identify", "validate", "read_model", "write_model", "read_record", "write_record",
     "reference_system", "reference_system_names", "__version__",
@@ -92,14 +94,17 @@ Record.from_mat = staticmethod(_from_mat)
 Record.from_csv = staticmethod(lambda path: read_record(str(path)))
 
 
-def simulate(system, seed=1, steps=None, u=None, x0=None, Q=None, R=None, dt=1.0):
+def simulate(system, seed=1, steps=None, u=None, x0=None, Q=None, R=None, dt=None):
     """Seeded simulation (the CLI's ``bomhe simulate`` for a reference system).
 
     ``system`` is a reference system's name ("leak", "heat", "reactor"; its own noise, inputs and
-    initial state) or a model (LinearModel or Model) simulated with inputs ``u`` (samples x nu),
-    or ``steps`` when it has no input, from ``x0`` with process noise covariance ``Q`` and
-    measurement noise covariance ``R`` (zero when None). Returns a Record with the true state x.
+    initial state) or a model (LinearModel, SymbolicModel or Model) simulated with inputs ``u``
+    (samples x nu), or ``steps`` when it has no input, from ``x0`` with process noise covariance
+    ``Q`` and measurement noise covariance ``R`` (zero when None). ``dt``: the record's time step
+    (default: a symbolic model's sample time, else 1). Returns a Record with the true state x.
     """
+    if dt is None:
+        dt = getattr(system, "sample_time", None) or 1.0
     if isinstance(system, str):
         if u is not None or x0 is not None or Q is not None or R is not None:
             raise ValueError("simulate: a reference system uses its own u, x0, Q and R")
@@ -133,7 +138,12 @@ class MovingHorizonEstimator(_MovingHorizonEstimator):
 
 
 def write_model(path, model, Q, R, P0, x0=None, horizon=10, bounds=None):
-    """A model file in the CLI's JSON (``bomhe estimate --model`` reads it), written atomically."""
+    """A model file in the CLI's JSON (``bomhe estimate --model`` reads it), written atomically.
+
+    ``model``: a LinearModel (a linear model file) or a SymbolicModel (a symbolic model file, its
+    expressions printed from the graph: reading it back gives the same tapes).
+    ``bomhe.write_model(path, **bomhe.read_model(other))`` copies a model file.
+    """
     _bomhe.write_model(str(path), model, Q, R, P0, x0=x0, horizon=horizon, **_bounds_kwargs(bounds))
 
 
@@ -244,12 +254,13 @@ def identify(record, order="auto", method="combined", block_rows=None, detrend=T
 
 
 def validate(record, model, Q=None, R=None, x0=None, P0=None, lags=25):
-    """Validation of a linear model on a record (``bomhe validate``): fit %, RMS, whiteness, likelihood.
+    """Validation of a model on a record (``bomhe validate``): fit %, RMS, whiteness, likelihood.
 
-    ``model``: a LinearModel (then Q and R are needed), a model file's path (its Q, R and P0 are
-    the defaults, as the CLI's), an IdentifyResult (its Q, R, P0) or a ``read_model`` dict.
-    ``x0``: None / "estimate" (estimated for the record), "model" (a model file's) or a vector,
-    used for both the free run and the predictor. ``P0``: None (the model file's; diffuse for a bare
+    ``model``: a LinearModel or SymbolicModel (then Q and R are needed), a model file's path (its Q,
+    R and P0 are the defaults, as the CLI's), an IdentifyResult (its Q, R, P0) or a ``read_model`` dict.
+    ``x0``: None / "estimate" (estimated for the record; a symbolic model's is not estimated: a model
+    file's x0, else give one), "model" (a model file's) or a vector, used for both the free run and
+    the predictor (the EKF's for a nonlinear model). ``P0``: None (the model file's; diffuse for a bare
     LinearModel), "diffuse", or a covariance. ``lags``: of the whiteness and cross-correlation tests.
     Returns a ValidationResult (per-output arrays; cross_correlation is (ny, nu, lags + 1)).
     """
@@ -270,7 +281,8 @@ def validate(record, model, Q=None, R=None, x0=None, P0=None, lags=25):
         R = d.get("R") if R is None else R
         if P0 is None and d.get("P0") is not None:
             P0 = "diffuse" if d["P0"].size == 0 else d["P0"]
-        if isinstance(x0, str) and x0 == "model":
+        nonlinear_default = not d["model"].is_linear and (x0 is None or (isinstance(x0, str) and x0 == "estimate"))
+        if nonlinear_default or (isinstance(x0, str) and x0 == "model"):
             x0 = d.get("x0") if d.get("x0") is not None and d["x0"].size else None
             if x0 is None:
                 x0 = [0.0] * d["model"].nx

@@ -15,6 +15,7 @@
 #include "convert.hpp"
 #include "io/model_json.hpp"
 #include "io/record_checks.hpp"
+#include "bomhe/models/symbolic_model.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -107,24 +108,25 @@ Mat given_covariance(const py::object& obj, const char* name, int n) {
 std::shared_ptr<Validated> validate(const Record& record, const py::object& model_obj, const py::object& Q,
                                     const py::object& R, const py::object& x0, const py::object& P0,
                                     int lags) {
-  io::ModelFile file;
+  io::AnyModelFile file;
   std::string model_name = "model";
   const bool from_file = py::isinstance<py::str>(model_obj);
   if (from_file) {
     model_name = model_obj.cast<std::string>();
-    file = io::read_model_json(model_name);
+    file = io::read_any_model_json(model_name);
   } else {
-    std::shared_ptr<LinearModel> m;
+    std::shared_ptr<Model> m;
     try {
-      m = model_obj.cast<std::shared_ptr<LinearModel>>();
+      m = model_obj.cast<std::shared_ptr<Model>>();
     } catch (const py::cast_error&) {
     }
-    if (!m)
-      throw InvalidInput("model: expected a LinearModel or a model file path, got " +
+    if (!std::dynamic_pointer_cast<LinearModel>(m) && !std::dynamic_pointer_cast<SymbolicModel>(m))
+      throw InvalidInput("model: expected a LinearModel, a symbolic model or a model file path, got " +
                          std::string(py::str(model_obj.get_type().attr("__name__"))));
     file.model = m;
   }
-  const LinearModel& model = *file.model;
+  const Model& model = *file.model;
+  const bool linear = model.as_linear() != nullptr;
   const int nx = model.nx(), ny = model.ny();
   io::check_record_fits(record, "record", model, model_name);
 
@@ -143,10 +145,13 @@ std::shared_ptr<Validated> validate(const Record& record, const py::object& mode
   else
     throw InvalidInput("R: missing (needed with a LinearModel; a model file gives its own)");
 
-  if (py::isinstance<py::str>(x0)) {
-    const std::string s = x0.cast<std::string>();
-    if (s == "model" && from_file)
+  if (py::isinstance<py::str>(x0) || (x0.is_none() && !linear)) {
+    // A nonlinear model's x0 is not estimated: "estimate" (the default) is a model file's x0.
+    const std::string s = x0.is_none() ? "estimate" : x0.cast<std::string>();
+    if ((s == "model" || (s == "estimate" && !linear)) && from_file)
       opt.x0 = file.mhe.x0.size() ? file.mhe.x0 : Vec(Vec::Zero(nx));
+    else if (s == "estimate" && !linear)
+      throw InvalidInput("x0: a nonlinear model's initial state is not estimated; give x0");
     else if (s != "estimate")
       throw InvalidInput("x0: expected None or \"estimate\" (estimated for the record), " +
                          std::string(from_file ? "\"model\" (the model file's), " : "") + "or " +

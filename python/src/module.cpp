@@ -20,6 +20,7 @@
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
+#include "bomhe/models/symbolic_model.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "convert.hpp"
 #include "identify_validate.hpp"
@@ -29,7 +30,9 @@
 #include "io/record_csv.hpp"
 #include "io/record_mat.hpp"
 #include "io/result_json.hpp"
+#include "io/symbolic_model_json.hpp"
 #include "python_model.hpp"
+#include "symbolic.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -174,9 +177,9 @@ Record make_record(const py::object& t, const py::object& u, const py::object& y
   return r;
 }
 
-py::dict model_file_dict(const io::ModelFile& m) {
+py::dict model_file_dict(const io::AnyModelFile& m) {
   py::dict d;
-  d["model"] = std::const_pointer_cast<Model>(std::static_pointer_cast<const Model>(m.model));
+  d["model"] = std::const_pointer_cast<Model>(m.model);
   d["Q"] = matrix_array(m.mhe.Q);
   d["R"] = matrix_array(m.mhe.R);
   d["P0"] = matrix_array(m.mhe.P0);
@@ -395,6 +398,9 @@ PYBIND11_MODULE(_bomhe, mod) {
         return "Model(nx=" + std::to_string(m.nx()) + ", nu=" + std::to_string(m.nu()) +
                ", ny=" + std::to_string(m.ny()) + ")";
       });
+
+  // ---- symbolic models (bomhe.sym)
+  bind_symbolic(mod);
 
   // ---- records
   py::class_<Record, std::shared_ptr<Record>>(
@@ -638,25 +644,39 @@ PYBIND11_MODULE(_bomhe, mod) {
 
   // ---- model files
   mod.def(
-      "read_model", [](const std::string& path) { return model_file_dict(io::read_model_json(path)); },
-      "path"_a, "A model file (or a `bomhe learn` result) as a dict: model, Q, R, P0, x0, horizon, bounds");
+      "read_model", [](const std::string& path) { return model_file_dict(io::read_any_model_json(path)); },
+      "path"_a,
+      "A model file (linear or symbolic, or a `bomhe learn` result) as a dict: model, Q, R, P0, x0, horizon, "
+      "bounds");
   mod.def(
       "write_model",
-      [](const std::string& path, const std::shared_ptr<LinearModel>& model, const py::object& Q,
-         const py::object& R, const py::object& P0, const py::object& x0, int horizon, const py::object& x_lo,
-         const py::object& x_hi, const py::object& w_lo, const py::object& w_hi) {
-        if (!model) throw InvalidInput("model: missing (None)");
+      [](const std::string& path, const ModelPtr& any, const py::object& Q, const py::object& R,
+         const py::object& P0, const py::object& x0, int horizon, const py::object& x_lo, const py::object& x_hi,
+         const py::object& w_lo, const py::object& w_hi) {
+        if (!any) throw InvalidInput("model: missing (None)");
+        const auto model = std::dynamic_pointer_cast<LinearModel>(any);
+        const auto symbolic = std::dynamic_pointer_cast<SymbolicModel>(any);
+        if (!model && !symbolic)
+          throw InvalidInput("model: only a LinearModel or a symbolic model (bomhe.sym.model, read_model) has a "
+                             "model file; a model of Python callables has none");
+        const Model& m = *any;
         MheOptions o;
-        if (!Q.is_none()) o.Q = covariance(Q, "Q", model->nx());
-        if (!R.is_none()) o.R = covariance(R, "R", model->ny());
-        if (!P0.is_none()) o.P0 = covariance(P0, "P0", model->nx());
-        if (!x0.is_none()) o.x0 = vector(x0, "x0", model->nx());
+        if (!Q.is_none()) o.Q = covariance(Q, "Q", m.nx());
+        if (!R.is_none()) o.R = covariance(R, "R", m.ny());
+        if (!P0.is_none()) o.P0 = covariance(P0, "P0", m.nx());
+        if (!x0.is_none()) o.x0 = vector(x0, "x0", m.nx());
         if (horizon < 1) throw InvalidInput("horizon: must be at least 1, got " + std::to_string(horizon));
         o.horizon = horizon;
-        o.bounds = make_bounds(model->nx(), x_lo, x_hi, w_lo, w_hi);
+        o.bounds = make_bounds(m.nx(), x_lo, x_hi, w_lo, w_hi);
         // Reading the file back must succeed: check what the reader checks, before writing.
-        io::parse_model_json(io::model_to_json(*model, o).dump(), path);
-        io::write_model_json(path, *model, o);
+        if (symbolic) {
+          const std::string text = io::symbolic_model_to_json(*symbolic, o).dump();
+          io::parse_symbolic_model_json(text, path);
+          io::write_symbolic_model_json(path, *symbolic, o);
+        } else {
+          io::parse_model_json(io::model_to_json(*model, o).dump(), path);
+          io::write_model_json(path, *model, o);
+        }
       },
       "path"_a, "model"_a, "Q"_a, "R"_a, "P0"_a, "x0"_a = py::none(), "horizon"_a = 10, "x_lo"_a = py::none(),
       "x_hi"_a = py::none(), "w_lo"_a = py::none(), "w_hi"_a = py::none());
