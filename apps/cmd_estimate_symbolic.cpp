@@ -56,9 +56,9 @@ int estimate_symbolic(const EstimateArgs& a, io::SymbolicModelFile m) {
   io::claim_output(a.output, "-o");
   std::cout << "symbolic model, " << model.nx() << " states, " << model.nu() << " inputs, " << model.ny()
             << " outputs"
-            << (m.model->continuous() ? ", RK4 with " + std::to_string(m.model->integrator_steps()) +
-                                            " sub-steps per sample"
-                                      : std::string(", discrete time"))
+            << (m.model->continuous()
+                    ? ", RK4 with " + std::to_string(m.model->integrator_steps()) + " sub-steps per sample"
+                    : std::string(", discrete time"))
             << "\n"
             << (prior_x0 ? "x0 the model file's (a nonlinear model's x0 is not estimated; --x0 sets it)"
                          : "x0 given")
@@ -78,7 +78,8 @@ int estimate_symbolic(const EstimateArgs& a, io::SymbolicModelFile m) {
       if (!s.success)
         throw std::runtime_error("--smooth: the full-information problem was not solved (" + s.reason + ")");
       x_smooth = s.x;
-      std::cout << "full-information smoother (" << window_solver_name(s.solver) << "): cost " << s.cost << "\n";
+      std::cout << "full-information smoother (" << window_solver_name(s.solver) << "): cost " << s.cost
+                << "\n";
     }
   } else {
     const KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};
@@ -91,7 +92,8 @@ int estimate_symbolic(const EstimateArgs& a, io::SymbolicModelFile m) {
     x_hat = r.x_filtered;
     y_pred = outputs_of(model, r.x_predicted);
     var_x.resize(model.nx(), record.samples());
-    for (int j = 0; j < record.samples(); ++j) var_x.col(j) = r.P_filtered[static_cast<std::size_t>(j)].diagonal();
+    for (int j = 0; j < record.samples(); ++j)
+      var_x.col(j) = r.P_filtered[static_cast<std::size_t>(j)].diagonal();
     if (a.smooth) x_smooth = rts_smoother(model, record.u, record.y, k).x_smoothed;
     std::cout << "EKF, " << record.samples()
               << " samples: innovation negative log-likelihood = " << r.neg_log_likelihood << "\n";
@@ -109,7 +111,8 @@ int estimate_symbolic(const EstimateArgs& a, io::SymbolicModelFile m) {
     if (record.samples() < 2) {
       std::cout << "one sample: no state errors\n";
     } else if (record.x.rows() != model.nx()) {
-      std::cout << "truth has " << record.x.rows() << " states, the model " << model.nx() << ": no state errors\n";
+      std::cout << "truth has " << record.x.rows() << " states, the model " << model.nx()
+                << ": no state errors\n";
     } else {
       std::printf("MAE %.6g  RMSE %.6g  output MAE %.6g\n", mean_absolute_error(record.x, x_hat, states),
                   root_mean_square_error(record.x, x_hat, states),

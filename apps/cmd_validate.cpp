@@ -84,7 +84,8 @@ Command add_validate(CLI::App& parent) {
         ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags};
         const ValidationResult v = validate_model(*m.model, record, opt);
         std::string initial_text = ic.describe();  // "x0 given, P0 ..."
-        if (prior_x0) initial_text.replace(0, 8, "x0 the model file's (a nonlinear model's is not estimated)");
+        if (prior_x0)
+          initial_text.replace(0, 8, "x0 the model file's (a nonlinear model's is not estimated)");
         std::cout << "validate " << a->model << " on " << a->record << " (" << record.samples()
                   << " samples; " << initial_text << ")\n"
                   << v.report();

@@ -9,8 +9,8 @@
 
 namespace bomhe {
 
-SmootherSolution full_information_smoother(const Model& model, const Record& record, const MheOptions& options,
-                                           const Mat& guess) {
+SmootherSolution full_information_smoother(const Model& model, const Record& record,
+                                           const MheOptions& options, const Mat& guess) {
   record.validate();
   const int nx = model.nx();
   if (record.ny() != model.ny() || record.nu() != model.nu())

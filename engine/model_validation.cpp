@@ -254,7 +254,8 @@ ValidationResult validate_model(const Model& model, const Record& record, const 
     if (opt.P0_diffuse) {
       const double threshold = 1e-4 * opt.P0.diagonal().maxCoeff() * H.rowwise().squaredNorm().maxCoeff();
       const Mat S = H * Pp * H.transpose() + opt.R;
-      if (Eigen::SelfAdjointEigenSolver<Mat>(S, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff() > threshold) {
+      if (Eigen::SelfAdjointEigenSolver<Mat>(S, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff() >
+          threshold) {
         ++res.diffuse_samples;
         res.innovations.col(k).setConstant(kNaN);
         continue;

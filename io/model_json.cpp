@@ -177,6 +177,8 @@ AnyModelFile parse_any_model_json(const std::string& text, const std::string& fi
   return any_model_file_from_json(parse_json_text(text, file), text, file);
 }
 
-AnyModelFile read_any_model_json(const std::string& path) { return parse_any_model_json(read_text_file(path), path); }
+AnyModelFile read_any_model_json(const std::string& path) {
+  return parse_any_model_json(read_text_file(path), path);
+}
 
 }  // namespace bomhe::io

@@ -48,9 +48,9 @@ void write_model_json(const std::string& path, const LinearModel& model, const M
 // Any model file, told apart by "format": a symbolic model file ("bomhe-symbolic-model",
 // symbolic_model_json.hpp), else a linear model file or a linear learn result (as above).
 struct AnyModelFile {
-  std::shared_ptr<const Model> model;              // always set
-  std::shared_ptr<const LinearModel> linear;       // a linear model file (null otherwise)
-  std::shared_ptr<const SymbolicModel> symbolic;   // a symbolic model file (null otherwise)
+  std::shared_ptr<const Model> model;             // always set
+  std::shared_ptr<const LinearModel> linear;      // a linear model file (null otherwise)
+  std::shared_ptr<const SymbolicModel> symbolic;  // a symbolic model file (null otherwise)
   MheOptions mhe;
   bool P0_diffuse = false;
 };

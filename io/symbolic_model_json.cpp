@@ -15,9 +15,9 @@ using nlohmann::ordered_json;
 namespace {
 
 const std::vector<std::string> kSymbolicKeys = {
-    "format", "name",    "description", "states", "inputs", "outputs", "parameters", "definitions",
-    "ode",    "step",    "sample_time", "integrator", "output", "Q",     "R",          "P0",
-    "x0",     "horizon", "x_lo",        "x_hi",   "w_lo",   "w_hi"};
+    "format", "name",    "description", "states",     "inputs", "outputs", "parameters", "definitions",
+    "ode",    "step",    "sample_time", "integrator", "output", "Q",       "R",          "P0",
+    "x0",     "horizon", "x_lo",        "x_hi",       "w_lo",   "w_hi"};
 
 std::vector<std::string> strings(const JsonFields& in, const json& j, const std::string& path) {
   if (!j.is_array()) in.fail(path, "expected an array of strings");
@@ -67,9 +67,12 @@ SymbolicModelFile symbolic_model_from_json(const json& j, const std::string& tex
   }
   const json* ode = in.member(j, "ode", "");
   const json* step = in.member(j, "step", "");
-  if (ode && step) in.fail("step", "a model has either \"ode\" (continuous time) or \"step\" (discrete time), not both");
+  if (ode && step)
+    in.fail("step", "a model has either \"ode\" (continuous time) or \"step\" (discrete time), not both");
   if (!ode && !step)
-    in.fail("ode", "missing: give \"ode\" (dx/dt, continuous time) or \"step\" (x at the next sample, discrete time)");
+    in.fail(
+        "ode",
+        "missing: give \"ode\" (dx/dt, continuous time) or \"step\" (x at the next sample, discrete time)");
   t.continuous = ode != nullptr;
   t.dynamics = strings(in, ode ? *ode : *step, ode ? "ode" : "step");
   t.output = strings(in, in.required(j, "output", ""), "output");
@@ -84,12 +87,14 @@ SymbolicModelFile symbolic_model_from_json(const json& j, const std::string& tex
     in.only_keys(*jg, {"method", "steps"}, "integrator");
     if (const json* jm = in.member(*jg, "method", "integrator")) {
       const std::string method = in.string(*jm, "integrator.method");
-      if (method != "rk4") in.fail("integrator.method", "expected \"rk4\" (classical Runge-Kutta), got \"" + method + "\"");
+      if (method != "rk4")
+        in.fail("integrator.method", "expected \"rk4\" (classical Runge-Kutta), got \"" + method + "\"");
     }
     if (const json* jk = in.member(*jg, "steps", "integrator")) {
       const long long k = in.integer(*jk, "integrator.steps");
       if (k < 1 || k > kMaxIntegratorSteps)
-        in.fail("integrator.steps", "must be in 1.." + std::to_string(kMaxIntegratorSteps) + ", got " + std::to_string(k));
+        in.fail("integrator.steps",
+                "must be in 1.." + std::to_string(kMaxIntegratorSteps) + ", got " + std::to_string(k));
       t.integrator_steps = static_cast<int>(k);
     }
   }

@@ -4,11 +4,11 @@
 //   { "format": "bomhe-symbolic-model",
 //     "states": ["cA", ..], "inputs": [..] (optional), "outputs": ["P", ..],
 //     "parameters": {"k1": 0.5, ..} (optional), "definitions": {"r1": "k1*cA - ..", ..} (optional, in order),
-//     "ode": ["-r1", ..], "sample_time": 0.25, "integrator": {"method": "rk4", "steps": 2}   (continuous time)
-//     or "step": ["..", ..]                                                                  (discrete time),
-//     "output": ["RT*(cA + cB + cC)", ..],
-//     the estimator settings of a linear model file: "Q", "R", "P0", "x0", "horizon", "x_lo", "x_hi",
-//     "w_lo", "w_hi" (model_json.hpp), and "name", "description" (ignored) }
+//     "ode": ["-r1", ..], "sample_time": 0.25, "integrator": {"method": "rk4", "steps": 2}   (continuous
+//     time) or "step": ["..", ..]                                                                  (discrete
+//     time), "output": ["RT*(cA + cB + cC)", ..], the estimator settings of a linear model file: "Q", "R",
+//     "P0", "x0", "horizon", "x_lo", "x_hi", "w_lo", "w_hi" (model_json.hpp), and "name", "description"
+//     (ignored) }
 //
 // The expressions are parsed by models/expression_parser.hpp into a SymbolicModel. Errors throw
 // FileError naming the file and the field; an expression's also the column:

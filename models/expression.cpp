@@ -104,8 +104,10 @@ std::string format_constant(double v) {
 
 std::size_t ExpressionGraph::KeyHash::operator()(const Key& k) const {
   std::uint64_t h = static_cast<std::uint64_t>(k.op) * 0x9e3779b97f4a7c15ULL;
-  h ^= (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.a)) + 0x632be59bd9b4e019ULL) + (h << 6) + (h >> 2);
-  h ^= (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.b)) + 0x85ebca77c2b2ae63ULL) + (h << 6) + (h >> 2);
+  h ^= (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.a)) + 0x632be59bd9b4e019ULL) + (h << 6) +
+       (h >> 2);
+  h ^= (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.b)) + 0x85ebca77c2b2ae63ULL) + (h << 6) +
+       (h >> 2);
   h ^= (k.bits + 0xc2b2ae3d27d4eb4fULL) + (h << 6) + (h >> 2);
   return static_cast<std::size_t>(h);
 }
@@ -124,7 +126,8 @@ Id ExpressionGraph::intern(const Node& n) {
 }
 
 Id ExpressionGraph::constant(double v) {
-  if (!std::isfinite(v)) throw InvalidInput("an expression constant must be finite, got " + std::to_string(v));
+  if (!std::isfinite(v))
+    throw InvalidInput("an expression constant must be finite, got " + std::to_string(v));
   Node n;
   n.op = Op::constant;
   n.value = v;
@@ -297,7 +300,8 @@ Id ExpressionGraph::derivative(Id f, Id var) {
     else if (nd.op == Op::variable)
       d = n == var ? one : zero;
     else
-      d = local_derivative(n, derivative_memo_.at(key(nd.a)), nd.b >= 0 ? derivative_memo_.at(key(nd.b)) : -1);
+      d = local_derivative(n, derivative_memo_.at(key(nd.a)),
+                           nd.b >= 0 ? derivative_memo_.at(key(nd.b)) : -1);
     derivative_memo_.emplace(key(n), d);
   }
   return derivative_memo_.at(key(f));
@@ -400,7 +404,8 @@ std::vector<Id> ExpressionGraph::gradient(Id f, const std::vector<Id>& vars) {
   return g;
 }
 
-std::vector<Id> ExpressionGraph::substitute(const std::vector<Id>& roots, const std::unordered_map<Id, Id>& replace) {
+std::vector<Id> ExpressionGraph::substitute(const std::vector<Id>& roots,
+                                            const std::unordered_map<Id, Id>& replace) {
   std::unordered_map<Id, Id> map;
   for (Id n : postorder(roots)) {
     const Node nd = node(n);
@@ -470,7 +475,8 @@ std::string ExpressionPrinter::print(Id id, int context, bool expand) const {
       break;
     case Op::add:
     case Op::sub:
-      s = print(n.a, kAdditive, false) + (n.op == Op::add ? " + " : " - ") + print(n.b, kMultiplicative, false);
+      s = print(n.a, kAdditive, false) + (n.op == Op::add ? " + " : " - ") +
+          print(n.b, kMultiplicative, false);
       prec = kAdditive;
       break;
     case Op::mul:

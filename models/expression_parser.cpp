@@ -74,8 +74,8 @@ class Parser {
   }
 
   void skip_space() {
-    while (pos_ < text_.size() && (text_[pos_] == ' ' || text_[pos_] == '\t' || text_[pos_] == '\n' ||
-                                   text_[pos_] == '\r'))
+    while (pos_ < text_.size() &&
+           (text_[pos_] == ' ' || text_[pos_] == '\t' || text_[pos_] == '\n' || text_[pos_] == '\r'))
       ++pos_;
   }
   bool peek(char c) {
@@ -201,7 +201,8 @@ class Parser {
     if (r.ec == std::errc::result_out_of_range) {
       // from_chars reports underflow as out of range too: a number too small for a double is 0.
       const double d = std::strtod(text_.substr(start, e - start).c_str(), nullptr);
-      if (std::isinf(d) || d != 0.0) fail(start, "number \"" + text_.substr(start, e - start) + "\" is too large");
+      if (std::isinf(d) || d != 0.0)
+        fail(start, "number \"" + text_.substr(start, e - start) + "\" is too large");
       v = 0.0;
     } else if (r.ec != std::errc() || r.ptr != text_.data() + e) {
       fail(start, "malformed number \"" + text_.substr(start, e - start) + "\"");
@@ -219,7 +220,8 @@ class Parser {
       if (!fn) {
         std::string why;
         if (lookup_(n, why) >= 0) fail(start, "\"" + n + "\" is not a function");
-        fail(start, "unknown function \"" + n + "\" (functions: sqrt exp log sin cos tan tanh abs min max pow)");
+        fail(start,
+             "unknown function \"" + n + "\" (functions: sqrt exp log sin cos tan tanh abs min max pow)");
       }
       const std::size_t open = pos_++;
       std::vector<Id> args;
@@ -237,8 +239,9 @@ class Parser {
         fail(pos_, "expected ',' or ')' in the arguments of " + n + ", got " + describe_here());
       }
       if (static_cast<int>(args.size()) != fn->arity)
-        fail(start, n + " takes " + std::to_string(fn->arity) + (fn->arity == 1 ? " argument" : " arguments") +
-                        ", got " + std::to_string(args.size()));
+        fail(start, n + " takes " + std::to_string(fn->arity) +
+                        (fn->arity == 1 ? " argument" : " arguments") + ", got " +
+                        std::to_string(args.size()));
       return fn->arity == 1 ? g_.make(fn->op, args[0]) : g_.make(fn->op, args[0], args[1]);
     }
     if (fn) fail(start, "\"" + n + "\" is a function: write " + n + (fn->arity == 1 ? "(x)" : "(x, y)"));

@@ -33,7 +33,8 @@ std::string hex(double v) {
 }  // namespace
 
 ExpressionTape::ExpressionTape(const ExpressionGraph& g, const std::vector<Id>& roots,
-                               const std::vector<std::vector<Id>>& inputs, const std::vector<Id>& parameters) {
+                               const std::vector<std::vector<Id>>& inputs,
+                               const std::vector<Id>& parameters) {
   std::unordered_map<Id, int> slot;
   std::unordered_map<Id, int> parameter_index;
   int next = 0;
@@ -41,7 +42,8 @@ ExpressionTape::ExpressionTape(const ExpressionGraph& g, const std::vector<Id>& 
     block_sizes_.push_back(static_cast<int>(block.size()));
     for (Id v : block) slot.emplace(v, next++);
   }
-  for (std::size_t i = 0; i < parameters.size(); ++i) parameter_index.emplace(parameters[i], static_cast<int>(i));
+  for (std::size_t i = 0; i < parameters.size(); ++i)
+    parameter_index.emplace(parameters[i], static_cast<int>(i));
   preset_offset_ = next;
 
   const std::vector<Id> order = g.postorder(roots);
@@ -76,7 +78,8 @@ ExpressionTape::ExpressionTape(const ExpressionGraph& g, const std::vector<Id>& 
     else if (nd.op == Op::variable)
       preset_parameters_.push_back({slot.at(n), parameter_index.at(n)});
     else
-      preset_code_.push_back(Instr{Code::other, nd.op, slot.at(n), slot.at(nd.a), nd.b >= 0 ? slot.at(nd.b) : 0, 0, 0});
+      preset_code_.push_back(
+          Instr{Code::other, nd.op, slot.at(n), slot.at(nd.a), nd.b >= 0 ? slot.at(nd.b) : 0, 0, 0});
   }
 
   // Fusion: a run-time product used exactly once (not an output), by a run-time sum, difference,
@@ -116,7 +119,13 @@ ExpressionTape::ExpressionTape(const ExpressionGraph& g, const std::vector<Id>& 
         const bool add = nd.op == Op::add;
         if (fa && fb) {
           const Node& nb = g.node(nd.b);
-          in = Instr{add ? Code::dot2 : Code::dot2sub, nd.op, s_of(n), s_of(na.a), s_of(na.b), s_of(nb.a), s_of(nb.b)};
+          in = Instr{add ? Code::dot2 : Code::dot2sub,
+                     nd.op,
+                     s_of(n),
+                     s_of(na.a),
+                     s_of(na.b),
+                     s_of(nb.a),
+                     s_of(nb.b)};
         } else if (fa) {
           in = Instr{add ? Code::madd : Code::msub, nd.op, s_of(n), s_of(na.a), s_of(na.b), s_of(nd.b), 0};
         } else if (fb) {
@@ -155,7 +164,8 @@ std::vector<double> ExpressionTape::preset(const std::vector<double>& p) const {
   std::vector<double> frame(static_cast<std::size_t>(frame_size_), 0.0);
   for (const auto& [s, v] : preset_constants_) frame[static_cast<std::size_t>(s)] = v;
   for (const auto& [s, i] : preset_parameters_) {
-    if (i >= static_cast<int>(p.size())) throw InvalidInput("ExpressionTape::preset: too few parameter values");
+    if (i >= static_cast<int>(p.size()))
+      throw InvalidInput("ExpressionTape::preset: too few parameter values");
     frame[static_cast<std::size_t>(s)] = p[static_cast<std::size_t>(i)];
   }
   for (const Instr& in : preset_code_)
@@ -167,7 +177,8 @@ std::vector<double> ExpressionTape::preset(const std::vector<double>& p) const {
 void ExpressionTape::evaluate(const double* const* blocks, const double* preset, double* out) const {
   // One frame per thread, shared by every tape: a model may be used by estimators on several threads.
   static thread_local std::vector<double> frame;
-  if (frame.size() < static_cast<std::size_t>(frame_size_)) frame.resize(static_cast<std::size_t>(frame_size_));
+  if (frame.size() < static_cast<std::size_t>(frame_size_))
+    frame.resize(static_cast<std::size_t>(frame_size_));
   double* s = frame.data();
   int offset = 0;
   for (std::size_t b = 0; b < block_sizes_.size(); ++b) {
@@ -183,11 +194,11 @@ void ExpressionTape::evaluate(const double* const* blocks, const double* preset,
   const Instr* const end = in + code_.size();
 #if defined(__GNUC__)
 #define BOMHE_TAPE_CASE(name) L_##name:
-#define BOMHE_TAPE_NEXT                   \
-  if (++in == end) goto done;             \
+#define BOMHE_TAPE_NEXT       \
+  if (++in == end) goto done; \
   goto* labels[static_cast<int>(in->code)];
-  static const void* const labels[] = {&&L_add,  &&L_sub,  &&L_mul,   &&L_div,  &&L_neg,
-                                       &&L_other, &&L_madd, &&L_msub, &&L_nmsub, &&L_dot2,
+  static const void* const labels[] = {&&L_add,     &&L_sub,  &&L_mul,   &&L_div,   &&L_neg,
+                                       &&L_other,   &&L_madd, &&L_msub,  &&L_nmsub, &&L_dot2,
                                        &&L_dot2sub, &&L_mul3, &&L_negmul};
   if (in == end) goto done;
   goto* labels[static_cast<int>(in->code)];
@@ -246,7 +257,7 @@ void ExpressionTape::evaluate(const double* const* blocks, const double* preset,
 #if defined(__GNUC__)
 done:
 #else
-  }
+    }
 #endif
 #undef BOMHE_TAPE_CASE
 #undef BOMHE_TAPE_NEXT
@@ -257,15 +268,16 @@ std::string ExpressionTape::listing() const {
   std::string s = "blocks";
   for (int b : block_sizes_) s += " " + std::to_string(b);
   s += "\npreset " + std::to_string(preset_offset_) + " " + std::to_string(preset_size_) + "\n";
-  for (const auto& [slot, v] : preset_constants_) s += "s" + std::to_string(slot) + " = const " + hex(v) + "\n";
+  for (const auto& [slot, v] : preset_constants_)
+    s += "s" + std::to_string(slot) + " = const " + hex(v) + "\n";
   for (const auto& [slot, i] : preset_parameters_)
     s += "s" + std::to_string(slot) + " = parameter " + std::to_string(i) + "\n";
   auto line = [&](const Instr& in) {
-    static const char* const fused[] = {"add", "sub", "mul", "div", "neg", "", "madd", "msub", "nmsub",
-                                        "dot2", "dot2sub", "mul3", "negmul"};
-    const int arity = in.code == Code::other ? (is_binary(in.op) ? 2 : 1)
-                      : in.code == Code::neg ? 1
-                      : in.code == Code::negmul || in.code <= Code::div ? 2
+    static const char* const fused[] = {"add",  "sub",   "mul",  "div",     "neg",  "",      "madd",
+                                        "msub", "nmsub", "dot2", "dot2sub", "mul3", "negmul"};
+    const int arity = in.code == Code::other                              ? (is_binary(in.op) ? 2 : 1)
+                      : in.code == Code::neg                              ? 1
+                      : in.code == Code::negmul || in.code <= Code::div   ? 2
                       : in.code == Code::dot2 || in.code == Code::dot2sub ? 4
                                                                           : 3;
     s += "s" + std::to_string(in.out) + " = " +

@@ -40,10 +40,12 @@ void check_declarations(const std::vector<std::string>& states, const std::vecto
     if (symbolic::is_function_name(name))
       throw SymbolicModelError(field, 0, "\"" + name + "\" is the name of a function; choose another name");
     if (!symbolic::is_valid_name(name))
-      throw SymbolicModelError(field, 0,
-                               "\"" + name + "\" is not a valid name (letters, digits and _, not starting with a digit)");
+      throw SymbolicModelError(
+          field, 0,
+          "\"" + name + "\" is not a valid name (letters, digits and _, not starting with a digit)");
     const auto [it, fresh] = seen.emplace(name, field);
-    if (!fresh) throw SymbolicModelError(field, 0, "duplicate name \"" + name + "\" (also " + it->second + ")");
+    if (!fresh)
+      throw SymbolicModelError(field, 0, "duplicate name \"" + name + "\" (also " + it->second + ")");
   };
   for (std::size_t i = 0; i < states.size(); ++i) declare(states[i], indexed("states", i));
   for (std::size_t i = 0; i < inputs.size(); ++i) declare(inputs[i], indexed("inputs", i));
@@ -62,12 +64,14 @@ void check_declarations(const std::vector<std::string>& states, const std::vecto
                              std::to_string(output) + " expressions for " + std::to_string(outputs.size()) +
                                  " outputs (one per name in \"outputs\")");
   if (continuous && !(std::isfinite(sample_time) && sample_time > 0.0))
-    throw SymbolicModelError("sample_time", 0, "a continuous-time model (\"ode\") needs a positive finite sample time");
+    throw SymbolicModelError("sample_time", 0,
+                             "a continuous-time model (\"ode\") needs a positive finite sample time");
   if (!continuous && !std::isnan(sample_time) && !(std::isfinite(sample_time) && sample_time > 0.0))
     throw SymbolicModelError("sample_time", 0, "must be positive and finite");
   if (steps < 1 || steps > kMaxIntegratorSteps)
-    throw SymbolicModelError("integrator.steps", 0,
-                             "must be in 1.." + std::to_string(kMaxIntegratorSteps) + ", got " + std::to_string(steps));
+    throw SymbolicModelError(
+        "integrator.steps", 0,
+        "must be in 1.." + std::to_string(kMaxIntegratorSteps) + ", got " + std::to_string(steps));
 }
 
 std::string dynamics_field(bool continuous) { return continuous ? "ode" : "step"; }
@@ -107,7 +111,8 @@ SymbolicSystem parse_symbolic_model(const SymbolicModelText& t) {
       const Entry& e = it->second;
       switch (e.kind) {
         case Kind::output:
-          why = "\"" + name + "\" is an output name; expressions use states, inputs, parameters and definitions";
+          why = "\"" + name +
+                "\" is an output name; expressions use states, inputs, parameters and definitions";
           return -1;
         case Kind::later_definition:
           why = "\"" + name + "\" is defined later (definitions are evaluated in order)";
@@ -151,8 +156,10 @@ SymbolicSystem parse_symbolic_model(const SymbolicModelText& t) {
     s.definitions.push_back({name, id});
   }
   const std::string dyn = dynamics_field(t.continuous);
-  for (std::size_t i = 0; i < t.dynamics.size(); ++i) s.dynamics.push_back(parse(t.dynamics[i], indexed(dyn, i), false));
-  for (std::size_t i = 0; i < t.output.size(); ++i) s.output.push_back(parse(t.output[i], indexed("output", i), true));
+  for (std::size_t i = 0; i < t.dynamics.size(); ++i)
+    s.dynamics.push_back(parse(t.dynamics[i], indexed(dyn, i), false));
+  for (std::size_t i = 0; i < t.output.size(); ++i)
+    s.output.push_back(parse(t.output[i], indexed("output", i), true));
   s.continuous = t.continuous;
   s.sample_time = t.sample_time;
   s.integrator_steps = t.integrator_steps;
@@ -177,7 +184,8 @@ std::vector<Id> rk4_unrolled(ExpressionGraph& g, const std::vector<Id>& x_vars, 
                              double dt, int steps) {
   const std::size_t n = x_vars.size();
   const double h = dt / steps;
-  const Id half = g.constant(0.5 * h), full = g.constant(h), sixth = g.constant(h / 6.0), two = g.constant(2.0);
+  const Id half = g.constant(0.5 * h), full = g.constant(h), sixth = g.constant(h / 6.0),
+           two = g.constant(2.0);
   auto rhs_at = [&](const std::vector<Id>& point) {
     std::unordered_map<Id, Id> at;
     for (std::size_t i = 0; i < n; ++i) at.emplace(x_vars[i], point[i]);
@@ -195,7 +203,8 @@ std::vector<Id> rk4_unrolled(ExpressionGraph& g, const std::vector<Id>& x_vars, 
     const std::vector<Id> k3 = rhs_at(shifted(x, half, k2));
     const std::vector<Id> k4 = rhs_at(shifted(x, full, k3));
     for (std::size_t i = 0; i < n; ++i)
-      x[i] = g.add(x[i], g.mul(sixth, g.add(g.add(g.add(k1[i], g.mul(two, k2[i])), g.mul(two, k3[i])), k4[i])));
+      x[i] =
+          g.add(x[i], g.mul(sixth, g.add(g.add(g.add(k1[i], g.mul(two, k2[i])), g.mul(two, k3[i])), k4[i])));
   }
   return x;
 }
@@ -225,8 +234,8 @@ std::vector<Id> contracted_hessian(ExpressionGraph& g, const std::vector<Id>& F,
 void check_system(const SymbolicSystem& s) {
   std::vector<std::string> dnames;
   for (const auto& d : s.definitions) dnames.push_back(d.first);
-  check_declarations(s.states, s.inputs, s.outputs, s.parameter_names, dnames, s.continuous, s.dynamics.size(),
-                     s.output.size(), s.sample_time, s.integrator_steps);
+  check_declarations(s.states, s.inputs, s.outputs, s.parameter_names, dnames, s.continuous,
+                     s.dynamics.size(), s.output.size(), s.sample_time, s.integrator_steps);
   if (s.parameter_values.size() != static_cast<Eigen::Index>(s.parameter_names.size()))
     throw SymbolicModelError("parameters", 0, "one value per parameter name is needed");
   for (std::size_t i = 0; i < s.parameter_names.size(); ++i)
@@ -247,8 +256,9 @@ void check_system(const SymbolicSystem& s) {
       const auto it = known.find(name);
       if (it == known.end()) throw SymbolicModelError(field, 0, "unknown name \"" + name + "\"");
       if (output && it->second)
-        throw SymbolicModelError(field, 0,
-                                 "depends on the input \"" + name + "\"; outputs depend on the states and parameters only");
+        throw SymbolicModelError(
+            field, 0,
+            "depends on the input \"" + name + "\"; outputs depend on the states and parameters only");
     }
   };
   const std::string dyn = dynamics_field(s.continuous);
@@ -284,9 +294,8 @@ SymbolicModel::SymbolicModel(const SymbolicSystem& system) {
     for (std::size_t i = 0; i < system.definitions.size(); ++i)
       c->system.definitions[i].second = imported[static_cast<std::size_t>(nx + ny) + i];
 
-    const std::vector<Id> f = system.continuous
-                                  ? rk4_unrolled(*g, c->x, dyn, system.sample_time, system.integrator_steps)
-                                  : dyn;
+    const std::vector<Id> f =
+        system.continuous ? rk4_unrolled(*g, c->x, dyn, system.sample_time, system.integrator_steps) : dyn;
     const std::vector<Id> Jf = jacobian(*g, f, c->x), Jh = jacobian(*g, out, c->x);
     const std::vector<Id> Hf = contracted_hessian(*g, f, c->lambda, c->x);
     const std::vector<Id> Hh = contracted_hessian(*g, out, c->mu, c->x);
@@ -332,7 +341,8 @@ std::shared_ptr<const SymbolicModel> SymbolicModel::with_parameters(const Vec& p
                        std::to_string(names.size()) + " parameters");
   for (Eigen::Index i = 0; i < p.size(); ++i)
     if (!std::isfinite(p[i]))
-      throw InvalidInput("SymbolicModel::with_parameters: " + names[static_cast<std::size_t>(i)] + " is not finite");
+      throw InvalidInput("SymbolicModel::with_parameters: " + names[static_cast<std::size_t>(i)] +
+                         " is not finite");
   return std::shared_ptr<const SymbolicModel>(new SymbolicModel(compiled_, p));
 }
 
@@ -533,8 +543,10 @@ std::string SymbolicModel::tape_listing(const std::string& which) const {
   if (which == "f_hessian") tape = &c.fh, preset = &preset_fh_;
   if (which == "h_hessian") tape = &c.hh, preset = &preset_hh_;
   if (!tape)
-    throw InvalidInput("tape: expected \"f\", \"h\", \"f_jacobian\", \"h_jacobian\", \"f_hessian\" or "
-                       "\"h_hessian\", got \"" + which + "\"");
+    throw InvalidInput(
+        "tape: expected \"f\", \"h\", \"f_jacobian\", \"h_jacobian\", \"f_hessian\" or "
+        "\"h_hessian\", got \"" +
+        which + "\"");
   std::string s = tape->listing() + "preset values";
   for (double v : *preset) s += " " + hex(v);
   return s + "\n";

@@ -13,8 +13,8 @@
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
-#include "io/symbolic_model_json.hpp"
 #include "io/atomic_file.hpp"
+#include "io/symbolic_model_json.hpp"
 
 using namespace bomhe;
 
@@ -61,7 +61,9 @@ void expect_same_estimates(SolverChoice solver, const char* name) {
   std::printf("reactor, %s, five seeds: max |difference| %.3g\n", name, worst);
 }
 
-TEST(AccuracySymbolicReactor, SqpPathGivesTheBuiltInEstimates) { expect_same_estimates(SolverChoice::sqp, "SQP"); }
+TEST(AccuracySymbolicReactor, SqpPathGivesTheBuiltInEstimates) {
+  expect_same_estimates(SolverChoice::sqp, "SQP");
+}
 
 TEST(AccuracySymbolicReactor, IpoptPathGivesTheBuiltInEstimates) {
   expect_same_estimates(SolverChoice::ipopt, "Ipopt");

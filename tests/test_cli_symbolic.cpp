@@ -30,7 +30,9 @@ using namespace bomhe;
 const char* const kCli = bomhe::test::kCliPath;
 
 fs::path work_dir() { return bomhe::test::process_work_dir(BOMHE_BINARY_DIR, "test_cli_symbolic"); }
-bomhe::test::CliOutcome bomhe(const std::string& args) { return bomhe::test::run_cli(kCli, work_dir(), args); }
+bomhe::test::CliOutcome bomhe(const std::string& args) {
+  return bomhe::test::run_cli(kCli, work_dir(), args);
+}
 const std::string kReactor = std::string(BOMHE_SOURCE_DIR) + "/docs/examples/reactor.json";
 
 // The numbered columns prefix1..prefixN of a CSV file as an N x samples matrix.
@@ -100,8 +102,10 @@ TEST_F(CliSymbolic, EstimateRunsMheAndBothSmoothersAsTheBuiltInReactor) {
   r = bomhe("estimate --record rec.csv --model '" + kReactor + "' --method ekf --smooth -o ekf.csv");
   ASSERT_EQ(r.status, 0) << r.err;
   const KalmanOptions k{sys.Q, sys.R, sys.P0, sys.x0_prior};
-  EXPECT_LT(max_abs_diff(block("ekf.csv", "xhat"), kalman_filter(*sys.model, rec.u, rec.y, k).x_filtered), 1e-9);
-  EXPECT_LT(max_abs_diff(block("ekf.csv", "xsmooth"), rts_smoother(*sys.model, rec.u, rec.y, k).x_smoothed), 1e-9);
+  EXPECT_LT(max_abs_diff(block("ekf.csv", "xhat"), kalman_filter(*sys.model, rec.u, rec.y, k).x_filtered),
+            1e-9);
+  EXPECT_LT(max_abs_diff(block("ekf.csv", "xsmooth"), rts_smoother(*sys.model, rec.u, rec.y, k).x_smoothed),
+            1e-9);
 
   // --x0 and the Ipopt path.
   r = bomhe("estimate --record rec.csv --model '" + kReactor + "' --x0 0.5,0.05,0 --solver ipopt -o ip.csv");
@@ -109,7 +113,8 @@ TEST_F(CliSymbolic, EstimateRunsMheAndBothSmoothersAsTheBuiltInReactor) {
   MheOptions oi = o;
   oi.solver = SolverChoice::ipopt;
   oi.x0 = sys.x0;
-  EXPECT_LT(max_abs_diff(block("ip.csv", "xhat"), MovingHorizonEstimator(sys.model, oi).run(rec).x_hat), 1e-9);
+  EXPECT_LT(max_abs_diff(block("ip.csv", "xhat"), MovingHorizonEstimator(sys.model, oi).run(rec).x_hat),
+            1e-9);
 }
 
 TEST_F(CliSymbolic, ValidateAndSimulateUseTheModelsOwnExpressions) {
@@ -125,7 +130,8 @@ TEST_F(CliSymbolic, ValidateAndSimulateUseTheModelsOwnExpressions) {
 
   r = bomhe("simulate --model '" + kReactor + "' --record rec.csv -o sim.csv");
   ASSERT_EQ(r.status, 0) << r.err;
-  const Record sim = simulate(*sys.model, Mat(0, rec.samples()), sys.x0_prior, Mat::Zero(3, 3), Mat::Zero(1, 1), 1);
+  const Record sim =
+      simulate(*sys.model, Mat(0, rec.samples()), sys.x0_prior, Mat::Zero(3, 3), Mat::Zero(1, 1), 1);
   EXPECT_EQ(max_abs_diff(block("sim.csv", "x"), sim.x), 0.0);  // the same arithmetic, bit for bit
 }
 

@@ -120,8 +120,9 @@ TEST(SymbolicModelJson, AnyModelFileDispatchesOnFormat) {
   EXPECT_FALSE(l.symbolic);
   EXPECT_TRUE(std::holds_alternative<SymbolicModelFile>(parse_estimate_model(kPlant, "plant.json")));
   // A linear file with a format of another kind keeps the linear reader's message.
-  EXPECT_NE(error_of([] { parse_any_model_json(R"({"format": "x", "A": [[1]], "C": [[1]]})", "m.json"); })
-                .find("field 'format': unknown field"),
+  EXPECT_NE(error_of([] {
+              parse_any_model_json(R"({"format": "x", "A": [[1]], "C": [[1]]})", "m.json");
+            }).find("field 'format': unknown field"),
             std::string::npos);
 }
 
@@ -130,16 +131,20 @@ TEST(SymbolicModelJson, ExpressionErrorsNameTheFileTheFieldAndTheColumn) {
             "plant.json: ode[1]: column 19: unknown name \"k3\"");
   EXPECT_EQ(plant_error("\"output\": [\"h2\"]", "\"output\": [\"h2 +\"]"),
             "plant.json: output[0]: column 5: expected a number, a name or '(' at the end of the expression");
-  EXPECT_EQ(plant_error("a1*sqrt(max(h1, 0) + 1e-6)", "a1*sqrt(max(h1 0) + 1e-6)"),
-            "plant.json: definitions.out1: column 16: expected ',' or ')' in the arguments of max, got number");
+  EXPECT_EQ(
+      plant_error("a1*sqrt(max(h1, 0) + 1e-6)", "a1*sqrt(max(h1 0) + 1e-6)"),
+      "plant.json: definitions.out1: column 16: expected ',' or ')' in the arguments of max, got number");
   EXPECT_EQ(plant_error("a2*sqrt(max(h2, 0) + 1e-6)", "a2*sqrt(max(h2, 0) + 1e-6) + out3"),
             "plant.json: definitions.out2: column 30: unknown name \"out3\"");
-  EXPECT_EQ(plant_error("a1*sqrt(max(h1, 0) + 1e-6)", "a1*sqrt(max(h1, 0) + out2)"),
-            "plant.json: definitions.out1: column 22: \"out2\" is defined later (definitions are evaluated in "
-            "order)");
-  EXPECT_EQ(plant_error("\"output\": [\"h2\"]", "\"output\": [\"h2 + q\"]"),
-            "plant.json: output[0]: column 6: \"q\" is an input; outputs depend on the states and parameters only");
-  EXPECT_EQ(plant_error("\"(q - out1)/A\"", "\"(q - out1)/A)\""), "plant.json: ode[0]: column 13: unmatched ')'");
+  EXPECT_EQ(
+      plant_error("a1*sqrt(max(h1, 0) + 1e-6)", "a1*sqrt(max(h1, 0) + out2)"),
+      "plant.json: definitions.out1: column 22: \"out2\" is defined later (definitions are evaluated in "
+      "order)");
+  EXPECT_EQ(
+      plant_error("\"output\": [\"h2\"]", "\"output\": [\"h2 + q\"]"),
+      "plant.json: output[0]: column 6: \"q\" is an input; outputs depend on the states and parameters only");
+  EXPECT_EQ(plant_error("\"(q - out1)/A\"", "\"(q - out1)/A)\""),
+            "plant.json: ode[0]: column 13: unmatched ')'");
 }
 
 TEST(SymbolicModelJson, DeclarationAndSettingErrorsNameTheField) {
@@ -147,16 +152,19 @@ TEST(SymbolicModelJson, DeclarationAndSettingErrorsNameTheField) {
             "plant.json: field 'parameters.h1': duplicate name \"h1\" (also states[0])");
   EXPECT_EQ(plant_error("\"inputs\": [\"q\"]", "\"inputs\": [\"q\", \"q\"]"),
             "plant.json: field 'inputs[1]': duplicate name \"q\" (also inputs[0])");
-  EXPECT_EQ(plant_error("\"states\": [\"h1\", \"h2\"]", "\"states\": [\"h1\", \"2h\"]"),
-            "plant.json: field 'states[1]': \"2h\" is not a valid name (letters, digits and _, not starting with a "
-            "digit)");
+  EXPECT_EQ(
+      plant_error("\"states\": [\"h1\", \"h2\"]", "\"states\": [\"h1\", \"2h\"]"),
+      "plant.json: field 'states[1]': \"2h\" is not a valid name (letters, digits and _, not starting with a "
+      "digit)");
   EXPECT_EQ(plant_error("\"outputs\": [\"level\"]", "\"outputs\": [\"log\"]"),
             "plant.json: field 'outputs[0]': \"log\" is the name of a function; choose another name");
-  EXPECT_EQ(plant_error("\"ode\": [\"(q - out1)/A\", ", "\"ode\": ["),
-            "plant.json: field 'ode': 1 expressions for 2 states (one per state, in the order of \"states\")");
+  EXPECT_EQ(
+      plant_error("\"ode\": [\"(q - out1)/A\", ", "\"ode\": ["),
+      "plant.json: field 'ode': 1 expressions for 2 states (one per state, in the order of \"states\")");
   EXPECT_EQ(plant_error("\"output\": [\"h2\"]", "\"output\": [\"h2\", \"h1\"]"),
             "plant.json: field 'output': 2 expressions for 1 outputs (one per name in \"outputs\")");
-  EXPECT_EQ(plant_error("\"a2\": 0.4", "\"a2\": \"0.4\""), "plant.json: field 'parameters.a2': expected a number, got a string");
+  EXPECT_EQ(plant_error("\"a2\": 0.4", "\"a2\": \"0.4\""),
+            "plant.json: field 'parameters.a2': expected a number, got a string");
   EXPECT_EQ(plant_error("\"A\": 2.0", "\"A\": 2.0, \"A\": 3.0"),
             "plant.json: field 'parameters.A': duplicate key (each key may appear once in an object)");
   EXPECT_EQ(plant_error("\"sample_time\": 0.5,", ""),
@@ -164,27 +172,33 @@ TEST(SymbolicModelJson, DeclarationAndSettingErrorsNameTheField) {
             "sample_time)");
   EXPECT_EQ(plant_error("\"sample_time\": 0.5", "\"sample_time\": -0.5"),
             "plant.json: field 'sample_time': must be positive");
-  EXPECT_EQ(plant_error("\"steps\": 4", "\"steps\": 0"), "plant.json: field 'integrator.steps': must be in 1..1000, got 0");
+  EXPECT_EQ(plant_error("\"steps\": 4", "\"steps\": 0"),
+            "plant.json: field 'integrator.steps': must be in 1..1000, got 0");
   EXPECT_EQ(plant_error("\"steps\": 4", "\"steps\": 2.5"),
             "plant.json: field 'integrator.steps': expected an integer, got 2.5");
   EXPECT_EQ(plant_error("\"method\": \"rk4\"", "\"method\": \"euler\""),
             "plant.json: field 'integrator.method': expected \"rk4\" (classical Runge-Kutta), got \"euler\"");
-  EXPECT_EQ(plant_error("\"ode\":", "\"step\": [\"h1\", \"h2\"], \"ode\":"),
-            "plant.json: field 'step': a model has either \"ode\" (continuous time) or \"step\" (discrete time), "
-            "not both");
-  EXPECT_EQ(plant_error("\"ode\":", "\"odes\":"),
-            "plant.json: field 'odes': unknown field (known: format, name, description, states, inputs, outputs, "
-            "parameters, definitions, ode, step, sample_time, integrator, output, Q, R, P0, x0, horizon, x_lo, "
-            "x_hi, w_lo, w_hi)");
+  EXPECT_EQ(
+      plant_error("\"ode\":", "\"step\": [\"h1\", \"h2\"], \"ode\":"),
+      "plant.json: field 'step': a model has either \"ode\" (continuous time) or \"step\" (discrete time), "
+      "not both");
+  EXPECT_EQ(
+      plant_error("\"ode\":", "\"odes\":"),
+      "plant.json: field 'odes': unknown field (known: format, name, description, states, inputs, outputs, "
+      "parameters, definitions, ode, step, sample_time, integrator, output, Q, R, P0, x0, horizon, x_lo, "
+      "x_hi, w_lo, w_hi)");
   EXPECT_EQ(plant_error("\"states\": [\"h1\", \"h2\"]", "\"states\": \"h1\""),
             "plant.json: field 'states': expected an array of strings");
-  EXPECT_EQ(plant_error("\"Q\": [0.01, 0.02]", "\"Q\": [0.01]"), "plant.json: field 'Q': expected 2 numbers, got 1");
+  EXPECT_EQ(plant_error("\"Q\": [0.01, 0.02]", "\"Q\": [0.01]"),
+            "plant.json: field 'Q': expected 2 numbers, got 1");
   EXPECT_EQ(plant_error("\"R\": 0.1,", ""), "plant.json: field 'R': missing (a covariance of size 1)");
-  EXPECT_EQ(plant_error("\"x0\": [1, 0.5]", "\"x0\": [1]"), "plant.json: field 'x0': expected 2 numbers, got 1");
+  EXPECT_EQ(plant_error("\"x0\": [1, 0.5]", "\"x0\": [1]"),
+            "plant.json: field 'x0': expected 2 numbers, got 1");
   EXPECT_EQ(error_of([] {
-              parse_symbolic_model_json(R"({"format": "bomhe-symbolic-model", "states": ["x"], "outputs": ["y"],
+              parse_symbolic_model_json(
+                  R"({"format": "bomhe-symbolic-model", "states": ["x"], "outputs": ["y"],
                 "step": ["x"], "integrator": {"steps": 2}, "output": ["x"], "Q": 1, "R": 1, "P0": 1})",
-                                        "d.json");
+                  "d.json");
             }),
             "d.json: field 'integrator': only for a continuous-time model (\"ode\")");
 }

@@ -359,7 +359,9 @@ void expect_sqp_reactor_windows_allocate_nothing(const bomhe::Model& model) {
                              << used.suitesparse;
 }
 
-TEST_F(NoAllocation, SqpReactorWindows) { expect_sqp_reactor_windows_allocate_nothing(*bomhe::reactor_system().model); }
+TEST_F(NoAllocation, SqpReactorWindows) {
+  expect_sqp_reactor_windows_allocate_nothing(*bomhe::reactor_system().model);
+}
 
 // The same reactor as a symbolic model (models/symbolic_model.hpp): its tapes run on a per-thread
 // frame that only grows, so windows allocate nothing after the first pass either.

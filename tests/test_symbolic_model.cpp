@@ -40,9 +40,8 @@ using bomhe::testing::scaled_error;
 double eval(const std::string& text, double x = 0.0, double y = 0.0, double z = 0.0) {
   ExpressionGraph g;
   const std::vector<Id> vars = {g.variable("x"), g.variable("y"), g.variable("z")};
-  const Id e = bomhe::symbolic::parse_expression(text, g, [&](const std::string& n, std::string&) {
-    return g.find_variable(n);
-  });
+  const Id e = bomhe::symbolic::parse_expression(
+      text, g, [&](const std::string& n, std::string&) { return g.find_variable(n); });
   const ExpressionTape tape(g, {e}, {vars}, {});
   const double in[] = {x, y, z};
   const double* blocks[] = {in};
@@ -138,8 +137,8 @@ TEST(ExpressionPrinter, PrintsTextThatParsesBackToTheSameNode) {
   // Random trees over every operation: the printed text of each node, parsed into the same graph,
   // is that node (hash-consing makes the comparison exact).
   ExpressionGraph g;
-  const std::vector<Id> leaves = {g.variable("x"), g.variable("y"), g.constant(2.0), g.constant(-0.5),
-                                  g.constant(1e-7), g.constant(3.25e12)};
+  const std::vector<Id> leaves = {g.variable("x"),  g.variable("y"),  g.constant(2.0),
+                                  g.constant(-0.5), g.constant(1e-7), g.constant(3.25e12)};
   const Op unary[] = {Op::neg, Op::sqrt, Op::exp, Op::log, Op::sin, Op::cos, Op::tan, Op::tanh, Op::abs};
   const Op binary[] = {Op::add, Op::sub, Op::mul, Op::div, Op::pow, Op::min, Op::max};
   Rng rng(5);
@@ -148,7 +147,8 @@ TEST(ExpressionPrinter, PrintsTextThatParsesBackToTheSameNode) {
     const int size = static_cast<int>(pool.size());
     const Id a = pool[static_cast<std::size_t>(rng.uniform_int(size))];
     const Id b = pool[static_cast<std::size_t>(rng.uniform_int(size))];
-    const Id n = rng.uniform() < 0.3 ? g.make(unary[rng.uniform_int(9)], a) : g.make(binary[rng.uniform_int(7)], a, b);
+    const Id n =
+        rng.uniform() < 0.3 ? g.make(unary[rng.uniform_int(9)], a) : g.make(binary[rng.uniform_int(7)], a, b);
     pool.push_back(n);
   }
   const bomhe::symbolic::ExpressionPrinter printer(g, {});
@@ -167,8 +167,9 @@ TEST(ExpressionTape, ComputesExactlyTheGraphsArithmetic) {
   // Every operation on ordinary and special values, tape against symbolic::apply (constant folding).
   const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
   const std::vector<double> values = {0.3, -1.7, 0.0, -0.0, 2.0, 1e300, -inf, inf, nan};
-  const Op ops[] = {Op::neg, Op::sqrt, Op::exp, Op::log, Op::sin, Op::cos, Op::tan, Op::tanh, Op::abs, Op::sign,
-                    Op::add, Op::sub, Op::mul, Op::div, Op::pow, Op::min, Op::max, Op::le, Op::gt};
+  const Op ops[] = {Op::neg,  Op::sqrt, Op::exp,  Op::log, Op::sin, Op::cos, Op::tan,
+                    Op::tanh, Op::abs,  Op::sign, Op::add, Op::sub, Op::mul, Op::div,
+                    Op::pow,  Op::min,  Op::max,  Op::le,  Op::gt};
   for (Op op : ops) {
     ExpressionGraph g;
     const Id a = g.variable("a"), b = g.variable("b");
@@ -213,9 +214,10 @@ TEST(ExpressionTape, FusedProductsRoundAsTheGraphDoes) {
     std::unordered_map<Id, double> value;
     for (Id n : g.postorder(roots)) {
       const bomhe::symbolic::Node& nd = g.node(n);
-      value[n] = nd.op == Op::constant   ? nd.value
-                 : nd.op == Op::variable ? in[nd.a]
-                                         : bomhe::symbolic::apply(nd.op, value[nd.a], nd.b >= 0 ? value[nd.b] : 0.0);
+      value[n] = nd.op == Op::constant ? nd.value
+                 : nd.op == Op::variable
+                     ? in[nd.a]
+                     : bomhe::symbolic::apply(nd.op, value[nd.a], nd.b >= 0 ? value[nd.b] : 0.0);
     }
     const double* blocks[] = {in};
     const std::vector<double> preset = tape.preset({});
@@ -274,8 +276,8 @@ TEST(SymbolicModel, ReactorDerivativesMatchFiniteDifferences) {
   const SymbolicModel m(bomhe::testing::symbolic_reactor_text());
   Rng rng(21);
   for (int trial = 0; trial < 10; ++trial)
-    expect_derivatives_match_fd(m, uniform(rng, 3, 0.0, 2.0), Vec(), uniform(rng, 3, -2, 2), uniform(rng, 1, -2, 2),
-                                1e-7);
+    expect_derivatives_match_fd(m, uniform(rng, 3, 0.0, 2.0), Vec(), uniform(rng, 3, -2, 2),
+                                uniform(rng, 1, -2, 2), 1e-7);
 }
 
 TEST(SymbolicModel, EveryFunctionDifferentiatesCorrectlyThroughTheIntegrator) {
@@ -341,8 +343,9 @@ TEST(SymbolicModel, OtherParametersShareTheTapes) {
 }
 
 TEST(SymbolicModel, TextReadsBackToTheSameTapes) {
-  for (const SymbolicModelText& t : {bomhe::testing::symbolic_reactor_text(), bomhe::testing::symbolic_mixed_text(),
-                                     bomhe::testing::symbolic_discrete_text()}) {
+  for (const SymbolicModelText& t :
+       {bomhe::testing::symbolic_reactor_text(), bomhe::testing::symbolic_mixed_text(),
+        bomhe::testing::symbolic_discrete_text()}) {
     const SymbolicModel m(t);
     const SymbolicModel back(m.text());
     for (const char* which : {"f", "h", "f_jacobian", "h_jacobian", "f_hessian", "h_hessian"})
@@ -406,7 +409,8 @@ TEST(SymbolicModel, ModelErrorsNameTheField) {
   e = with([](SymbolicModelText& t) { t.states[0] = "exp"; });
   EXPECT_NE(e.problem().find("name of a function"), std::string::npos);
   e = with([](SymbolicModelText& t) { t.dynamics.pop_back(); });
-  EXPECT_EQ(std::string(e.what()), "ode: 2 expressions for 3 states (one per state, in the order of \"states\")");
+  EXPECT_EQ(std::string(e.what()),
+            "ode: 2 expressions for 3 states (one per state, in the order of \"states\")");
   e = with([](SymbolicModelText& t) { t.output.push_back("cA"); });
   EXPECT_EQ(e.field(), "output");
   e = with([](SymbolicModelText& t) { t.parameters[0].second = std::nan(""); });

@@ -10,12 +10,12 @@
 
 #include "bomhe/engine/initial_state.hpp"
 #include "bomhe/engine/model_validation.hpp"
+#include "bomhe/models/symbolic_model.hpp"
 #include "bomhe/models/validation.hpp"
 #include "bomhe/solvers/identification/identified_model.hpp"
 #include "convert.hpp"
 #include "io/model_json.hpp"
 #include "io/record_checks.hpp"
-#include "bomhe/models/symbolic_model.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;

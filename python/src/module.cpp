@@ -651,14 +651,15 @@ PYBIND11_MODULE(_bomhe, mod) {
   mod.def(
       "write_model",
       [](const std::string& path, const ModelPtr& any, const py::object& Q, const py::object& R,
-         const py::object& P0, const py::object& x0, int horizon, const py::object& x_lo, const py::object& x_hi,
-         const py::object& w_lo, const py::object& w_hi) {
+         const py::object& P0, const py::object& x0, int horizon, const py::object& x_lo,
+         const py::object& x_hi, const py::object& w_lo, const py::object& w_hi) {
         if (!any) throw InvalidInput("model: missing (None)");
         const auto model = std::dynamic_pointer_cast<LinearModel>(any);
         const auto symbolic = std::dynamic_pointer_cast<SymbolicModel>(any);
         if (!model && !symbolic)
-          throw InvalidInput("model: only a LinearModel or a symbolic model (bomhe.sym.model, read_model) has a "
-                             "model file; a model of Python callables has none");
+          throw InvalidInput(
+              "model: only a LinearModel or a symbolic model (bomhe.sym.model, read_model) has a "
+              "model file; a model of Python callables has none");
         const Model& m = *any;
         MheOptions o;
         if (!Q.is_none()) o.Q = covariance(Q, "Q", m.nx());

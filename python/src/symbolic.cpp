@@ -52,7 +52,8 @@ std::optional<Id> as_node(const py::handle& h) {
     } catch (const py::error_already_set&) {
       return std::nullopt;
     }
-    if (!std::isfinite(v)) throw InvalidInput("a constant in an expression must be finite, got " + std::to_string(v));
+    if (!std::isfinite(v))
+      throw InvalidInput("a constant in an expression must be finite, got " + std::to_string(v));
     return session_graph()->constant(v);
   }
   return std::nullopt;
@@ -77,16 +78,19 @@ std::string text_of(Id id) { return symbolic::ExpressionPrinter(*session_graph()
 // The nodes of an expression list (Exprs or numbers), named for errors "field[i]".
 std::vector<Id> nodes(const py::sequence& items, const std::string& field) {
   std::vector<Id> out;
-  for (std::size_t i = 0; i < items.size(); ++i) out.push_back(node_of(items[i], field + "[" + std::to_string(i) + "]"));
+  for (std::size_t i = 0; i < items.size(); ++i)
+    out.push_back(node_of(items[i], field + "[" + std::to_string(i) + "]"));
   return out;
 }
 
-std::shared_ptr<SymbolicModel> make_model(const std::vector<std::string>& states, const std::vector<std::string>& inputs,
+std::shared_ptr<SymbolicModel> make_model(const std::vector<std::string>& states,
+                                          const std::vector<std::string>& inputs,
                                           const std::vector<std::string>& outputs,
                                           const std::vector<std::pair<std::string, double>>& parameters,
                                           const std::vector<std::pair<std::string, py::object>>& definitions,
-                                          bool continuous, const py::sequence& dynamics, const py::sequence& output,
-                                          const py::object& sample_time, int integrator_steps) {
+                                          bool continuous, const py::sequence& dynamics,
+                                          const py::sequence& output, const py::object& sample_time,
+                                          int integrator_steps) {
   SymbolicSystem s;
   s.graph = session_graph();
   s.states = states;
@@ -97,7 +101,8 @@ std::shared_ptr<SymbolicModel> make_model(const std::vector<std::string>& states
     s.parameter_names.push_back(parameters[i].first);
     s.parameter_values[static_cast<Eigen::Index>(i)] = parameters[i].second;
   }
-  for (const auto& [name, e] : definitions) s.definitions.push_back({name, node_of(e, "definitions." + name)});
+  for (const auto& [name, e] : definitions)
+    s.definitions.push_back({name, node_of(e, "definitions." + name)});
   s.continuous = continuous;
   s.dynamics = nodes(dynamics, continuous ? "ode" : "step");
   s.output = nodes(output, "output");
@@ -110,7 +115,9 @@ std::shared_ptr<SymbolicModel> make_model(const std::vector<std::string>& states
 }  // namespace
 
 void bind_symbolic(py::module_& mod) {
-  py::class_<Expr>(mod, "Expr", "A symbolic expression (bomhe.sym): build it with +, -, *, /, ** and bomhe.sym's functions")
+  py::class_<Expr>(
+      mod, "Expr",
+      "A symbolic expression (bomhe.sym): build it with +, -, *, /, ** and bomhe.sym's functions")
       .def("__add__", [](const py::object& a, const py::object& b) { return binary(Op::add, a, b); })
       .def("__radd__", [](const py::object& a, const py::object& b) { return binary(Op::add, b, a); })
       .def("__sub__", [](const py::object& a, const py::object& b) { return binary(Op::sub, a, b); })
@@ -133,7 +140,8 @@ void bind_symbolic(py::module_& mod) {
       .def("__float__",
            [](const Expr& a) {
              const symbolic::Node& n = session_graph()->node(a.id);
-             if (n.op != Op::constant) throw py::type_error("float(): the expression " + text_of(a.id) + " is not a constant");
+             if (n.op != Op::constant)
+               throw py::type_error("float(): the expression " + text_of(a.id) + " is not a constant");
              return n.value;
            })
       // What NumPy calls for np.sqrt(x), np.exp(x), ... on objects.
@@ -160,7 +168,8 @@ void bind_symbolic(py::module_& mod) {
       "_sym_symbol",
       [](const std::string& name) {
         if (!symbolic::is_valid_name(name))
-          throw InvalidInput("symbol: \"" + name + "\" is not a valid name (letters, digits and _, not starting with " +
+          throw InvalidInput("symbol: \"" + name +
+                             "\" is not a valid name (letters, digits and _, not starting with " +
                              "a digit, and not a function's name)");
         return Expr{session_graph()->variable(name)};
       },
@@ -169,24 +178,27 @@ void bind_symbolic(py::module_& mod) {
       "_sym_function",
       [](const std::string& name, const py::args& args) {
         static const std::pair<const char*, Op> table[] = {
-            {"sqrt", Op::sqrt}, {"exp", Op::exp}, {"log", Op::log},   {"sin", Op::sin},   {"cos", Op::cos},
-            {"tan", Op::tan},   {"tanh", Op::tanh}, {"abs", Op::abs}, {"min", Op::min},   {"max", Op::max},
-            {"pow", Op::pow}};
+            {"sqrt", Op::sqrt}, {"exp", Op::exp}, {"log", Op::log},   {"sin", Op::sin},
+            {"cos", Op::cos},   {"tan", Op::tan}, {"tanh", Op::tanh}, {"abs", Op::abs},
+            {"min", Op::min},   {"max", Op::max}, {"pow", Op::pow}};
         for (const auto& [n, op] : table) {
           if (name != n) continue;
           const std::size_t arity = symbolic::is_binary(op) ? 2 : 1;
           if (args.size() != arity)
-            throw InvalidInput(name + " takes " + std::to_string(arity) + (arity == 1 ? " argument" : " arguments") +
-                               ", got " + std::to_string(args.size()));
+            throw InvalidInput(name + " takes " + std::to_string(arity) +
+                               (arity == 1 ? " argument" : " arguments") + ", got " +
+                               std::to_string(args.size()));
           const Id a = node_of(args[0], name);
-          return Expr{arity == 1 ? session_graph()->make(op, a) : session_graph()->make(op, a, node_of(args[1], name))};
+          return Expr{arity == 1 ? session_graph()->make(op, a)
+                                 : session_graph()->make(op, a, node_of(args[1], name))};
         }
         throw InvalidInput("unknown function \"" + name + "\"");
       },
       "name"_a);
 
   py::class_<SymbolicModel, Model, std::shared_ptr<SymbolicModel>>(
-      mod, "SymbolicModel", "A model stated as expressions, evaluated in C++ with exact derivatives (bomhe.sym.model)")
+      mod, "SymbolicModel",
+      "A model stated as expressions, evaluated in C++ with exact derivatives (bomhe.sym.model)")
       .def(py::init(&make_model), "states"_a, "inputs"_a, "outputs"_a, "parameters"_a, "definitions"_a,
            "continuous"_a, "dynamics"_a, "output"_a, "sample_time"_a, "integrator_steps"_a)
       .def_property_readonly("states", &SymbolicModel::states)
@@ -196,7 +208,8 @@ void bind_symbolic(py::module_& mod) {
                              [](const SymbolicModel& m) {
                                py::dict d;
                                for (std::size_t i = 0; i < m.parameter_names().size(); ++i)
-                                 d[py::str(m.parameter_names()[i])] = m.parameter_values()[static_cast<Eigen::Index>(i)];
+                                 d[py::str(m.parameter_names()[i])] =
+                                     m.parameter_values()[static_cast<Eigen::Index>(i)];
                                return d;
                              })
       .def_property_readonly("continuous", &SymbolicModel::continuous)
@@ -228,7 +241,8 @@ void bind_symbolic(py::module_& mod) {
                 const std::string name = py::str(item.first);
                 const auto& names = m.parameter_names();
                 const auto it = std::find(names.begin(), names.end(), name);
-                if (it == names.end()) throw InvalidInput("with_parameters: unknown parameter \"" + name + "\"");
+                if (it == names.end())
+                  throw InvalidInput("with_parameters: unknown parameter \"" + name + "\"");
                 p[it - names.begin()] = item.second.cast<double>();
               }
             } else {

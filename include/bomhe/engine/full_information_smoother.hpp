@@ -13,18 +13,18 @@
 namespace bomhe {
 
 struct SmootherSolution {
-  Mat x;                    // nx x (T+1): x̂_{t|T}
-  Mat w;                    // nx x T
-  double cost = 0.0;        // the full-information objective at x, w
-  bool success = false;     // false: no solver converged (x is the last iterate)
+  Mat x;                 // nx x (T+1): x̂_{t|T}
+  Mat w;                 // nx x T
+  double cost = 0.0;     // the full-information objective at x, w
+  bool success = false;  // false: no solver converged (x is the last iterate)
   WindowSolver solver = WindowSolver::cholmod;
-  std::string reason;       // why a solver failed, "" when none did
+  std::string reason;  // why a solver failed, "" when none did
 };
 
 // options: Q, R, P0, x0, bounds (horizon, arrival and solver are ignored; the SQP and Ipopt
 // options are options.sqp and options.ipopt). guess: nx x (T+1) or empty. Throws InvalidInput for
 // sizes that do not fit or non-SPD covariances.
-SmootherSolution full_information_smoother(const Model& model, const Record& record, const MheOptions& options,
-                                           const Mat& guess = Mat());
+SmootherSolution full_information_smoother(const Model& model, const Record& record,
+                                           const MheOptions& options, const Mat& guess = Mat());
 
 }  // namespace bomhe

@@ -48,14 +48,19 @@ class ExpressionTape {
  private:
   // The tape's own operation codes: the graph's operations and the fused forms.
   enum class Code : std::uint8_t {
-    add, sub, mul, div, neg, other,  // other: symbolic::apply(op, a, b)
-    madd,    // a·b + c
-    msub,    // a·b − c
-    nmsub,   // c − a·b
-    dot2,    // a·b + c·d
-    dot2sub, // a·b − c·d
-    mul3,    // (a·b)·c
-    negmul,  // −(a·b)
+    add,
+    sub,
+    mul,
+    div,
+    neg,
+    other,    // other: symbolic::apply(op, a, b)
+    madd,     // a·b + c
+    msub,     // a·b − c
+    nmsub,    // c − a·b
+    dot2,     // a·b + c·d
+    dot2sub,  // a·b − c·d
+    mul3,     // (a·b)·c
+    negmul,   // −(a·b)
   };
   struct Instr {
     Code code;

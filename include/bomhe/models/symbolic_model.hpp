@@ -30,13 +30,13 @@ namespace bomhe {
 // The model as text, as a symbolic model file holds it.
 struct SymbolicModelText {
   std::vector<std::string> states, inputs, outputs;
-  std::vector<std::pair<std::string, double>> parameters;   // in the file's order
-  std::vector<std::pair<std::string, std::string>> definitions;  // evaluated in order
-  bool continuous = true;              // "ode" (true) or "step" (false)
-  std::vector<std::string> dynamics;   // one per state
-  std::vector<std::string> output;     // one per output
+  std::vector<std::pair<std::string, double>> parameters;         // in the file's order
+  std::vector<std::pair<std::string, std::string>> definitions;   // evaluated in order
+  bool continuous = true;                                         // "ode" (true) or "step" (false)
+  std::vector<std::string> dynamics;                              // one per state
+  std::vector<std::string> output;                                // one per output
   double sample_time = std::numeric_limits<double>::quiet_NaN();  // required for "ode"
-  int integrator_steps = 1;            // RK4 sub-steps per sample
+  int integrator_steps = 1;                                       // RK4 sub-steps per sample
 };
 
 // The model as nodes of an expression graph (variables by name).
