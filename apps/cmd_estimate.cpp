@@ -10,7 +10,7 @@
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "bomhe/solvers/window/full_information.hpp"
 #include "cmd_estimate_grey_box.hpp"
-#include "cmd_estimate_symbolic.hpp"
+#include "cmd_estimate_nonlinear.hpp"
 #include "commands.hpp"
 #include "initial_condition.hpp"
 #include "io/atomic_file.hpp"

@@ -1,6 +1,6 @@
 #pragma once
-// bomhe estimate with a grey-box result as --model: nonlinear MHE with the learned constants of the
-// built-in system (engine/moving_horizon_estimator.hpp; the result file in io/result_json.hpp).
+// bomhe estimate with a grey-box result as --model: the nonlinear estimate (cmd_estimate_nonlinear.hpp)
+// with the learned constants of the built-in system (the result file in io/result_json.hpp).
 
 #include <memory>
 #include <string>
@@ -18,7 +18,7 @@ struct EstimateArgs {
   InitialOptions initial;
 };
 
-// Runs MHE with the grey-box result read from the --model file; returns the exit status.
+// Estimates with the grey-box result read from the --model file; returns the exit status.
 int estimate_grey_box(const EstimateArgs& args, io::GreyBoxModelFile model);
 
 // The MHE pass of both forms (cmd_estimate.cpp): a progress line on stderr for a long pass, the

@@ -45,8 +45,8 @@ const char* function_name(Op op) {
   }
 }
 
-GraphTooLarge::GraphTooLarge()
-    : InvalidInput("the model's expression graph exceeds " + std::to_string(ExpressionGraph::kMaxNodes) +
+GraphTooLarge::GraphTooLarge(int limit)
+    : InvalidInput("the model's expression graph exceeds " + std::to_string(limit) +
                    " nodes (fewer integrator steps or a smaller model)") {}
 
 double apply(Op op, double a, double b) {
@@ -118,7 +118,7 @@ Id ExpressionGraph::intern(const Node& n) {
   const Key key{n.op, n.a, n.b, bits};
   const auto it = index_.find(key);
   if (it != index_.end()) return it->second;
-  if (size() >= kMaxNodes) throw GraphTooLarge();
+  if (size() >= max_nodes_) throw GraphTooLarge(max_nodes_);
   const Id id = size();
   nodes_.push_back(n);
   index_.emplace(key, id);

@@ -74,8 +74,9 @@ TEST_F(CliGreyBox, ReactorSpecLearnsNamedConstantsWithStandardDeviations) {
 }
 
 // The result goes on as the linear learner's does: `report` prints the constants with their
-// standard deviations and draws the figures; `estimate --model` runs MHE with the learned constants
-// and the learn run's estimator settings on another record; what needs a linear model exits 2.
+// standard deviations and draws the figures; `estimate --model` runs MHE (or the EKF, and the smoothers)
+// with the learned constants and the learn run's estimator settings on another record; what needs a
+// linear model (the Kalman filter proper) exits 2.
 TEST_F(CliGreyBox, ReportAndEstimateReadTheResult) {
   write("spec_re.json", R"({"system": "reactor", "free": {"k1": [0.25, 1.0], "k2": [0.1, 0.4]},
     "budget": 10, "refine_evaluations": 20, "seed": 2})");
@@ -117,7 +118,13 @@ TEST_F(CliGreyBox, ReportAndEstimateReadTheResult) {
   EXPECT_NE(r.out.find("MAE"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("Ipopt"), std::string::npos) << r.out;
 
-  for (const char* bad : {"--method kf", "--smooth", "--x0 1,2"}) {
+  // The EKF and both smoothers run on the learned nonlinear model as on any other.
+  for (const char* method : {"ekf", "mhe"}) {
+    r = bomhe(std::string("estimate --record rec.csv --model re.json --smooth -o re_smooth.csv --method ") + method);
+    ASSERT_EQ(r.status, 0) << method << "\n" << r.err;
+    EXPECT_NE(bomhe::test::slurp(work_dir() / "re_smooth.csv").find("xsmooth3"), std::string::npos) << method;
+  }
+  for (const char* bad : {"--method kf", "--x0 1,2"}) {
     r = bomhe(std::string("estimate --record rec.csv --model re.json -o re_bad.csv ") + bad);
     EXPECT_EQ(r.status, 2) << bad << "\n" << r.err;
     EXPECT_FALSE(fs::exists(work_dir() / "re_bad.csv")) << bad;

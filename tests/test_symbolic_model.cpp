@@ -470,6 +470,20 @@ TEST(SymbolicModel, HugeIntegratorsAreRefusedNotExhaustingMemory) {
   SymbolicModelText t = bomhe::testing::symbolic_mixed_text();
   t.integrator_steps = bomhe::kMaxIntegratorSteps + 1;
   EXPECT_EQ(model_error(t).field(), "integrator.steps");
+  // Within the step limit, a graph that would pass ExpressionGraph::kMaxNodes is refused (in about a
+  // second) rather than built.
+  SymbolicModelText big;
+  big.states = {"x", "y"};
+  big.outputs = {"o"};
+  std::string e = "0";
+  for (int i = 0; i < 60; ++i) e += " + sin(x*" + std::to_string(i) + " + y)";
+  big.dynamics = {e, "x - y"};
+  big.output = {"x"};
+  big.sample_time = 1.0;
+  big.integrator_steps = bomhe::kMaxIntegratorSteps;
+  const SymbolicModelError error = model_error(big);
+  EXPECT_EQ(error.field(), "integrator");
+  EXPECT_NE(error.problem().find("exceeds"), std::string::npos);
 }
 
 TEST(SymbolicModel, WrongSizesThrow) {

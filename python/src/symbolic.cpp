@@ -29,9 +29,10 @@ using symbolic::Id;
 using symbolic::Op;
 
 // The session's graph: every Expr of this process lives in it. Hash-consing keeps it as large as the
-// distinct expressions built (building the same model again adds nothing). Only used with the GIL held.
+// distinct expressions built (building the same model again adds nothing); a model copies what it
+// needs into a graph of its own, whose size is limited as a file's. Only used with the GIL held.
 const std::shared_ptr<ExpressionGraph>& session_graph() {
-  static const auto g = std::make_shared<ExpressionGraph>();
+  static const auto g = std::make_shared<ExpressionGraph>(100000000);
   return g;
 }
 

@@ -65,16 +65,16 @@ struct Node {
   double value = 0.0;  // constant nodes
 };
 
-// Thrown when a graph would exceed ExpressionGraph::kMaxNodes (a hostile model file must not exhaust
-// the memory).
+// Thrown when a graph would exceed its node limit (a hostile model file must not exhaust the memory).
 class GraphTooLarge : public InvalidInput {
  public:
-  GraphTooLarge();
+  explicit GraphTooLarge(int limit);
 };
 
 class ExpressionGraph {
  public:
-  static constexpr int kMaxNodes = 4000000;
+  static constexpr int kMaxNodes = 1000000;  // the default limit: a model's graph, derivatives included
+  explicit ExpressionGraph(int max_nodes = kMaxNodes) : max_nodes_(max_nodes) {}
 
   Id constant(double v);
   // The variable named `name` (one node per name).
@@ -131,6 +131,7 @@ class ExpressionGraph {
   Id simplify(Op op, Id a, Id b);  // -1 when no rule applies
   Id local_derivative(Id n, Id da, Id db);
 
+  int max_nodes_;
   std::vector<Node> nodes_;
   std::unordered_map<Key, Id, KeyHash> index_;
   std::vector<std::string> variable_names_;

@@ -1,5 +1,5 @@
-// bomhe estimate --model <symbolic model file>: MHE or the EKF on the model's own expressions.
-#include "cmd_estimate_symbolic.hpp"
+// bomhe estimate with a nonlinear model (a symbolic model file, a grey-box result): MHE or the EKF.
+#include "cmd_estimate_nonlinear.hpp"
 
 #include <cstdio>
 #include <iostream>
@@ -26,9 +26,9 @@ Mat outputs_of(const Model& model, const Mat& x) {
 }
 }  // namespace
 
-int estimate_symbolic(const EstimateArgs& a, io::SymbolicModelFile m) {
+int estimate_nonlinear(const EstimateArgs& a, NonlinearModelRun m) {
   if (a.method == "kf")
-    throw InvalidInput("--method kf: " + a.model + " is a nonlinear (symbolic) model; use --method ekf");
+    throw InvalidInput("--method kf: " + a.model + " is a nonlinear model; use --method ekf");
   const Record record = io::read_record(a.record, a.columns);
   const Model& model = *m.model;
   io::check_record_fits(record, a.record, model, a.model);
@@ -44,24 +44,18 @@ int estimate_symbolic(const EstimateArgs& a, io::SymbolicModelFile m) {
   }
   std::vector<int> states;
   if (!a.mae_states.empty()) states = parse_states(a.mae_states, model.nx(), "--mae-states");
-  // x0: "estimate" (the default) is a linear smoother's; a nonlinear model starts from the model
-  // file's x0 unless --x0 gives one.
+  // x0: "estimate" (the default) is a linear smoother's; a nonlinear model starts from the file's
+  // x0 unless --x0 gives one.
   InitialOptions initial = a.initial;
   const bool prior_x0 = initial.x0 == "estimate";
   if (prior_x0) initial.x0 = "model";
-  const InitialCondition ic =
-      resolve_initial_condition(initial, model.nx(), m.mhe, m.P0_diffuse, record, a.model);
+  const InitialCondition ic = resolve_initial_condition(initial, model.nx(), m.mhe, m.P0_diffuse, record, a.model);
   m.mhe.x0 = ic.x0;
   m.mhe.P0 = ic.P0;
   io::claim_output(a.output, "-o");
-  std::cout << "symbolic model, " << model.nx() << " states, " << model.nu() << " inputs, " << model.ny()
-            << " outputs"
-            << (m.model->continuous()
-                    ? ", RK4 with " + std::to_string(m.model->integrator_steps()) + " sub-steps per sample"
-                    : std::string(", discrete time"))
-            << "\n"
-            << (prior_x0 ? "x0 the model file's (a nonlinear model's x0 is not estimated; --x0 sets it)"
-                         : "x0 given")
+  std::cout << m.header << "\n"
+            << (prior_x0 ? "x0 " + m.x0_from + " (a nonlinear model's x0 is not estimated; --x0 sets it)"
+                         : std::string("x0 given"))
             << ", P0 " << (ic.P0_diffuse ? "diffuse" : "trace " + io::format_number(ic.P0.trace())) << "\n";
 
   Mat x_hat, y_pred, var_x, x_smooth;
@@ -121,6 +115,20 @@ int estimate_symbolic(const EstimateArgs& a, io::SymbolicModelFile m) {
   }
   std::cout << "estimates -> " << a.output << "\n";
   return 0;
+}
+
+int estimate_symbolic(const EstimateArgs& a, io::SymbolicModelFile f) {
+  const SymbolicModel& s = *f.model;
+  NonlinearModelRun run;
+  run.header = "symbolic model, " + std::to_string(s.nx()) + " states, " + std::to_string(s.nu()) + " inputs, " +
+               std::to_string(s.ny()) + " outputs" +
+               (s.continuous() ? ", RK4 with " + std::to_string(s.integrator_steps()) + " sub-steps per sample"
+                               : std::string(", discrete time"));
+  run.x0_from = "the model file's";
+  run.model = std::move(f.model);
+  run.mhe = std::move(f.mhe);
+  run.P0_diffuse = f.P0_diffuse;
+  return estimate_nonlinear(a, std::move(run));
 }
 
 }  // namespace bomhe::cli
