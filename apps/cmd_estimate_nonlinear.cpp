@@ -49,7 +49,8 @@ int estimate_nonlinear(const EstimateArgs& a, NonlinearModelRun m) {
   InitialOptions initial = a.initial;
   const bool prior_x0 = initial.x0 == "estimate";
   if (prior_x0) initial.x0 = "model";
-  const InitialCondition ic = resolve_initial_condition(initial, model.nx(), m.mhe, m.P0_diffuse, record, a.model);
+  const InitialCondition ic =
+      resolve_initial_condition(initial, model.nx(), m.mhe, m.P0_diffuse, record, a.model);
   m.mhe.x0 = ic.x0;
   m.mhe.P0 = ic.P0;
   io::claim_output(a.output, "-o");
@@ -120,10 +121,11 @@ int estimate_nonlinear(const EstimateArgs& a, NonlinearModelRun m) {
 int estimate_symbolic(const EstimateArgs& a, io::SymbolicModelFile f) {
   const SymbolicModel& s = *f.model;
   NonlinearModelRun run;
-  run.header = "symbolic model, " + std::to_string(s.nx()) + " states, " + std::to_string(s.nu()) + " inputs, " +
-               std::to_string(s.ny()) + " outputs" +
-               (s.continuous() ? ", RK4 with " + std::to_string(s.integrator_steps()) + " sub-steps per sample"
-                               : std::string(", discrete time"));
+  run.header =
+      "symbolic model, " + std::to_string(s.nx()) + " states, " + std::to_string(s.nu()) + " inputs, " +
+      std::to_string(s.ny()) + " outputs" +
+      (s.continuous() ? ", RK4 with " + std::to_string(s.integrator_steps()) + " sub-steps per sample"
+                      : std::string(", discrete time"));
   run.x0_from = "the model file's";
   run.model = std::move(f.model);
   run.mhe = std::move(f.mhe);

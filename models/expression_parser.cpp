@@ -88,17 +88,19 @@ class Parser {
     return pos_ + 1 < text_.size() && text_[pos_] == '*' && text_[pos_ + 1] == '*';
   }
 
+  // One more nested construct, which starts at `at`.
   struct Depth {
-    explicit Depth(Parser& p) : p_(p) {
+    Depth(Parser& p, std::size_t at) : p_(p) {
       if (++p_.depth_ > kMaxExpressionDepth)
-        p_.fail(p_.pos_, "nested more than " + std::to_string(kMaxExpressionDepth) + " levels deep");
+        p_.fail(at, "nested more than " + std::to_string(kMaxExpressionDepth) + " levels deep");
     }
     ~Depth() { --p_.depth_; }
     Parser& p_;
   };
 
+  // Depth counts nested constructs: parentheses and function arguments, signs, exponents (each
+  // recurses; kMaxExpressionDepth of them bound the stack).
   Id expression() {
-    const Depth d(*this);
     Id left = term();
     while (true) {
       if (peek('+')) {
@@ -130,14 +132,11 @@ class Parser {
   }
 
   Id unary() {
-    const Depth d(*this);
-    if (peek('-')) {
-      ++pos_;
-      return g_.neg(unary());
-    }
-    if (peek('+')) {
-      ++pos_;
-      return unary();
+    if (peek('-') || peek('+')) {
+      const Depth d(*this, pos_);
+      const bool minus = text_[pos_++] == '-';
+      const Id operand = unary();
+      return minus ? g_.neg(operand) : operand;
     }
     return power();
   }
@@ -145,6 +144,7 @@ class Parser {
   Id power() {
     const Id base = primary();
     if (peek_power()) {
+      const Depth d(*this, pos_);
       pos_ += text_[pos_] == '^' ? 1 : 2;
       return g_.make(Op::pow, base, unary());
     }
@@ -156,6 +156,7 @@ class Parser {
     if (pos_ >= text_.size()) fail(pos_, "expected a number, a name or '(' at the end of the expression");
     const char c = text_[pos_];
     if (c == '(') {
+      const Depth d(*this, pos_);
       const std::size_t open = pos_++;
       const Id e = expression();
       if (!peek(')')) {
@@ -223,6 +224,7 @@ class Parser {
         fail(start,
              "unknown function \"" + n + "\" (functions: sqrt exp log sin cos tan tanh abs min max pow)");
       }
+      const Depth d(*this, start);
       const std::size_t open = pos_++;
       std::vector<Id> args;
       while (true) {

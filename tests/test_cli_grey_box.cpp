@@ -120,7 +120,8 @@ TEST_F(CliGreyBox, ReportAndEstimateReadTheResult) {
 
   // The EKF and both smoothers run on the learned nonlinear model as on any other.
   for (const char* method : {"ekf", "mhe"}) {
-    r = bomhe(std::string("estimate --record rec.csv --model re.json --smooth -o re_smooth.csv --method ") + method);
+    r = bomhe(std::string("estimate --record rec.csv --model re.json --smooth -o re_smooth.csv --method ") +
+              method);
     ASSERT_EQ(r.status, 0) << method << "\n" << r.err;
     EXPECT_NE(bomhe::test::slurp(work_dir() / "re_smooth.csv").find("xsmooth3"), std::string::npos) << method;
   }

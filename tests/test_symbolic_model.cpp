@@ -112,6 +112,16 @@ TEST(ExpressionParser, ErrorsNameTheColumnAndTheProblem) {
   // Deep nesting is an error, not a stack overflow.
   EXPECT_NE(parse_error(std::string(100000, '(') + "x").second.find("nested"), std::string::npos);
   EXPECT_NE(parse_error(std::string(100000, '-') + "x").second.find("nested"), std::string::npos);
+  std::string tower = "x";
+  for (int i = 0; i < 100000; ++i) tower += "^x";
+  EXPECT_NE(parse_error(tower).second.find("nested"), std::string::npos);
+  std::string calls;
+  for (int i = 0; i < 100000; ++i) calls += "sin(";
+  calls += "x";
+  EXPECT_NE(parse_error(calls).second.find("nested"), std::string::npos);
+  // 200 levels are allowed, the 201st is not.
+  EXPECT_EQ(eval(std::string(200, '(') + "2" + std::string(200, ')')), 2.0);
+  EXPECT_EQ(parse_error(std::string(201, '(') + "2" + std::string(201, ')')).first, 201);
 }
 
 TEST(ExpressionGraph, SharesCommonSubexpressionsAndSimplifies) {
