@@ -114,8 +114,8 @@ def model(states, outputs, output, ode=None, step=None, inputs=(), parameters=No
     states = _names(states, "states")
     inputs = _names(inputs, "inputs")
     outputs = _names(outputs, "outputs")
-    params = [] if parameters is None else list(dict(parameters).items())
-    params = [(str(k) if not isinstance(k, Expr) else str(k), float(v)) for k, v in params]
+    # Names may be given as symbols too (str(symbol) is its name).
+    params = [] if parameters is None else [(str(k), float(v)) for k, v in dict(parameters).items()]
     x = [symbol(n) for n in states]
     u = [symbol(n) for n in inputs]
     p = _Parameters((n, symbol(n)) for n, _ in params)
