@@ -187,7 +187,7 @@ void ExpressionTape::evaluate(const double* const* blocks, const double* preset,
   }
   std::copy(preset, preset + preset_size_, s + preset_offset_);
   // The same arithmetic as symbolic::apply, each product rounded before it is added
-  // (tests/test_symbolic_model.cpp checks every operation and form). With GCC and Clang each
+  // (tests/models/test_symbolic_model.cpp checks every operation and form). With GCC and Clang each
   // instruction jumps straight to the next one's code (labels as values): one indirect branch per
   // instruction, which the processor predicts far better than a shared switch.
   const Instr* in = code_.data();
