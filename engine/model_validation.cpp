@@ -114,10 +114,10 @@ int model_parameter_count(const LinearModel& model, bool x0_estimated) {
 namespace {
 
 // p, N, AIC and BIC of a validation whose log-likelihood and diffuse samples are set.
-void information_criteria(const LinearModel& model, const Record& record, const ValidationOptions& opt,
+// parameters: the count when the options do not give it.
+void information_criteria(int parameters, const Record& record, const ValidationOptions& opt,
                           ValidationResult& res) {
-  res.parameters = opt.parameters >= 0 ? opt.parameters
-                                       : model_parameter_count(model, opt.x0.size() == 0 && !opt.P0_diffuse);
+  res.parameters = opt.parameters >= 0 ? opt.parameters : parameters;
   int observed = 0;
   for (Eigen::Index k = 0; k < record.samples(); ++k) observed += record.y.col(k).array().isFinite().any();
   res.observations = observed - res.diffuse_samples;
@@ -128,48 +128,12 @@ void information_criteria(const LinearModel& model, const Record& record, const 
                 : kNaN;
 }
 
-}  // namespace
-
-ValidationResult validate_model(const LinearModel& model, const Record& record,
-                                const ValidationOptions& opt) {
-  record.validate();
-  const int nx = model.nx(), ny = model.ny(), nu = model.nu();
-  if (record.ny() != ny || record.nu() != nu)
-    throw InvalidInput("validate_model: the record has " + std::to_string(record.nu()) + " inputs and " +
-                       std::to_string(record.ny()) + " outputs, the model " + std::to_string(nu) + " and " +
-                       std::to_string(ny));
-  require_spd(opt.Q, "validate_model: process covariance Q", nx);
-  require_spd(opt.R, "validate_model: measurement covariance R", ny);
-  if (!opt.P0_diffuse) require_spd(opt.P0, "validate_model: prior covariance P0", nx);
-  if (opt.x0.size()) {
-    require_size(opt.x0, nx, "validate_model: initial state x0");
-    require_finite(opt.x0, "validate_model: initial state x0");
-  }
-  if (opt.parameters < -1) throw InvalidInput("validate_model: parameters must be >= 0 (-1: counted)");
+// Fit %, RMS, whiteness and input–innovation correlation from res.y_simulated and res.innovations.
+void finish_validation(const Record& record, const Mat& u, int max_lag, ValidationResult& res) {
+  const int ny = record.ny(), nu = static_cast<int>(u.rows());
   const Eigen::Index n = record.samples();
-  if (opt.max_lag < 1 || opt.max_lag >= n)
-    throw InvalidInput("validate_model: max_lag must be in 1.." + std::to_string(n - 1) + ", got " +
-                       std::to_string(opt.max_lag));
-  const Mat u = nu > 0 ? record.u : Mat(0, n);
-
-  ValidationResult res;
-  // Free run.
-  res.x0_simulation = opt.x0.size() ? opt.x0 : free_run_initial_state(model, u, record.y, opt.R);
-  res.y_simulated = free_run_outputs(model, u, res.x0_simulation, n);
-
-  // Kalman predictor (square-root form; the exact diffuse initialisation with a diffuse P0).
-  res.x0_predictor = opt.x0.size() ? opt.x0 : smoothed_initial_state(model, u, record.y, opt.Q, opt.R);
-  KalmanOptions ko{opt.Q, opt.R, opt.P0, res.x0_predictor};
-  if (opt.P0_diffuse) ko.prior = KalmanPrior::diffuse;
-  const KalmanResult kf = kalman_filter(model, u, record.y, ko);
-  res.y_one_step = model.C() * kf.x_predicted;
-  res.innovations = record.y - res.y_one_step;  // NaN where y is missing
-  for (Eigen::Index k = 0; k < n; ++k)
-    if (kf.diffuse_updates[static_cast<std::size_t>(k)] > 0) res.innovations.col(k).setConstant(kNaN);
-  res.log_likelihood = kf.log_likelihood;
-  res.diffuse_samples = kf.diffuse_samples;
-  information_criteria(model, record, opt, res);
-
+  ValidationOptions opt;
+  opt.max_lag = max_lag;
   res.fit_percent.resize(ny);
   res.simulation_rms.resize(ny);
   res.one_step_rms.resize(ny);
@@ -202,6 +166,110 @@ ValidationResult validate_model(const LinearModel& model, const Record& record,
     }
     res.cross_correlation_fraction_inside[i] = fraction_inside(all, res.band);
   }
+}
+
+// The checks both forms share.
+void check_validation_input(const Model& model, const Record& record, const ValidationOptions& opt) {
+  record.validate();
+  const int nx = model.nx(), ny = model.ny(), nu = model.nu();
+  if (record.ny() != ny || record.nu() != nu)
+    throw InvalidInput("validate_model: the record has " + std::to_string(record.nu()) + " inputs and " +
+                       std::to_string(record.ny()) + " outputs, the model " + std::to_string(nu) + " and " +
+                       std::to_string(ny));
+  require_spd(opt.Q, "validate_model: process covariance Q", nx);
+  require_spd(opt.R, "validate_model: measurement covariance R", ny);
+  if (!opt.P0_diffuse) require_spd(opt.P0, "validate_model: prior covariance P0", nx);
+  if (opt.x0.size()) {
+    require_size(opt.x0, nx, "validate_model: initial state x0");
+    require_finite(opt.x0, "validate_model: initial state x0");
+  }
+  if (opt.parameters < -1) throw InvalidInput("validate_model: parameters must be >= 0 (-1: counted)");
+  const Eigen::Index n = record.samples();
+  if (opt.max_lag < 1 || opt.max_lag >= n)
+    throw InvalidInput("validate_model: max_lag must be in 1.." + std::to_string(n - 1) + ", got " +
+                       std::to_string(opt.max_lag));
+}
+
+}  // namespace
+
+ValidationResult validate_model(const LinearModel& model, const Record& record,
+                                const ValidationOptions& opt) {
+  check_validation_input(model, record, opt);
+  const int nu = model.nu();
+  const Eigen::Index n = record.samples();
+  const Mat u = nu > 0 ? record.u : Mat(0, n);
+
+  ValidationResult res;
+  // Free run.
+  res.x0_simulation = opt.x0.size() ? opt.x0 : free_run_initial_state(model, u, record.y, opt.R);
+  res.y_simulated = free_run_outputs(model, u, res.x0_simulation, n);
+
+  // Kalman predictor (square-root form; the exact diffuse initialisation with a diffuse P0).
+  res.x0_predictor = opt.x0.size() ? opt.x0 : smoothed_initial_state(model, u, record.y, opt.Q, opt.R);
+  KalmanOptions ko{opt.Q, opt.R, opt.P0, res.x0_predictor};
+  if (opt.P0_diffuse) ko.prior = KalmanPrior::diffuse;
+  const KalmanResult kf = kalman_filter(model, u, record.y, ko);
+  res.y_one_step = model.C() * kf.x_predicted;
+  res.innovations = record.y - res.y_one_step;  // NaN where y is missing
+  for (Eigen::Index k = 0; k < n; ++k)
+    if (kf.diffuse_updates[static_cast<std::size_t>(k)] > 0) res.innovations.col(k).setConstant(kNaN);
+  res.log_likelihood = kf.log_likelihood;
+  res.diffuse_samples = kf.diffuse_samples;
+  information_criteria(model_parameter_count(model, opt.x0.size() == 0 && !opt.P0_diffuse), record, opt, res);
+
+  finish_validation(record, u, opt.max_lag, res);
+  return res;
+}
+
+ValidationResult validate_model(const Model& model, const Record& record, const ValidationOptions& opt) {
+  if (const LinearModel* linear = model.as_linear()) return validate_model(*linear, record, opt);
+  check_validation_input(model, record, opt);
+  if (!opt.x0.size())
+    throw InvalidInput(
+        "validate_model: a nonlinear model needs x0 (its initial state is not estimated for the record)");
+  const int ny = model.ny(), nu = model.nu();
+  const Eigen::Index n = record.samples();
+  const Mat u = nu > 0 ? record.u : Mat(0, n);
+
+  ValidationResult res;
+  // Free run of the model itself from x0.
+  res.x0_simulation = opt.x0;
+  res.y_simulated.resize(ny, n);
+  Vec x = opt.x0, y;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    model.h_into(x, y);
+    res.y_simulated.col(k) = y;
+    if (k + 1 < n) x = model.f(x, nu > 0 ? Vec(u.col(k)) : Vec());
+  }
+
+  // EKF predictor: e_k = y_k − h(x̂_{k|k−1}), S_k = H_k P⁻_k H_kᵀ + R with H_k = ∂h/∂x at x̂_{k|k−1}.
+  res.x0_predictor = opt.x0;
+  const KalmanResult kf = kalman_filter(model, u, record.y, KalmanOptions{opt.Q, opt.R, opt.P0, opt.x0});
+  res.y_one_step.resize(ny, n);
+  for (Eigen::Index k = 0; k < n; ++k) res.y_one_step.col(k) = model.h(kf.x_predicted.col(k));
+  res.innovations = record.y - res.y_one_step;  // NaN where y is missing
+
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Vec yk = record.y.col(k);
+    const std::vector<int> obs = observed_indices(yk);
+    if (obs.empty()) continue;
+    const auto& Pp = kf.P_predicted[static_cast<std::size_t>(k)];
+    const Mat H = model.h_jacobian(kf.x_predicted.col(k));
+    if (opt.P0_diffuse) {
+      const double threshold = 1e-4 * opt.P0.diagonal().maxCoeff() * H.rowwise().squaredNorm().maxCoeff();
+      const Mat S = H * Pp * H.transpose() + opt.R;
+      if (Eigen::SelfAdjointEigenSolver<Mat>(S, Eigen::EigenvaluesOnly).eigenvalues().maxCoeff() >
+          threshold) {
+        ++res.diffuse_samples;
+        res.innovations.col(k).setConstant(kNaN);
+        continue;
+      }
+    }
+    res.log_likelihood -= innovation_nll(yk, res.y_one_step.col(k), H, Pp, opt.R, obs) +
+                          0.5 * static_cast<double>(obs.size()) * kLog2Pi;
+  }
+  information_criteria(0, record, opt, res);  // a nonlinear model's parameters: as the options give them
+  finish_validation(record, u, opt.max_lag, res);
   return res;
 }
 
