@@ -91,10 +91,7 @@ Command add_estimate(CLI::App& parent) {
       ->capture_default_str();
   app->add_option("--bounds", a->bounds,
                   "State bounds for MHE: lo,hi for every state, or lo1,hi1,lo2,hi2,... (inf allowed)");
-  app->add_option("--solver", a->solver,
-                  "MHE window solver: automatic (CHOLMOD without bounds, the structured QP with them), "
-                  "cholmod, qp, sqp (Gauss-Newton SQP) or ipopt (the reference)")
-      ->check(CLI::IsMember(solver_choice_names()));
+  app->add_option("--solver", a->solver, window_solver_help())->check(CLI::IsMember(window_solver_choices()));
   app->add_option("--mae-states", a->mae_states,
                   "States (1-based, e.g. 3,5) of the reported MAE/RMSE (default all)");
   add_initial_options(app, a->initial);
@@ -124,7 +121,8 @@ Command add_estimate(CLI::App& parent) {
         if (!a->solver.empty()) {
           if (a->method != "mhe")
             throw InvalidInput("--solver: the window solver applies to --method mhe only");
-          m.mhe.solver = parse_solver_choice(a->solver, "--solver");
+          check_window_solver_choice(a->solver, "--solver");
+          m.mhe.solver = a->solver;
         }
         std::vector<int> states;
         if (!a->mae_states.empty()) states = parse_states(a->mae_states, model.nx(), "--mae-states");

@@ -28,7 +28,10 @@ int estimate_grey_box(const EstimateArgs& a, io::GreyBoxModelFile g) {
   check_horizon(g.mhe.horizon, record, a.horizon > 0 ? "--horizon" : a.model);
   if (!a.bounds.empty())
     parse_state_bounds(a.bounds, model.nx(), "--bounds", g.mhe.bounds.x_lo, g.mhe.bounds.x_hi);
-  if (!a.solver.empty()) g.mhe.solver = parse_solver_choice(a.solver, "--solver");
+  if (!a.solver.empty()) {
+    check_window_solver_choice(a.solver, "--solver");
+    g.mhe.solver = a.solver;
+  }
   std::vector<int> states;
   if (!a.mae_states.empty()) states = parse_states(a.mae_states, model.nx(), "--mae-states");
   // x0: "estimate" (the default) needs a linear smoother; a nonlinear model keeps the learn run's

@@ -174,7 +174,7 @@ double relative_difference(const Mat& a, const Mat& b) {
   return (a - b).cwiseAbs().maxCoeff() / std::max(1.0, b.cwiseAbs().maxCoeff());
 }
 
-MheOptions mhe_options(const ReferenceSystem& sys, int horizon, SolverChoice solver) {
+MheOptions mhe_options(const ReferenceSystem& sys, int horizon, const std::string& solver) {
   MheOptions o;
   o.horizon = horizon;
   o.Q = sys.Q;
@@ -291,7 +291,7 @@ void time_checked_window(benchmark::State& state, const std::string& system, int
   CholmodWindowSolver cholmod;
   WindowSolution a, b;
   ref.solve(c.problem, a);
-  cholmod.solve(c.problem, b);
+  cholmod.solve(c.problem, nullptr, b);
   const double diff =
       std::max(relative_difference(a.x, b.x), std::abs(a.cost - b.cost) / std::max(1.0, b.cost));
   if (!a.success || !b.success || !(diff <= 1e-8)) {
@@ -303,7 +303,7 @@ void time_checked_window(benchmark::State& state, const std::string& system, int
     if (time_reference)
       ref.solve(c.problem, a);
     else
-      cholmod.solve(c.problem, b);
+      cholmod.solve(c.problem, nullptr, b);
   };
   for (int i = 0; i < kWarmupSolves; ++i) solve();
   const alloc::Count count = alloc::measure([&] {
@@ -349,7 +349,7 @@ void BM_WindowIpopt(benchmark::State& state, std::string system, int N, IpoptSta
   if (c.model->as_linear() && c.problem.bounds.any() == false) {
     CholmodWindowSolver cholmod;
     WindowSolution exact;
-    cholmod.solve(c.problem, exact);
+    cholmod.solve(c.problem, nullptr, exact);
     state.counters["rel_diff_cholmod"] = relative_difference(out.x, exact.x);
   }
   const alloc::Count count = alloc::measure([&] {
@@ -389,7 +389,7 @@ void BM_WindowQpBounded(benchmark::State& state, int N) {
   QpInteriorPointSolver qp;
   IpoptWindowSolver ipopt;
   WindowSolution out, ref;
-  qp.solve(p, out);
+  qp.solve(p, nullptr, out);
   ipopt.solve(p, nullptr, ref);
   if (!out.success || !ref.success) {
     state.SkipWithError("QP-IPM or Ipopt failed on the bounded leak window");
@@ -397,12 +397,12 @@ void BM_WindowQpBounded(benchmark::State& state, int N) {
   }
   state.counters["rel_diff_ipopt"] = relative_difference(out.x, ref.x);
   state.counters["active_bounds"] = active_bounds(out, p.bounds);
-  for (int i = 0; i < kWarmupSolves; ++i) qp.solve(p, out);
+  for (int i = 0; i < kWarmupSolves; ++i) qp.solve(p, nullptr, out);
   const alloc::Count count = alloc::measure([&] {
-    for (int i = 0; i < kCountedSolves; ++i) qp.solve(p, out);
+    for (int i = 0; i < kCountedSolves; ++i) qp.solve(p, nullptr, out);
   });
   for (auto _ : state) {
-    qp.solve(p, out);
+    qp.solve(p, nullptr, out);
     benchmark::DoNotOptimize(out.cost);
   }
   set_alloc_counters(state, count, kCountedSolves);
@@ -492,7 +492,7 @@ const PassCase& pass_case(const std::string& system, int steps = -1) {
 
 void BM_PassLinear(benchmark::State& state, std::string system, int steps, int N) {
   const PassCase& c = pass_case(system, steps);
-  LinearMhePass pass(c.record, mhe_options(c.sys, N, SolverChoice::cholmod));
+  LinearMhePass pass(c.record, mhe_options(c.sys, N, "cholmod"));
   const double windows = c.record.samples();
   if (!pass.evaluate(*c.sys.linear).finite()) {
     state.SkipWithError("LinearMhePass failed");
@@ -510,28 +510,28 @@ void BM_PassLinear(benchmark::State& state, std::string system, int steps, int N
   state.counters["N"] = N;
 }
 
-void BM_PassMhe(benchmark::State& state, std::string system, SolverChoice solver, int steps, int N) {
+void BM_PassMhe(benchmark::State& state, std::string system, const std::string& solver, int steps, int N) {
   const PassCase& c = pass_case(system, steps);
   const std::shared_ptr<const Model> model =
       c.sys.linear ? std::shared_ptr<const Model>(c.sys.linear) : c.sys.model;
   MheOptions o = mhe_options(c.sys, N, solver);
-  if (solver == SolverChoice::cholmod) o.bounds = Bounds();
+  if (solver == "cholmod") o.bounds = Bounds();
   MovingHorizonEstimator mhe(model, o);
   const MheResult first = mhe.run(c.record);
   const double windows = c.record.samples();
   if (c.sys.linear) {  // both paths must give the same J (SPEC §3: 1e−8 relative)
-    LinearMhePass pass(c.record, mhe_options(c.sys, N, SolverChoice::cholmod));
+    LinearMhePass pass(c.record, mhe_options(c.sys, N, "cholmod"));
     const double J = pass.evaluate(*c.sys.linear).total_cost;
     state.counters["rel_diff_J_fast_path"] = std::abs(first.total_cost - J) / std::abs(J);
   }
-  const int passes = solver == SolverChoice::cholmod ? kCountedPasses : 1;
+  const int passes = solver == "cholmod" ? kCountedPasses : 1;
   const alloc::Count count = alloc::measure([&] {
     for (int i = 0; i < passes; ++i) mhe.run(c.record);
   });
   double ipopt_iterations = 0.0, failed = 0.0, runs = 0.0;
   for (auto _ : state) {
     const MheResult r = mhe.run(c.record);
-    ipopt_iterations += r.summary.ipopt_iterations;
+    ipopt_iterations += r.summary.iterations_by("ipopt");
     failed += r.summary.failed_windows;
     runs += 1.0;
   }
@@ -551,13 +551,13 @@ void BM_PassMhe(benchmark::State& state, std::string system, SolverChoice solver
 
 void BM_ThroughputLinear(benchmark::State& state, std::string system) {
   const PassCase& c = pass_case(system);
-  LinearMhePass pass(c.record, mhe_options(c.sys, c.sys.horizon, SolverChoice::cholmod));
+  LinearMhePass pass(c.record, mhe_options(c.sys, c.sys.horizon, "cholmod"));
   const double windows = c.record.samples();
   for (auto _ : state) benchmark::DoNotOptimize(pass.evaluate(*c.sys.linear).total_cost);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * windows));
 }
 
-void BM_ThroughputMhe(benchmark::State& state, std::string system, SolverChoice solver) {
+void BM_ThroughputMhe(benchmark::State& state, std::string system, const std::string& solver) {
   const PassCase& c = pass_case(system);
   const std::shared_ptr<const Model> model =
       c.sys.linear ? std::shared_ptr<const Model>(c.sys.linear) : c.sys.model;
@@ -595,15 +595,15 @@ void register_all() {
   for (const std::string sys : {"leak", "heat"}) {
     const int N = reference_system(sys).horizon;
     RegisterBenchmark(("pass/linear_mhe_pass/" + sys).c_str(), BM_PassLinear, sys, -1, N);
-    RegisterBenchmark(("pass/mhe_cholmod/" + sys).c_str(), BM_PassMhe, sys, SolverChoice::cholmod, -1, N);
-    RegisterBenchmark(("pass/mhe_ipopt/" + sys).c_str(), BM_PassMhe, sys, SolverChoice::ipopt, -1, N);
+    RegisterBenchmark(("pass/mhe_cholmod/" + sys).c_str(), BM_PassMhe, sys, "cholmod", -1, N);
+    RegisterBenchmark(("pass/mhe_ipopt/" + sys).c_str(), BM_PassMhe, sys, "ipopt", -1, N);
   }
-  RegisterBenchmark("pass/mhe_ipopt/reactor", BM_PassMhe, "reactor", SolverChoice::ipopt, -1, 10);
-  RegisterBenchmark("pass/mhe_sqp/reactor", BM_PassMhe, "reactor", SolverChoice::sqp, -1, 10);
+  RegisterBenchmark("pass/mhe_ipopt/reactor", BM_PassMhe, "reactor", "ipopt", -1, 10);
+  RegisterBenchmark("pass/mhe_sqp/reactor", BM_PassMhe, "reactor", "sqp", -1, 10);
   RegisterBenchmark("window/qp_ipm/leak_bounded/N:10", BM_WindowQpBounded, 10);
   RegisterBenchmark("window/ipopt_warm/leak_bounded/N:10", BM_WindowIpoptWarmBounded, 10);
   RegisterBenchmark("window/sqp/reactor/N:10", BM_WindowSqp, "reactor", 10);
-  RegisterBenchmark("throughput/mhe_sqp/reactor", BM_ThroughputMhe, "reactor", SolverChoice::sqp)
+  RegisterBenchmark("throughput/mhe_sqp/reactor", BM_ThroughputMhe, "reactor", "sqp")
       ->Threads(1)
       ->Threads(2)
       ->UseRealTime();
@@ -612,11 +612,11 @@ void register_all() {
       ->Threads(1)
       ->Threads(2)
       ->UseRealTime();
-  RegisterBenchmark("throughput/mhe_cholmod/leak", BM_ThroughputMhe, "leak", SolverChoice::cholmod)
+  RegisterBenchmark("throughput/mhe_cholmod/leak", BM_ThroughputMhe, "leak", "cholmod")
       ->Threads(1)
       ->Threads(2)
       ->UseRealTime();
-  RegisterBenchmark("throughput/mhe_ipopt/leak", BM_ThroughputMhe, "leak", SolverChoice::ipopt)
+  RegisterBenchmark("throughput/mhe_ipopt/leak", BM_ThroughputMhe, "leak", "ipopt")
       ->Threads(1)
       ->Threads(2)
       ->UseRealTime();
@@ -626,7 +626,7 @@ void register_all() {
     RegisterBenchmark(("scaling_T/linear_mhe_pass/leak/T:" + std::to_string(T)).c_str(), BM_PassLinear,
                       "leak", T, 10);
     RegisterBenchmark(("scaling_T/mhe_cholmod/leak/T:" + std::to_string(T)).c_str(), BM_PassMhe, "leak",
-                      SolverChoice::cholmod, T, 10);
+                      "cholmod", T, 10);
   }
   for (int N : {5, 10, 20, 50, 100})
     RegisterBenchmark(("scaling_N/linear_mhe_pass/leak/N:" + std::to_string(N)).c_str(), BM_PassLinear,

@@ -144,7 +144,7 @@ GreyBoxResult GreyBoxLearner::learn(const Record& record) {
   if (!record.y.array().isFinite().any())
     throw InvalidInput("grey-box learner: the record has no observed output (every y is missing)");
   MheOptions mhe = options_.mhe;
-  mhe.solver = SolverChoice::automatic;            // nonlinear windows: Gauss–Newton SQP, Ipopt as fallback
+  mhe.solver = "automatic";                        // nonlinear windows: Gauss–Newton SQP, Ipopt as fallback
   { MovingHorizonEstimator check(nominal, mhe); }  // validates Q, R, P0, x0, N, bounds
 
   // J(θ): the summed window cost of one nonlinear MHE pass; NaN when a window failed (the BO sees a

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "bomhe/models/validation.hpp"
+#include "engine/window_arrival.hpp"
 
 namespace bomhe {
 
@@ -95,7 +96,7 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
       Sinv = llt.solve(Mat::Identity(m, m));
       alpha = Sinv * e;
       const double q = e.dot(alpha);
-      const double w = static_cast<double>(std::min(N + 1, n - k));
+      const double w = static_cast<double>(windows_containing(k, N, n));
       out.J += w * q;
       out.nll += 0.5 * (q + logdet);
       K.noalias() = PC * Sinv;

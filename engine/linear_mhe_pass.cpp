@@ -7,7 +7,7 @@
 
 #include "bomhe/models/validation.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
-#include "bomhe/solvers/window/cholmod_window_solver.hpp"
+#include "engine/window_arrival.hpp"
 
 namespace bomhe {
 
@@ -16,11 +16,24 @@ bool PassOutput::finite() const {
 }
 
 struct LinearMhePass::Workspace {
+  Workspace(const MheOptions& o) : options(o), arrival(o.x0, o.P0), solvers(o.window_solver_options()) {}
+
+  // The solver of a window of `length` states: the named one, else the automatic choice (the same
+  // as the estimator's for a linear window without bounds).
+  WindowSolver& solver_for(int length, int nx) {
+    int& i = solver_of_length[static_cast<std::size_t>(length)];
+    if (i < 0) i = named >= 0 ? named : solvers.automatic(WindowTraits{true, false, nx, length});
+    return solvers.solver(i);
+  }
+
   MheOptions options;
   Mat y_raw, u;
   MeasurementData meas;
-  Mat Q_inv, P0_inv;
-  CholmodWindowSolver cholmod;
+  Mat Q_inv;
+  ArrivalCost arrival;
+  WindowSolverSet solvers;
+  int named = -1;                     // the solver options.solver names (−1: automatic)
+  std::vector<int> solver_of_length;  // the solver of each window length (−1: not chosen yet)
   WindowProblem problem;
   std::vector<WindowSolution> solutions;  // one per window length: no resizing between windows
   PassOutput out;
@@ -33,11 +46,11 @@ struct LinearMhePass::Workspace {
   std::vector<double> logdet_R;  // log det R_oo of each sample's observed components
 };
 
-LinearMhePass::LinearMhePass(const Record& record, const MheOptions& options)
-    : ws_(std::make_unique<Workspace>()) {
+namespace {
+
+// The checks the workspace's members rely on, before any of them is built.
+const MheOptions& checked(const Record& record, const MheOptions& options) {
   record.validate();
-  Workspace& w = *ws_;
-  w.options = options;
   if (options.horizon < 1)
     throw InvalidInput("MHE horizon N must be >= 1, got " + std::to_string(options.horizon));
   const int nx = static_cast<int>(options.Q.rows());
@@ -45,12 +58,22 @@ LinearMhePass::LinearMhePass(const Record& record, const MheOptions& options)
   require_spd(options.R, "measurement noise covariance R", record.ny());
   require_spd(options.P0, "prior covariance P0", nx);
   require_size(options.x0, nx, "prior mean x0");
+  if (options.solver != "automatic") check_window_solver_choice(options.solver, "MHE solver");
+  return options;
+}
+
+}  // namespace
+
+LinearMhePass::LinearMhePass(const Record& record, const MheOptions& options)
+    : ws_(std::make_unique<Workspace>(checked(record, options))) {
+  Workspace& w = *ws_;
+  const int nx = static_cast<int>(options.Q.rows());
+  if (options.solver != "automatic") w.named = w.solvers.find(options.solver);
   w.y_raw = record.y;
   w.u = record.u;
   if (w.u.cols() != record.y.cols()) w.u.resize(0, record.y.cols());
   w.meas = MeasurementData::build(record.y, options.R);
   w.Q_inv = options.Q.llt().solve(Mat::Identity(nx, nx));
-  w.P0_inv = options.P0.llt().solve(Mat::Identity(nx, nx));
   const int n = record.samples();
   w.logdet_R.assign(static_cast<std::size_t>(n), 0.0);
   for (int k = 0; k < n; ++k) {
@@ -72,6 +95,7 @@ LinearMhePass::LinearMhePass(const Record& record, const MheOptions& options)
   w.problem.x_prior.resize(nx);
   w.problem.P_prior_inv.resize(nx, nx);
   w.solutions.resize(static_cast<std::size_t>(std::min(options.horizon + 1, n)));
+  w.solver_of_length.assign(w.solutions.size() + 1, -1);
 }
 
 LinearMhePass::~LinearMhePass() = default;
@@ -106,27 +130,15 @@ const PassOutput& LinearMhePass::evaluate(const LinearModel& model) {
     out.x_hat.rightCols(n - t).setConstant(nan);
   };
   for (int t = 0; t < n; ++t) {
-    const int s = std::max(0, t - N);
-    // Arrival cost (SPEC §2, filtering update): the user's prior while s = 0.
-    if (s == 0) {
-      w.problem.x_prior = w.options.x0;
-      w.problem.P_prior_inv = w.P0_inv;
-    } else {
-      w.problem.x_prior = w.x_pred.col(s);
-      w.llt_nx.compute(w.P_pred[static_cast<std::size_t>(s)]);
-      w.problem.P_prior_inv.setIdentity();
-      w.llt_nx.solveInPlace(w.problem.P_prior_inv);
-    }
-    w.problem.s = s;
-    w.problem.t = t;
-    // A model that makes the pass diverge (an unstable θ) ends it: J is not finite, and the
-    // learner records it as such.
-    if (!w.problem.x_prior.allFinite() || !w.problem.P_prior_inv.allFinite()) {
+    // The arrival cost (engine/window_arrival.hpp, filtering update). A model that makes the pass
+    // diverge (an unstable θ) ends it: J is not finite, and the learner records it as such.
+    const int s = window_start(t, N);
+    if (!w.arrival.set(w.problem, s, t, 0, w.x_pred.col(s), &w.P_pred[static_cast<std::size_t>(s)])) {
       fail_from(t);
       return out;
     }
     WindowSolution& solution = w.solutions[static_cast<std::size_t>(t - s)];
-    w.cholmod.solve(w.problem, solution);
+    w.solver_for(t - s + 1, nx).solve(w.problem, nullptr, solution);
     if (!solution.success || !std::isfinite(solution.cost)) {
       fail_from(t);
       return out;

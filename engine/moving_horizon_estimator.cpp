@@ -11,9 +11,7 @@
 #include "bomhe/models/linearized_model.hpp"
 #include "bomhe/models/validation.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
-#include "bomhe/solvers/window/cholmod_window_solver.hpp"
-#include "bomhe/solvers/window/gauss_newton_sqp.hpp"
-#include "bomhe/solvers/window/qp_interior_point.hpp"
+#include "engine/window_arrival.hpp"
 
 namespace bomhe {
 
@@ -36,7 +34,6 @@ struct MovingHorizonEstimator::Scratch {
   KalmanWorkspace kalman;
   Vec x_prior, x_filtered, u, hx, fx, y, uk;
   Mat H, F, P_filtered;
-  Eigen::LLT<Mat> llt;
   std::vector<Mat> spare;  // P⁻ matrices dropped by compact(), reused by advance_riccati()
 };
 
@@ -57,20 +54,22 @@ MovingHorizonEstimator::MovingHorizonEstimator(std::shared_ptr<const Model> mode
     if (options_.bounds.w_lo[i] > 0 || options_.bounds.w_hi[i] < 0)
       throw InvalidInput("process noise bounds: bound " + std::to_string(i + 1) +
                          " excludes 0 (the noise-free prediction must be feasible)");
-  if (options_.solver == SolverChoice::cholmod && (!model_->as_linear() || options_.linearize))
-    throw InvalidInput("MHE solver 'cholmod' needs a linear model (use 'automatic' or 'ipopt')");
-  if (options_.solver == SolverChoice::cholmod && options_.bounds.any())
-    throw InvalidInput("MHE solver 'cholmod' cannot enforce bounds (use 'automatic' or 'ipopt')");
-  if (options_.solver == SolverChoice::qp && !model_->as_linear() && !options_.linearize)
-    throw InvalidInput("MHE solver 'qp' needs a linear model or linearize (use 'automatic' or 'ipopt')");
   Q_inv_ = spd_inverse(options_.Q);
   scratch_ = std::make_unique<Scratch>();
-  ipopt_ = std::make_unique<IpoptWindowSolver>(options_.ipopt);
-  cholmod_ = std::make_unique<CholmodWindowSolver>();
-  qp_ = std::make_unique<QpInteriorPointSolver>(options_.qp);
-  SqpOptions sqp = options_.sqp;
-  sqp.qp = options_.qp;
-  sqp_ = std::make_unique<GaussNewtonSqp>(sqp);
+  arrival_ = std::make_unique<ArrivalCost>(options_.x0, options_.P0);
+  solvers_ = WindowSolverSet(options_.window_solver_options());
+  reference_ = solvers_.find(kReferenceWindowSolver);
+  if (options_.solver != "automatic") {
+    check_window_solver_choice(options_.solver, "MHE solver");
+    named_ = solvers_.find(options_.solver);
+    const WindowSolverInfo& info = solvers_.info(named_);
+    const std::string quoted = "MHE solver '" + info.name + "'";
+    if (!info.can.nonlinear && !model_->as_linear() && !options_.linearize)
+      throw InvalidInput(quoted + " needs a linear model or linearize (use 'automatic' or 'ipopt')");
+    if (!info.can.bounds && options_.bounds.any())
+      throw InvalidInput(quoted + " cannot enforce bounds (use 'automatic' or 'ipopt')");
+    named_fallback_ = info.fallback.empty() ? -1 : solvers_.find(info.fallback);
+  }
   reset();
 }
 
@@ -95,6 +94,8 @@ void MovingHorizonEstimator::reset() {
   nll_ = 0.0;
   stats_.clear();
   summary_ = MheSummary();
+  for (int i = 0; i < solvers_.size(); ++i)
+    summary_.solvers.push_back({solvers_.info(i).name, solvers_.info(i).label, 0, 0});
   problem_ = WindowProblem();
   problem_.Q_inv = &Q_inv_;
   problem_.meas = &meas_;
@@ -174,90 +175,73 @@ void MovingHorizonEstimator::fill_guess(int s) {
   }
 }
 
+bool MovingHorizonEstimator::set_arrival(int s) {
+  // The user's prior while the window starts at 0; then x̄_s by the arrival update, with P_s the
+  // Riccati prediction covariance (P0 for the fixed update).
+  const int j_s = s - offset_;
+  const bool smooth = options_.arrival == ArrivalUpdate::smoothing && previous_valid_ && s > 0;
+  const Mat* P = options_.arrival == ArrivalUpdate::fixed ? nullptr : &P_pred_[static_cast<std::size_t>(j_s)];
+  if (smooth) return arrival_->set(problem_, s, t_, offset_, previous_.x.col(s - previous_s_), P);
+  return arrival_->set(problem_, s, t_, offset_, x_pred_.col(j_s), P);
+}
+
+void MovingHorizonEstimator::failed_attempt(WindowStats& st, const std::string& label,
+                                            const std::string& why) {
+  const std::string line = label + ": " + why;
+  st.reason += (st.reason.empty() ? "" : "; ") + line;
+  summary_.failures.push_back("t=" + std::to_string(t_) + " " + line);
+}
+
+bool MovingHorizonEstimator::attempt(int solver, int s, WindowStats& st) {
+  const WindowSolverInfo& info = solvers_.info(solver);
+  const WindowSolution* warm = nullptr;
+  if (info.uses_warm_start) {
+    fill_guess(s);
+    warm = &guess_;
+  }
+  const WindowReport& r = solvers_.solver(solver).solve(problem_, warm, current_);
+  summary_.rejected_non_finite += r.rejected_non_finite;
+  if (r.success && r.rejected_non_finite > 0)
+    summary_.failures.push_back("t=" + std::to_string(t_) + " " + info.label + ": " +
+                                std::to_string(r.rejected_non_finite) +
+                                " trial point(s) rejected: the model returned NaN/inf");
+  if (!r.success) failed_attempt(st, info.label, r.reason);
+  return r.success;
+}
+
 void MovingHorizonEstimator::solve_window() {
   const int t = t_;
-  const int s = std::max(0, t - options_.horizon);
-  const int j_s = s - offset_;
-
-  // Arrival cost (SPEC §2): the user's prior while the window still starts at 0.
-  const Mat* P = &options_.P0;
-  if (s == 0) {
-    problem_.x_prior = options_.x0;
-  } else {
-    const bool smooth = options_.arrival == ArrivalUpdate::smoothing && previous_valid_;
-    if (smooth)
-      problem_.x_prior = previous_.x.col(s - previous_s_);
-    else
-      problem_.x_prior = x_pred_.col(j_s);
-    if (options_.arrival != ArrivalUpdate::fixed) P = &P_pred_[static_cast<std::size_t>(j_s)];
-  }
-  // P⁻¹ of the arrival cost, in place (the factor and the inverse keep their storage).
-  scratch_->llt.compute(*P);
-  problem_.P_prior_inv.setIdentity(P->rows(), P->cols());
-  scratch_->llt.solveInPlace(problem_.P_prior_inv);
-  problem_.s = j_s;
-  problem_.t = t - offset_;
-
-  std::unique_ptr<LinearizedModel> linearized;
-  problem_.model = model_.get();
-  if (options_.linearize) {
-    linearized = std::make_unique<LinearizedModel>(*model_, problem_.x_prior);
-    problem_.model = linearized.get();
-  }
-  const bool linear = problem_.model->as_linear() != nullptr;
-
+  const int s = window_start(t, options_.horizon);
   WindowStats st;
   st.t = t;
   const auto start = Clock::now();
-  bool done = false;
-  // Records a failed attempt: the window's reason text and one line in the summary.
-  auto failed_attempt = [&](WindowSolver solver, const std::string& why) {
-    const std::string line = std::string(window_solver_name(solver)) + ": " + why;
-    st.reason += (st.reason.empty() ? "" : "; ") + line;
-    summary_.failures.push_back("t=" + std::to_string(t) + " " + line);
-  };
-  const bool bounded = options_.bounds.any();
-  const bool prior_finite = problem_.x_prior.allFinite() && problem_.P_prior_inv.allFinite();
+  const bool prior_finite = set_arrival(s);
+  std::unique_ptr<LinearizedModel> linearized;
+  problem_.model = model_.get();
+  if (options_.linearize && prior_finite) {
+    linearized = std::make_unique<LinearizedModel>(*model_, problem_.x_prior);
+    problem_.model = linearized.get();
+  }
+  int served = -1;  // the solver whose estimate is kept
   if (!prior_finite) {
     // The estimate has diverged (e.g. an unstable model): no solver runs, the window fails.
-    failed_attempt(WindowSolver::prediction, "the prior diverged (non-finite arrival cost)");
+    failed_attempt(st, "prediction", "the prior diverged (non-finite arrival cost)");
     current_.success = false;
     current_.status = -1;
     current_.iterations = 0;
-    done = true;
-  } else if (options_.solver == SolverChoice::cholmod ||
-             (options_.solver == SolverChoice::automatic && linear && !bounded)) {
-    cholmod_->solve(problem_, current_);
-    st.solver = WindowSolver::cholmod;
-    done = current_.success;
-    if (!done) failed_attempt(WindowSolver::cholmod, cholmod_->last_error());
-    if (options_.solver == SolverChoice::cholmod) done = true;  // no fallback when asked for CHOLMOD
-  } else if (options_.solver == SolverChoice::qp || (options_.solver == SolverChoice::automatic && linear)) {
-    qp_->solve(problem_, current_);
-    st.solver = WindowSolver::qp;
-    done = current_.success;
-    if (done) summary_.qp_iterations += current_.iterations;
-    if (!done) failed_attempt(WindowSolver::qp, qp_status_name(qp_->last_status()));
-  } else if (options_.solver == SolverChoice::sqp || options_.solver == SolverChoice::automatic) {
-    fill_guess(s);
-    sqp_->solve(problem_, &guess_, current_);
-    st.solver = WindowSolver::sqp;
-    summary_.rejected_non_finite += sqp_->last_rejected_non_finite();
-    if (sqp_->last_rejected_non_finite() > 0 && current_.success)
-      summary_.failures.push_back("t=" + std::to_string(t) +
-                                  " SQP: " + std::to_string(sqp_->last_rejected_non_finite()) +
-                                  " trial point(s) rejected: the model returned NaN/inf");
-    done = current_.success;
-    if (done) summary_.sqp_iterations += current_.iterations;
-    if (!done) failed_attempt(WindowSolver::sqp, sqp_status_name(sqp_->last_status()));
-  }
-  if (!done) {
-    st.fallback = st.solver != WindowSolver::ipopt && !st.reason.empty();
-    fill_guess(s);
-    ipopt_->solve(problem_, &guess_, current_);
-    st.solver = WindowSolver::ipopt;
-    if (current_.success) summary_.ipopt_iterations += current_.iterations;
-    if (!current_.success) failed_attempt(WindowSolver::ipopt, ipopt_status_name(current_.status));
+  } else {
+    const WindowTraits traits{problem_.model->as_linear() != nullptr, options_.bounds.any(), model_->nx(),
+                              t - s + 1};
+    const int first = named_ >= 0 ? named_ : solvers_.automatic(traits);
+    served = first >= 0 ? first : reference_;
+    if (!attempt(served, s, st)) {
+      const int fallback = named_ >= 0 ? named_fallback_ : (served != reference_ ? reference_ : -1);
+      if (fallback >= 0) {
+        st.fallback = true;
+        served = fallback;
+        attempt(served, s, st);
+      }
+    }
   }
   // A window whose cost or estimate is not finite (e.g. a record value so large that the cost
   // overflows) has failed too: it is counted and its estimate is the prediction.
@@ -267,16 +251,21 @@ void MovingHorizonEstimator::solve_window() {
   st.success = current_.success;
   st.status = current_.status;
   st.iterations = current_.iterations;
+  st.rejected_non_finite = current_.rejected_non_finite;
+  keep_window(s, current_.success ? served : -1, st);
+}
 
+void MovingHorizonEstimator::keep_window(int s, int solver, WindowStats& st) {
+  const int t = t_;
   ++summary_.windows;
   summary_.total_seconds += st.seconds;
   summary_.max_window_seconds = std::max(summary_.max_window_seconds, st.seconds);
   if (st.fallback) ++summary_.fallback_windows;
-  if (current_.success) {
-    if (st.solver == WindowSolver::cholmod) ++summary_.cholmod_windows;
-    if (st.solver == WindowSolver::qp) ++summary_.qp_windows;
-    if (st.solver == WindowSolver::sqp) ++summary_.sqp_windows;
-    if (st.solver == WindowSolver::ipopt) ++summary_.ipopt_windows;
+  if (solver >= 0) {
+    SolverTally& tally = summary_.solvers[static_cast<std::size_t>(solver)];
+    ++tally.windows;
+    tally.iterations += current_.iterations;
+    st.solver = tally.name;
     x_hat_.col(t) = current_.x.col(current_.x.cols() - 1);
     window_cost_[t] = current_.cost;
     total_cost_ += current_.cost;
@@ -287,7 +276,7 @@ void MovingHorizonEstimator::solve_window() {
     // A failed window never aborts the run: the estimate falls back to the prediction, projected
     // onto the state bounds so that every reported estimate satisfies them.
     ++summary_.failed_windows;
-    st.solver = WindowSolver::prediction;
+    st.solver = "prediction";
     x_hat_.col(t) = x_pred_.col(t - offset_);
     if (options_.bounds.x_lo.size() > 0)
       x_hat_.col(t) = x_hat_.col(t).cwiseMax(options_.bounds.x_lo).cwiseMin(options_.bounds.x_hi);
@@ -295,7 +284,7 @@ void MovingHorizonEstimator::solve_window() {
     total_cost_ = std::numeric_limits<double>::quiet_NaN();
     previous_valid_ = false;
   }
-  stats_.push_back(st);
+  stats_.push_back(std::move(st));
 }
 
 void MovingHorizonEstimator::advance_riccati() {
@@ -386,43 +375,25 @@ MheResult MovingHorizonEstimator::result() const {
   return r;
 }
 
-const std::vector<std::string>& solver_choice_names() {
-  static const std::vector<std::string> names = {"automatic", "cholmod", "qp", "sqp", "ipopt"};
-  return names;
+int MheSummary::windows_by(const std::string& name) const {
+  for (const SolverTally& t : solvers)
+    if (t.name == name) return t.windows;
+  return 0;
 }
 
-SolverChoice parse_solver_choice(const std::string& name, const std::string& what) {
-  static const SolverChoice choices[] = {SolverChoice::automatic, SolverChoice::cholmod, SolverChoice::qp,
-                                         SolverChoice::sqp, SolverChoice::ipopt};
-  const auto& names = solver_choice_names();
-  std::string valid;
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    if (name == names[i]) return choices[i];
-    valid += (i ? ", \"" : "\"") + names[i] + "\"";
-  }
-  throw InvalidInput(what + ": expected " + valid + ", got \"" + name + "\"");
-}
-
-const char* window_solver_name(WindowSolver s) {
-  switch (s) {
-    case WindowSolver::cholmod:
-      return "CHOLMOD";
-    case WindowSolver::qp:
-      return "QP-IPM";
-    case WindowSolver::sqp:
-      return "SQP";
-    case WindowSolver::ipopt:
-      return "Ipopt";
-    case WindowSolver::prediction:
-      return "prediction";
-  }
-  return "?";
+int MheSummary::iterations_by(const std::string& name) const {
+  for (const SolverTally& t : solvers)
+    if (t.name == name) return t.iterations;
+  return 0;
 }
 
 std::string MheSummary::brief_report() const {
+  // Only the solvers that served a window, in registry order, then the failed ones.
   std::ostringstream os;
-  os << "MHE: " << windows << " windows (" << cholmod_windows << " CHOLMOD, " << qp_windows << " QP-IPM, "
-     << sqp_windows << " SQP, " << ipopt_windows << " Ipopt, " << failed_windows << " failed";
+  os << "MHE: " << windows << " windows (";
+  for (const SolverTally& t : solvers)
+    if (t.windows > 0) os << t.windows << " " << t.label << ", ";
+  os << failed_windows << " failed";
   if (fallback_windows > 0) os << "; " << fallback_windows << " by a fallback";
   os << "), " << std::setprecision(3) << total_seconds * 1e3 << " ms";
   if (!failures.empty()) os << "; first failure " << failures.front();
@@ -431,20 +402,28 @@ std::string MheSummary::brief_report() const {
 
 std::string MheSummary::full_report() const {
   std::ostringstream os;
-  os << "Moving horizon estimation summary\n"
-     << "  windows                 " << windows << "\n"
-     << "  solved by CHOLMOD       " << cholmod_windows << "\n"
-     << "  solved by QP-IPM        " << qp_windows << " (" << qp_iterations << " iterations)\n"
-     << "  solved by SQP           " << sqp_windows << " (" << sqp_iterations << " iterations)\n"
-     << "  solved by Ipopt         " << ipopt_windows << " (" << ipopt_iterations << " iterations)\n"
-     << "  failed (prediction)     " << failed_windows << "\n"
-     << "  served by a fallback    " << fallback_windows << "\n"
-     << "  NaN/inf trial points    " << rejected_non_finite << " (rejected by the SQP line search)\n"
-     << std::setprecision(4) << "  total solve time        " << total_seconds * 1e3 << " ms\n"
-     << "  mean / max per window   " << (windows ? total_seconds / windows * 1e6 : 0.0) << " / "
-     << max_window_seconds * 1e6 << " us\n";
+  auto row = [&os](const std::string& what) { os << "  " << std::left << std::setw(24) << what; };
+  os << "Moving horizon estimation summary\n";
+  row("windows");
+  os << windows << "\n";
+  for (const SolverTally& t : solvers) {
+    row("solved by " + t.label);
+    os << t.windows << " (" << t.iterations << " iterations)\n";
+  }
+  row("failed (prediction)");
+  os << failed_windows << "\n";
+  row("served by a fallback");
+  os << fallback_windows << "\n";
+  row("NaN/inf trial points");
+  os << rejected_non_finite << " (rejected by a line search)\n";
+  os << std::setprecision(4);
+  row("total solve time");
+  os << total_seconds * 1e3 << " ms\n";
+  row("mean / max per window");
+  os << (windows ? total_seconds / windows * 1e6 : 0.0) << " / " << max_window_seconds * 1e6 << " us\n";
   if (!failures.empty()) {
-    os << "  failed attempts         " << failures.size() << "\n";
+    row("failed attempts");
+    os << failures.size() << "\n";
     for (const std::string& f : failures) os << "    " << f << "\n";
   }
   return os.str();

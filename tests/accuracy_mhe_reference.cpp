@@ -62,8 +62,8 @@ TEST(AccuracyReactor, ConstrainedMheStaysFeasibleAndBeatsTheEkf) {
     std::printf(
         "reactor seed %llu: MAE last half: constrained MHE %.4f, EKF %.4f; EKF negative at %d of %d steps;"
         " %d SQP, %d Ipopt windows, %d failed\n",
-        static_cast<unsigned long long>(seed), m, e, ekf_negative, n - half, r.summary.sqp_windows,
-        r.summary.ipopt_windows, r.summary.failed_windows);
+        static_cast<unsigned long long>(seed), m, e, ekf_negative, n - half, r.summary.windows_by("sqp"),
+        r.summary.windows_by("ipopt"), r.summary.failed_windows);
     EXPECT_GE(r.x_hat.minCoeff(), -1e-8);
     EXPECT_LE(m, 0.1 * e);
     EXPECT_EQ(r.summary.failed_windows, 0);
@@ -80,9 +80,9 @@ TEST(AccuracyReactor, SqpPathMatchesIpoptOverSeeds) {
   for (int seed = 1; seed <= seeds; ++seed) {
     const Record rec = simulate(sys, static_cast<std::uint64_t>(seed));
     MheOptions o = estimator_options(sys);
-    o.solver = SolverChoice::sqp;
+    o.solver = "sqp";
     const MheResult q = MovingHorizonEstimator(sys.model, o).run(rec);
-    o.solver = SolverChoice::ipopt;
+    o.solver = "ipopt";
     const MheResult i = MovingHorizonEstimator(sys.model, o).run(rec);
     const KalmanResult ekf =
         kalman_filter(*sys.model, rec.u, rec.y, KalmanOptions{sys.Q, sys.R, sys.P0, sys.x0_prior});

@@ -91,7 +91,7 @@ TEST_P(CholmodSeeds, WindowsMatchDenseLeastSquares) {
         const Mat P_prior = ts::random_spd(rng, sys.model.nx(), 3.0);
         const Vec x_prior = S.data.x.col(s) + rng.normal(sys.model.nx());
         const WindowProblem p = S.problem(s, t, x_prior, P_prior.inverse());
-        solver.solve(p, out);
+        solver.solve(p, nullptr, out);
         expect_matches_dense(
             S, p, P_prior, out,
             "s=" + std::to_string(s) + " t=" + std::to_string(t) + " p_missing=" + std::to_string(p_missing));
@@ -113,7 +113,7 @@ TEST_P(CholmodSeeds, SlidingWindowsAnalyseOncePerLength) {
       const int s = std::max(0, t - N);
       const Mat P_prior = 10.0 * Mat::Identity(5, 5);
       const WindowProblem p = S.problem(s, t, S.data.x.col(s), P_prior.inverse());
-      solver.solve(p, out);
+      solver.solve(p, nullptr, out);
       expect_matches_dense(S, p, P_prior, out, "t=" + std::to_string(t));
     }
   }
@@ -130,23 +130,23 @@ TEST(CholmodWindow, CacheFollowsModelQAndWeightChanges) {
   WindowSolution out;
   const Mat P_prior = ts::random_spd(rng, 4, 2.0);
   const Vec x_prior = rng.normal(4);
-  solver.solve(S.problem(2, 12, x_prior, P_prior.inverse()), out);
+  solver.solve(S.problem(2, 12, x_prior, P_prior.inverse()), nullptr, out);
   expect_matches_dense(S, S.problem(2, 12, x_prior, P_prior.inverse()), P_prior, out, "first");
 
   const LinearModel& m = S.sys.model;
   S.sys.model = LinearModel(0.8 * m.A() + 0.05 * ts::random_matrix(rng, 4, 4), m.B(),
                             m.C() + 0.1 * ts::random_matrix(rng, 3, 4), m.c());
-  solver.solve(S.problem(2, 12, x_prior, P_prior.inverse()), out);
+  solver.solve(S.problem(2, 12, x_prior, P_prior.inverse()), nullptr, out);
   expect_matches_dense(S, S.problem(2, 12, x_prior, P_prior.inverse()), P_prior, out, "new model");
 
   S.sys.Q *= 2.5;
   S.Q_inv = S.sys.Q.inverse();  // same object, new values
-  solver.solve(S.problem(2, 12, x_prior, P_prior.inverse()), out);
+  solver.solve(S.problem(2, 12, x_prior, P_prior.inverse()), nullptr, out);
   expect_matches_dense(S, S.problem(2, 12, x_prior, P_prior.inverse()), P_prior, out, "new Q");
 
   S.sys.R = ts::random_spd(rng, 3, 0.7);
   S.meas = MeasurementData::build(S.data.y, S.sys.R);  // same object, new weights
-  solver.solve(S.problem(2, 12, x_prior, P_prior.inverse()), out);
+  solver.solve(S.problem(2, 12, x_prior, P_prior.inverse()), nullptr, out);
   expect_matches_dense(S, S.problem(2, 12, x_prior, P_prior.inverse()), P_prior, out, "new R");
   EXPECT_EQ(solver.symbolic_analyses(), 1u);
 }
@@ -176,7 +176,7 @@ TEST(CholmodWindow, BatchEqualsRtsSmootherAndFilter) {
       const Mat P0_inv = sys.P0.inverse();
       for (int t = 0; t <= T; ++t) {
         solver.solve(bomhe::full_information_problem(sys.model, S.meas, S.data.u, sys.x0, P0_inv, S.Q_inv, t),
-                     out);
+                     nullptr, out);
         ASSERT_TRUE(out.success);
         EXPECT_LT(ts::rel_error(out.x.col(t), kf.x_filtered.col(t)), 1e-9) << "t = " << t;
       }
@@ -206,17 +206,17 @@ TEST(CholmodWindow, NotPositiveDefiniteReportsFailure) {
   WindowSolution out;
   const Mat zero = Mat::Zero(4, 4);
   for (const auto& [s, t] : std::vector<std::pair<int, int>>{{8, 8}, {7, 12}}) {
-    EXPECT_NO_THROW(solver.solve(S.problem(s, t, Vec::Zero(4), zero), out));
+    EXPECT_NO_THROW(solver.solve(S.problem(s, t, Vec::Zero(4), zero), nullptr, out));
     EXPECT_FALSE(out.success) << s << ".." << t;
     EXPECT_NE(out.status, 0);
-    EXPECT_GT(std::strlen(solver.last_error()), 0u);
+    EXPECT_GT(out.reason.size(), 0u);
   }
   // The same lengths still solve once the problem is well posed.
   const Mat P_prior = Mat::Identity(4, 4);
-  solver.solve(S.problem(7, 12, Vec::Zero(4), P_prior), out);
+  solver.solve(S.problem(7, 12, Vec::Zero(4), P_prior), nullptr, out);
   EXPECT_TRUE(out.success);
   EXPECT_EQ(out.status, 0);
-  EXPECT_STREQ(solver.last_error(), "");
+  EXPECT_EQ(out.reason, "");
   expect_matches_dense(S, S.problem(7, 12, Vec::Zero(4), P_prior), P_prior, out, "recovered");
 }
 
@@ -229,28 +229,28 @@ TEST(CholmodWindow, RejectsNonLinearModelAndBadProblems) {
   const OpaqueLinear opaque(S.sys.model);
   WindowProblem p = S.problem(0, 5, Vec::Zero(4), I);
   p.model = &opaque;
-  EXPECT_THROW(solver.solve(p, out), InvalidInput);
+  EXPECT_THROW(solver.solve(p, nullptr, out), InvalidInput);
   try {
-    solver.solve(p, out);
+    solver.solve(p, nullptr, out);
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("not linear"), std::string::npos) << e.what();
   }
   p = S.problem(0, 11, Vec::Zero(4), I);
-  EXPECT_THROW(solver.solve(p, out), InvalidInput);  // past the record
+  EXPECT_THROW(solver.solve(p, nullptr, out), InvalidInput);  // past the record
   p = S.problem(5, 4, Vec::Zero(4), I);
-  EXPECT_THROW(solver.solve(p, out), InvalidInput);  // t < s
+  EXPECT_THROW(solver.solve(p, nullptr, out), InvalidInput);  // t < s
   p = S.problem(0, 5, Vec::Zero(3), I);
-  EXPECT_THROW(solver.solve(p, out), InvalidInput);
+  EXPECT_THROW(solver.solve(p, nullptr, out), InvalidInput);
   p = S.problem(0, 5, Vec::Zero(4), Mat::Identity(3, 3));
-  EXPECT_THROW(solver.solve(p, out), InvalidInput);
+  EXPECT_THROW(solver.solve(p, nullptr, out), InvalidInput);
   p = S.problem(0, 5, Vec::Zero(4), I);
   p.meas = nullptr;
-  EXPECT_THROW(solver.solve(p, out), InvalidInput);
+  EXPECT_THROW(solver.solve(p, nullptr, out), InvalidInput);
   p = S.problem(0, 5, Vec::Zero(4), I);
   p.u = nullptr;
-  EXPECT_THROW(solver.solve(p, out), InvalidInput);
+  EXPECT_THROW(solver.solve(p, nullptr, out), InvalidInput);
   p = S.problem(0, 5, Vec::Constant(4, std::numeric_limits<double>::quiet_NaN()), I);
-  EXPECT_THROW(solver.solve(p, out), InvalidInput);
+  EXPECT_THROW(solver.solve(p, nullptr, out), InvalidInput);
 }
 
 // One solver per thread, both threads solving at the same time, must give the single-threaded
@@ -267,7 +267,7 @@ TEST(CholmodWindow, TwoSolversInTwoThreads) {
     for (int pass = 0; pass < passes; ++pass)
       for (int t = 0; t <= 60; ++t) {
         const int s = std::max(0, t - 10);
-        solver.solve(S.problem(s, t, S.data.x.col(s), P_prior_inv), out);
+        solver.solve(S.problem(s, t, S.data.x.col(s), P_prior_inv), nullptr, out);
         if (out.success)
           estimates.col(t) = out.x.col(out.x.cols() - 1);
         else

@@ -112,10 +112,10 @@ TEST_F(Cli, EstimateSolverChoice) {
   const std::string est = "estimate --record rec.csv --model leak.json --bounds 0,1.5 ";
   Outcome r = bomhe(est + "--solver qp -o qp.csv");
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_NE(r.out.find(" 0 Ipopt, 0 failed"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("(91 QP-IPM, 0 failed)"), std::string::npos) << r.out;
   r = bomhe(est + "--solver ipopt -o ipopt.csv");
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_NE(r.out.find(" 0 QP-IPM, 0 SQP,"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("(91 Ipopt, 0 failed)"), std::string::npos) << r.out;
   ASSERT_EQ(bomhe(est + "--solver sqp -o sqp.csv").status, 0);
   const Eigen::MatrixXd qp = read_table(work_dir() / "qp.csv"), ip = read_table(work_dir() / "ipopt.csv"),
                         sqp = read_table(work_dir() / "sqp.csv");

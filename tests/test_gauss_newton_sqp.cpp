@@ -84,7 +84,7 @@ Case reactor_case(std::uint64_t seed) {
   return Case{sys.model, simulate(sys, seed), estimator_options(sys)};
 }
 
-MheResult run_with(const Case& c, SolverChoice s) {
+MheResult run_with(const Case& c, const std::string& s) {
   MheOptions o = c.options;
   o.solver = s;
   MovingHorizonEstimator mhe(c.model, o);
@@ -92,14 +92,14 @@ MheResult run_with(const Case& c, SolverChoice s) {
 }
 
 void expect_sqp_equals_ipopt(const Case& c, const char* what, int max_fallbacks = 0) {
-  const MheResult q = run_with(c, SolverChoice::sqp);
-  const MheResult i = run_with(c, SolverChoice::ipopt);
+  const MheResult q = run_with(c, "sqp");
+  const MheResult i = run_with(c, "ipopt");
   const int n = c.record.samples();
   // Every window is served by SQP, or (at most `max_fallbacks`) by the Ipopt fallback, never failed.
-  EXPECT_GE(q.summary.sqp_windows, n - max_fallbacks) << what << "\n" << q.summary.full_report();
-  EXPECT_EQ(q.summary.sqp_windows + q.summary.ipopt_windows, n) << what;
+  EXPECT_GE(q.summary.windows_by("sqp"), n - max_fallbacks) << what << "\n" << q.summary.full_report();
+  EXPECT_EQ(q.summary.windows_by("sqp") + q.summary.windows_by("ipopt"), n) << what;
   EXPECT_EQ(q.summary.failed_windows, 0) << what;
-  EXPECT_EQ(i.summary.ipopt_windows, n) << what << "\n" << i.summary.full_report();
+  EXPECT_EQ(i.summary.windows_by("ipopt"), n) << what << "\n" << i.summary.full_report();
   for (int t = 0; t < n; ++t) {
     const double sx = std::max(1.0, i.x_hat.col(t).cwiseAbs().maxCoeff());
     EXPECT_LT((q.x_hat.col(t) - i.x_hat.col(t)).cwiseAbs().maxCoeff() / sx, 1e-6) << what << " t=" << t;
@@ -116,7 +116,7 @@ void expect_sqp_equals_ipopt(const Case& c, const char* what, int max_fallbacks 
 TEST(SqpEqualsIpopt, ReactorEveryWindow) {
   const Case c = reactor_case(3);
   expect_sqp_equals_ipopt(c, "reactor");
-  const MheResult q = run_with(c, SolverChoice::sqp);
+  const MheResult q = run_with(c, "sqp");
   EXPECT_GE(q.x_hat.minCoeff(), 0.0);
 }
 
@@ -128,7 +128,7 @@ TEST(SqpEqualsIpopt, TwoTankSqrtOutflowEveryWindowNoFailure) {
     // converges only linearly (see ExactHessianTurnsTheTwoTankWindowQuadratic); the exact-Hessian
     // steps after the eighth iteration finish it.
     expect_sqp_equals_ipopt(c, what.c_str(), 0);
-    const MheResult a = run_with(c, SolverChoice::automatic);
+    const MheResult a = run_with(c, "automatic");
     EXPECT_EQ(a.summary.fallback_windows, 0);
     EXPECT_EQ(a.summary.failed_windows, 0);
     for (const std::string& f : a.summary.failures) EXPECT_NE(f.find("SQP: "), std::string::npos) << f;
@@ -142,13 +142,13 @@ TEST(SqpEqualsIpopt, TwoTankSqrtOutflowEveryWindowNoFailure) {
 TEST(Sqp, ExactHessianTurnsTheTwoTankWindowQuadratic) {
   const Case c = two_tank_case(1);
   MheOptions gn = c.options, exact = c.options;
-  gn.solver = exact.solver = SolverChoice::sqp;
+  gn.solver = exact.solver = "sqp";
   gn.sqp.exact_hessian_after = -1;
   const MheResult a = MovingHorizonEstimator(c.model, gn).run(c.record);
   const MheResult b = MovingHorizonEstimator(c.model, exact).run(c.record);
   EXPECT_GE(a.summary.fallback_windows, 1) << a.summary.full_report();
   EXPECT_EQ(b.summary.fallback_windows, 0) << b.summary.full_report();
-  EXPECT_EQ(b.summary.sqp_windows, c.record.samples());
+  EXPECT_EQ(b.summary.windows_by("sqp"), c.record.samples());
   // From the first iteration on (exact_hessian_after = 0) the pendulum windows converge as well,
   // to Ipopt's solution, in no more iterations than Gauss–Newton.
   for (std::uint64_t seed = 1; seed <= 4; ++seed) {
@@ -241,9 +241,10 @@ TEST(Sqp, NonFiniteModelValuesAreRejectedAndReported) {
 TEST(Sqp, EngineNamesTheSqpFailureAndFallsBackToIpopt) {
   Case c = reactor_case(4);
   c.options.sqp.max_iterations = 1;  // too few for most reactor windows
-  const MheResult r = run_with(c, SolverChoice::sqp);
+  const MheResult r = run_with(c, "sqp");
   EXPECT_GT(r.summary.fallback_windows, 0);
-  EXPECT_EQ(r.summary.windows, r.summary.sqp_windows + r.summary.ipopt_windows + r.summary.failed_windows);
+  EXPECT_EQ(r.summary.windows,
+            r.summary.windows_by("sqp") + r.summary.windows_by("ipopt") + r.summary.failed_windows);
   ASSERT_FALSE(r.summary.failures.empty());
   EXPECT_NE(r.summary.failures.front().find("SQP: maximum number of SQP iterations"), std::string::npos)
       << r.summary.failures.front();
@@ -253,11 +254,11 @@ TEST(Sqp, EngineNamesTheSqpFailureAndFallsBackToIpopt) {
 TEST(Sqp, RealTimeIterationModeRunsAFixedNumberOfSteps) {
   const Case c = reactor_case(5);
   MheOptions o = c.options;
-  o.solver = SolverChoice::sqp;
+  o.solver = "sqp";
   const MheResult exact = MovingHorizonEstimator(c.model, o).run(c.record);
   o.sqp.real_time_iterations = 2;
   const MheResult rti = MovingHorizonEstimator(c.model, o).run(c.record);
-  EXPECT_EQ(rti.summary.sqp_windows, c.record.samples());
+  EXPECT_EQ(rti.summary.windows_by("sqp"), c.record.samples());
   for (const WindowStats& w : rti.windows) EXPECT_LE(w.iterations, 2);
   EXPECT_GE(rti.x_hat.minCoeff(), 0.0);
   const double mae_exact = mean_absolute_error(c.record.x, exact.x_hat);

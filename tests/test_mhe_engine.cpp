@@ -28,7 +28,7 @@ KalmanResult kalman_of(const LinearCase& lc) {
                        KalmanOptions{lc.options.Q, lc.options.R, lc.options.P0, lc.options.x0});
 }
 
-MheResult mhe_of(const LinearCase& lc, SolverChoice solver,
+MheResult mhe_of(const LinearCase& lc, const std::string& solver,
                  ArrivalUpdate arrival = ArrivalUpdate::filtering) {
   MheOptions opt = lc.options;
   opt.solver = solver;
@@ -39,24 +39,27 @@ MheResult mhe_of(const LinearCase& lc, SolverChoice solver,
 
 class MheEqualsKalman : public ::testing::TestWithParam<int> {};
 
-TEST_P(MheEqualsKalman, CholmodPathEqualsKalmanFilterToRounding) {
+// The automatic choice (the Riccati recursion) and CHOLMOD by name.
+TEST_P(MheEqualsKalman, DirectSolverPathsEqualKalmanFilterToRounding) {
   const LinearCase lc = random_linear_case(100 + GetParam());
   const KalmanResult kf = kalman_of(lc);
-  const MheResult r = mhe_of(lc, SolverChoice::automatic);
-  EXPECT_LT(relative_difference(r.x_hat, kf.x_filtered), 1e-9);
-  EXPECT_EQ(r.summary.cholmod_windows, lc.record.samples());
-  EXPECT_NEAR(r.neg_log_likelihood, kf.neg_log_likelihood, 1e-9 * std::abs(kf.neg_log_likelihood));
-  EXPECT_TRUE(std::isfinite(r.total_cost));
+  for (const std::string solver : {"automatic", "cholmod"}) {
+    const MheResult r = mhe_of(lc, solver);
+    EXPECT_LT(relative_difference(r.x_hat, kf.x_filtered), 1e-9) << solver;
+    EXPECT_EQ(r.summary.windows_by(solver == "automatic" ? "riccati" : "cholmod"), lc.record.samples());
+    EXPECT_NEAR(r.neg_log_likelihood, kf.neg_log_likelihood, 1e-9 * std::abs(kf.neg_log_likelihood));
+    EXPECT_TRUE(std::isfinite(r.total_cost));
+  }
 }
 
 TEST_P(MheEqualsKalman, IpoptPathEqualsKalmanFilter) {
   const LinearCase lc = random_linear_case(200 + GetParam(), 3, 1, 2, 25);
   const KalmanResult kf = kalman_of(lc);
-  const MheResult r = mhe_of(lc, SolverChoice::ipopt);
+  const MheResult r = mhe_of(lc, "ipopt");
   EXPECT_LT(relative_difference(r.x_hat, kf.x_filtered), 1e-8);
-  EXPECT_EQ(r.summary.ipopt_windows, lc.record.samples());
+  EXPECT_EQ(r.summary.windows_by("ipopt"), lc.record.samples());
   EXPECT_EQ(r.summary.failed_windows, 0);
-  const MheResult c = mhe_of(lc, SolverChoice::cholmod);
+  const MheResult c = mhe_of(lc, "cholmod");
   for (int t = 0; t < lc.record.samples(); ++t)
     EXPECT_NEAR(r.window_cost[t], c.window_cost[t], 1e-8 * std::max(1.0, std::abs(c.window_cost[t])));
 }
@@ -64,14 +67,14 @@ TEST_P(MheEqualsKalman, IpoptPathEqualsKalmanFilter) {
 TEST_P(MheEqualsKalman, MissingMeasurementsStillMatchKalman) {
   const LinearCase lc = random_linear_case(300 + GetParam(), 4, 2, 3, 50, 0.2);
   const KalmanResult kf = kalman_of(lc);
-  const MheResult r = mhe_of(lc, SolverChoice::automatic);
+  const MheResult r = mhe_of(lc, "automatic");
   EXPECT_LT(relative_difference(r.x_hat, kf.x_filtered), 1e-9);
   EXPECT_NEAR(r.neg_log_likelihood, kf.neg_log_likelihood, 1e-8 * std::abs(kf.neg_log_likelihood));
 }
 
 TEST_P(MheEqualsKalman, FastPassEqualsEstimator) {
   const LinearCase lc = random_linear_case(400 + GetParam(), 4, 2, 3, 70, 0.1);
-  const MheResult r = mhe_of(lc, SolverChoice::automatic);
+  const MheResult r = mhe_of(lc, "automatic");
   LinearMhePass pass(lc.record, lc.options);
   for (int repeat = 0; repeat < 2; ++repeat) {  // the reused workspace gives the same answer
     const PassOutput& p = pass.evaluate(*lc.model);
@@ -86,7 +89,7 @@ INSTANTIATE_TEST_SUITE_P(Seeds, MheEqualsKalman, ::testing::Range(0, 4));
 
 TEST(Mhe, OnlineStepEqualsRun) {
   const LinearCase lc = random_linear_case(7, 3, 1, 2, 80);
-  const MheResult r = mhe_of(lc, SolverChoice::automatic);
+  const MheResult r = mhe_of(lc, "automatic");
   MheOptions opt = lc.options;
   MovingHorizonEstimator online(lc.model, opt);
   for (int k = 0; k < lc.record.samples(); ++k) {
@@ -99,24 +102,24 @@ TEST(Mhe, OnlineStepEqualsRun) {
 
 TEST(Mhe, InactiveBoundsGiveTheUnboundedSolution) {
   const LinearCase lc = random_linear_case(11, 3, 1, 2, 40);
-  const MheResult free = mhe_of(lc, SolverChoice::automatic);
+  const MheResult free = mhe_of(lc, "automatic");
   MheOptions opt = lc.options;
   opt.bounds.x_lo = Vec::Constant(3, -1e3);
   opt.bounds.x_hi = Vec::Constant(3, 1e3);
   MovingHorizonEstimator mhe(lc.model, opt);
   const MheResult bounded = mhe.run(lc.record);
   EXPECT_LT(relative_difference(bounded.x_hat, free.x_hat), 1e-12);
-  EXPECT_EQ(bounded.summary.qp_windows, lc.record.samples());  // the QP's unconstrained step kept
+  EXPECT_EQ(bounded.summary.windows_by("qp"), lc.record.samples());  // the QP's unconstrained step kept
   for (const WindowStats& w : bounded.windows) EXPECT_EQ(w.iterations, 1);
   // Forced through Ipopt the inactive bounds give the same answer too.
-  opt.solver = SolverChoice::ipopt;
+  opt.solver = "ipopt";
   MovingHorizonEstimator ip(lc.model, opt);
   EXPECT_LT(relative_difference(ip.run(lc.record).x_hat, free.x_hat), 1e-7);
 }
 
 TEST(Mhe, ActiveBoundsHoldOnTheQpPathAndCountEachWindowOnce) {
   const LinearCase lc = random_linear_case(12, 3, 1, 2, 40);
-  const MheResult free = mhe_of(lc, SolverChoice::automatic);
+  const MheResult free = mhe_of(lc, "automatic");
   MheOptions opt = lc.options;
   // Clip the first state just below its largest estimates: active in some windows, not in others.
   Vec row = free.x_hat.row(0).transpose();
@@ -127,7 +130,7 @@ TEST(Mhe, ActiveBoundsHoldOnTheQpPathAndCountEachWindowOnce) {
   opt.bounds.x_hi[0] = cap;
   MovingHorizonEstimator mhe(lc.model, opt);
   const MheResult r = mhe.run(lc.record);
-  EXPECT_EQ(r.summary.qp_windows, lc.record.samples());
+  EXPECT_EQ(r.summary.windows_by("qp"), lc.record.samples());
   EXPECT_EQ(r.summary.failed_windows, 0);
   EXPECT_EQ(r.summary.fallback_windows, 0);
   int interior = 0;  // windows where the bound was active: more than the unconstrained step
@@ -139,7 +142,7 @@ TEST(Mhe, ActiveBoundsHoldOnTheQpPathAndCountEachWindowOnce) {
 TEST(Mhe, FailedWindowFallsBackToPredictionAndRunContinues) {
   const LinearCase lc = random_linear_case(13, 3, 1, 2, 20);
   MheOptions opt = lc.options;
-  opt.solver = SolverChoice::ipopt;
+  opt.solver = "ipopt";
   opt.ipopt.max_iter = 0;  // Ipopt cannot converge in zero iterations
   MovingHorizonEstimator mhe(lc.model, opt);
   const MheResult r = mhe.run(lc.record);
@@ -171,9 +174,9 @@ TEST(Mhe, DivergedEstimateFailsWindowsAndTheRunCompletes) {
 
 TEST(Mhe, SmoothingAndFixedArrivalRunAndAgreeWhileTheWindowGrows) {
   const LinearCase lc = random_linear_case(14, 3, 1, 2, 40);
-  const MheResult f = mhe_of(lc, SolverChoice::automatic);
-  const MheResult s = mhe_of(lc, SolverChoice::automatic, ArrivalUpdate::smoothing);
-  const MheResult x = mhe_of(lc, SolverChoice::automatic, ArrivalUpdate::fixed);
+  const MheResult f = mhe_of(lc, "automatic");
+  const MheResult s = mhe_of(lc, "automatic", ArrivalUpdate::smoothing);
+  const MheResult x = mhe_of(lc, "automatic", ArrivalUpdate::fixed);
   const int N = lc.options.horizon;
   EXPECT_LT(relative_difference(s.x_hat.leftCols(N + 1), f.x_hat.leftCols(N + 1)), 1e-12);
   EXPECT_LT(relative_difference(x.x_hat.leftCols(N + 1), f.x_hat.leftCols(N + 1)), 1e-12);
@@ -256,13 +259,13 @@ void expect_cholmod_equals_ipopt(const ReferenceSystem& sys, double missing, std
   opt.R = sys.R;
   opt.P0 = sys.P0;
   opt.x0 = sys.x0_prior;
-  opt.solver = SolverChoice::cholmod;
+  opt.solver = "cholmod";
   const MheResult c = MovingHorizonEstimator(sys.linear, opt).run(rec);
-  opt.solver = SolverChoice::ipopt;
+  opt.solver = "ipopt";
   const MheResult i = MovingHorizonEstimator(sys.linear, opt).run(rec);
   ASSERT_EQ(i.summary.failed_windows, 0);
-  EXPECT_EQ(c.summary.cholmod_windows, rec.samples());
-  EXPECT_EQ(i.summary.ipopt_windows, rec.samples());
+  EXPECT_EQ(c.summary.windows_by("cholmod"), rec.samples());
+  EXPECT_EQ(i.summary.windows_by("ipopt"), rec.samples());
   const double scale = std::max(1.0, c.x_hat.cwiseAbs().maxCoeff());
   EXPECT_LT((c.x_hat - i.x_hat).cwiseAbs().maxCoeff() / scale, 1e-8) << sys.name;
   for (int t = 0; t < rec.samples(); ++t)

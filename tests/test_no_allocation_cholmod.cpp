@@ -1,5 +1,5 @@
-// Proves that CholmodWindowSolver::solve (and the QP interior point and the Gauss–Newton SQP)
-// allocates nothing once a window length has been seen.
+// Proves that CholmodWindowSolver::solve (and the Riccati block recursion, the QP interior point
+// and the Gauss–Newton SQP) allocates nothing once a window length has been seen.
 // Three counters, each able to see what the others cannot:
 //   - global operator new/delete replaced (C++ allocations);
 //   - malloc/calloc/realloc interposed over glibc's (Eigen's dynamic storage uses malloc directly);
@@ -21,6 +21,7 @@
 #include "bomhe/solvers/window/full_information.hpp"
 #include "bomhe/solvers/window/gauss_newton_sqp.hpp"
 #include "bomhe/solvers/window/qp_interior_point.hpp"
+#include "bomhe/solvers/window/riccati_window_solver.hpp"
 #include "test_cholmod_window_systems.hpp"
 
 namespace {
@@ -152,21 +153,24 @@ TEST_F(NoAllocation, CountersSeeAllocations) {
   CholmodWindowSolver solver;
   WindowSolution out;
   c = now();
-  solver.solve(p, out);
+  solver.solve(p, nullptr, out);
   EXPECT_GT(since(c).suitesparse, 0);
   EXPECT_TRUE(out.success);
 }
 
 // Sliding windows over a record with missing data (every missing pattern appears in the first
 // pass): the second pass re-solves windows of lengths already seen and must not allocate.
-void expect_sliding_windows_allocate_nothing(const ts::System& sys, std::uint64_t seed) {
+// `solver`: CHOLMOD (the default) or the Riccati block recursion.
+void expect_sliding_windows_allocate_nothing(const ts::System& sys, std::uint64_t seed,
+                                             bomhe::WindowSolver* riccati = nullptr) {
   Rng rng(seed);
   const int T = 50, N = 10;
   const ts::Data d = ts::simulate(sys, rng, T, 0.2, 17);
   const MeasurementData meas = MeasurementData::build(d.y, sys.R);
   const Mat Q_inv = sys.Q.inverse();
   WindowProblem p = bomhe::full_information_problem(sys.model, meas, d.u, sys.x0, sys.P0.inverse(), Q_inv, 0);
-  CholmodWindowSolver solver;
+  CholmodWindowSolver cholmod;
+  bomhe::WindowSolver& solver = riccati ? *riccati : cholmod;
   // Eigen storage is exact-size, so a WindowSolution reused across lengths would be reallocated
   // by the caller-visible resize; one per length keeps the caller's side allocation-free too.
   std::vector<WindowSolution> outs(static_cast<std::size_t>(N + 1));
@@ -174,7 +178,7 @@ void expect_sliding_windows_allocate_nothing(const ts::System& sys, std::uint64_
     p.s = std::max(0, t - N);
     p.t = t;
     WindowSolution& out = outs[static_cast<std::size_t>(p.length() - 1)];
-    solver.solve(p, out);
+    solver.solve(p, nullptr, out);
     ASSERT_TRUE(out.success);
   }
   Mat estimates(sys.model.nx(), T + 1);  // allocated before counting
@@ -187,7 +191,7 @@ void expect_sliding_windows_allocate_nothing(const ts::System& sys, std::uint64_
       p.x_prior = d.x.col(p.s);  // same size: overwritten in place
       p.P_prior_inv *= 1.01;     // in place
       WindowSolution& out = outs[static_cast<std::size_t>(p.length() - 1)];
-      solver.solve(p, out);
+      solver.solve(p, nullptr, out);
       all_ok = all_ok && out.success;
       estimates.col(t) = out.x.col(out.x.cols() - 1);
     }
@@ -197,7 +201,9 @@ void expect_sliding_windows_allocate_nothing(const ts::System& sys, std::uint64_
   EXPECT_EQ(used.news, 0);
   EXPECT_EQ(used.mallocs, 0);
   EXPECT_EQ(used.suitesparse, 0);
-  EXPECT_EQ(solver.symbolic_analyses(), static_cast<std::size_t>(N + 1));
+  if (!riccati) {
+    EXPECT_EQ(cholmod.symbolic_analyses(), static_cast<std::size_t>(N + 1));
+  }
   EXPECT_TRUE(estimates.allFinite());
 }
 
@@ -212,7 +218,7 @@ TEST_F(NoAllocation, SteadyStateWithOneSolution) {
   WindowProblem p = bomhe::full_information_problem(sys.model, meas, d.u, sys.x0, sys.P0.inverse(), Q_inv, N);
   CholmodWindowSolver solver;
   WindowSolution out;
-  solver.solve(p, out);
+  solver.solve(p, nullptr, out);
   ASSERT_TRUE(out.success);
   bool all_ok = true;
   const Counts c = now();
@@ -220,7 +226,7 @@ TEST_F(NoAllocation, SteadyStateWithOneSolution) {
     p.s = t - N;
     p.t = t;
     p.x_prior = out.x.col(1);
-    solver.solve(p, out);
+    solver.solve(p, nullptr, out);
     all_ok = all_ok && out.success;
   }
   const Counts used = since(c);
@@ -236,6 +242,18 @@ TEST_F(NoAllocation, RandomSystemWithInputWindows) {
   expect_sliding_windows_allocate_nothing(ts::random_system(rng), 4);
 }
 
+// The Riccati block recursion: fixed-size blocks (leak, 5×5) and dynamic ones (nx = 4, ny = 3).
+TEST_F(NoAllocation, RiccatiLeakWindows) {
+  bomhe::RiccatiWindowSolver riccati;
+  expect_sliding_windows_allocate_nothing(ts::leak_system(), 2, &riccati);
+}
+
+TEST_F(NoAllocation, RiccatiRandomSystemWithInputWindows) {
+  Rng rng(3);
+  bomhe::RiccatiWindowSolver riccati;
+  expect_sliding_windows_allocate_nothing(ts::random_system(rng), 4, &riccati);
+}
+
 TEST_F(NoAllocation, RepeatedFullInformationSolves) {
   Rng rng(5);
   const ts::System sys = ts::random_system(rng);
@@ -245,12 +263,12 @@ TEST_F(NoAllocation, RepeatedFullInformationSolves) {
   WindowProblem p = bomhe::full_information_problem(sys.model, meas, d.u, sys.x0, sys.P0.inverse(), Q_inv);
   CholmodWindowSolver solver;
   WindowSolution out;
-  solver.solve(p, out);
+  solver.solve(p, nullptr, out);
   ASSERT_TRUE(out.success);
   const Counts c = now();
   for (int i = 0; i < 5; ++i) {
     p.x_prior[0] = 0.1 * i;
-    solver.solve(p, out);
+    solver.solve(p, nullptr, out);
   }
   const Counts used = since(c);
   EXPECT_EQ(used.total(), 0) << "new " << used.news << ", malloc " << used.mallocs << ", SuiteSparse "
@@ -279,7 +297,7 @@ void expect_qp_windows_allocate_nothing(const ts::System& sys, std::uint64_t see
     p.s = std::max(0, t - N);
     p.t = t;
     WindowSolution& out = outs[static_cast<std::size_t>(p.length() - 1)];
-    solver.solve(p, out);
+    solver.solve(p, nullptr, out);
     ASSERT_TRUE(out.success) << "t=" << t;
     interior += out.iterations > 1;
   }
@@ -292,7 +310,7 @@ void expect_qp_windows_allocate_nothing(const ts::System& sys, std::uint64_t see
       p.t = t;
       p.x_prior = d.x.col(p.s);
       WindowSolution& out = outs[static_cast<std::size_t>(p.length() - 1)];
-      solver.solve(p, out);
+      solver.solve(p, nullptr, out);
       all_ok = all_ok && out.success;
     }
   }

@@ -102,7 +102,7 @@ void expect_dense_kkt(std::uint64_t seed, bool on_x, bool on_w) {
   p.bounds = cutting_bounds(free, on_x, on_w);
   QpInteriorPointSolver qp;
   WindowSolution out;
-  qp.solve(p, out);
+  qp.solve(p, nullptr, out);
   ASSERT_TRUE(out.success) << qp_status_name(qp.last_status());
   EXPECT_GT(out.iterations, 1);
   const Inequalities in = inequalities(p);
@@ -166,7 +166,7 @@ TEST(QpIpm, UnconstrainedIsTheDenseSolutionInOneStep) {
     const DenseSolution d = bomhe::testing::dense_linear_solution(wc->problem);
     QpInteriorPointSolver qp;
     WindowSolution out;
-    qp.solve(wc->problem, out);
+    qp.solve(wc->problem, nullptr, out);
     ASSERT_TRUE(out.success);
     EXPECT_EQ(out.iterations, 1);
     EXPECT_LT(rel_diff(out.x, d.x), 1e-10);
@@ -181,10 +181,10 @@ TEST(QpIpm, InconsistentInputIsRejected) {
   WindowSolution out;
   wc->problem.bounds.x_lo = Vec::Zero(2);
   wc->problem.bounds.x_hi = Vec::Ones(2);
-  EXPECT_THROW(qp.solve(wc->problem, out), InvalidInput);
+  EXPECT_THROW(qp.solve(wc->problem, nullptr, out), InvalidInput);
   EXPECT_THROW(QpInteriorPointSolver(QpIpmOptions{0.0, 10, 0.99}), InvalidInput);
   auto nl = bomhe::testing::pendulum_case(31, 10, 0, 5);
-  EXPECT_THROW(qp.solve(nl->problem, out), InvalidInput);
+  EXPECT_THROW(qp.solve(nl->problem, nullptr, out), InvalidInput);
 }
 
 TEST(QpIpm, InfeasibleBoundsFailWithAReasonAndNeverThrow) {
@@ -197,7 +197,7 @@ TEST(QpIpm, InfeasibleBoundsFailWithAReasonAndNeverThrow) {
   p.bounds.w_hi = Vec::Constant(2, 6.0);
   QpInteriorPointSolver qp;
   WindowSolution out;
-  EXPECT_NO_THROW(qp.solve(p, out));
+  EXPECT_NO_THROW(qp.solve(p, nullptr, out));
   EXPECT_FALSE(out.success);
   EXPECT_NE(qp.last_status(), QpStatus::solved);
   EXPECT_STRNE(qp_status_name(qp.last_status()), "solved");
@@ -205,7 +205,7 @@ TEST(QpIpm, InfeasibleBoundsFailWithAReasonAndNeverThrow) {
 
 // ---- Whole passes: QP-IPM against Ipopt on every window, and against the Kalman filter. ----
 
-MheResult run_with(const std::shared_ptr<const Model>& model, MheOptions opt, SolverChoice s,
+MheResult run_with(const std::shared_ptr<const Model>& model, MheOptions opt, const std::string& s,
                    const Record& rec) {
   opt.solver = s;
   MovingHorizonEstimator mhe(model, opt);
@@ -215,10 +215,10 @@ MheResult run_with(const std::shared_ptr<const Model>& model, MheOptions opt, So
 // Returns the number of windows where a bound was active (the QP needed interior-point steps).
 int expect_qp_equals_ipopt(const std::shared_ptr<const Model>& model, const MheOptions& opt,
                            const Record& rec, const char* what) {
-  const MheResult q = run_with(model, opt, SolverChoice::qp, rec);
-  const MheResult i = run_with(model, opt, SolverChoice::ipopt, rec);
-  EXPECT_EQ(q.summary.qp_windows, rec.samples()) << what << "\n" << q.summary.full_report();
-  EXPECT_EQ(i.summary.ipopt_windows, rec.samples()) << what;
+  const MheResult q = run_with(model, opt, "qp", rec);
+  const MheResult i = run_with(model, opt, "ipopt", rec);
+  EXPECT_EQ(q.summary.windows_by("qp"), rec.samples()) << what << "\n" << q.summary.full_report();
+  EXPECT_EQ(i.summary.windows_by("ipopt"), rec.samples()) << what;
   int active = 0;
   for (int t = 0; t < rec.samples(); ++t) {
     const double sx = std::max(1.0, i.x_hat.col(t).cwiseAbs().maxCoeff());
@@ -275,7 +275,7 @@ TEST(QpIpmEqualsIpopt, HeatWithActiveStateAndNoiseBounds) {
   const ReferenceSystem sys = heat_system();
   const Record rec = simulate(sys, 8);
   MheOptions o = reference_options(sys);
-  const MheResult free = run_with(sys.linear, o, SolverChoice::cholmod, rec);
+  const MheResult free = run_with(sys.linear, o, "cholmod", rec);
   o.bounds.x_lo = Vec::Constant(3, -kInf);
   o.bounds.x_hi = Vec::Constant(3, kInf);
   o.bounds.x_hi[0] =
@@ -288,7 +288,7 @@ TEST(QpIpmEqualsIpopt, HeatWithActiveStateAndNoiseBounds) {
 TEST(QpIpmEqualsIpopt, SeededRandomConstrainedLinearSystems) {
   for (std::uint64_t seed = 40; seed < 44; ++seed) {
     const bomhe::testing::LinearCase lc = bomhe::testing::random_linear_case(seed, 3, 1, 2, 30, 0.1);
-    const MheResult free = run_with(lc.model, lc.options, SolverChoice::cholmod, lc.record);
+    const MheResult free = run_with(lc.model, lc.options, "cholmod", lc.record);
     MheOptions o = lc.options;
     o.bounds.x_lo = Vec(3);
     o.bounds.x_hi = Vec(3);
@@ -312,8 +312,8 @@ TEST(QpIpm, UnconstrainedPassEqualsKalmanFilter) {
     const KalmanResult kf =
         kalman_filter(*lc.model, lc.record.u, lc.record.y,
                       KalmanOptions{lc.options.Q, lc.options.R, lc.options.P0, lc.options.x0});
-    const MheResult q = run_with(lc.model, lc.options, SolverChoice::qp, lc.record);
-    EXPECT_EQ(q.summary.qp_windows, lc.record.samples());
+    const MheResult q = run_with(lc.model, lc.options, "qp", lc.record);
+    EXPECT_EQ(q.summary.windows_by("qp"), lc.record.samples());
     EXPECT_LT(bomhe::testing::relative_difference(q.x_hat, kf.x_filtered), 1e-9);
   }
 }
@@ -324,10 +324,10 @@ TEST(QpIpm, AutomaticChoiceSendsBoundedLinearWindowsToTheQp) {
   MheOptions o = reference_options(sys);
   o.bounds.x_lo = Vec::Constant(5, -5.0);
   o.bounds.x_hi = Vec::Constant(5, 5.0);
-  const MheResult r = run_with(sys.linear, o, SolverChoice::automatic, rec);
-  EXPECT_EQ(r.summary.qp_windows, rec.samples());
-  EXPECT_EQ(r.summary.windows, r.summary.cholmod_windows + r.summary.qp_windows + r.summary.ipopt_windows +
-                                   r.summary.failed_windows);
+  const MheResult r = run_with(sys.linear, o, "automatic", rec);
+  EXPECT_EQ(r.summary.windows_by("qp"), rec.samples());
+  EXPECT_EQ(r.summary.windows, r.summary.windows_by("cholmod") + r.summary.windows_by("qp") +
+                                   r.summary.windows_by("ipopt") + r.summary.failed_windows);
   EXPECT_NE(r.summary.brief_report().find("QP-IPM"), std::string::npos);
 }
 
@@ -338,11 +338,11 @@ TEST(QpIpm, FailedQpFallsBackToIpoptWithItsReason) {
   o.bounds.x_lo = Vec::Constant(5, -5.0);
   o.bounds.x_hi = Vec::Constant(5, 5.0);
   o.qp.max_iterations = 1;  // too few for an active bound
-  const MheResult r = run_with(sys.linear, o, SolverChoice::qp, rec);
+  const MheResult r = run_with(sys.linear, o, "qp", rec);
   EXPECT_GT(r.summary.fallback_windows, 0);
   EXPECT_EQ(r.summary.failed_windows, 0);
-  EXPECT_EQ(r.summary.qp_windows + r.summary.ipopt_windows, rec.samples());
-  EXPECT_EQ(r.summary.ipopt_windows, r.summary.fallback_windows);
+  EXPECT_EQ(r.summary.windows_by("qp") + r.summary.windows_by("ipopt"), rec.samples());
+  EXPECT_EQ(r.summary.windows_by("ipopt"), r.summary.fallback_windows);
   ASSERT_FALSE(r.summary.failures.empty());
   EXPECT_NE(r.summary.failures.front().find("QP-IPM: maximum number"), std::string::npos)
       << r.summary.failures.front();
@@ -357,7 +357,7 @@ TEST(QpIpm, FallbackEstimateIsProjectedOntoTheBounds) {
   o.bounds.x_hi = Vec::Constant(5, 5.0);
   o.qp.max_iterations = 1;
   o.ipopt.max_iter = 0;  // both fail where a bound is active: the prediction serves, projected
-  const MheResult r = run_with(sys.linear, o, SolverChoice::qp, rec);
+  const MheResult r = run_with(sys.linear, o, "qp", rec);
   EXPECT_GT(r.summary.failed_windows, 0);
   EXPECT_LE(r.x_hat.maxCoeff(), 5.0);
   EXPECT_GE(r.x_hat.minCoeff(), -5.0);

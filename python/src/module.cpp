@@ -66,23 +66,6 @@ auto run_model(const Model& model, F&& body) -> decltype(body()) {
   return result;
 }
 
-// The names of the `solver` argument (window_solver_name gives the report's spelling).
-const char* solver_name(WindowSolver s) {
-  switch (s) {
-    case WindowSolver::cholmod:
-      return "cholmod";
-    case WindowSolver::qp:
-      return "qp";
-    case WindowSolver::sqp:
-      return "sqp";
-    case WindowSolver::ipopt:
-      return "ipopt";
-    case WindowSolver::prediction:
-      return "prediction";
-  }
-  return "?";
-}
-
 // What bomhe.estimate returns.
 struct Estimate {
   std::string method;
@@ -154,7 +137,8 @@ MheOptions make_options(const Model& model, int horizon, const py::object& Q, co
   else
     throw InvalidInput("arrival: expected \"filtering\", \"smoothing\" or \"fixed\", got \"" + arrival +
                        "\"");
-  o.solver = parse_solver_choice(solver);
+  check_window_solver_choice(solver, "solver");
+  o.solver = solver;
   return o;
 }
 
@@ -507,7 +491,7 @@ PYBIND11_MODULE(_bomhe, mod) {
   // ---- estimation
   py::class_<WindowStats>(mod, "WindowStats")
       .def_readonly("t", &WindowStats::t)
-      .def_property_readonly("solver", [](const WindowStats& w) { return solver_name(w.solver); })
+      .def_readonly("solver", &WindowStats::solver)
       .def_readonly("success", &WindowStats::success)
       .def_readonly("status", &WindowStats::status)
       .def_readonly("iterations", &WindowStats::iterations)
@@ -515,13 +499,22 @@ PYBIND11_MODULE(_bomhe, mod) {
 
   py::class_<MheSummary>(mod, "MheSummary")
       .def_readonly("windows", &MheSummary::windows)
-      .def_readonly("cholmod_windows", &MheSummary::cholmod_windows)
-      .def_readonly("qp_windows", &MheSummary::qp_windows)
-      .def_readonly("sqp_windows", &MheSummary::sqp_windows)
-      .def_readonly("ipopt_windows", &MheSummary::ipopt_windows)
+      // Windows per registered solver ({"riccati": 91, "cholmod": 0, ...}), and the per-solver
+      // attributes of earlier versions, read from it.
+      .def_property_readonly("solver_windows",
+                             [](const MheSummary& s) {
+                               py::dict d;
+                               for (const SolverTally& t : s.solvers) d[py::str(t.name)] = t.windows;
+                               return d;
+                             })
+      .def_property_readonly("riccati_windows", [](const MheSummary& s) { return s.windows_by("riccati"); })
+      .def_property_readonly("cholmod_windows", [](const MheSummary& s) { return s.windows_by("cholmod"); })
+      .def_property_readonly("qp_windows", [](const MheSummary& s) { return s.windows_by("qp"); })
+      .def_property_readonly("sqp_windows", [](const MheSummary& s) { return s.windows_by("sqp"); })
+      .def_property_readonly("ipopt_windows", [](const MheSummary& s) { return s.windows_by("ipopt"); })
       .def_readonly("fallback_windows", &MheSummary::fallback_windows)
       .def_readonly("failed_windows", &MheSummary::failed_windows)
-      .def_readonly("ipopt_iterations", &MheSummary::ipopt_iterations)
+      .def_property_readonly("ipopt_iterations", [](const MheSummary& s) { return s.iterations_by("ipopt"); })
       .def_readonly("total_seconds", &MheSummary::total_seconds)
       .def_readonly("max_window_seconds", &MheSummary::max_window_seconds)
       .def("brief_report", &MheSummary::brief_report)

@@ -56,7 +56,10 @@ def test_estimate_matches_cli(leak_files, cli, tmp_path):
     np.testing.assert_array_equal(r.window_cost, csv["window_cost"])
     assert r.total_cost == pytest.approx(r.window_cost.sum(), rel=1e-12)
     np.testing.assert_allclose(r.y_hat, r.x_hat @ settings["model"].C.T, rtol=0, atol=1e-12)
-    assert len(r.windows) == 91 and r.windows[0].solver == "cholmod" and r.summary.windows == 91
+    assert len(r.windows) == 91 and r.windows[0].solver == "riccati" and r.summary.windows == 91
+    # Per-solver counts by registry name, and the attributes of earlier versions read from them.
+    assert r.summary.solver_windows["riccati"] == 91 and r.summary.solver_windows["cholmod"] == 0
+    assert r.summary.riccati_windows == 91 and r.summary.cholmod_windows == 0 and r.summary.ipopt_windows == 0
 
     out_kf = tmp_path / "kf.csv"
     cli("estimate", "--record", leak_files[0], "--model", leak_files[1], "--method", "kf", "--x0", "model", "-o", out_kf)

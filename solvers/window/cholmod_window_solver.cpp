@@ -120,8 +120,6 @@ struct CholmodWindowSolver::Impl {
       for (Eigen::Index j = 0; j < i; ++j) M(i, j) = M(j, i) = 0.5 * (M(i, j) + M(j, i));
   }
 
-  void set_error(const char* msg) { std::snprintf(error.data(), error.size(), "%s", msg); }
-
   void refresh_model(const LinearModel& m, const Mat& Qi) {
     if (model_valid && A.rows() == m.A().rows() && C.rows() == m.C().rows() && A == m.A() && C == m.C() &&
         Q_inv == Qi)
@@ -291,52 +289,17 @@ struct CholmodWindowSolver::Impl {
   }
 };
 
-namespace {
-
-[[noreturn]] void bad(const std::string& msg) { throw InvalidInput("CholmodWindowSolver: " + msg); }
-
-const LinearModel& check_problem(const WindowProblem& pb) {
-  if (pb.model == nullptr) bad("problem.model is null");
-  const LinearModel* lin = pb.model->as_linear();
-  if (lin == nullptr) bad("the model is not linear (use the Ipopt window solver)");
-  const int nx = lin->nx(), nu = lin->nu(), ny = lin->ny();
-  if (pb.meas == nullptr) bad("problem.meas is null");
-  if (pb.Q_inv == nullptr) bad("problem.Q_inv is null");
-  if (pb.s < 0 || pb.t < pb.s)
-    bad("window s = " + std::to_string(pb.s) + ", t = " + std::to_string(pb.t) + " needs 0 <= s <= t");
-  const MeasurementData& md = *pb.meas;
-  if (md.y.rows() != ny)
-    bad("measurements have " + std::to_string(md.y.rows()) + " rows, the model ny = " + std::to_string(ny));
-  if (pb.t >= md.y.cols() || static_cast<std::size_t>(pb.t) >= md.weight_of.size())
-    bad("window end t = " + std::to_string(pb.t) + " is past the record (" + std::to_string(md.y.cols()) +
-        " samples)");
-  if (nu > 0) {
-    if (pb.u == nullptr) bad("problem.u is null but the model has " + std::to_string(nu) + " inputs");
-    if (pb.u->rows() != nu || pb.u->cols() < pb.t)
-      bad("inputs u must be " + std::to_string(nu) + " x (at least " + std::to_string(pb.t) + "), got " +
-          std::to_string(pb.u->rows()) + "x" + std::to_string(pb.u->cols()));
-  }
-  if (pb.x_prior.size() != nx || !pb.x_prior.allFinite())
-    bad("x_prior must be a finite vector of size " + std::to_string(nx));
-  if (pb.P_prior_inv.rows() != nx || pb.P_prior_inv.cols() != nx || !pb.P_prior_inv.allFinite())
-    bad("P_prior_inv must be a finite " + std::to_string(nx) + "x" + std::to_string(nx) + " matrix");
-  if (pb.Q_inv->rows() != nx || pb.Q_inv->cols() != nx || !pb.Q_inv->allFinite())
-    bad("Q_inv must be a finite " + std::to_string(nx) + "x" + std::to_string(nx) + " matrix");
-  return *lin;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 CholmodWindowSolver::CholmodWindowSolver() : impl_(std::make_unique<Impl>()) {}
 CholmodWindowSolver::~CholmodWindowSolver() = default;
 
 std::size_t CholmodWindowSolver::symbolic_analyses() const { return impl_->analyses; }
-const char* CholmodWindowSolver::last_error() const { return impl_->error.data(); }
 
-void CholmodWindowSolver::solve(const WindowProblem& problem, WindowSolution& out) {
-  const LinearModel& m = check_problem(problem);
+void CholmodWindowSolver::solve_window(const WindowProblem& problem, const WindowSolution*,
+                                       WindowSolution& out) {
+  const LinearModel& m = require_linear_window(problem, "CholmodWindowSolver");
   Impl& im = *impl_;
-  im.error[0] = '\0';
   im.refresh_model(m, *problem.Q_inv);
   im.refresh_weights(*problem.meas);
 
@@ -358,17 +321,18 @@ void CholmodWindowSolver::solve(const WindowProblem& problem, WindowSolution& ou
   const int factor_ok = cholmod_factorize(slot.H, slot.L, &cm);
   if (!factor_ok || cm.status != CHOLMOD_OK) {
     out.status = cm.status != CHOLMOD_OK ? cm.status : CHOLMOD_INVALID;
-    im.set_error(t_error.status != CHOLMOD_OK ? t_error.message.data() : "cholmod_factorize failed");
+    out.reason = t_error.status != CHOLMOD_OK ? t_error.message.data() : "cholmod_factorize failed";
     return;
   }
   if (!im.pivots_ok(slot)) {
     out.status = CHOLMOD_NOT_POSDEF;
+    out.reason = im.error.data();
     return;
   }
   if (!cholmod_solve2(CHOLMOD_A, slot.L, slot.B, nullptr, &slot.X, nullptr, &slot.Y, &slot.E, &cm) ||
       cm.status != CHOLMOD_OK) {
     out.status = cm.status != CHOLMOD_OK ? cm.status : CHOLMOD_INVALID;
-    im.set_error(t_error.status != CHOLMOD_OK ? t_error.message.data() : "cholmod_solve2 failed");
+    out.reason = t_error.status != CHOLMOD_OK ? t_error.message.data() : "cholmod_solve2 failed";
     return;
   }
   // CHOLMOD 3.0 leaves the simplicial workspace Y shaped to the columns it used (1 x n), so the
@@ -420,7 +384,7 @@ WindowSolution solve_full_information(const Model& model, const MeasurementData&
   const WindowProblem pb = full_information_problem(model, meas, u, x0, P0_inv, Q_inv, t);
   CholmodWindowSolver solver;
   WindowSolution out;
-  solver.solve(pb, out);
+  solver.solve(pb, nullptr, out);
   return out;
 }
 

@@ -1,7 +1,6 @@
 #include "bomhe/solvers/window/gauss_newton_sqp.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -51,6 +50,7 @@ struct GaussNewtonSqp::Impl {
   int qp_iterations = 0;
   int rejected = 0;
   int exact_steps = 0;
+  double merit = 0.0, merit_violation = 0.0;  // the window cost and the w-bound violation at X
 
   explicit Impl(const QpIpmOptions& o) : qp(o) {}
 
@@ -204,6 +204,169 @@ struct GaussNewtonSqp::Impl {
     data.G = nullptr;
     data.g = nullptr;
   }
+
+  // Per-stage storage only grows (entries beyond L are kept for longer windows).
+  void prepare(int L) {
+    const std::size_t n = static_cast<std::size_t>(L);
+    for (auto* v : {&f, &ft, &h, &ht})
+      if (v->size() < n) v->resize(n);
+    for (auto* m : {&F, &H})
+      if (m->size() < n) m->resize(n);
+    qp_iterations = 0;
+    rejected = 0;
+    exact_steps = 0;
+  }
+
+  // The start: the guess, or the prior propagated through f; projected onto the x bounds.
+  void start(const WindowProblem& p, const WindowSolution* guess) {
+    const int nx = p.model->nx(), L = p.length();
+    if (guess && guess->x.rows() == nx && guess->x.cols() == L) {
+      X = guess->x;
+    } else {
+      X.resize(nx, L);
+      X.col(0) = p.x_prior;
+      for (int j = 0; j + 1 < L; ++j) {
+        point(p, X, j);
+        p.model->f_into(xj, uj, rx);
+        X.col(j + 1) = rx;
+      }
+    }
+    if (p.bounds.x_lo.size() > 0)
+      for (int j = 0; j < L; ++j) X.col(j) = X.col(j).cwiseMax(p.bounds.x_lo).cwiseMin(p.bounds.x_hi);
+  }
+
+  // The QP of iteration `it` at X into qp_out (with the exact Hessian from exact_hessian_after on,
+  // the Gauss–Newton one when that QP fails); false when the QP failed.
+  bool qp_step(const WindowProblem& p, const SqpOptions& o, int it) {
+    build_qp(p);
+    const bool exact = o.exact_hessian_after >= 0 && it >= o.exact_hessian_after &&
+                       o.real_time_iterations == 0 && curvature(p);
+    if (exact) {
+      data.G = &G;
+      data.g = &g;
+    }
+    qp.solve_qp(data, qp_out);
+    qp_iterations += qp_out.iterations;
+    if (exact && !qp_out.success) {  // indefinite: the Gauss–Newton step instead
+      data.G = nullptr;
+      data.g = nullptr;
+      qp.solve_qp(data, qp_out);
+      qp_iterations += qp_out.iterations;
+    } else if (exact) {
+      ++exact_steps;
+    }
+    return qp_out.success;
+  }
+
+  // Backtracking along P = X_qp − X on the ℓ1 merit cost + ν·violation (phi0 at X, D its slope);
+  // on success Xt, ft, ht hold the accepted point and merit_cost, violation its values.
+  bool line_search(const WindowProblem& p, const SqpOptions& o, bool tiny, double phi0, double D, double nu,
+                   double& alpha, double& merit_cost, double& violation) {
+    const int L = p.length();
+    const bool xb = p.bounds.x_lo.size() > 0;
+    alpha = 1.0;
+    for (int ls = 0; ls < 60; ++ls) {
+      Xt = X + alpha * P;
+      if (xb)  // rounding only: X and X_qp satisfy the bounds
+        for (int j = 0; j < L; ++j) Xt.col(j) = Xt.col(j).cwiseMax(p.bounds.x_lo).cwiseMin(p.bounds.x_hi);
+      if (!values(p, Xt, ft, ht)) {
+        ++rejected;
+        alpha *= 0.5;
+        continue;
+      }
+      double vt = 0.0;
+      const double ct = cost(p, Xt, ft, ht, vt);
+      if (!std::isfinite(ct)) {
+        ++rejected;
+        alpha *= 0.5;
+        continue;
+      }
+      const double phit = ct + nu * vt;
+      // Armijo on the merit; near the solution rounding decides, so a tiny step is taken as is.
+      if (tiny || o.real_time_iterations > 0 ||
+          phit <= phi0 + 1e-4 * alpha * std::min(D, 0.0) + 1e-14 * std::abs(phi0)) {
+        merit_cost = ct;
+        violation = vt;
+        return true;
+      }
+      alpha *= 0.5;
+    }
+    return false;
+  }
+
+  // Penalty parameter above the largest w-bound multiplier of the last QP (ℓ1 merit exactness).
+  double penalty(const WindowProblem& p, double nu) const {
+    if (p.bounds.w_lo.size() == 0) return nu;
+    const int nx = p.model->nx(), L = p.length();
+    double zmax = 0.0;
+    for (int j = 0; j + 1 < L; ++j)
+      zmax = std::max({zmax, qp_out.z_lo.segment(2 * nx * j + nx, nx).cwiseAbs().maxCoeff(),
+                       qp_out.z_hi.segment(2 * nx * j + nx, nx).cwiseAbs().maxCoeff()});
+    return std::max(nu, 1.1 * zmax + 1e-8);
+  }
+
+  // The SQP iterations from X (see the header for the stopping rules); X, f, h end at the last iterate.
+  SqpStatus iterate(const WindowProblem& p, const SqpOptions& o, int& iterations) {
+    double violation = 0.0, nu = 0.0;
+    const bool ok = X.allFinite() && values(p, X, f, h) && jacobians(p);
+    merit = ok ? cost(p, X, f, h, violation) : 0.0;
+    if (!ok || !std::isfinite(merit)) return SqpStatus::non_finite_start;
+    merit_violation = violation;
+    const int max_it = o.real_time_iterations > 0 ? o.real_time_iterations : o.max_iterations;
+    SqpStatus status = SqpStatus::max_iterations;
+    for (int it = 0; it < max_it; ++it) {
+      if (!qp_step(p, o, it)) return SqpStatus::qp_failed;
+      ++iterations;
+      P = qp_out.x - X;
+      nu = penalty(p, nu);
+      const double step_norm = P.cwiseAbs().maxCoeff();
+      const double x_norm = X.cwiseAbs().maxCoeff();
+      const bool tiny = step_norm <= o.tol * (1.0 + x_norm);
+      const double phi0 = merit + nu * violation;
+      const double D = slope(p) - nu * violation;
+      double alpha = 1.0;
+      if (!line_search(p, o, tiny, phi0, D, nu, alpha, merit, violation))
+        return SqpStatus::line_search_failed;
+      merit_violation = violation;
+      X.swap(Xt);
+      std::swap(f, ft);
+      std::swap(h, ht);
+      if (!jacobians(p)) return SqpStatus::non_finite_start;  // values finite, derivatives not
+      if (o.real_time_iterations > 0) {
+        status = SqpStatus::real_time;
+        continue;
+      }
+      // Converged: a negligible step, or a full step that no longer changes the merit (rounding
+      // level) while being small — the QP's own accuracy limits the step there.
+      const bool stalled = alpha == 1.0 && step_norm <= 1e-6 * (1.0 + x_norm) &&
+                           std::abs(merit + nu * violation - phi0) <= 1e-13 * std::abs(phi0);
+      if (tiny || stalled) return SqpStatus::solved;
+    }
+    return status;
+  }
+
+  void write(const WindowProblem& p, SqpStatus status, int iterations, WindowSolution& out) const {
+    const int nx = p.model->nx(), L = p.length();
+    out.x = X;
+    out.w.resize(nx, L - 1);
+    for (int j = 0; j + 1 < L; ++j) {
+      const Vec& fj = f[static_cast<std::size_t>(j)];
+      if (fj.size() == nx)
+        out.w.col(j) = X.col(j + 1) - fj;
+      else  // the start was not evaluated completely
+        out.w.col(j).setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
+    out.cost = merit;
+    out.z_lo = qp_out.z_lo;
+    out.z_hi = qp_out.z_hi;
+    out.lambda.resize(0);
+    out.success = (status == SqpStatus::solved || status == SqpStatus::real_time) && X.allFinite() &&
+                  std::isfinite(merit) && merit_violation <= 1e-9 * (1.0 + X.cwiseAbs().maxCoeff());
+    out.status = static_cast<int>(status);
+    out.iterations = iterations;
+    out.rejected_non_finite = rejected;
+    if (!out.success) out.reason = sqp_status_name(status);
+  }
 };
 
 GaussNewtonSqp::GaussNewtonSqp(SqpOptions options)
@@ -221,165 +384,21 @@ int GaussNewtonSqp::last_qp_iterations() const { return impl_->qp_iterations; }
 int GaussNewtonSqp::last_rejected_non_finite() const { return impl_->rejected; }
 int GaussNewtonSqp::last_exact_hessian_steps() const { return impl_->exact_steps; }
 
-void GaussNewtonSqp::solve(const WindowProblem& p, const WindowSolution* guess, WindowSolution& out) {
+void GaussNewtonSqp::solve_window(const WindowProblem& p, const WindowSolution* guess, WindowSolution& out) {
   if (!p.model || !p.meas || !p.Q_inv || !p.u)
     throw InvalidInput("GaussNewtonSqp: needs a model, measurements, inputs and Q⁻¹");
   if (p.s < 0 || p.t < p.s || p.t >= p.meas->y.cols())
     throw InvalidInput("GaussNewtonSqp: window indices outside the record");
-  const int nx = p.model->nx(), L = p.length();
+  const int nx = p.model->nx();
   if (p.x_prior.size() != nx || p.P_prior_inv.rows() != nx || p.Q_inv->rows() != nx)
     throw InvalidInput("GaussNewtonSqp: prior or weights of the wrong size");
-  const auto start = std::chrono::steady_clock::now();
   Impl& im = *impl_;
-  // Per-stage storage only grows (entries beyond L are kept for longer windows).
-  const std::size_t n = static_cast<std::size_t>(L);
-  for (auto* v : {&im.f, &im.ft, &im.h, &im.ht})
-    if (v->size() < n) v->resize(n);
-  for (auto* m : {&im.F, &im.H})
-    if (m->size() < n) m->resize(n);
-  im.qp_iterations = 0;
-  im.rejected = 0;
-  im.exact_steps = 0;
-
-  // Start: the guess, or the prior propagated through f; projected onto the x bounds.
-  Mat& X = im.X;
-  if (guess && guess->x.rows() == nx && guess->x.cols() == L) {
-    X = guess->x;
-  } else {
-    X.resize(nx, L);
-    X.col(0) = p.x_prior;
-    for (int j = 0; j + 1 < L; ++j) {
-      im.point(p, X, j);
-      p.model->f_into(im.xj, im.uj, im.rx);
-      X.col(j + 1) = im.rx;
-    }
-  }
-  const bool xb = p.bounds.x_lo.size() > 0;
-  if (xb)
-    for (int j = 0; j < L; ++j) X.col(j) = X.col(j).cwiseMax(p.bounds.x_lo).cwiseMin(p.bounds.x_hi);
-
-  SqpStatus status = SqpStatus::max_iterations;
+  im.prepare(p.length());
+  im.start(p, guess);
   int iterations = 0;
-  double violation = 0.0, nu = 0.0;
-  bool ok = X.allFinite() && im.values(p, X, im.f, im.h) && im.jacobians(p);
-  double merit_cost = ok ? im.cost(p, X, im.f, im.h, violation) : 0.0;
-  if (!ok || !std::isfinite(merit_cost)) {
-    status = SqpStatus::non_finite_start;
-  } else {
-    const int max_it =
-        options_.real_time_iterations > 0 ? options_.real_time_iterations : options_.max_iterations;
-    for (int it = 0; it < max_it; ++it) {
-      im.build_qp(p);
-      const bool exact = options_.exact_hessian_after >= 0 && it >= options_.exact_hessian_after &&
-                         options_.real_time_iterations == 0 && im.curvature(p);
-      if (exact) {
-        im.data.G = &im.G;
-        im.data.g = &im.g;
-      }
-      im.qp.solve(im.data, im.qp_out);
-      im.qp_iterations += im.qp_out.iterations;
-      if (exact && !im.qp_out.success) {  // indefinite: the Gauss–Newton step instead
-        im.data.G = nullptr;
-        im.data.g = nullptr;
-        im.qp.solve(im.data, im.qp_out);
-        im.qp_iterations += im.qp_out.iterations;
-      } else if (exact) {
-        ++im.exact_steps;
-      }
-      if (!im.qp_out.success) {
-        status = SqpStatus::qp_failed;
-        break;
-      }
-      ++iterations;
-      im.P = im.qp_out.x - X;
-      // Penalty parameter above the largest w-bound multiplier (ℓ1 merit exactness).
-      if (p.bounds.w_lo.size() > 0) {
-        double zmax = 0.0;
-        for (int j = 0; j + 1 < L; ++j)
-          zmax = std::max({zmax, im.qp_out.z_lo.segment(2 * nx * j + nx, nx).cwiseAbs().maxCoeff(),
-                           im.qp_out.z_hi.segment(2 * nx * j + nx, nx).cwiseAbs().maxCoeff()});
-        nu = std::max(nu, 1.1 * zmax + 1e-8);
-      }
-      const double step_norm = im.P.cwiseAbs().maxCoeff();
-      const double x_norm = X.cwiseAbs().maxCoeff();
-      const bool tiny = step_norm <= options_.tol * (1.0 + x_norm);
-      const double phi0 = merit_cost + nu * violation;
-      const double D = im.slope(p) - nu * violation;
-      double alpha = 1.0;
-      bool accepted = false;
-      for (int ls = 0; ls < 60; ++ls) {
-        im.Xt = X + alpha * im.P;
-        if (xb)  // rounding only: X and X_qp satisfy the bounds
-          for (int j = 0; j < L; ++j)
-            im.Xt.col(j) = im.Xt.col(j).cwiseMax(p.bounds.x_lo).cwiseMin(p.bounds.x_hi);
-        if (!im.values(p, im.Xt, im.ft, im.ht)) {
-          ++im.rejected;
-          alpha *= 0.5;
-          continue;
-        }
-        double vt = 0.0;
-        const double ct = im.cost(p, im.Xt, im.ft, im.ht, vt);
-        if (!std::isfinite(ct)) {
-          ++im.rejected;
-          alpha *= 0.5;
-          continue;
-        }
-        const double phit = ct + nu * vt;
-        // Armijo on the merit; near the solution rounding decides, so a tiny step is taken as is.
-        if (tiny || options_.real_time_iterations > 0 ||
-            phit <= phi0 + 1e-4 * alpha * std::min(D, 0.0) + 1e-14 * std::abs(phi0)) {
-          accepted = true;
-          merit_cost = ct;
-          violation = vt;
-          break;
-        }
-        alpha *= 0.5;
-      }
-      if (!accepted) {
-        status = SqpStatus::line_search_failed;
-        break;
-      }
-      X.swap(im.Xt);
-      std::swap(im.f, im.ft);
-      std::swap(im.h, im.ht);
-      if (!im.jacobians(p)) {  // values were finite, derivatives not: cannot continue
-        status = SqpStatus::non_finite_start;
-        break;
-      }
-      if (options_.real_time_iterations > 0) {
-        status = SqpStatus::real_time;
-        continue;
-      }
-      // Converged: a negligible step, or a full step that no longer changes the merit (rounding
-      // level) while being small — the QP's own accuracy limits the step there.
-      const bool stalled = alpha == 1.0 && step_norm <= 1e-6 * (1.0 + x_norm) &&
-                           std::abs(merit_cost + nu * violation - phi0) <= 1e-13 * std::abs(phi0);
-      if (tiny || stalled) {
-        status = SqpStatus::solved;
-        break;
-      }
-    }
-  }
-
+  const SqpStatus status = im.iterate(p, options_, iterations);
   im.last = status;
-  out.x = X;
-  out.w.resize(nx, L - 1);
-  for (int j = 0; j + 1 < L; ++j) {
-    const Vec& fj = im.f[static_cast<std::size_t>(j)];
-    if (fj.size() == nx)
-      out.w.col(j) = X.col(j + 1) - fj;
-    else  // the start was not evaluated completely
-      out.w.col(j).setConstant(std::numeric_limits<double>::quiet_NaN());
-  }
-  out.cost = merit_cost;
-  out.z_lo = im.qp_out.z_lo;
-  out.z_hi = im.qp_out.z_hi;
-  out.lambda.resize(0);
-  out.success = (status == SqpStatus::solved || status == SqpStatus::real_time) && X.allFinite() &&
-                std::isfinite(merit_cost) && violation <= 1e-9 * (1.0 + X.cwiseAbs().maxCoeff());
-  out.status = static_cast<int>(status);
-  out.iterations = iterations;
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  im.write(p, status, iterations, out);
 }
 
 }  // namespace bomhe

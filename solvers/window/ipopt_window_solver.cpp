@@ -1,7 +1,6 @@
 #include "bomhe/solvers/window/ipopt_window_solver.hpp"
 
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <map>
 #include <mutex>
@@ -212,9 +211,8 @@ IpoptWindowSolver::~IpoptWindowSolver() = default;
 
 const IpoptWindowSolver::Counters& IpoptWindowSolver::counters() const { return impl_->counters; }
 
-void IpoptWindowSolver::solve(const WindowProblem& problem, const WindowSolution* guess,
-                              WindowSolution& out) {
-  const auto t0 = std::chrono::steady_clock::now();
+void IpoptWindowSolver::solve_window(const WindowProblem& problem, const WindowSolution* guess,
+                                     WindowSolution& out) {
   detail::validate_window(problem);
   Impl& im = *impl_;
   const int length = problem.length();
@@ -312,7 +310,7 @@ void IpoptWindowSolver::solve(const WindowProblem& problem, const WindowSolution
   out.status = static_cast<int>(status);
   out.success = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
   out.iterations = iterations;
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!out.success) out.reason = ipopt_status_name(out.status);
 }
 
 }  // namespace bomhe

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "bomhe/models/linear_model.hpp"
+#include "solvers/window/block_kernels.hpp"
 
 namespace bomhe {
 
@@ -29,55 +30,10 @@ const char* qp_status_name(QpStatus status) {
 
 namespace {
 
-// In-place dense Cholesky of a small SPD block (lower triangle of S read, L written, the strict
-// upper triangle of L zeroed). Plain loops: unrolled for fixed sizes (as the block floor).
-template <class M>
-bool cholesky(const M& S, M& L) {
-  const Eigen::Index n = S.rows();
-  for (Eigen::Index j = 0; j < n; ++j) {
-    double d = S(j, j);
-    for (Eigen::Index k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
-    if (!(d > 0.0)) return false;
-    const double ljj = std::sqrt(d);
-    L(j, j) = ljj;
-    for (Eigen::Index i = j + 1; i < n; ++i) {
-      double v = S(i, j);
-      for (Eigen::Index k = 0; k < j; ++k) v -= L(i, k) * L(j, k);
-      L(i, j) = v / ljj;
-      L(j, i) = 0.0;
-    }
-  }
-  return true;
-}
-
-// X ← X L⁻ᵀ for lower-triangular L.
-template <class M>
-void solve_right_transposed(const M& L, M& X) {
-  const Eigen::Index n = L.rows();
-  for (Eigen::Index r = 0; r < X.rows(); ++r)
-    for (Eigen::Index c = 0; c < n; ++c) {
-      double v = X(r, c);
-      for (Eigen::Index k = 0; k < c; ++k) v -= X(r, k) * L(c, k);
-      X(r, c) = v / L(c, c);
-    }
-}
-
-template <class M, class V>
-void solve_lower(const M& L, V& v) {
-  for (Eigen::Index i = 0; i < L.rows(); ++i) {
-    double s = v[i];
-    for (Eigen::Index k = 0; k < i; ++k) s -= L(i, k) * v[k];
-    v[i] = s / L(i, i);
-  }
-}
-template <class M, class V>
-void solve_lower_transposed(const M& L, V& v) {
-  for (Eigen::Index i = L.rows() - 1; i >= 0; --i) {
-    double s = v[i];
-    for (Eigen::Index k = i + 1; k < L.rows(); ++k) s -= L(k, i) * v[k];
-    v[i] = s / L(i, i);
-  }
-}
+using detail::cholesky;
+using detail::solve_lower;
+using detail::solve_lower_transposed;
+using detail::solve_right_transposed;
 
 class CoreBase {
  public:
@@ -634,7 +590,7 @@ QpInteriorPointSolver::~QpInteriorPointSolver() = default;
 
 QpStatus QpInteriorPointSolver::last_status() const { return impl_->last; }
 
-void QpInteriorPointSolver::solve(const WindowProblem& p, WindowSolution& out) {
+void QpInteriorPointSolver::solve_window(const WindowProblem& p, const WindowSolution*, WindowSolution& out) {
   const LinearModel* m = p.model ? p.model->as_linear() : nullptr;
   if (!m || !p.meas || !p.Q_inv || !p.u)
     throw InvalidInput("QpInteriorPointSolver: needs a linear model, measurements, inputs and Q⁻¹");
@@ -646,13 +602,12 @@ void QpInteriorPointSolver::solve(const WindowProblem& p, WindowSolution& out) {
     throw InvalidInput("QpInteriorPointSolver: prior or weights of the wrong size");
   check_bounds(p.bounds, nx);
   CoreBase& core = impl_->core_for(nx, m->ny());
-  const auto start = std::chrono::steady_clock::now();
   core.load(p, *m);
   impl_->last = core.run(options_, p.bounds, out);
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!out.success) out.reason = qp_status_name(static_cast<QpStatus>(out.status));
 }
 
-void QpInteriorPointSolver::solve(const WindowQp& q, WindowSolution& out) {
+void QpInteriorPointSolver::solve_qp(const WindowQp& q, WindowSolution& out) {
   const std::size_t L = static_cast<std::size_t>(q.length);
   if (q.length < 1 || q.A.size() + 1 < L || q.d.size() + 1 < L || q.C.size() < L || q.e.size() < L ||
       q.W.size() < L || !q.P_prior_inv || !q.Q_inv || q.x_prior.size() != q.nx || !q.G != !q.g ||
@@ -664,6 +619,8 @@ void QpInteriorPointSolver::solve(const WindowQp& q, WindowSolution& out) {
   core.load(q);
   impl_->last = core.run(options_, q.bounds, out);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  out.reason.clear();
+  if (!out.success) out.reason = qp_status_name(static_cast<QpStatus>(out.status));
 }
 
 }  // namespace bomhe

@@ -2,7 +2,9 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <string>
 
+#include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/validation.hpp"
 
 namespace bomhe {
@@ -25,6 +27,10 @@ Mat masked_inverse(const Mat& R, const std::vector<bool>& observed) {
   for (int a = 0; a < m; ++a)
     for (int b = 0; b < m; ++b) W(idx[a], idx[b]) = inv(a, b);
   return W;
+}
+
+[[noreturn]] void bad_window(const char* who, const std::string& msg) {
+  throw InvalidInput(std::string(who) + ": " + msg);
 }
 
 }  // namespace
@@ -89,6 +95,40 @@ double window_cost(const WindowProblem& p, const Mat& x, const Mat& w) {
   }
   for (int j = 0; j + 1 < p.length(); ++j) cost += w.col(j).dot(*p.Q_inv * w.col(j));
   return cost;
+}
+
+const LinearModel& require_linear_window(const WindowProblem& pb, const char* who) {
+  if (pb.model == nullptr) bad_window(who, "problem.model is null");
+  const LinearModel* lin = pb.model->as_linear();
+  if (lin == nullptr) bad_window(who, "the model is not linear (use the Ipopt window solver)");
+  const int nx = lin->nx(), nu = lin->nu(), ny = lin->ny();
+  if (pb.meas == nullptr) bad_window(who, "problem.meas is null");
+  if (pb.Q_inv == nullptr) bad_window(who, "problem.Q_inv is null");
+  if (pb.s < 0 || pb.t < pb.s)
+    bad_window(who,
+               "window s = " + std::to_string(pb.s) + ", t = " + std::to_string(pb.t) + " needs 0 <= s <= t");
+  const MeasurementData& md = *pb.meas;
+  if (md.y.rows() != ny)
+    bad_window(who, "measurements have " + std::to_string(md.y.rows()) +
+                        " rows, the model ny = " + std::to_string(ny));
+  if (pb.t >= md.y.cols() || static_cast<std::size_t>(pb.t) >= md.weight_of.size())
+    bad_window(who, "window end t = " + std::to_string(pb.t) + " is past the record (" +
+                        std::to_string(md.y.cols()) + " samples)");
+  if (nu > 0) {
+    if (pb.u == nullptr)
+      bad_window(who, "problem.u is null but the model has " + std::to_string(nu) + " inputs");
+    if (pb.u->rows() != nu || pb.u->cols() < pb.t)
+      bad_window(who, "inputs u must be " + std::to_string(nu) + " x (at least " + std::to_string(pb.t) +
+                          "), got " + std::to_string(pb.u->rows()) + "x" + std::to_string(pb.u->cols()));
+  }
+  if (pb.x_prior.size() != nx || !pb.x_prior.allFinite())
+    bad_window(who, "x_prior must be a finite vector of size " + std::to_string(nx));
+  if (pb.P_prior_inv.rows() != nx || pb.P_prior_inv.cols() != nx || !pb.P_prior_inv.allFinite())
+    bad_window(who,
+               "P_prior_inv must be a finite " + std::to_string(nx) + "x" + std::to_string(nx) + " matrix");
+  if (pb.Q_inv->rows() != nx || pb.Q_inv->cols() != nx || !pb.Q_inv->allFinite())
+    bad_window(who, "Q_inv must be a finite " + std::to_string(nx) + "x" + std::to_string(nx) + " matrix");
+  return *lin;
 }
 
 }  // namespace bomhe

@@ -1,13 +1,15 @@
 #pragma once
-// Moving horizon estimation (SPEC §2–3, the paper's eq. 2 with the noise made explicit).
+// Moving horizon estimation (docs/design.md; the paper's eq. 2 with the noise made explicit).
 //
 // Window at time t covers k = s..t, s = max(0, t − N). The arrival cost is carried by the
 // Kalman/EKF Riccati recursion run at the estimator's own filtered estimates, so for a linear model
-// without bounds x̂_{t|t} equals the Kalman filter's estimate. Solver choice (SolverChoice::automatic):
-// a linear window without bounds by CHOLMOD; a linear window with bounds by the structured QP
-// interior point (whose first step is the unconstrained optimum, kept when it satisfies the
-// bounds); a nonlinear window by Gauss–Newton SQP. Ipopt is the reference, a user choice, and
-// the fallback when a fast path fails; a window no solver can serve gets the prediction, projected
+// without bounds x̂_{t|t} equals the Kalman filter's estimate. Every window is solved through the
+// window-solver registry (window_solver_registry.hpp): MheOptions::solver names one of its solvers,
+// or "automatic" (the default), which gives each window the first registered solver that takes it —
+// a linear window without bounds the Riccati block recursion (CHOLMOD for very long windows), a
+// linear window with bounds the structured QP interior point (whose first step is the unconstrained
+// optimum, kept when it satisfies the bounds), a nonlinear window Gauss–Newton SQP — and Ipopt, the
+// reference, when that solver fails. A window no solver can serve gets the prediction, projected
 // onto the state bounds.
 
 #include <functional>
@@ -17,14 +19,12 @@
 
 #include "bomhe/models/model.hpp"
 #include "bomhe/models/types.hpp"
-#include "bomhe/solvers/window/gauss_newton_sqp.hpp"
-#include "bomhe/solvers/window/ipopt_window_solver.hpp"
-#include "bomhe/solvers/window/qp_interior_point.hpp"
 #include "bomhe/solvers/window/window_problem.hpp"
+#include "bomhe/solvers/window/window_solver_registry.hpp"
 
 namespace bomhe {
 
-class CholmodWindowSolver;
+class ArrivalCost;
 
 enum class ArrivalUpdate {
   filtering,  // x̄_s = f(x̂_{s−1|s−1}, u_{s−1}), P_s = Riccati prediction covariance (default)
@@ -32,58 +32,55 @@ enum class ArrivalUpdate {
   fixed,      // x̄_s as filtering, constant weight P_0 (what many codes do)
 };
 
-class QpInteriorPointSolver;
-class GaussNewtonSqp;
-
-// cholmod: linear windows, no bounds, no fallback. qp: linear windows (bounds allowed), Ipopt as
-// the fallback. sqp: every window by Gauss–Newton SQP (linear ones too), Ipopt as the fallback.
-// ipopt: every window by Ipopt. automatic: see above.
-enum class SolverChoice { automatic, cholmod, qp, sqp, ipopt };
-enum class WindowSolver { cholmod, qp, sqp, ipopt, prediction };  // which one served a window
-const char* window_solver_name(WindowSolver s);
-// "automatic", "cholmod", "qp", "sqp", "ipopt" (the CLI's `--solver`, Python's `solver=`); any other
-// name throws InvalidInput naming `what` and listing the valid names.
-SolverChoice parse_solver_choice(const std::string& name, const std::string& what = "solver");
-const std::vector<std::string>& solver_choice_names();
-
 struct MheOptions {
   int horizon = 10;  // N >= 1
   Mat Q, R, P0;      // covariances (SPD); the costs use their inverses
   Vec x0;            // prior mean on x_0
   Bounds bounds;     // optional bounds on x and w
   ArrivalUpdate arrival = ArrivalUpdate::filtering;
-  SolverChoice solver = SolverChoice::automatic;
+  // "automatic" or a registered window solver's name (window_solver_choices(): the command's
+  // --solver, Python's solver=). A named solver must be able to take the model and the bounds
+  // (checked when the estimator is built); a window it fails goes to its fallback, if it has one.
+  std::string solver = "automatic";
   IpoptOptions ipopt;
   QpIpmOptions qp;
   SqpOptions sqp;  // sqp.qp is ignored: the QP subproblem uses `qp`
   // Linearise the model at each window's prior x̄_s and solve the linearised window (the paper's
   // MHE-TRUE baseline for the heat system). Exact when the model is affine.
   bool linearize = false;
+
+  WindowSolverOptions window_solver_options() const { return {ipopt, qp, sqp}; }
 };
 
-struct WindowStats {
+// One window: the report of the solve whose estimate was kept (window_solver.hpp), which solver that
+// was, and what failed before it.
+struct WindowStats : WindowReport {
   int t = 0;
-  WindowSolver solver = WindowSolver::cholmod;
-  bool success = true;
-  int status = 0;
-  int iterations = 0;
-  double seconds = 0.0;
-  bool fallback = false;  // a faster solver failed first (its reason in `reason`)
-  std::string reason;     // every failed attempt of this window, "" when none failed
+  std::string solver;     // its registry name; "prediction" when no solver served the window
+  bool fallback = false;  // a solver failed first (every failed attempt in `reason`, "" when none)
+};
+
+// What one registered solver did in a run.
+struct SolverTally {
+  std::string name, label;  // registry name and the reports' spelling
+  int windows = 0;          // windows whose estimate it produced
+  int iterations = 0;       // its iterations over those windows
 };
 
 // In the spirit of Ceres' Solver::Summary: what happened, readable by a person.
 // Each window is counted once, under the solver that produced its estimate (failed = the projected
-// prediction), so windows = cholmod + qp + sqp + ipopt + failed; `fallbacks` counts windows whose first
-// solver failed and `failures` names every failed attempt (time, solver, reason).
+// prediction), so windows = Σ solvers[i].windows + failed_windows; `fallback_windows` counts windows
+// whose first solver failed and `failures` names every failed attempt (time, solver, reason).
 struct MheSummary {
-  int windows = 0, cholmod_windows = 0, qp_windows = 0, sqp_windows = 0, ipopt_windows = 0,
-      failed_windows = 0;
-  int fallback_windows = 0;
-  int qp_iterations = 0, sqp_iterations = 0, ipopt_iterations = 0;
-  int rejected_non_finite = 0;  // SQP trial points rejected because the model returned NaN/inf
+  int windows = 0, failed_windows = 0, fallback_windows = 0;
+  int rejected_non_finite = 0;       // trial points rejected because the model returned NaN/inf
+  std::vector<SolverTally> solvers;  // indexed like the registry (window_solvers()) the run saw
   std::vector<std::string> failures;
   double total_seconds = 0.0, max_window_seconds = 0.0;
+
+  // The tally of `name` (windows, iterations); 0 for a solver that served nothing or is not known.
+  int windows_by(const std::string& name) const;
+  int iterations_by(const std::string& name) const;
   std::string brief_report() const;
   std::string full_report() const;
 };
@@ -129,13 +126,19 @@ class MovingHorizonEstimator {
   void compact();
   void fill_guess(int s);
 
+  bool set_arrival(int s);  // window s..t_'s arrival term into problem_ (false: not finite)
+  bool attempt(int solver, int s, WindowStats& st);
+  void failed_attempt(WindowStats& st, const std::string& label, const std::string& why);
+  void keep_window(int s, int solver, WindowStats& st);
+
   std::shared_ptr<const Model> model_;
   MheOptions options_;
   Mat Q_inv_;
-  std::unique_ptr<IpoptWindowSolver> ipopt_;
-  std::unique_ptr<CholmodWindowSolver> cholmod_;
-  std::unique_ptr<QpInteriorPointSolver> qp_;
-  std::unique_ptr<GaussNewtonSqp> sqp_;
+  WindowSolverSet solvers_;
+  int named_ = -1;           // the solver options_.solver names (−1: automatic)
+  int named_fallback_ = -1;  // its fallback (−1: none)
+  int reference_ = -1;       // Ipopt: the automatic choice's fallback
+  std::unique_ptr<ArrivalCost> arrival_;
 
   // Sliding data buffers: column j holds absolute sample offset_ + j. Old columns are dropped
   // once they can no longer enter a window, so memory stays O(N) in online use.

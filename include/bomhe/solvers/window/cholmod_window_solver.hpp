@@ -1,5 +1,5 @@
 #pragma once
-// Exact sparse least-squares solve of a linear window (SPEC §3). Eliminating w_k = x_{k+1} − A x_k
+// Exact sparse least-squares solve of a linear window (docs/design.md). Eliminating w_k = x_{k+1} − A x_k
 // − B u_k − c leaves a least-squares problem in x whose normal matrix is block tridiagonal. It is
 // assembled directly in CHOLMOD's compressed-column form, analysed once per window length and
 // factorised (simplicial LDLᵀ) per window. After the first window of a length, a solve allocates
@@ -14,28 +14,28 @@
 #include <cstddef>
 #include <memory>
 
-#include "bomhe/solvers/window/window_problem.hpp"
+#include "bomhe/solvers/window/window_solver.hpp"
 
 namespace bomhe {
 
-class CholmodWindowSolver {
+// The registry's "cholmod" (window_solver_registry.hpp).
+class CholmodWindowSolver final : public WindowSolver {
  public:
   CholmodWindowSolver();
-  ~CholmodWindowSolver();
-  CholmodWindowSolver(const CholmodWindowSolver&) = delete;
-  CholmodWindowSolver& operator=(const CholmodWindowSolver&) = delete;
-
-  // Requires problem.model->as_linear() (throws InvalidInput otherwise); bounds are ignored (the
-  // caller checks them). `out` is resized only when its shape differs (keep one per length to
-  // avoid even that). A factorisation failure (not positive definite, including numerically:
-  // a pivot below 1e-12 of its diagonal entry) gives out.success = false and a CHOLMOD status
-  // (CHOLMOD_NOT_POSDEF = 1), never a throw. Q⁻¹ and P_s⁻¹ are not checked for definiteness here
-  // (P_s⁻¹ may be singular); sizes and finiteness are, throwing InvalidInput.
-  void solve(const WindowProblem& problem, WindowSolution& out);
+  ~CholmodWindowSolver() override;
 
   std::size_t symbolic_analyses() const;  // how many analyses were done (one per length)
-  // Why the last solve failed (CHOLMOD's message or the pivot test), "" after a success.
-  const char* last_error() const;
+
+ protected:
+  // Requires problem.model->as_linear() (throws InvalidInput otherwise); bounds are ignored (the
+  // caller checks them); the warm start is not used. `out` is resized only when its shape differs
+  // (keep one per length to avoid even that). A factorisation failure (not positive definite,
+  // including numerically: a pivot below 1e-12 of its diagonal entry) gives out.success = false, a
+  // CHOLMOD status (CHOLMOD_NOT_POSDEF = 1) and the reason (CHOLMOD's message or the pivot test),
+  // never a throw. Q⁻¹ and P_s⁻¹ are not checked for definiteness here (P_s⁻¹ may be singular);
+  // sizes and finiteness are, throwing InvalidInput.
+  void solve_window(const WindowProblem& problem, const WindowSolution* warm_start,
+                    WindowSolution& out) override;
 
  private:
   struct Impl;

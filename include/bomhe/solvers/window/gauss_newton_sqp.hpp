@@ -27,7 +27,7 @@
 #include <memory>
 
 #include "bomhe/solvers/window/qp_interior_point.hpp"
-#include "bomhe/solvers/window/window_problem.hpp"
+#include "bomhe/solvers/window/window_solver.hpp"
 
 namespace bomhe {
 
@@ -56,25 +56,25 @@ enum class SqpStatus {
 };
 const char* sqp_status_name(SqpStatus status);
 
-class GaussNewtonSqp {
+// The registry's "sqp" (window_solver_registry.hpp).
+class GaussNewtonSqp final : public WindowSolver {
  public:
   explicit GaussNewtonSqp(SqpOptions options = {});  // throws InvalidInput for bad options
-  ~GaussNewtonSqp();
-  GaussNewtonSqp(const GaussNewtonSqp&) = delete;
-  GaussNewtonSqp& operator=(const GaussNewtonSqp&) = delete;
-
-  // `guess` (may be null) gives the start x (nx × length; other sizes are ignored), projected onto
-  // the x bounds; without it, x_prior propagated through f. out: x, w, cost (the window cost),
-  // success, status (an SqpStatus), iterations (SQP steps), z_lo/z_hi (the last QP's bound
-  // multipliers, Ipopt's stage order); out.lambda is left empty. Never throws for a numerical
-  // failure; throws InvalidInput for an inconsistent problem.
-  void solve(const WindowProblem& problem, const WindowSolution* guess, WindowSolution& out);
+  ~GaussNewtonSqp() override;
 
   SqpStatus last_status() const;
   int last_qp_iterations() const;        // QP interior-point iterations of the last solve
   int last_rejected_non_finite() const;  // trial points rejected because the model gave NaN/inf
   int last_exact_hessian_steps() const;  // iterations of the last solve that used the exact Hessian
   const SqpOptions& options() const { return options_; }
+
+ protected:
+  // `guess` (may be null) gives the start x (nx × length; other sizes are ignored), projected onto
+  // the x bounds; without it, x_prior propagated through f. out: x, w, cost (the window cost),
+  // success, status (an SqpStatus) and its reason, iterations (SQP steps), rejected_non_finite,
+  // z_lo/z_hi (the last QP's bound multipliers, Ipopt's stage order); out.lambda is left empty.
+  // Never throws for a numerical failure; throws InvalidInput for an inconsistent problem.
+  void solve_window(const WindowProblem& problem, const WindowSolution* guess, WindowSolution& out) override;
 
  private:
   struct Impl;

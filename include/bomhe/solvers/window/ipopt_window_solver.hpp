@@ -12,7 +12,7 @@
 #include <memory>
 #include <string>
 
-#include "bomhe/solvers/window/window_problem.hpp"
+#include "bomhe/solvers/window/window_solver.hpp"
 
 namespace bomhe {
 
@@ -29,23 +29,20 @@ struct IpoptOptions {
 // Ipopt's ApplicationReturnStatus by name ("Solve_Succeeded", "Infeasible_Problem_Detected", ...).
 const char* ipopt_status_name(int status);
 
-class IpoptWindowSolver {
+// The registry's "ipopt" (window_solver_registry.hpp): the reference, and the fallback.
+class IpoptWindowSolver final : public WindowSolver {
  public:
   // Throws InvalidInput for an option Ipopt rejects (or a non-positive tolerance).
   explicit IpoptWindowSolver(IpoptOptions options = {});
-  ~IpoptWindowSolver();
-  IpoptWindowSolver(const IpoptWindowSolver&) = delete;
-  IpoptWindowSolver& operator=(const IpoptWindowSolver&) = delete;
+  ~IpoptWindowSolver() override;
 
-  // Solves the window. `guess` (may be null) gives the initial point: x and w of the right sizes,
-  // and, when options.warm_start and its multipliers have the right sizes, the multipliers too.
-  // Without a usable guess the start is x_prior propagated through f with w = 0.
-  // Never throws for a failed solve: out.success = false and out.status = Ipopt's return status.
-  // Throws InvalidInput for an inconsistent problem (sizes, missing pointers).
-  // On return out.lambda has (length−1)·nx entries (dynamics multipliers, stage by stage) and
-  // out.z_lo, out.z_hi have (2·length−1)·nx entries in the stage-wise order
-  // [x_s, w_s, x_{s+1}, ..., x_t] (zero where a variable has no bound).
-  void solve(const WindowProblem& problem, const WindowSolution* guess, WindowSolution& out);
+  // solve(problem, guess, out) solves the window. `guess` (may be null) gives the initial point: x and w of
+  // the right sizes, and, when options.warm_start and its multipliers have the right sizes, the multipliers
+  // too. Without a usable guess the start is x_prior propagated through f with w = 0. Never throws for a
+  // failed solve: out.success = false, out.status = Ipopt's return status and out.reason its name. Throws
+  // InvalidInput for an inconsistent problem (sizes, missing pointers). On return out.lambda has
+  // (length−1)·nx entries (dynamics multipliers, stage by stage) and out.z_lo, out.z_hi have (2·length−1)·nx
+  // entries in the stage-wise order [x_s, w_s, x_{s+1}, ..., x_t] (zero where a variable has no bound).
 
   const IpoptOptions& options() const { return options_; }
 
@@ -56,6 +53,9 @@ class IpoptWindowSolver {
     std::size_t reoptimize_calls = 0;  // Ipopt ReOptimizeTNLP with warm_start_same_structure
   };
   const Counters& counters() const;
+
+ protected:
+  void solve_window(const WindowProblem& problem, const WindowSolution* guess, WindowSolution& out) override;
 
  private:
   struct Impl;

@@ -17,7 +17,7 @@
 #include <memory>
 #include <vector>
 
-#include "bomhe/solvers/window/window_problem.hpp"
+#include "bomhe/solvers/window/window_solver.hpp"
 
 namespace bomhe {
 
@@ -57,24 +57,26 @@ enum class QpStatus {
 };
 const char* qp_status_name(QpStatus status);
 
-class QpInteriorPointSolver {
+// The registry's "qp" (window_solver_registry.hpp).
+class QpInteriorPointSolver final : public WindowSolver {
  public:
   explicit QpInteriorPointSolver(QpIpmOptions options = {});
-  ~QpInteriorPointSolver();
-  QpInteriorPointSolver(const QpInteriorPointSolver&) = delete;
-  QpInteriorPointSolver& operator=(const QpInteriorPointSolver&) = delete;
+  ~QpInteriorPointSolver() override;
 
-  // A linear window (problem.model->as_linear() required, else InvalidInput) with its bounds.
-  // out: x, w, cost (the window cost), success, status (a QpStatus), iterations (1 = the
-  // unconstrained step sufficed); out.z_lo, out.z_hi: bound multipliers of the window cost in
-  // Ipopt's stage-wise order [x_s, w_s, x_{s+1}, ..., x_t]; out.lambda is left empty.
-  // Never throws for a numerical failure; throws InvalidInput for inconsistent sizes.
-  void solve(const WindowProblem& problem, WindowSolution& out);
   // The same for stage data; out.cost is the QP objective above.
-  void solve(const WindowQp& qp, WindowSolution& out);
+  void solve_qp(const WindowQp& qp, WindowSolution& out);
 
   QpStatus last_status() const;
   const QpIpmOptions& options() const { return options_; }
+
+ protected:
+  // A linear window (problem.model->as_linear() required, else InvalidInput) with its bounds.
+  // out: x, w, cost (the window cost), success, status (a QpStatus) and its reason, iterations
+  // (1 = the unconstrained step sufficed); out.z_lo, out.z_hi: bound multipliers of the window cost
+  // in Ipopt's stage-wise order [x_s, w_s, x_{s+1}, ..., x_t]; out.lambda is left empty.
+  // Never throws for a numerical failure; throws InvalidInput for inconsistent sizes.
+  void solve_window(const WindowProblem& problem, const WindowSolution* warm_start,
+                    WindowSolution& out) override;
 
  private:
   struct Impl;

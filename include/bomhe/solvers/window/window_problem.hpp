@@ -1,5 +1,5 @@
 #pragma once
-// One MHE window as plain data (SPEC §2), shared by the Ipopt and CHOLMOD window solvers.
+// One MHE window as plain data (docs/design.md), shared by every window solver (window_solver.hpp).
 //
 //   minimise  Σ_{k=s..t} ‖y_k − h(x_k)‖²_{W_k} + Σ_{k=s..t−1} ‖w_k‖²_{Q⁻¹} + ‖x_s − x̄_s‖²_{P_s⁻¹}
 //   s.t.      x_{k+1} = f(x_k, u_k) + w_k,   x_lo ≤ x_k ≤ x_hi,   w_lo ≤ w_k ≤ w_hi
@@ -7,6 +7,7 @@
 // W_k = R⁻¹ restricted to the components of y_k that are observed (see MeasurementData).
 // The solvers never own the data; the problem points into the record and the estimator.
 
+#include <string>
 #include <vector>
 
 #include "bomhe/models/model.hpp"
@@ -54,19 +55,33 @@ struct WindowProblem {
   int length() const { return t - s + 1; }  // number of states x_s..x_t
 };
 
-struct WindowSolution {
+// What one window solve did, the same fields for every solver (window_solver.hpp). A failed solve
+// is success = false with the solver's reason; a numerical failure is never an exception.
+struct WindowReport {
+  bool success = false;
+  int status = 0;        // the solver's own code (Ipopt ApplicationReturnStatus, CHOLMOD, QpStatus, ...)
+  int iterations = 0;    // solver iterations (1 for a direct solve)
+  double seconds = 0.0;  // wall time of the solve call
+  std::string reason;    // why the solve failed, in words; "" after a success
+  int rejected_non_finite = 0;  // trial points rejected because the model returned NaN/inf
+};
+
+// A window's solution carries its report (out.success, out.reason, ...).
+struct WindowSolution : WindowReport {
   Mat x;              // nx x length: x_s..x_t
   Mat w;              // nx x (length-1): w_s..w_{t-1}
   double cost = 0.0;  // optimal objective value J'_t, arrival term included
-  // Ipopt multipliers kept for warm starts (empty for CHOLMOD): dynamics constraints, bounds.
+  // Multipliers kept for warm starts (empty for a direct solve): dynamics constraints, bounds.
   Vec lambda, z_lo, z_hi;
-  bool success = false;
-  int status = 0;        // solver-specific status code (Ipopt ApplicationReturnStatus / CHOLMOD)
-  int iterations = 0;    // Ipopt iterations (1 for a direct solve)
-  double seconds = 0.0;  // wall time of the solve call
 };
 
 // The window objective (the formula above) at a given trajectory; the solvers' reference.
 double window_cost(const WindowProblem& problem, const Mat& x, const Mat& w);
+
+class LinearModel;
+// The checks every solver of linear windows makes: a linear model, measurements and Q⁻¹ present,
+// 0 <= s <= t inside the record, inputs for the model's nu, finite x̄_s, P_s⁻¹ and Q⁻¹ of size nx.
+// Throws InvalidInput "<who>: <what is wrong>"; returns problem.model->as_linear().
+const LinearModel& require_linear_window(const WindowProblem& problem, const char* who);
 
 }  // namespace bomhe
