@@ -17,6 +17,7 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
@@ -35,11 +36,13 @@
 #include "bench/block_tridiagonal_reference.hpp"
 #include "bomhe/engine/linear_mhe_pass.hpp"
 #include "bomhe/engine/moving_horizon_estimator.hpp"
+#include "bomhe/models/random.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "bomhe/solvers/window/cholmod_window_solver.hpp"
 #include "bomhe/solvers/window/ipopt_window_solver.hpp"
+#include "bomhe/solvers/window/riccati_window_solver.hpp"
 
 // ---------------------------------------------------------------------------------------------
 // Heap accounting.
@@ -189,6 +192,46 @@ MheOptions mhe_options(const ReferenceSystem& sys, int horizon, const std::strin
   return o;
 }
 
+// A seeded random stable system of order nx with nu inputs and ny outputs (spectral radius 0.95,
+// dense A, B, C; sinusoidal inputs): the high-order models identification produces, whose windows
+// take the Riccati recursion's dynamic-size blocks. Named "order<nx>".
+ReferenceSystem synthetic_system(int nx, int nu, int ny, int steps) {
+  Rng rng(1234 + static_cast<std::uint64_t>(nx));
+  auto random = [&rng](int r, int c) {
+    Mat M(r, c);
+    for (int j = 0; j < c; ++j)
+      for (int i = 0; i < r; ++i) M(i, j) = rng.normal();
+    return M;
+  };
+  Mat A = random(nx, nx);
+  A *= 0.95 / Eigen::EigenSolver<Mat>(A).eigenvalues().cwiseAbs().maxCoeff();
+  ReferenceSystem sys;
+  sys.name = "order" + std::to_string(nx);
+  sys.linear = std::make_shared<LinearModel>(A, random(nx, nu), random(ny, nx));
+  sys.model = sys.linear;
+  sys.steps = steps;
+  sys.x0 = Vec::Zero(nx);
+  sys.process_noise = 0.1 * Mat::Identity(nx, nx);
+  sys.measurement_noise = Mat::Identity(ny, ny);
+  sys.input_law = [nu](int k) {
+    Vec u(nu);
+    for (int i = 0; i < nu; ++i) u[i] = std::sin(0.05 * (i + 1) * k);
+    return u;
+  };
+  sys.inputs.resize(nu, steps + 1);
+  for (int k = 0; k <= steps; ++k) sys.inputs.col(k) = sys.input_law(k);
+  sys.Q = sys.process_noise;
+  sys.R = sys.measurement_noise;
+  sys.P0 = 10.0 * Mat::Identity(nx, nx);
+  sys.x0_prior = Vec::Zero(nx);
+  return sys;
+}
+
+ReferenceSystem bench_system(const std::string& name, int steps = 0) {
+  if (name == "order13") return synthetic_system(13, 2, 2, steps > 0 ? steps : 100);
+  return reference_system(name);
+}
+
 // A realistic window: window t = kWindowEnd of a simulated record, with the arrival cost the MHE
 // would use (x̄_s = f(x̂_{s−1|s−1}), P_s the Riccati prediction covariance). For the linear
 // systems the Kalman filter gives exactly the MHE's x̂_{s−1|s−1} and P_s (SPEC §2); for the
@@ -229,7 +272,7 @@ const WindowCase& window_case(const std::string& system, int N) {
   auto& slot = cache[{system, N}];
   if (!slot) {
     auto c = std::make_unique<WindowCase>();
-    c->sys = reference_system(system);
+    c->sys = bench_system(system);
     c->model = c->sys.linear ? std::shared_ptr<const Model>(c->sys.linear) : c->sys.model;
     c->record = simulate(c->sys, kSeed);
     c->meas = MeasurementData::build(c->record.y, c->sys.R);
@@ -284,26 +327,36 @@ void set_alloc_counters(benchmark::State& state, const alloc::Count& c, double w
 
 // ---- per-window solves --------------------------------------------------------------------------
 
-// Times `solver` on the window after checking that the floor and CHOLMOD agree on it.
-void time_checked_window(benchmark::State& state, const std::string& system, int N, bool time_reference) {
+enum class DirectPath { reference, cholmod, riccati };
+
+// Times one direct path on the window after checking that the floor, CHOLMOD and the Riccati
+// recursion agree on it (x and cost, relative 1e−8).
+void time_checked_window(benchmark::State& state, const std::string& system, int N, DirectPath path) {
   const WindowCase& c = window_case(system, N);
   bench::BlockTridiagonalReference ref;
   CholmodWindowSolver cholmod;
-  WindowSolution a, b;
+  RiccatiWindowSolver riccati;
+  WindowSolution a, b, r;
   ref.solve(c.problem, a);
   cholmod.solve(c.problem, nullptr, b);
-  const double diff =
-      std::max(relative_difference(a.x, b.x), std::abs(a.cost - b.cost) / std::max(1.0, b.cost));
-  if (!a.success || !b.success || !(diff <= 1e-8)) {
+  riccati.solve(c.problem, nullptr, r);
+  auto differ = [](const WindowSolution& u, const WindowSolution& v) {
+    return std::max(relative_difference(u.x, v.x), std::abs(u.cost - v.cost) / std::max(1.0, v.cost));
+  };
+  const double diff = std::max(differ(b, a), differ(r, a));
+  if (!a.success || !b.success || !r.success || !(diff <= 1e-8)) {
     state.SkipWithError(
-        ("reference and CHOLMOD disagree: relative difference " + std::to_string(diff)).c_str());
+        ("reference, CHOLMOD and Riccati disagree: relative difference " + std::to_string(diff)).c_str());
     return;
   }
+  WindowSolution& out = path == DirectPath::reference ? a : path == DirectPath::cholmod ? b : r;
   auto solve = [&] {
-    if (time_reference)
+    if (path == DirectPath::reference)
       ref.solve(c.problem, a);
-    else
+    else if (path == DirectPath::cholmod)
       cholmod.solve(c.problem, nullptr, b);
+    else
+      riccati.solve(c.problem, nullptr, r);
   };
   for (int i = 0; i < kWarmupSolves; ++i) solve();
   const alloc::Count count = alloc::measure([&] {
@@ -311,19 +364,77 @@ void time_checked_window(benchmark::State& state, const std::string& system, int
   });
   for (auto _ : state) {
     solve();
-    benchmark::DoNotOptimize(time_reference ? a.cost : b.cost);
+    benchmark::DoNotOptimize(out.cost);
   }
   set_alloc_counters(state, count, kCountedSolves);
-  state.counters[time_reference ? "rel_diff_cholmod" : "rel_diff_reference"] = diff;
+  state.counters["rel_diff_paths"] = diff;
   state.counters["windows_per_s"] = benchmark::Counter(1.0, benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_WindowReference(benchmark::State& state, std::string system, int N) {
-  time_checked_window(state, system, N, true);
+  time_checked_window(state, system, N, DirectPath::reference);
 }
 
 void BM_WindowCholmod(benchmark::State& state, std::string system, int N) {
-  time_checked_window(state, system, N, false);
+  time_checked_window(state, system, N, DirectPath::cholmod);
+}
+
+void BM_WindowRiccati(benchmark::State& state, std::string system, int N) {
+  time_checked_window(state, system, N, DirectPath::riccati);
+}
+
+// ---- the automatic choice's crossover: Riccati against CHOLMOD by window length ---------------
+// The window of L states ending at the last sample of a record of 2001 samples, with the Kalman
+// filter's prior at its start; L = 2001 is the full-information batch over the whole record.
+
+struct LongWindowCase {
+  WindowCase base;
+  WindowProblem problem;
+};
+
+const LongWindowCase& long_window_case(const std::string& system, int L) {
+  static std::map<std::pair<std::string, int>, std::unique_ptr<LongWindowCase>> cache;
+  static std::mutex mutex;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto& slot = cache[{system, L}];
+  if (!slot) {
+    auto c = std::make_unique<LongWindowCase>();
+    WindowCase& w = c->base;
+    const int steps = 2000;
+    w.sys = bench_system(system, steps);
+    w.model = w.sys.linear;
+    w.record = simulate(w.sys, kSeed, steps);
+    w.meas = MeasurementData::build(w.record.y, w.sys.R);
+    w.Q_inv = w.sys.Q.llt().solve(Mat::Identity(w.sys.Q.rows(), w.sys.Q.cols()));
+    w.kf = kalman_filter(*w.model, w.record.u, w.record.y,
+                         KalmanOptions{w.sys.Q, w.sys.R, w.sys.P0, w.sys.x0_prior});
+    c->problem = w.window(steps, L - 1);
+    slot = std::move(c);
+  }
+  return *slot;
+}
+
+void BM_WindowLength(benchmark::State& state, std::string system, int L, DirectPath path) {
+  const LongWindowCase& c = long_window_case(system, L);
+  CholmodWindowSolver cholmod;
+  RiccatiWindowSolver riccati;
+  WindowSolution b, r;
+  cholmod.solve(c.problem, nullptr, b);
+  riccati.solve(c.problem, nullptr, r);
+  const double diff =
+      std::max(relative_difference(r.x, b.x), std::abs(r.cost - b.cost) / std::max(1.0, b.cost));
+  if (!b.success || !r.success || !(diff <= 1e-8)) {
+    state.SkipWithError(("CHOLMOD and Riccati disagree: " + std::to_string(diff)).c_str());
+    return;
+  }
+  WindowSolver& solver = path == DirectPath::cholmod ? static_cast<WindowSolver&>(cholmod) : riccati;
+  WindowSolution& out = path == DirectPath::cholmod ? b : r;
+  for (auto _ : state) {
+    solver.solve(c.problem, nullptr, out);
+    benchmark::DoNotOptimize(out.cost);
+  }
+  state.counters["rel_diff_paths"] = diff;
+  state.counters["L"] = L;
 }
 
 enum class IpoptStart { cold, primal, warm };
@@ -383,26 +494,31 @@ int active_bounds(const WindowSolution& s, const Bounds& b) {
   return n;
 }
 
-void BM_WindowQpBounded(benchmark::State& state, int N) {
+// The bounded leak window by the QP interior point, cold or warm-started from the QP solution of
+// the window before it shifted one stage (what the estimator passes).
+void BM_WindowQpBounded(benchmark::State& state, int N, bool warm) {
   const WindowCase& c = window_case("leak", N);
-  const WindowProblem p = leak_bounded(c.problem);
+  const WindowProblem p = leak_bounded(c.problem), prev_p = leak_bounded(c.previous);
   QpInteriorPointSolver qp;
   IpoptWindowSolver ipopt;
-  WindowSolution out, ref;
-  qp.solve(p, nullptr, out);
+  WindowSolution out, ref, prev;
+  qp.solve(prev_p, nullptr, prev);
+  const WindowSolution guess = shifted(prev, p, true);
+  const WindowSolution* g = warm ? &guess : nullptr;
+  qp.solve(p, g, out);
   ipopt.solve(p, nullptr, ref);
-  if (!out.success || !ref.success) {
+  if (!prev.success || !out.success || !ref.success) {
     state.SkipWithError("QP-IPM or Ipopt failed on the bounded leak window");
     return;
   }
   state.counters["rel_diff_ipopt"] = relative_difference(out.x, ref.x);
   state.counters["active_bounds"] = active_bounds(out, p.bounds);
-  for (int i = 0; i < kWarmupSolves; ++i) qp.solve(p, nullptr, out);
+  for (int i = 0; i < kWarmupSolves; ++i) qp.solve(p, g, out);
   const alloc::Count count = alloc::measure([&] {
-    for (int i = 0; i < kCountedSolves; ++i) qp.solve(p, nullptr, out);
+    for (int i = 0; i < kCountedSolves; ++i) qp.solve(p, g, out);
   });
   for (auto _ : state) {
-    qp.solve(p, nullptr, out);
+    qp.solve(p, g, out);
     benchmark::DoNotOptimize(out.cost);
   }
   set_alloc_counters(state, count, kCountedSolves);
@@ -490,9 +606,12 @@ const PassCase& pass_case(const std::string& system, int steps = -1) {
   return *slot;
 }
 
-void BM_PassLinear(benchmark::State& state, std::string system, int steps, int N) {
+// The J(θ) pass; solver "automatic" is the learner's (the Riccati recursion), "cholmod" the path
+// every pass took before it.
+void BM_PassLinear(benchmark::State& state, std::string system, int steps, int N,
+                   std::string solver = "automatic") {
   const PassCase& c = pass_case(system, steps);
-  LinearMhePass pass(c.record, mhe_options(c.sys, N, "cholmod"));
+  LinearMhePass pass(c.record, mhe_options(c.sys, N, solver));
   const double windows = c.record.samples();
   if (!pass.evaluate(*c.sys.linear).finite()) {
     state.SkipWithError("LinearMhePass failed");
@@ -515,16 +634,16 @@ void BM_PassMhe(benchmark::State& state, std::string system, const std::string& 
   const std::shared_ptr<const Model> model =
       c.sys.linear ? std::shared_ptr<const Model>(c.sys.linear) : c.sys.model;
   MheOptions o = mhe_options(c.sys, N, solver);
-  if (solver == "cholmod") o.bounds = Bounds();
+  if (solver == "cholmod" || solver == "automatic") o.bounds = Bounds();
   MovingHorizonEstimator mhe(model, o);
   const MheResult first = mhe.run(c.record);
   const double windows = c.record.samples();
-  if (c.sys.linear) {  // both paths must give the same J (SPEC §3: 1e−8 relative)
-    LinearMhePass pass(c.record, mhe_options(c.sys, N, "cholmod"));
+  if (c.sys.linear) {  // both paths must give the same J (docs/design.md: 1e−8 relative)
+    LinearMhePass pass(c.record, mhe_options(c.sys, N, "automatic"));
     const double J = pass.evaluate(*c.sys.linear).total_cost;
     state.counters["rel_diff_J_fast_path"] = std::abs(first.total_cost - J) / std::abs(J);
   }
-  const int passes = solver == "cholmod" ? kCountedPasses : 1;
+  const int passes = solver == "cholmod" || solver == "automatic" ? kCountedPasses : 1;
   const alloc::Count count = alloc::measure([&] {
     for (int i = 0; i < passes; ++i) mhe.run(c.record);
   });
@@ -545,13 +664,53 @@ void BM_PassMhe(benchmark::State& state, std::string system, const std::string& 
   state.counters["N"] = N;
 }
 
+// A whole bounded pass by the QP interior point (the estimator's automatic choice for a linear model
+// with bounds), warm-started from the previous window or cold: leak with −5 ≤ x ≤ 5, and heat with a
+// state bound at 80 % of the unbounded estimates' range and noise bounds ±0.5 (the cases of
+// tests/test_qp_interior_point.cpp). Counters: QP iterations per window, windows a fallback served,
+// and the largest difference from an Ipopt pass.
+void BM_PassQp(benchmark::State& state, std::string system, bool warm) {
+  const PassCase& c = pass_case(system);
+  MheOptions o = mhe_options(c.sys, c.sys.horizon, "automatic");
+  const double inf = std::numeric_limits<double>::infinity();
+  if (system == "leak") {
+    o.bounds.x_lo = Vec::Constant(5, -5.0);
+    o.bounds.x_hi = Vec::Constant(5, 5.0);
+  } else {
+    const Mat free = MovingHorizonEstimator(c.sys.linear, o).run(c.record).x_hat;
+    o.bounds.x_lo = Vec::Constant(3, -inf);
+    o.bounds.x_hi = Vec::Constant(3, inf);
+    o.bounds.x_hi[0] = free.row(0).minCoeff() + 0.8 * (free.row(0).maxCoeff() - free.row(0).minCoeff());
+    o.bounds.w_lo = Vec::Constant(3, -0.5);
+    o.bounds.w_hi = Vec::Constant(3, 0.5);
+  }
+  o.qp.warm_start = warm;
+  MovingHorizonEstimator mhe(c.sys.linear, o);
+  const MheResult r = mhe.run(c.record);
+  MheOptions oi = o;
+  oi.solver = "ipopt";
+  const MheResult ri = MovingHorizonEstimator(c.sys.linear, oi).run(c.record);
+  double diff = 0.0;
+  for (int t = 0; t < c.record.samples(); ++t)
+    diff = std::max(diff, (r.x_hat.col(t) - ri.x_hat.col(t)).cwiseAbs().maxCoeff() /
+                              std::max(1.0, ri.x_hat.col(t).cwiseAbs().maxCoeff()));
+  for (auto _ : state) benchmark::DoNotOptimize(mhe.run(c.record).total_cost);
+  const double windows = c.record.samples();
+  state.counters["windows"] = windows;
+  state.counters["qp_iterations_per_window"] = r.summary.iterations_by("qp") / windows;
+  state.counters["fallback_windows"] = r.summary.fallback_windows;
+  state.counters["rel_diff_ipopt"] = diff;
+  state.counters["windows_per_s"] =
+      benchmark::Counter(windows, benchmark::Counter::kIsIterationInvariantRate);
+}
+
 // ---- throughput: independent estimators, one per thread ----------------------------------------
 // Every thread builds its own estimator before the timed loop; records are shared read-only.
 // items_per_second (windows) is summed over the threads and divided by the wall-clock time.
 
 void BM_ThroughputLinear(benchmark::State& state, std::string system) {
   const PassCase& c = pass_case(system);
-  LinearMhePass pass(c.record, mhe_options(c.sys, c.sys.horizon, "cholmod"));
+  LinearMhePass pass(c.record, mhe_options(c.sys, c.sys.horizon, "automatic"));
   const double windows = c.record.samples();
   for (auto _ : state) benchmark::DoNotOptimize(pass.evaluate(*c.sys.linear).total_cost);
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * windows));
@@ -580,9 +739,16 @@ void register_all() {
       const std::string tail = "/" + sys + "/N:" + std::to_string(N);
       RegisterBenchmark(("window/reference" + tail).c_str(), BM_WindowReference, sys, N);
       RegisterBenchmark(("window/cholmod" + tail).c_str(), BM_WindowCholmod, sys, N);
+      RegisterBenchmark(("window/riccati" + tail).c_str(), BM_WindowRiccati, sys, N);
       RegisterBenchmark(("window/ipopt_cold" + tail).c_str(), BM_WindowIpopt, sys, N, IpoptStart::cold);
       RegisterBenchmark(("window/ipopt_primal" + tail).c_str(), BM_WindowIpopt, sys, N, IpoptStart::primal);
       RegisterBenchmark(("window/ipopt_warm" + tail).c_str(), BM_WindowIpopt, sys, N, IpoptStart::warm);
+    }
+  for (const std::string sys : {"leak", "heat", "order13"})
+    for (int L : {11, 51, 201, 2001}) {
+      const std::string tail = "/" + sys + "/L:" + std::to_string(L);
+      RegisterBenchmark(("crossover/riccati" + tail).c_str(), BM_WindowLength, sys, L, DirectPath::riccati);
+      RegisterBenchmark(("crossover/cholmod" + tail).c_str(), BM_WindowLength, sys, L, DirectPath::cholmod);
     }
   for (int N : horizons) {
     const std::string tail = "/reactor/N:" + std::to_string(N);
@@ -594,13 +760,20 @@ void register_all() {
 
   for (const std::string sys : {"leak", "heat"}) {
     const int N = reference_system(sys).horizon;
-    RegisterBenchmark(("pass/linear_mhe_pass/" + sys).c_str(), BM_PassLinear, sys, -1, N);
+    RegisterBenchmark(("pass/linear_mhe_pass/" + sys).c_str(), BM_PassLinear, sys, -1, N, "automatic");
+    RegisterBenchmark(("pass/linear_mhe_pass_cholmod/" + sys).c_str(), BM_PassLinear, sys, -1, N, "cholmod");
+    RegisterBenchmark(("pass/mhe_automatic/" + sys).c_str(), BM_PassMhe, sys, "automatic", -1, N);
     RegisterBenchmark(("pass/mhe_cholmod/" + sys).c_str(), BM_PassMhe, sys, "cholmod", -1, N);
     RegisterBenchmark(("pass/mhe_ipopt/" + sys).c_str(), BM_PassMhe, sys, "ipopt", -1, N);
   }
   RegisterBenchmark("pass/mhe_ipopt/reactor", BM_PassMhe, "reactor", "ipopt", -1, 10);
   RegisterBenchmark("pass/mhe_sqp/reactor", BM_PassMhe, "reactor", "sqp", -1, 10);
-  RegisterBenchmark("window/qp_ipm/leak_bounded/N:10", BM_WindowQpBounded, 10);
+  RegisterBenchmark("window/qp_ipm/leak_bounded/N:10", BM_WindowQpBounded, 10, false);
+  RegisterBenchmark("window/qp_ipm_warm/leak_bounded/N:10", BM_WindowQpBounded, 10, true);
+  for (const std::string sys : {"leak", "heat"}) {
+    RegisterBenchmark(("pass/mhe_qp_warm/" + sys + "_bounded").c_str(), BM_PassQp, sys, true);
+    RegisterBenchmark(("pass/mhe_qp_cold/" + sys + "_bounded").c_str(), BM_PassQp, sys, false);
+  }
   RegisterBenchmark("window/ipopt_warm/leak_bounded/N:10", BM_WindowIpoptWarmBounded, 10);
   RegisterBenchmark("window/sqp/reactor/N:10", BM_WindowSqp, "reactor", 10);
   RegisterBenchmark("throughput/mhe_sqp/reactor", BM_ThroughputMhe, "reactor", "sqp")
@@ -612,7 +785,7 @@ void register_all() {
       ->Threads(1)
       ->Threads(2)
       ->UseRealTime();
-  RegisterBenchmark("throughput/mhe_cholmod/leak", BM_ThroughputMhe, "leak", "cholmod")
+  RegisterBenchmark("throughput/mhe_automatic/leak", BM_ThroughputMhe, "leak", "automatic")
       ->Threads(1)
       ->Threads(2)
       ->UseRealTime();
@@ -624,13 +797,13 @@ void register_all() {
   for (int T : {100, 200, 400, 800, 1600}) {
     pass_case("leak", T);
     RegisterBenchmark(("scaling_T/linear_mhe_pass/leak/T:" + std::to_string(T)).c_str(), BM_PassLinear,
-                      "leak", T, 10);
+                      "leak", T, 10, "automatic");
     RegisterBenchmark(("scaling_T/mhe_cholmod/leak/T:" + std::to_string(T)).c_str(), BM_PassMhe, "leak",
                       "cholmod", T, 10);
   }
   for (int N : {5, 10, 20, 50, 100})
     RegisterBenchmark(("scaling_N/linear_mhe_pass/leak/N:" + std::to_string(N)).c_str(), BM_PassLinear,
-                      "leak", 400, N);
+                      "leak", 400, N, "automatic");
 }
 
 }  // namespace

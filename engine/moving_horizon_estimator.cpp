@@ -141,17 +141,20 @@ Vec MovingHorizonEstimator::step(const Vec& y, const Vec& u) {
 void MovingHorizonEstimator::fill_guess(int s) {
   // The previous window's solution shifted onto this window, multipliers included (Ipopt's
   // variable order is x_s, w_s, x_{s+1}, ..., x_t; one constraint block per stage); the new last
-  // state is predicted, new multipliers start at zero.
+  // state is predicted, new multipliers start at zero. Bound multipliers (z) and dynamics
+  // multipliers (λ: Ipopt's only) are shifted when the previous solution has them.
   const int nx = model_->nx();
   const int t = t_;
   const int L = t - s + 1;
-  const bool duals = previous_valid_ && previous_.lambda.size() == nx * (previous_.x.cols() - 1) &&
-                     previous_.z_lo.size() == nx * (2 * previous_.x.cols() - 1);
+  const Eigen::Index prev_L = previous_.x.cols();
+  const bool lambdas = previous_valid_ && prev_L > 0 && previous_.lambda.size() == nx * (prev_L - 1);
+  const bool bounds = previous_valid_ && prev_L > 0 && previous_.z_lo.size() == nx * (2 * prev_L - 1) &&
+                      previous_.z_hi.size() == previous_.z_lo.size();
   guess_.x.resize(nx, L);
   guess_.w.setZero(nx, L - 1);
-  guess_.lambda.setZero(duals ? nx * (L - 1) : 0);
-  guess_.z_lo.setZero(duals ? nx * (2 * L - 1) : 0);
-  guess_.z_hi.setZero(duals ? nx * (2 * L - 1) : 0);
+  guess_.lambda.setZero(lambdas && bounds ? nx * (L - 1) : 0);
+  guess_.z_lo.setZero(bounds ? nx * (2 * L - 1) : 0);
+  guess_.z_hi.setZero(bounds ? nx * (2 * L - 1) : 0);
   for (int j = 0; j < L; ++j) {
     const int k = s + j;
     const int p = k - previous_s_;  // stage in the previous window
@@ -162,13 +165,13 @@ void MovingHorizonEstimator::fill_guess(int s) {
     else
       guess_.x.col(j) = x_pred_.col(k - offset_);
     if (had_w) guess_.w.col(j) = previous_.w.col(p);
-    if (!duals) continue;
+    if (!bounds) continue;
     if (had_x) {
       guess_.z_lo.segment(2 * nx * j, nx) = previous_.z_lo.segment(2 * nx * p, nx);
       guess_.z_hi.segment(2 * nx * j, nx) = previous_.z_hi.segment(2 * nx * p, nx);
     }
     if (had_w) {
-      guess_.lambda.segment(nx * j, nx) = previous_.lambda.segment(nx * p, nx);
+      if (guess_.lambda.size() > 0) guess_.lambda.segment(nx * j, nx) = previous_.lambda.segment(nx * p, nx);
       guess_.z_lo.segment(2 * nx * j + nx, nx) = previous_.z_lo.segment(2 * nx * p + nx, nx);
       guess_.z_hi.segment(2 * nx * j + nx, nx) = previous_.z_hi.segment(2 * nx * p + nx, nx);
     }

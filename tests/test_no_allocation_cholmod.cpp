@@ -310,7 +310,8 @@ void expect_qp_windows_allocate_nothing(const ts::System& sys, std::uint64_t see
       p.t = t;
       p.x_prior = d.x.col(p.s);
       WindowSolution& out = outs[static_cast<std::size_t>(p.length() - 1)];
-      solver.solve(p, nullptr, out);
+      // The second pass warm-starts from the last solution of the length (its own output).
+      solver.solve(p, pass == 1 ? &out : nullptr, out);
       all_ok = all_ok && out.success;
     }
   }

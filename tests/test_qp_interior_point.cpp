@@ -160,6 +160,41 @@ TEST(QpIpmDenseKkt, StateAndNoiseBounds) {
   for (std::uint64_t seed = 9; seed <= 12; ++seed) expect_dense_kkt(seed, true, true);
 }
 
+// Warm starts (the estimator passes the previous window's solution shifted one stage): from a
+// perturbed copy of the window's own solution and from a poor guess the solve ends at the cold
+// solution, which expect_dense_kkt certifies for the same cases; a guess of another shape is ignored.
+TEST(QpIpm, WarmStartsReachTheColdSolution) {
+  for (std::uint64_t seed = 9; seed <= 12; ++seed) {
+    auto wc = bomhe::testing::linear_case(seed, 3, 1, 2, 14, 2, 11, seed % 2 ? 0.2 : 0.0);
+    WindowProblem& p = wc->problem;
+    p.bounds = cutting_bounds(bomhe::testing::dense_linear_solution(p), true, true);
+    QpInteriorPointSolver qp;
+    WindowSolution cold, warm;
+    qp.solve(p, nullptr, cold);
+    ASSERT_TRUE(cold.success);
+    const double scale = std::max(1.0, cold.x.cwiseAbs().maxCoeff());
+    Rng rng(seed);
+    WindowSolution guess = cold;
+    for (Eigen::Index k = 0; k < guess.x.size(); ++k) guess.x.data()[k] += 0.05 * scale * rng.normal();
+    guess.z_lo *= 1.5;
+    guess.z_hi *= 0.5;
+    qp.solve(p, &guess, warm);
+    ASSERT_TRUE(warm.success) << "seed " << seed << ": " << warm.reason;
+    EXPECT_LT(rel_diff(warm.x, cold.x), 1e-8) << "seed " << seed;
+    EXPECT_NEAR(warm.cost, cold.cost, 1e-9 * std::max(1.0, cold.cost));
+    guess.x.setZero();
+    guess.z_lo.setConstant(1e3);
+    guess.z_hi.setConstant(1e3);
+    qp.solve(p, &guess, warm);
+    ASSERT_TRUE(warm.success) << "seed " << seed << ": " << warm.reason;
+    EXPECT_LT(rel_diff(warm.x, cold.x), 1e-8) << "seed " << seed;
+    guess.x.resize(guess.x.rows(), guess.x.cols() - 1);
+    qp.solve(p, &guess, warm);
+    EXPECT_EQ(warm.iterations, cold.iterations);
+    EXPECT_EQ(rel_diff(warm.x, cold.x), 0.0);
+  }
+}
+
 TEST(QpIpm, UnconstrainedIsTheDenseSolutionInOneStep) {
   for (std::uint64_t seed = 20; seed < 24; ++seed) {
     auto wc = bomhe::testing::linear_case(seed, 4, 2, 3, 16, 3, 14, 0.1);

@@ -31,16 +31,14 @@ const char* qp_status_name(QpStatus status) {
 namespace {
 
 using detail::cholesky;
-using detail::solve_lower;
-using detail::solve_lower_transposed;
-using detail::solve_right_transposed;
 
 class CoreBase {
  public:
   virtual ~CoreBase() = default;
   virtual void load(const WindowProblem& p, const LinearModel& m) = 0;
   virtual void load(const WindowQp& qp) = 0;
-  virtual QpStatus run(const QpIpmOptions& o, const Bounds& b, WindowSolution& out) = 0;
+  virtual QpStatus run(const QpIpmOptions& o, const Bounds& b, const WindowSolution* warm,
+                       WindowSolution& out) = 0;
 };
 
 // Inequality groups per stage: 0 x ≥ x_lo, 1 x ≤ x_hi (stages 0..L−1), 2 w ≥ w_lo, 3 w ≤ w_hi
@@ -143,33 +141,34 @@ class Core final : public CoreBase {
     xbar_ = q.x_prior;
   }
 
-  QpStatus run(const QpIpmOptions& o, const Bounds& b, WindowSolution& out) override {
-    const int L = L_;
+  QpStatus run(const QpIpmOptions& o, const Bounds& b, const WindowSolution* warm,
+               WindowSolution& out) override {
     set_bounds(b);
-    // Unconstrained step from X = 0 (no barrier): the exact unconstrained optimum.
-    for (int j = 0; j < L; ++j) {
-      x_[j].setZero();
-      for (int g = 0; g < 4; ++g) {
-        s_[g][j].setOnes();
-        l_[g][j].setZero();
+    const double scale_d = gradient_scale();
+    int iterations = 0;
+    // A warm start that had an active bound goes straight to the interior-point iterations (the
+    // unconstrained step would be infeasible again); if they fail, the cold start follows.
+    if (warm && o.warm_start && warm_usable(*warm)) {
+      for (int j = 0; j < L_; ++j) x_[j] = warm->x.col(j);
+      const QpStatus status = interior_point(o, scale_d, warm, iterations);
+      if (status == QpStatus::solved) {
+        write(out, status, iterations);
+        return status;
       }
     }
-    residuals();
-    double scale_d = 1.0;
-    for (int j = 0; j < L; ++j) scale_d = std::max(scale_d, rd_[j].cwiseAbs().maxCoeff());
+    // Unconstrained step from X = 0 (no barrier): the exact unconstrained optimum.
     QpStatus status = QpStatus::solved;
-    int iterations = 1;
+    ++iterations;
     if (!factor()) {
       status = QpStatus::not_positive_definite;
     } else {
-      for (int j = 0; j < L; ++j) rhs_[j] = -rd_[j];
+      for (int j = 0; j < L_; ++j) rhs_[j] = -rd_[j];
       back_solve();
-      for (int j = 0; j < L; ++j) x_[j] = dx_[j];
+      for (int j = 0; j < L_; ++j) x_[j] = dx_[j];
       if (!x_finite()) status = QpStatus::non_finite;
     }
-    if (status == QpStatus::solved && active_groups_ > 0 && !feasible()) {
-      status = interior_point(o, scale_d, iterations);
-    }
+    if (status == QpStatus::solved && active_groups_ > 0 && !feasible())
+      status = interior_point(o, scale_d, nullptr, iterations);
     write(out, status, iterations);
     return status;
   }
@@ -183,13 +182,14 @@ class Core final : public CoreBase {
     A_.resize(n, zN);
     CtWC_.resize(n, zN);
     Lf_.resize(n, zN);
+    Lv_.resize(n, zN);
     M_.resize(n, zN);
     QA_.resize(n, zN);
     AtQA_.resize(n, zN);
     C_.resize(n, MatYN::Zero(ny_, nx_));
     W_.resize(n, MatY::Zero(ny_, ny_));
     e_.resize(n, VecY::Zero(ny_));
-    for (auto* v : {&d_, &CtWe_, &x_, &dx_, &rd_, &rhs_, &z_, &r_, &dr_, &Dx_, &Dw_, &bx_, &bw_})
+    for (auto* v : {&d_, &CtWe_, &x_, &dx_, &rd_, &rhs_, &z_, &r_, &dr_, &Dx_, &Dw_, &bx_, &bw_, &Li_})
       v->resize(n, zv);
     for (int g = 0; g < 4; ++g)
       for (auto* v : {&s_[g], &l_[g], &ds_[g], &dl_[g], &rp_[g], &rc_[g], &sa_[g], &la_[g]}) v->resize(n, zv);
@@ -231,6 +231,23 @@ class Core final : public CoreBase {
   }
 
   int stages(int g) const { return g < 2 ? L_ : L_ - 1; }
+
+  // A warm start of this window's shape with a multiplier on some bound (else the unconstrained
+  // step, which is exact when no bound is active, comes first).
+  bool warm_usable(const WindowSolution& w) const {
+    const Eigen::Index nz = static_cast<Eigen::Index>(nx_) * (2 * L_ - 1);
+    if (active_groups_ == 0 || w.x.rows() != nx_ || w.x.cols() != L_ || w.z_lo.size() != nz ||
+        w.z_hi.size() != nz || !w.x.allFinite() || !w.z_lo.allFinite() || !w.z_hi.allFinite())
+      return false;
+    return w.z_lo.cwiseAbs().maxCoeff() > 0.0 || w.z_hi.cwiseAbs().maxCoeff() > 0.0;
+  }
+
+  // The warm start's multiplier of group g at stage j (the window cost's z are twice those of ½ cost).
+  double warm_multiplier(const WindowSolution& w, int g, int j, int i) const {
+    const Vec& z = (g % 2 == 0) ? w.z_lo : w.z_hi;
+    const Eigen::Index at = 2 * static_cast<Eigen::Index>(nx_) * j + (g < 2 ? 0 : nx_) + i;
+    return 0.5 * z[at];
+  }
   const VecN& value(int g, int j) const { return g < 2 ? x_[j] : r_[j]; }
   const VecN& delta(int g, int j) const { return g < 2 ? dx_[j] : dr_[j]; }
 
@@ -315,28 +332,28 @@ class Core final : public CoreBase {
       }
       if (j > 0) {
         // M_j L_{j−1}ᵀ = K_{j,j−1} = −(Q⁻¹ + D_w) A_{j−1}.
-        M_[j] = -QA_[j - 1];
-        solve_right_transposed(Lf_[j - 1], M_[j]);
+        M_[j].noalias() = -QA_[j - 1] * Lv_[j - 1].transpose();
         S_.noalias() -= M_[j] * M_[j].transpose();
       }
-      if (!cholesky(S_, Lf_[j])) return false;
+      if (!cholesky(S_, Lf_[j], Li_[j])) return false;
+      detail::invert_lower(Lf_[j], Li_[j], Lv_[j]);
     }
     products_ready_ = w_free();
     return true;
   }
 
+  // Forward and backward block substitution with the factor's inverse blocks L_j⁻¹ (products only).
   void back_solve() {
     const int L = L_;
     for (int j = 0; j < L; ++j) {
-      z_[j] = rhs_[j];
-      if (j > 0) z_[j].noalias() -= M_[j] * z_[j - 1];
-      solve_lower(Lf_[j], z_[j]);
+      v_ = rhs_[j];
+      if (j > 0) v_.noalias() -= M_[j] * z_[j - 1];
+      z_[j].noalias() = Lv_[j] * v_;
     }
     for (int j = L - 1; j >= 0; --j) {
       v_ = z_[j];
       if (j + 1 < L) v_.noalias() -= M_[j + 1].transpose() * dx_[j + 1];
-      solve_lower_transposed(Lf_[j], v_);
-      dx_[j] = v_;
+      dx_[j].noalias() = Lv_[j].transpose() * v_;
     }
   }
 
@@ -372,6 +389,8 @@ class Core final : public CoreBase {
         }
   }
 
+  // The largest a <= 1 with s + a·ds >= (1 − fraction)·s and the same for λ. A component blocks the
+  // current a exactly when fraction·s + a·ds < 0, so only a new minimum costs a division.
   double max_step(double fraction) const {
     double a = 1.0;
     for (int g = 0; g < 4; ++g)
@@ -379,8 +398,10 @@ class Core final : public CoreBase {
         for (int j = 0; j < stages(g); ++j)
           for (int i = 0; i < nx_; ++i) {
             if (mask_[g][i] == 0.0) continue;
-            if (ds_[g][j][i] < 0.0) a = std::min(a, -fraction * s_[g][j][i] / ds_[g][j][i]);
-            if (dl_[g][j][i] < 0.0) a = std::min(a, -fraction * l_[g][j][i] / dl_[g][j][i]);
+            const double s = fraction * s_[g][j][i], ds = ds_[g][j][i];
+            const double l = fraction * l_[g][j][i], dl = dl_[g][j][i];
+            if (s + a * ds < 0.0) a = -s / ds;
+            if (l + a * dl < 0.0) a = -l / dl;
           }
     return a;
   }
@@ -393,89 +414,173 @@ class Core final : public CoreBase {
     return sum / active_count_;
   }
 
-  QpStatus interior_point(const QpIpmOptions& o, double scale_d, int& iterations) {
-    const int L = L_;
-    // Start: the unconstrained optimum, slacks pushed inside by δ, multipliers of the gradient's size.
-    double scale_p = 1.0;
-    for (int j = 0; j < L; ++j) scale_p = std::max(scale_p, x_[j].cwiseAbs().maxCoeff());
-    for (int g = 0; g < 4; ++g) scale_p = std::max(scale_p, bound_[g].cwiseAbs().maxCoeff());
-    const double delta = 1e-2 * scale_p;
-    const double l0 = std::max(1.0, 1e-2 * scale_d / scale_p);
+  // The residuals at X = 0 with no barrier (rd_ then holds −g, the right-hand side of the
+  // unconstrained step) and their size: the dual scale of the tolerances.
+  double gradient_scale() {
+    for (int j = 0; j < L_; ++j) {
+      x_[j].setZero();
+      for (int g = 0; g < 4; ++g) {
+        s_[g][j].setOnes();
+        l_[g][j].setZero();
+      }
+    }
+    residuals();
+    double scale_d = 1.0;
+    for (int j = 0; j < L_; ++j) scale_d = std::max(scale_d, rd_[j].cwiseAbs().maxCoeff());
+    return scale_d;
+  }
+
+  // The interior start at x_: slacks at least δ inside. Cold (warm null): multipliers λ = μ0/s, on
+  // the central path at μ0 = 0.03·scale_d. Warm: the previous window's multipliers, and slacks and
+  // multipliers kept 3 % of their cold scales away from zero, so that an active set that moved can
+  // still be corrected by long steps.
+  void start_point(double scale_d, double scale_p, const WindowSolution* warm) {
+    const double delta = (warm ? 0.03 : 0.01) * scale_p;
+    const double mu0 = 0.03 * scale_d;
+    const double l_floor = 0.03 * std::max(1.0, 0.01 * scale_d / scale_p);
     for (int g = 0; g < 4; ++g)
       if (on_[g])
         for (int j = 0; j < stages(g); ++j)
           for (int i = 0; i < nx_; ++i) {
-            const bool on = mask_[g][i] > 0.0;
-            const double c = kSign[g] * (value(g, j)[i] - bound_[g][i]);
-            s_[g][j][i] = on ? std::max(c, delta) : 1.0;
-            l_[g][j][i] = on ? l0 : 0.0;
+            if (mask_[g][i] == 0.0) {
+              s_[g][j][i] = 1.0;
+              l_[g][j][i] = 0.0;
+              continue;
+            }
+            s_[g][j][i] = std::max(kSign[g] * (value(g, j)[i] - bound_[g][i]), delta);
+            l_[g][j][i] = warm ? std::max(warm_multiplier(*warm, g, j, i), l_floor) : mu0 / s_[g][j][i];
           }
-    const double tol = o.tol;
-    // Mehrotra's second-order correction can make the iteration cycle: μ rises again and again while
-    // one component's direction, much larger than its box, keeps the step short (a known failure of
-    // the plain predictor-corrector). After the second rise of μ the solve goes on as a plain
-    // path-following method (σ = 0.1, no second-order term), which does not cycle.
-    int mu_rises = 0;
-    double mu_last = std::numeric_limits<double>::infinity();
+  }
+
+  // Mehrotra's predictor–corrector from the start point (see the header for the stopping rule).
+  QpStatus interior_point(const QpIpmOptions& o, double scale_d, const WindowSolution* warm,
+                          int& iterations) {
+    double scale_p = 1.0;
+    for (int j = 0; j < L_; ++j) scale_p = std::max(scale_p, x_[j].cwiseAbs().maxCoeff());
+    for (int g = 0; g < 4; ++g) scale_p = std::max(scale_p, bound_[g].cwiseAbs().maxCoeff());
+    start_point(scale_d, scale_p, warm);
+    const double mu_stop = 1e-3 * o.tol * scale_d;
     for (int it = 0; it < o.max_iterations; ++it) {
       residuals();
       const double mu = complementarity();
       double res_d = 0.0, res_p = 0.0;
-      for (int j = 0; j < L; ++j) res_d = std::max(res_d, rd_[j].cwiseAbs().maxCoeff());
+      for (int j = 0; j < L_; ++j) res_d = std::max(res_d, rd_[j].cwiseAbs().maxCoeff());
       for (int g = 0; g < 4; ++g)
         if (on_[g])
           for (int j = 0; j < stages(g); ++j) res_p = std::max(res_p, rp_[g][j].cwiseAbs().maxCoeff());
       if (!std::isfinite(mu) || !std::isfinite(res_d) || !std::isfinite(res_p)) return QpStatus::non_finite;
-      if (res_d <= tol * scale_d && res_p <= tol * scale_p && mu <= 1e-3 * tol * scale_d)
-        return QpStatus::solved;
-      if (mu > mu_last) ++mu_rises;
-      mu_last = mu;
-      const bool mehrotra = mu_rises < 2;
+      if (res_d <= o.tol * scale_d && res_p <= o.tol * scale_p && mu <= mu_stop) return QpStatus::solved;
       ++iterations;
       if (!factor()) return QpStatus::not_positive_definite;
-      // Predictor (affine scaling): rc = s∘λ.
-      for (int g = 0; g < 4; ++g)
-        if (on_[g])
-          for (int j = 0; j < stages(g); ++j)
-            rc_[g][j] = s_[g][j].cwiseProduct(l_[g][j]).cwiseProduct(mask_[g]);
-      direction();
-      const double a_aff = max_step(1.0);
-      double mu_aff = 0.0;
-      for (int g = 0; g < 4; ++g)
-        if (on_[g])
-          for (int j = 0; j < stages(g); ++j) {
-            mu_aff += (s_[g][j] + a_aff * ds_[g][j]).cwiseProduct(l_[g][j] + a_aff * dl_[g][j]).dot(mask_[g]);
-            sa_[g][j] = ds_[g][j];
-            la_[g][j] = dl_[g][j];
-          }
-      mu_aff /= active_count_;
-      const double ratio = mu_aff / mu;
-      const double sigma = mehrotra ? std::min(1.0, ratio * ratio * ratio) : 0.1;
-      const double second_order = mehrotra ? 1.0 : 0.0;
-      // Corrector: rc = s∘λ + Δs_aff∘Δλ_aff − σμ.
-      for (int g = 0; g < 4; ++g)
-        if (on_[g])
-          for (int j = 0; j < stages(g); ++j)
-            rc_[g][j] = (s_[g][j].cwiseProduct(l_[g][j]) + second_order * sa_[g][j].cwiseProduct(la_[g][j]) -
-                         VecN::Constant(nx_, sigma * mu))
-                            .cwiseProduct(mask_[g]);
-      direction();
-      const double a = max_step(o.step_fraction);
+      // A backstop far beyond the usual 5–10 iterations: plain path-following (σ = 0.1, no
+      // second-order term), which cannot cycle.
+      const double a = step(mu, 0.1 * mu_stop, it < 30, o.step_fraction);
       if (!(a > 1e-14)) return QpStatus::step_failure;
-      for (int j = 0; j < L; ++j) x_[j] += a * dx_[j];
-      for (int g = 0; g < 4; ++g)
-        if (on_[g])
-          for (int j = 0; j < stages(g); ++j) {
-            s_[g][j] += a * ds_[g][j];
-            l_[g][j] += a * dl_[g][j];
-            for (int i = 0; i < nx_; ++i)
-              if (mask_[g][i] == 0.0) {
-                s_[g][j][i] = 1.0;
-                l_[g][j][i] = 0.0;
-              }
-          }
+      move(a);
     }
     return QpStatus::max_iterations;
+  }
+
+  // One predictor–corrector direction (in ds_, dl_, dx_) and its step length. Predictor: the affine
+  // scaling direction, target s∘λ = 0. Corrector (Mehrotra): target σμ with σ = (μ_aff/μ)³, plus the
+  // second-order term Δs_aff∘Δλ_aff; the target never falls below `mu_floor` (a tenth of the stopping
+  // μ: far below it the Newton systems only lose accuracy). As in HPIPM, when the corrected step
+  // would end at more than twice the predictor's μ, the centring direction without the second-order
+  // term is taken instead (Mehrotra's correction can cycle: test
+  // QpIpmEqualsIpopt.LeakWithBoundsFarInsideTheTrueRange).
+  double step(double mu, double mu_floor, bool mehrotra, double fraction) {
+    set_targets(1.0, 0.0, 0.0);
+    direction();
+    const double a_aff = max_step(1.0);
+    const double mu_aff = complementarity_after(a_aff, a_aff);
+    for (int g = 0; g < 4; ++g)
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j) {
+          sa_[g][j] = ds_[g][j];
+          la_[g][j] = dl_[g][j];
+        }
+    const double ratio = mu_aff / mu;
+    const double sigma = mehrotra ? std::min(1.0, ratio * ratio * ratio) : 0.1;
+    const double target = std::max(sigma * mu, mu_floor);
+    set_targets(1.0, mehrotra ? 1.0 : 0.0, target);
+    direction();
+    if (mehrotra) {
+      const double a_max = max_step(1.0);
+      if (complementarity_after(a_max, a_max) > 2.0 * mu_aff) {
+        set_targets(1.0, 0.0, target);
+        direction();
+      }
+    }
+    return step_length(fraction, 0.1);
+  }
+
+  // rc = c·s∘λ + d·Δs_aff∘Δλ_aff − target (masked).
+  void set_targets(double c, double d, double target) {
+    for (int g = 0; g < 4; ++g)
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j)
+          rc_[g][j] = (c * s_[g][j].cwiseProduct(l_[g][j]) + d * sa_[g][j].cwiseProduct(la_[g][j]) -
+                       VecN::Constant(nx_, target))
+                          .cwiseProduct(mask_[g]);
+  }
+
+  double complementarity_after(double ap, double ad) const {
+    double sum = 0.0;
+    for (int g = 0; g < 4; ++g)
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j)
+          sum += (s_[g][j] + ap * ds_[g][j]).cwiseProduct(l_[g][j] + ad * dl_[g][j]).dot(mask_[g]);
+    return sum / active_count_;
+  }
+
+  // Mehrotra's step-length heuristic: with α_p, α_d the steps to the boundary and μ₊ the
+  // complementarity there, the step that leaves the blocking product at gamma_f·μ₊ — at least
+  // `fraction` of the way to the boundary, and one step for primal and dual variables. Near the
+  // solution μ₊ is tiny and the step nearly full, where a fixed fraction would keep cutting it by
+  // 0.5 % (one extra iteration per window).
+  double step_length(double fraction, double gamma_f) const {
+    double ap = 1.0, ad = 1.0;
+    int pg = -1, pj = 0, pi = 0, dg = -1, dj = 0, di = 0;
+    for (int g = 0; g < 4; ++g)
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j)
+          for (int i = 0; i < nx_; ++i) {
+            if (mask_[g][i] == 0.0) continue;
+            if (s_[g][j][i] + ap * ds_[g][j][i] < 0.0) {  // blocks the current ap (see max_step)
+              ap = -s_[g][j][i] / ds_[g][j][i];
+              pg = g, pj = j, pi = i;
+            }
+            if (l_[g][j][i] + ad * dl_[g][j][i] < 0.0) {
+              ad = -l_[g][j][i] / dl_[g][j][i];
+              dg = g, dj = j, di = i;
+            }
+          }
+    const double mu_full = complementarity_after(ap, ad);
+    double fp = ap, fd = ad;
+    if (pg >= 0) {
+      const double l = l_[pg][pj][pi] + ad * dl_[pg][pj][pi];
+      fp = std::min(ap, std::max(fraction * ap, (gamma_f * mu_full / l - s_[pg][pj][pi]) / ds_[pg][pj][pi]));
+    }
+    if (dg >= 0) {
+      const double sl = s_[dg][dj][di] + ap * ds_[dg][dj][di];
+      fd = std::min(ad, std::max(fraction * ad, (gamma_f * mu_full / sl - l_[dg][dj][di]) / dl_[dg][dj][di]));
+    }
+    return std::min(fp, fd);
+  }
+
+  void move(double a) {
+    for (int j = 0; j < L_; ++j) x_[j] += a * dx_[j];
+    for (int g = 0; g < 4; ++g)
+      if (on_[g])
+        for (int j = 0; j < stages(g); ++j) {
+          s_[g][j] += a * ds_[g][j];
+          l_[g][j] += a * dl_[g][j];
+          for (int i = 0; i < nx_; ++i)
+            if (mask_[g][i] == 0.0) {
+              s_[g][j][i] = 1.0;
+              l_[g][j][i] = 0.0;
+            }
+        }
   }
 
   void write(WindowSolution& out, QpStatus status, int iterations) {
@@ -535,7 +640,7 @@ class Core final : public CoreBase {
   VecN xbar_, v_, t1_;
   VecY ey_, wy_;
   std::array<VecN, 4> mask_, bound_;
-  Vector<MatN> A_, CtWC_, Lf_, M_, QA_, AtQA_, wCtWC_;
+  Vector<MatN> A_, CtWC_, Lf_, Lv_, M_, QA_, AtQA_, wCtWC_;  // Lv_: Lf_⁻¹
   // Without w bounds D_w = 0, so (Q⁻¹ + D_w) A_j and its Aᵀ· product are the same in every Newton
   // system of a solve: computed by the first factor() of run(), reused by the others.
   bool products_ready_ = false;
@@ -546,7 +651,7 @@ class Core final : public CoreBase {
   Vector<MatYN> C_;
   Vector<MatY> W_, wW_;
   Vector<VecY> e_;
-  Vector<VecN> d_, CtWe_, x_, dx_, rd_, rhs_, z_, r_, dr_, Dx_, Dw_, bx_, bw_;
+  Vector<VecN> d_, CtWe_, x_, dx_, rd_, rhs_, z_, r_, dr_, Dx_, Dw_, bx_, bw_, Li_;  // Li_: 1 / diag(Lf_)
   std::array<Vector<VecN>, 4> s_, l_, ds_, dl_, rp_, rc_, sa_, la_;
 };
 
@@ -590,7 +695,8 @@ QpInteriorPointSolver::~QpInteriorPointSolver() = default;
 
 QpStatus QpInteriorPointSolver::last_status() const { return impl_->last; }
 
-void QpInteriorPointSolver::solve_window(const WindowProblem& p, const WindowSolution*, WindowSolution& out) {
+void QpInteriorPointSolver::solve_window(const WindowProblem& p, const WindowSolution* warm,
+                                         WindowSolution& out) {
   const LinearModel* m = p.model ? p.model->as_linear() : nullptr;
   if (!m || !p.meas || !p.Q_inv || !p.u)
     throw InvalidInput("QpInteriorPointSolver: needs a linear model, measurements, inputs and Q⁻¹");
@@ -603,7 +709,7 @@ void QpInteriorPointSolver::solve_window(const WindowProblem& p, const WindowSol
   check_bounds(p.bounds, nx);
   CoreBase& core = impl_->core_for(nx, m->ny());
   core.load(p, *m);
-  impl_->last = core.run(options_, p.bounds, out);
+  impl_->last = core.run(options_, p.bounds, warm, out);
   if (!out.success) out.reason = qp_status_name(static_cast<QpStatus>(out.status));
 }
 
@@ -617,7 +723,7 @@ void QpInteriorPointSolver::solve_qp(const WindowQp& q, WindowSolution& out) {
   CoreBase& core = impl_->core_for(q.nx, q.ny);
   const auto start = std::chrono::steady_clock::now();
   core.load(q);
-  impl_->last = core.run(options_, q.bounds, out);
+  impl_->last = core.run(options_, q.bounds, nullptr, out);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   out.reason.clear();
   if (!out.success) out.reason = qp_status_name(static_cast<QpStatus>(out.status));

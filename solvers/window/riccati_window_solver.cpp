@@ -86,6 +86,7 @@ class Core final : public CoreBase {
     Lf_.resize(n, MatN::Zero(nx_, nx_));
     M_.resize(n, MatN::Zero(nx_, nx_));
     z_.resize(n, VecN::Zero(nx_));
+    Li_.resize(n, VecN::Zero(nx_));
     d_.resize(n, VecN::Zero(nx_));
     x_.resize(n, VecN::Zero(nx_));
     y_.resize(n, VecY::Zero(ny_));
@@ -159,13 +160,13 @@ class Core final : public CoreBase {
       if (j > 0) {
         // M_j L_{j−1}ᵀ = H_j,j−1 = −Q⁻¹A.
         M_[j] = -QiA_;
-        detail::solve_right_transposed(Lf_[j - 1], M_[j]);
+        detail::solve_right_transposed(Lf_[j - 1], Li_[j - 1], M_[j]);
         S_.noalias() -= M_[j] * M_[j].transpose();
         v_.noalias() -= M_[j] * z_[j - 1];
       }
       Eigen::Index i = 0;
       double pivot = 0.0;
-      if (!detail::cholesky(S_, Lf_[j], floor_, i, pivot)) {
+      if (!detail::cholesky(S_, Lf_[j], Li_[j], floor_, i, pivot)) {
         char text[200];
         std::snprintf(text, sizeof text,
                       "window normal matrix not positive definite: pivot %d is %.3g (diagonal %.3g); is "
@@ -175,7 +176,7 @@ class Core final : public CoreBase {
         return false;
       }
       z_[j] = v_;
-      detail::solve_lower(Lf_[j], z_[j]);
+      detail::solve_lower(Lf_[j], Li_[j], z_[j]);
     }
     return true;
   }
@@ -185,7 +186,7 @@ class Core final : public CoreBase {
     for (int j = L - 1; j >= 0; --j) {
       v_ = z_[j];
       if (j + 1 < L) v_.noalias() -= M_[j + 1].transpose() * x_[j + 1];
-      detail::solve_lower_transposed(Lf_[j], v_);
+      detail::solve_lower_transposed(Lf_[j], Li_[j], v_);
       x_[j] = v_;
       out.x.col(j) = v_;
     }
@@ -220,7 +221,7 @@ class Core final : public CoreBase {
   VecY e_, We_;
   bool model_valid_ = false, weights_valid_ = false, driven_ = false;
   Vector<MatN> Lf_, M_;
-  Vector<VecN> z_, d_, x_;
+  Vector<VecN> z_, d_, x_, Li_;  // Li_: 1 / diag(Lf_)
   Vector<VecY> y_;
   Vector<MatY> W_;
   Vector<MatNY> CtW_;

@@ -10,60 +10,42 @@
 
 namespace bomhe {
 
-int riccati_max_length(int) { return 1 << 30; }
-
 namespace {
 
-// The built-in solvers, one registration each, in the order the automatic choice tries them.
+// The built-in solvers, one registration each, in the order the automatic choice tries them. A linear
+// window without bounds goes to the Riccati recursion at every length: it was 1.9–2.5× faster than
+// CHOLMOD from 11 to 2001 states (the whole record) and for nx = 3, 5 and 13 (bench_mhe's
+// crossover/ benchmarks, docs/performance.md), so CHOLMOD serves windows by name only and stays the
+// full-information batch and smoother (full_information.hpp).
 std::vector<std::shared_ptr<const WindowSolverInfo>> built_in() {
   std::vector<std::shared_ptr<const WindowSolverInfo>> v;
-  auto add = [&v](WindowSolverInfo i) {
-    v.push_back(std::make_shared<const WindowSolverInfo>(std::move(i)));
+  auto add = [&v](const char* name, const char* label, const char* description, WindowCapabilities can,
+                  bool warm, const char* fallback, std::function<bool(const WindowTraits&)> automatic,
+                  std::function<std::unique_ptr<WindowSolver>(const WindowSolverOptions&)> make) {
+    v.push_back(std::make_shared<const WindowSolverInfo>(WindowSolverInfo{
+        name, label, description, can, warm, fallback, std::move(automatic), std::move(make)}));
   };
-  add({"riccati",
-       "Riccati",
-       "block-tridiagonal Cholesky on fixed-size blocks; linear, no bounds",
-       {},
-       false,
-       "",
-       [](const WindowTraits& w) { return w.linear && !w.bounded && w.length <= riccati_max_length(w.nx); },
-       [](const WindowSolverOptions&) { return std::make_unique<RiccatiWindowSolver>(); }});
-  add({"cholmod",
-       "CHOLMOD",
-       "sparse LDL^T (SuiteSparse); linear, no bounds",
-       {},
-       false,
-       "",
-       [](const WindowTraits& w) { return w.linear && !w.bounded; },
-       [](const WindowSolverOptions&) { return std::make_unique<CholmodWindowSolver>(); }});
-  add({"qp",
-       "QP-IPM",
-       "structured QP interior point; linear, bounds",
-       {true, false},
-       false,
-       "ipopt",
-       [](const WindowTraits& w) { return w.linear; },
-       [](const WindowSolverOptions& o) { return std::make_unique<QpInteriorPointSolver>(o.qp); }});
-  add({"sqp",
-       "SQP",
-       "Gauss-Newton SQP; nonlinear, bounds",
-       {true, true},
-       true,
-       "ipopt",
-       [](const WindowTraits&) { return true; },
-       [](const WindowSolverOptions& o) {
-         SqpOptions s = o.sqp;
-         s.qp = o.qp;
-         return std::make_unique<GaussNewtonSqp>(s);
-       }});
-  add({"ipopt",
-       "Ipopt",
-       "the reference NLP solver; nonlinear, bounds",
-       {true, true},
-       true,
-       "",
-       nullptr,
-       [](const WindowSolverOptions& o) { return std::make_unique<IpoptWindowSolver>(o.ipopt); }});
+  const WindowCapabilities linear_only{false, false}, bounds{true, false}, everything{true, true};
+  add(
+      "riccati", "Riccati", "block-tridiagonal Cholesky on fixed-size blocks; linear, no bounds", linear_only,
+      false, "", [](const WindowTraits& w) { return w.linear && !w.bounded; },
+      [](const WindowSolverOptions&) { return std::make_unique<RiccatiWindowSolver>(); });
+  add("cholmod", "CHOLMOD", "sparse LDL^T (SuiteSparse); linear, no bounds", linear_only, false, "", nullptr,
+      [](const WindowSolverOptions&) { return std::make_unique<CholmodWindowSolver>(); });
+  add(
+      "qp", "QP-IPM", "structured QP interior point; linear, bounds", bounds, true, "ipopt",
+      [](const WindowTraits& w) { return w.linear; },
+      [](const WindowSolverOptions& o) { return std::make_unique<QpInteriorPointSolver>(o.qp); });
+  add(
+      "sqp", "SQP", "Gauss-Newton SQP; nonlinear, bounds", everything, true, "ipopt",
+      [](const WindowTraits&) { return true; },
+      [](const WindowSolverOptions& o) {
+        SqpOptions s = o.sqp;
+        s.qp = o.qp;
+        return std::make_unique<GaussNewtonSqp>(s);
+      });
+  add("ipopt", "Ipopt", "the reference NLP solver; nonlinear, bounds", everything, true, "", nullptr,
+      [](const WindowSolverOptions& o) { return std::make_unique<IpoptWindowSolver>(o.ipopt); });
   return v;
 }
 

@@ -6,7 +6,7 @@
 // without bounds x̂_{t|t} equals the Kalman filter's estimate. Every window is solved through the
 // window-solver registry (window_solver_registry.hpp): MheOptions::solver names one of its solvers,
 // or "automatic" (the default), which gives each window the first registered solver that takes it —
-// a linear window without bounds the Riccati block recursion (CHOLMOD for very long windows), a
+// a linear window without bounds the Riccati block recursion (CHOLMOD by name), a
 // linear window with bounds the structured QP interior point (whose first step is the unconstrained
 // optimum, kept when it satisfies the bounds), a nonlinear window Gauss–Newton SQP — and Ipopt, the
 // reference, when that solver fails. A window no solver can serve gets the prediction, projected

@@ -1,6 +1,6 @@
 #pragma once
 // Structured primal-dual interior-point method (Mehrotra predictor–corrector) for the window QP
-// (SPEC §3, "Structured QP interior point"). The QP is written stage by stage, HPIPM style:
+// (docs/design.md, "The QP interior point"). The QP is written stage by stage, HPIPM style:
 //
 //   minimise  Σ_j ‖e_j − C_j x_j‖²_{W_j} + Σ_j ‖w_j‖²_{Q⁻¹} + ‖x_0 − x̄‖²_{P⁻¹}
 //   s.t.      w_j = x_{j+1} − A_j x_j − d_j,   x_lo ≤ x_j ≤ x_hi,   w_lo ≤ w_j ≤ w_hi
@@ -8,11 +8,19 @@
 // w is eliminated through the dynamics; its bounds become inequalities on (x_j, x_{j+1}), so the
 // barrier terms add to the diagonal blocks and to the stage weight Q⁻¹ + D_w,j only, and every
 // Newton system is block tridiagonal with nx×nx blocks. It is solved by a hand-written block
-// Cholesky recursion (the Riccati-like sweep of bench/block_tridiagonal_reference) on blocks
-// preallocated once per window length (fixed-size blocks for nx, ny = (5,5), (3,2), (3,1), (2,1)).
-// The first step is the unconstrained optimum; when it satisfies every bound it is returned
-// (iterations = 1: it is then optimal for the convex bounded problem). After the first window of
-// a length, a solve allocates nothing. One solver per thread: solvers share no state.
+// Cholesky recursion (the sweep of the Riccati window solver) on blocks preallocated once per window
+// length (fixed-size blocks for nx, ny = (5,5), (3,2), (3,1), (2,1)); the inverse of each diagonal
+// factor is formed once per Newton system, so the two substitutions of every iteration are products.
+//
+// Cold start: the unconstrained optimum first; when it satisfies every bound it is returned
+// (iterations = 1: it is then optimal for the convex bounded problem); else the iterations start
+// from it, slacks pushed inside, on the central path. Warm start (the previous window's solution
+// shifted one stage, with a multiplier on some bound): the iterations start from it directly, and
+// the cold start follows if they fail. Each iteration: the predictor, Mehrotra's corrector (HPIPM's
+// conditional one: plain centring when the corrected step would raise μ), and Mehrotra's step-length
+// heuristic. Stopping: KKT residuals ≤ tol (relative) and mean complementarity ≤ 1e-3·tol (relative
+// to the gradient scale). After the first window of a length, a solve allocates nothing. One solver
+// per thread: solvers share no state.
 
 #include <memory>
 #include <vector>
@@ -24,7 +32,8 @@ namespace bomhe {
 struct QpIpmOptions {
   double tol = 1e-10;            // relative tolerance on the KKT residuals and the complementarity
   int max_iterations = 100;      // interior-point iterations after the unconstrained step
-  double step_fraction = 0.995;  // fraction to the boundary
+  double step_fraction = 0.995;  // the least fraction of the way to the boundary a step takes
+  bool warm_start = true;        // start from the warm start a solve is given (false: always cold)
 };
 
 // The window QP as stage data (the linearised window of the Gauss–Newton SQP). Sizes: A, d have
@@ -72,8 +81,10 @@ class QpInteriorPointSolver final : public WindowSolver {
  protected:
   // A linear window (problem.model->as_linear() required, else InvalidInput) with its bounds.
   // out: x, w, cost (the window cost), success, status (a QpStatus) and its reason, iterations
-  // (1 = the unconstrained step sufficed); out.z_lo, out.z_hi: bound multipliers of the window cost
-  // in Ipopt's stage-wise order [x_s, w_s, x_{s+1}, ..., x_t]; out.lambda is left empty.
+  // (Newton systems factored; 1 = the unconstrained step sufficed); out.z_lo, out.z_hi: bound
+  // multipliers of the window cost in Ipopt's stage-wise order [x_s, w_s, x_{s+1}, ..., x_t];
+  // out.lambda is left empty. `warm_start` (may be null, may be &out): x of the window's shape and
+  // z_lo, z_hi in the same order; another shape, or no multiplier on any bound, means a cold start.
   // Never throws for a numerical failure; throws InvalidInput for inconsistent sizes.
   void solve_window(const WindowProblem& problem, const WindowSolution* warm_start,
                     WindowSolution& out) override;

@@ -70,11 +70,6 @@ void check_window_solver_choice(const std::string& name, const std::string& what
 // `--solver`'s help text: every choice with its description.
 std::string window_solver_help();
 
-// Where a window lengths' block recursion stops paying: the automatic choice sends linear windows
-// without bounds to the Riccati recursion up to this many states x_s..x_t, to CHOLMOD above
-// (docs/performance.md gives the measured crossover).
-int riccati_max_length(int nx);
-
 // One instance of each solver of a registry snapshot, made on first use with the given options: what
 // an estimator or a pass owns. Not shared between threads (solvers keep per-length workspaces).
 class WindowSolverSet {
