@@ -28,7 +28,10 @@ Command add_learn(CLI::App& parent) {
   app->add_option("-o,--output", a->output, "Result file to write (JSON)")->required();
   app->add_option("--checkpoint", a->checkpoint, "Append every evaluation to this JSONL file");
   app->add_flag("--resume", a->resume, "Continue from --checkpoint");
-  app->add_option("--threads", a->threads, "Evaluation threads (default: the spec's)")
+  app->add_option("--batch", a->batch, "Proposals per BO iteration (default: the spec's; fixes the result)")
+      ->check(CLI::Range(1, kMaxBatch));
+  app->add_option("--threads", a->threads,
+                  "Evaluations at once (default: the spec's; never changes the result)")
       ->check(CLI::Range(1, kMaxThreads));
   app->add_option("--budget", a->budget, "BO evaluations (default: the spec's)")
       ->check(CLI::Range(1, 100000));
@@ -40,17 +43,18 @@ Command add_learn(CLI::App& parent) {
             const std::string spec_text = io::read_text_file(a->spec);
             if (io::is_grey_box_spec(spec_text)) return learn_grey_box(*a, spec_text);
             io::LearnSpec spec = io::parse_learn_spec(spec_text, a->spec);
-            const Record record = read_record(a->record, a->columns, spec.columns);
-            check_record_fits(record, a->record, *spec.base, a->spec + " (base)");
+            const Record record = io::read_record(a->record, a->columns, spec.columns);
+            io::check_record_fits(record, a->record, *spec.base, a->spec + " (base)");
             if (!record.y.array().isFinite().any())
               throw InvalidInput(a->record +
                                  ": no observed output (every y is missing); learn needs measurements");
             if (a->resume && a->checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
-            check_horizon(spec.options.mhe.horizon, record, a->spec);
+            io::check_horizon(spec.options.mhe.horizon, record, a->spec);
             io::LearnSetup setup = io::prepare_learn(spec, record);
             for (const std::string& note : setup.notes) std::fprintf(stderr, "identify: %s\n", note.c_str());
             LearnerOptions& options = setup.options;
             const ModelParametrization& param = setup.param;
+            if (a->batch > 0) options.batch = a->batch;
             if (a->threads > 0) options.threads = a->threads;
             if (a->budget > 0) options.budget = a->budget;
             if (!a->seed.empty()) options.seed = parse_seed(a->seed, "--seed");
@@ -59,12 +63,12 @@ Command add_learn(CLI::App& parent) {
             if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint");
             io::claim_output(a->output, "-o");
 
-            warn_extreme_values(record, a->record);
+            io::warn_extreme_values(record, a->record);
             // Library messages about the settings ("learner: ...") concern the spec and the options.
             auto with_spec = [&](const InvalidInput& e) {
               const std::string what = e.what();
               return what.rfind("learner:", 0) == 0
-                         ? InvalidInput(a->spec + " (or --threads/--budget/--seed): " + what)
+                         ? InvalidInput(a->spec + " (or --batch/--threads/--budget/--seed): " + what)
                          : e;
             };
             std::unique_ptr<BomheLearner> learner;
