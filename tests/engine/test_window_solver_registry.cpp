@@ -102,7 +102,7 @@ void register_test_solvers() {
   (void)done;
 }
 
-MheResult run(const LinearCase& lc, const std::string& solver) {
+MheResult run_with_solver(const LinearCase& lc, const std::string& solver) {
   MheOptions o = lc.options;
   o.solver = solver;
   return MovingHorizonEstimator(lc.model, o).run(lc.record);
@@ -114,7 +114,7 @@ TEST(WindowSolverRegistry, TestSolverServesAWholeMhePassByName) {
   const KalmanResult kf =
       kalman_filter(*lc.model, lc.record.u, lc.record.y,
                     KalmanOptions{lc.options.Q, lc.options.R, lc.options.P0, lc.options.x0});
-  const MheResult dense = run(lc, "test-dense");
+  const MheResult dense = run_with_solver(lc, "test-dense");
   EXPECT_LT(relative_difference(dense.x_hat, kf.x_filtered), 1e-9);
   EXPECT_EQ(dense.summary.windows_by("test-dense"), lc.record.samples());
   EXPECT_EQ(dense.summary.iterations_by("test-dense"), lc.record.samples());
@@ -125,7 +125,7 @@ TEST(WindowSolverRegistry, TestSolverServesAWholeMhePassByName) {
       << dense.summary.brief_report();
   EXPECT_NE(dense.summary.full_report().find("solved by dense"), std::string::npos);
   // The same windows as the built-in solvers, window by window.
-  const MheResult riccati = run(lc, "automatic");
+  const MheResult riccati = run_with_solver(lc, "automatic");
   EXPECT_LT(relative_difference(dense.x_hat, riccati.x_hat), 1e-10);
   EXPECT_LT(relative_difference(dense.window_cost, riccati.window_cost), 1e-10);
   // The J(θ) pass reaches it by name too.
@@ -153,7 +153,7 @@ TEST(WindowSolverRegistry, RegisteredNamesAreChoicesAndTheAutomaticChoiceKeepsTh
   }
   // A solver registered without an automatic rule is used by name only.
   const LinearCase lc = random_linear_case(602, 3, 1, 2, 30);
-  const MheResult a = run(lc, "automatic");
+  const MheResult a = run_with_solver(lc, "automatic");
   EXPECT_EQ(a.summary.windows_by("riccati"), lc.record.samples());
   EXPECT_EQ(a.summary.windows_by("test-dense"), 0);
 }
@@ -161,7 +161,7 @@ TEST(WindowSolverRegistry, RegisteredNamesAreChoicesAndTheAutomaticChoiceKeepsTh
 TEST(WindowSolverRegistry, FailedWindowsGoToTheFallbackOrThePrediction) {
   register_test_solvers();
   const LinearCase lc = random_linear_case(603, 3, 1, 2, 20);
-  const MheResult viaIpopt = run(lc, "test-failing");
+  const MheResult viaIpopt = run_with_solver(lc, "test-failing");
   EXPECT_EQ(viaIpopt.summary.windows_by("ipopt"), lc.record.samples());
   EXPECT_EQ(viaIpopt.summary.fallback_windows, lc.record.samples());
   EXPECT_EQ(viaIpopt.summary.failed_windows, 0);
@@ -170,9 +170,9 @@ TEST(WindowSolverRegistry, FailedWindowsGoToTheFallbackOrThePrediction) {
   EXPECT_TRUE(viaIpopt.windows[3].fallback);
   EXPECT_EQ(viaIpopt.windows[3].solver, "ipopt");
   EXPECT_EQ(viaIpopt.windows[3].reason, "test-failing: refuses on principle");
-  EXPECT_LT(relative_difference(viaIpopt.x_hat, run(lc, "automatic").x_hat), 1e-7);
+  EXPECT_LT(relative_difference(viaIpopt.x_hat, run_with_solver(lc, "automatic").x_hat), 1e-7);
 
-  const MheResult alone = run(lc, "test-failing-alone");
+  const MheResult alone = run_with_solver(lc, "test-failing-alone");
   EXPECT_EQ(alone.summary.failed_windows, lc.record.samples());
   EXPECT_EQ(alone.windows[0].solver, "prediction");
   EXPECT_EQ(alone.windows[0].status, 42);

@@ -21,13 +21,13 @@ namespace {
 using namespace bomhe;
 namespace ts = bomhe::test_systems;
 
-struct Case {
+struct RiccatiCase {
   ts::System sys;
   ts::Data data;
   MeasurementData meas;
   Mat Q_inv;
 
-  Case(ts::System s, Rng& rng, int T, double p_missing, int all_missing)
+  RiccatiCase(ts::System s, Rng& rng, int T, double p_missing, int all_missing)
       : sys(std::move(s)),
         data(ts::simulate(sys, rng, T, p_missing, all_missing)),
         meas(MeasurementData::build(data.y, sys.R)),
@@ -49,7 +49,7 @@ struct Case {
 
 // Riccati's solution of window [s, t] against the dense QR solve and CHOLMOD.
 // `dense`: also against the dense solve (O((nx·L)³): short windows only).
-void expect_window_matches(const Case& c, int s, int t, const Vec& x_prior, const Mat& P_prior,
+void expect_riccati_window_matches(const RiccatiCase& c, int s, int t, const Vec& x_prior, const Mat& P_prior,
                            RiccatiWindowSolver& riccati, const std::string& where, bool dense = true) {
   const WindowProblem p = c.problem(s, t, x_prior, P_prior.inverse());
   WindowSolution r, ch;
@@ -83,12 +83,12 @@ TEST_P(RiccatiSeeds, WindowsMatchDenseLeastSquaresAndCholmod) {
   const std::vector<std::array<int, 3>> shapes = {{4, 2, 3}, {3, 1, 2}, {2, 1, 1}, {5, 0, 5}};
   for (const auto& [nx, nu, ny] : shapes) {
     for (const double p_missing : {0.0, 0.3}) {
-      const Case c(ts::random_system(rng, nx, nu, ny), rng, 30, p_missing, 12);
+      const RiccatiCase c(ts::random_system(rng, nx, nu, ny), rng, 30, p_missing, 12);
       RiccatiWindowSolver riccati;
       for (const auto& [s, t] : std::vector<std::pair<int, int>>{{0, 0}, {0, 10}, {3, 4}, {9, 19}, {5, 30}}) {
         const Mat P_prior = ts::random_spd(rng, nx, 3.0);
         const Vec x_prior = c.data.x.col(s) + rng.normal(nx);
-        expect_window_matches(c, s, t, x_prior, P_prior, riccati,
+        expect_riccati_window_matches(c, s, t, x_prior, P_prior, riccati,
                               "nx=" + std::to_string(nx) + " ny=" + std::to_string(ny) +
                                   " s=" + std::to_string(s) + " t=" + std::to_string(t) +
                                   " missing=" + std::to_string(p_missing));
@@ -101,36 +101,36 @@ INSTANTIATE_TEST_SUITE_P(Seeds, RiccatiSeeds, ::testing::Values(1u, 2u, 3u));
 
 TEST(RiccatiWindow, LongWindowsEqualCholmod) {
   Rng rng(21);
-  const Case c(ts::leak_system(), rng, 400, 0.1, 100);
+  const RiccatiCase c(ts::leak_system(), rng, 400, 0.1, 100);
   RiccatiWindowSolver riccati;
   // 401 states: the whole record, the full-information batch.
-  expect_window_matches(c, 0, 400, c.sys.x0, c.sys.P0, riccati, "batch", false);
-  expect_window_matches(c, 150, 350, c.data.x.col(150), c.sys.P0, riccati, "length 201", false);
-  expect_window_matches(c, 300, 360, c.data.x.col(300), c.sys.P0, riccati, "length 61");
+  expect_riccati_window_matches(c, 0, 400, c.sys.x0, c.sys.P0, riccati, "batch", false);
+  expect_riccati_window_matches(c, 150, 350, c.data.x.col(150), c.sys.P0, riccati, "length 201", false);
+  expect_riccati_window_matches(c, 300, 360, c.data.x.col(300), c.sys.P0, riccati, "length 61");
 }
 
 TEST(RiccatiWindow, CacheFollowsModelQAndWeightChanges) {
   Rng rng(31);
-  Case c(ts::random_system(rng), rng, 14, 0.1, -1);
+  RiccatiCase c(ts::random_system(rng), rng, 14, 0.1, -1);
   RiccatiWindowSolver riccati;
   const Mat P_prior = ts::random_spd(rng, 4, 2.0);
   const Vec x_prior = rng.normal(4);
-  expect_window_matches(c, 2, 12, x_prior, P_prior, riccati, "first");
+  expect_riccati_window_matches(c, 2, 12, x_prior, P_prior, riccati, "first");
   const LinearModel& m = c.sys.model;
   c.sys.model = LinearModel(0.8 * m.A() + 0.05 * ts::random_matrix(rng, 4, 4), m.B(),
                             m.C() + 0.1 * ts::random_matrix(rng, 3, 4), m.c());  // same address
-  expect_window_matches(c, 2, 12, x_prior, P_prior, riccati, "new model");
+  expect_riccati_window_matches(c, 2, 12, x_prior, P_prior, riccati, "new model");
   c.sys.Q *= 2.5;
   c.Q_inv = c.sys.Q.inverse();  // same object, new values
-  expect_window_matches(c, 2, 12, x_prior, P_prior, riccati, "new Q");
+  expect_riccati_window_matches(c, 2, 12, x_prior, P_prior, riccati, "new Q");
   c.sys.R *= 0.5;
   c.meas = MeasurementData::build(c.data.y, c.sys.R);  // same object, new weights
-  expect_window_matches(c, 2, 12, x_prior, P_prior, riccati, "new R");
+  expect_riccati_window_matches(c, 2, 12, x_prior, P_prior, riccati, "new R");
 }
 
 TEST(RiccatiWindow, NotPositiveDefiniteReportsFailureThenRecovers) {
   Rng rng(81);
-  Case c(ts::random_system(rng), rng, 12, 0.0, -1);
+  RiccatiCase c(ts::random_system(rng), rng, 12, 0.0, -1);
   c.data.y.rightCols(6).setConstant(std::numeric_limits<double>::quiet_NaN());  // samples 7..12 unobserved
   c.meas = MeasurementData::build(c.data.y, c.sys.R);
   RiccatiWindowSolver riccati;
@@ -147,12 +147,12 @@ TEST(RiccatiWindow, NotPositiveDefiniteReportsFailureThenRecovers) {
     EXPECT_FALSE(ch.success);  // the same verdict as CHOLMOD's pivot test
   }
   const Mat P_prior = Mat::Identity(4, 4);
-  expect_window_matches(c, 7, 12, Vec::Zero(4), P_prior, riccati, "recovered");
+  expect_riccati_window_matches(c, 7, 12, Vec::Zero(4), P_prior, riccati, "recovered");
 }
 
 TEST(RiccatiWindow, RejectsNonLinearModelAndBadProblems) {
   Rng rng(91);
-  const Case c(ts::random_system(rng), rng, 10, 0.0, -1);
+  const RiccatiCase c(ts::random_system(rng), rng, 10, 0.0, -1);
   RiccatiWindowSolver riccati;
   WindowSolution out;
   const Mat I = Mat::Identity(4, 4);
