@@ -435,6 +435,10 @@ class Core final : public CoreBase {
   // multipliers kept 3 % of their cold scales away from zero, so that an active set that moved can
   // still be corrected by long steps.
   void start_point(double scale_d, double scale_p, const WindowSolution* warm) {
+    for (int j = 0; j + 1 < L_; ++j) {  // the w slacks read r_ = x_{j+1} − A x_j − d at this x
+      r_[j] = x_[j + 1] - d_[j];
+      r_[j].noalias() -= A_[j] * x_[j];
+    }
     const double delta = (warm ? 0.03 : 0.01) * scale_p;
     const double mu0 = 0.03 * scale_d;
     const double l_floor = 0.03 * std::max(1.0, 0.01 * scale_d / scale_p);

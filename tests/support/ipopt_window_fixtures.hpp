@@ -113,8 +113,13 @@ inline std::unique_ptr<WindowCase> make_case(std::unique_ptr<Model> model, Rng& 
 inline std::unique_ptr<Model> random_linear_model(Rng& rng, int nx, int nu, int ny) {
   Mat A = random_matrix(rng, nx, nx, 1.0 / std::sqrt(nx));
   A *= 0.9 / std::max(1.0, A.eigenvalues().cwiseAbs().maxCoeff());
-  return std::make_unique<LinearModel>(A, random_matrix(rng, nx, nu), random_matrix(rng, ny, nx),
-                                       random_matrix(rng, nx, 1, 0.1).col(0));
+  // One draw after another: as function arguments their order would be the compiler's (GCC takes
+  // them right to left, clang left to right), and the two would test different windows. The order
+  // is GCC's, the one the tests were written against.
+  const Vec c = random_matrix(rng, nx, 1, 0.1).col(0);
+  const Mat C = random_matrix(rng, ny, nx);
+  const Mat B = random_matrix(rng, nx, nu);
+  return std::make_unique<LinearModel>(A, B, C, c);
 }
 
 inline std::unique_ptr<WindowCase> linear_case(std::uint64_t seed, int nx, int nu, int ny, int samples, int s,
