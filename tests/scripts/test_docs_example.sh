@@ -21,5 +21,5 @@ awk -v t="$truth" -v b="$bo" -v r="$refined" 'BEGIN {
   if (!ok) { printf "FAIL: implausible MAE: MHE-TRUE %s, BO %s, refined %s\n", t, b, r; exit 1 }
 }'
 grep -q '^BOMHE (mhe-cost): BO best .* after 40 evaluations' "$tmp/out.txt" || { echo "FAIL: no learner report"; exit 1; }
-grep -q '^MHE: 91 windows (91 CHOLMOD, 0 QP-IPM, 0 SQP, 0 Ipopt, 0 failed)' "$tmp/out.txt" || { echo "FAIL: no MHE summary"; exit 1; }
+grep -q '^MHE: 91 windows (91 Riccati, 0 failed)' "$tmp/out.txt" || { echo "FAIL: no MHE summary"; exit 1; }
 echo "docs example: ok"

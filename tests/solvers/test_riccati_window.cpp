@@ -50,7 +50,8 @@ struct RiccatiCase {
 // Riccati's solution of window [s, t] against the dense QR solve and CHOLMOD.
 // `dense`: also against the dense solve (O((nx·L)³): short windows only).
 void expect_riccati_window_matches(const RiccatiCase& c, int s, int t, const Vec& x_prior, const Mat& P_prior,
-                           RiccatiWindowSolver& riccati, const std::string& where, bool dense = true) {
+                                   RiccatiWindowSolver& riccati, const std::string& where,
+                                   bool dense = true) {
   const WindowProblem p = c.problem(s, t, x_prior, P_prior.inverse());
   WindowSolution r, ch;
   const WindowReport& report = riccati.solve(p, nullptr, r);
@@ -89,9 +90,9 @@ TEST_P(RiccatiSeeds, WindowsMatchDenseLeastSquaresAndCholmod) {
         const Mat P_prior = ts::random_spd(rng, nx, 3.0);
         const Vec x_prior = c.data.x.col(s) + rng.normal(nx);
         expect_riccati_window_matches(c, s, t, x_prior, P_prior, riccati,
-                              "nx=" + std::to_string(nx) + " ny=" + std::to_string(ny) +
-                                  " s=" + std::to_string(s) + " t=" + std::to_string(t) +
-                                  " missing=" + std::to_string(p_missing));
+                                      "nx=" + std::to_string(nx) + " ny=" + std::to_string(ny) +
+                                          " s=" + std::to_string(s) + " t=" + std::to_string(t) +
+                                          " missing=" + std::to_string(p_missing));
       }
     }
   }
