@@ -40,7 +40,8 @@ int estimate_nonlinear(const EstimateArgs& a, NonlinearModelRun m) {
   }
   if (!a.solver.empty()) {
     if (a.method != "mhe") throw InvalidInput("--solver: the window solver applies to --method mhe only");
-    m.mhe.solver = parse_solver_choice(a.solver, "--solver");
+    check_window_solver_choice(a.solver, "--solver");
+    m.mhe.solver = a.solver;
   }
   std::vector<int> states;
   if (!a.mae_states.empty()) states = parse_states(a.mae_states, model.nx(), "--mae-states");
@@ -73,8 +74,7 @@ int estimate_nonlinear(const EstimateArgs& a, NonlinearModelRun m) {
       if (!s.success)
         throw std::runtime_error("--smooth: the full-information problem was not solved (" + s.reason + ")");
       x_smooth = s.x;
-      std::cout << "full-information smoother (" << window_solver_name(s.solver) << "): cost " << s.cost
-                << "\n";
+      std::cout << "full-information smoother (" << s.solver << "): cost " << s.cost << "\n";
     }
   } else {
     const KalmanOptions k{m.mhe.Q, m.mhe.R, m.mhe.P0, m.mhe.x0};

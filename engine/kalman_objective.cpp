@@ -7,6 +7,7 @@
 
 #include "bomhe/models/validation.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
+#include "engine/window_arrival.hpp"
 
 namespace bomhe {
 
@@ -147,7 +148,7 @@ class SensitivityPass {
     }
     e_.noalias() -= Co_ * x_;
     if (!square_root_update(step_, y, k, C, R_, obs_, P_, d_ > 0, xf_, L_, su_)) return false;
-    w_ = static_cast<double>(std::min(N_ + 1, n_ - k));
+    w_ = static_cast<double>(windows_containing(k, N_, n_));
     out_.J += w_ * su_.q;
     out_.nll += 0.5 * (su_.q + su_.logdet);
     if (d_ == 0) return true;

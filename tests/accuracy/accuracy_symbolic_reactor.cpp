@@ -41,7 +41,7 @@ TEST(AccuracySymbolicReactor, TheFileHoldsTheReferenceSettings) {
 
 double max_abs_difference(const Mat& a, const Mat& b) { return (a - b).cwiseAbs().maxCoeff(); }
 
-void expect_same_estimates(SolverChoice solver, const char* name) {
+void expect_same_estimates(const std::string& solver, const char* name) {
   const ReferenceSystem sys = reactor_system();
   const io::SymbolicModelFile file = reactor_file();
   double worst = 0.0;
@@ -63,13 +63,9 @@ void expect_same_estimates(SolverChoice solver, const char* name) {
   std::printf("reactor, %s, five seeds: max |difference| %.3g\n", name, worst);
 }
 
-TEST(AccuracySymbolicReactor, SqpPathGivesTheBuiltInEstimates) {
-  expect_same_estimates(SolverChoice::sqp, "SQP");
-}
+TEST(AccuracySymbolicReactor, SqpPathGivesTheBuiltInEstimates) { expect_same_estimates("sqp", "SQP"); }
 
-TEST(AccuracySymbolicReactor, IpoptPathGivesTheBuiltInEstimates) {
-  expect_same_estimates(SolverChoice::ipopt, "Ipopt");
-}
+TEST(AccuracySymbolicReactor, IpoptPathGivesTheBuiltInEstimates) { expect_same_estimates("ipopt", "Ipopt"); }
 
 TEST(AccuracySymbolicReactor, EkfAndSmootherGiveTheBuiltInEstimates) {
   const ReferenceSystem sys = reactor_system();

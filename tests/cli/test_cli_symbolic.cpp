@@ -108,7 +108,7 @@ TEST_F(CliSymbolic, EstimateRunsMheAndBothSmoothersAsTheBuiltInReactor) {
   r = bomhe("estimate --record rec.csv --model '" + kReactor + "' --x0 0.5,0.05,0 --solver ipopt -o ip.csv");
   ASSERT_EQ(r.status, 0) << r.err;
   MheOptions oi = o;
-  oi.solver = SolverChoice::ipopt;
+  oi.solver = "ipopt";
   oi.x0 = sys.x0;
   EXPECT_LT(max_abs_diff(block("ip.csv", "xhat"), MovingHorizonEstimator(sys.model, oi).run(rec).x_hat),
             1e-9);
