@@ -14,6 +14,17 @@ option(BOMHE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitize
 option(BOMHE_BUILD_TESTS "Build the test suite" ON)
 option(BOMHE_BUILD_APPS "Build the bomhe command" ON)
 option(BOMHE_BUILD_BENCH "Build the benchmarks" ON)
+# MPI for `mpirun -n K bomhe learn|fleet` (docs/scale-out.md): ON by default when an MPI (Debian's
+# OpenMPI, libopenmpi-dev) is found; the library never needs it.
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND)
+  option(BOMHE_MPI "Build the MPI executor and the MPI fleet into the bomhe command" ON)
+else()
+  option(BOMHE_MPI "Build the MPI executor and the MPI fleet into the bomhe command" OFF)
+endif()
+if(BOMHE_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "BOMHE_MPI=ON but no MPI was found (Debian: libopenmpi-dev)")
+endif()
 
 set(BOMHE_WARNINGS -Wall -Wextra)
 if(BOMHE_WERROR)

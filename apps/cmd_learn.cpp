@@ -1,21 +1,27 @@
 // bomhe learn: BOMHE (the paper's Algorithm 1) over a record, with progress, checkpoint and resume;
-// a spec with "system" goes to the grey-box form (cmd_learn_grey_box.cpp).
-#include <cstdio>
+// linear and grey-box ("system") specs alike (the run itself is io/learn_job.hpp). Under
+// `mpirun -n K` every rank runs the same program and the evaluations are shared over the ranks
+// (apps/ranks.hpp); rank 0 alone shows progress and writes the checkpoint and the result.
 #include <iostream>
 #include <memory>
 
-#include "bomhe/engine/bomhe_learner.hpp"
-#include "cmd_learn_grey_box.hpp"
 #include "commands.hpp"
 #include "io/atomic_file.hpp"
-#include "io/learn_spec.hpp"
-#include "io/record_csv.hpp"
-#include "io/result_json.hpp"
-#include "io/run_files.hpp"
+#include "io/learn_job.hpp"
 #include "progress.hpp"
+#include "ranks.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
+
+namespace {
+struct LearnArgs {
+  std::string record, spec, output, checkpoint, columns;
+  bool resume = false, quiet = false;
+  int batch = 0, threads = 0, budget = 0;
+  std::string seed;
+};
+}  // namespace
 
 Command add_learn(CLI::App& parent) {
   auto a = std::make_shared<LearnArgs>();
@@ -31,7 +37,8 @@ Command add_learn(CLI::App& parent) {
   app->add_option("--batch", a->batch, "Proposals per BO iteration (default: the spec's; fixes the result)")
       ->check(CLI::Range(1, kMaxBatch));
   app->add_option("--threads", a->threads,
-                  "Evaluations at once (default: the spec's; never changes the result)")
+                  "Evaluations at once (default: the spec's; never changes the result; under mpirun the "
+                  "ranks run them)")
       ->check(CLI::Range(1, kMaxThreads));
   app->add_option("--budget", a->budget, "BO evaluations (default: the spec's)")
       ->check(CLI::Range(1, 100000));
@@ -39,69 +46,33 @@ Command add_learn(CLI::App& parent) {
   app->add_flag("-q,--quiet", a->quiet, "No progress output");
 
   return {app, [a]() {
-            // A spec naming a built-in "system" is a grey-box spec (named free constants).
-            const std::string spec_text = io::read_text_file(a->spec);
-            if (io::is_grey_box_spec(spec_text)) return learn_grey_box(*a, spec_text);
-            io::LearnSpec spec = io::parse_learn_spec(spec_text, a->spec);
-            const Record record = io::read_record(a->record, a->columns, spec.columns);
-            io::check_record_fits(record, a->record, *spec.base, a->spec + " (base)");
-            if (!record.y.array().isFinite().any())
-              throw InvalidInput(a->record +
-                                 ": no observed output (every y is missing); learn needs measurements");
-            if (a->resume && a->checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
-            io::check_horizon(spec.options.mhe.horizon, record, a->spec);
-            io::LearnSetup setup = io::prepare_learn(spec, record);
-            for (const std::string& note : setup.notes) std::fprintf(stderr, "identify: %s\n", note.c_str());
-            LearnerOptions& options = setup.options;
-            const ModelParametrization& param = setup.param;
-            if (a->batch > 0) options.batch = a->batch;
-            if (a->threads > 0) options.threads = a->threads;
-            if (a->budget > 0) options.budget = a->budget;
-            if (!a->seed.empty()) options.seed = parse_seed(a->seed, "--seed");
-            options.checkpoint = a->checkpoint;
-            options.resume = a->resume;
-            if (!options.checkpoint.empty()) io::claim_output(options.checkpoint, "--checkpoint");
-            io::claim_output(a->output, "-o");
-
-            io::warn_extreme_values(record, a->record);
-            // Library messages about the settings ("learner: ...") concern the spec and the options.
-            auto with_spec = [&](const InvalidInput& e) {
-              const std::string what = e.what();
-              return what.rfind("learner:", 0) == 0
-                         ? InvalidInput(a->spec + " (or --batch/--threads/--budget/--seed): " + what)
-                         : e;
+            Ranks& world = ranks();
+            const bool writer = world.rank() == 0;
+            io::LearnJob job;
+            job.record = a->record;
+            job.spec = a->spec;
+            job.columns = a->columns;
+            job.batch = a->batch;
+            job.threads = a->threads;
+            job.budget = a->budget;
+            if (!a->seed.empty()) job.seed = parse_seed(a->seed, "--seed");
+            job.checkpoint = a->checkpoint;
+            job.resume = a->resume;
+            job.output = a->output;
+            job.executor = world.executor();
+            job.write_checkpoint = writer;
+            job.version = BOMHE_VERSION;
+            io::LearnJobHooks hooks;
+            const bool quiet = a->quiet || !writer;
+            hooks.run = [quiet](BomheLearner& l, const Record& r) { return learn_with_progress(l, r, quiet); };
+            hooks.run_grey_box = [quiet](GreyBoxLearner& l, const Record& r) {
+              return learn_with_progress(l, r, quiet);
             };
-            std::unique_ptr<BomheLearner> learner;
-            try {
-              learner = std::make_unique<BomheLearner>(param, options);
-            } catch (const InvalidInput& e) {
-              throw with_spec(e);
-            }
-            LearnResult result;
-            try {
-              result = learn_with_progress(*learner, record, a->quiet);
-            } catch (const InvalidInput& e) {
-              throw with_spec(e);
-            }
-
-            std::vector<std::string> names;
-            for (int i = 0; i < param.dimension(); ++i) names.push_back(param.describe(i));
-            std::optional<io::LearnMetrics> metrics;
-            if (record.has_truth() && record.x.rows() == spec.base->nx()) {
-              io::LearnMetrics m;
-              m.mae_states = spec.mae_states;
-              m.mae = mean_absolute_error(record.x, result.estimates.x_hat, spec.mae_states);
-              m.rmse = root_mean_square_error(record.x, result.estimates.x_hat, spec.mae_states);
-              m.output_mae = output_mean_absolute_error(result.model->C(), record.x, result.estimates.x_hat);
-              m.bo_mae = mean_absolute_error(record.x, result.bo_estimates.x_hat, spec.mae_states);
-              metrics = m;
-            }
-            io::write_learn_result(a->output, result, options, names, record, metrics, BOMHE_VERSION);
-            std::cout << result.brief_report() << "\n";
-            if (metrics)
-              std::printf("MAE %.6g (BO phase %.6g)  RMSE %.6g  output MAE %.6g\n", metrics->mae,
-                          metrics->bo_mae, metrics->rmse, metrics->output_mae);
-            std::cout << "result -> " << a->output << "\n";
+            if (!writer) hooks.note = [](const std::string&) {};  // rank 0 prints them
+            const io::LearnJobResult result = io::run_learn_job(job, hooks);
+            if (!writer) return 0;
+            io::write_file_atomically(a->output, result.file);
+            std::cout << result.report << "result -> " << a->output << "\n";
             return 0;
           }};
 }

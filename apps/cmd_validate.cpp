@@ -7,11 +7,10 @@
 #include "commands.hpp"
 #include "initial_condition.hpp"
 #include "io/atomic_file.hpp"
-#include "io/json_fields.hpp"
-#include "io/model_json.hpp"
 #include "io/plot.hpp"
 #include "io/record_csv.hpp"
 #include "io/run_files.hpp"
+#include "io/validate_job.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
@@ -22,30 +21,6 @@ struct ValidateArgs {
   InitialOptions initial;
   int lags = 25;
 };
-
-nlohmann::json validation_json(const ValidationResult& v, const InitialCondition& ic,
-                               const std::string& record, const std::string& model) {
-  nlohmann::json j;
-  j["format"] = "bomhe-validation";
-  j["record"] = record;
-  j["model"] = model;
-  j["fit_percent"] = io::to_json(v.fit_percent);
-  j["one_step_rms"] = io::to_json(v.one_step_rms);
-  j["simulation_rms"] = io::to_json(v.simulation_rms);
-  j["whiteness_fraction_inside"] = io::to_json(v.whiteness_fraction_inside);
-  j["cross_correlation_fraction_inside"] = io::to_json(v.cross_correlation_fraction_inside);
-  j["log_likelihood"] = v.log_likelihood;
-  j["innovation_samples"] = v.innovation_samples;
-  j["diffuse_samples"] = v.diffuse_samples;
-  j["band"] = v.band;
-  j["lags"] = v.autocorrelation.cols();
-  j["autocorrelation"] = io::to_json(v.autocorrelation);
-  j["cross_correlation"] = io::to_json(v.cross_correlation);
-  j["x0_simulation"] = io::to_json(v.x0_simulation);
-  j["x0_predictor"] = io::to_json(v.x0_predictor);
-  j["P0_diffuse"] = ic.P0_diffuse;
-  return j;
-}
 }  // namespace
 
 Command add_validate(CLI::App& parent) {
@@ -66,23 +41,21 @@ Command add_validate(CLI::App& parent) {
 
   return {
       app, [a]() {
-        const Record record = io::read_record(a->record, a->columns);
-        const io::ModelFile m = io::read_model_json(a->model);
-        io::check_record_fits(record, a->record, *m.model, a->model);
-        if (a->lags >= record.samples())
-          throw InvalidInput("--lags: " + std::to_string(a->lags) + " is not shorter than the record (" +
-                             std::to_string(record.samples()) + " samples)");
-        const InitialCondition ic = resolve_initial_condition(a->initial, m, record, a->model);
-        if (!a->json.empty()) io::claim_output(a->json, "--json");
-        if (!a->figures.empty()) make_directory(a->figures);
-
-        ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags};
-        const ValidationResult v = validate_model(*m.model, record, opt);
-        std::cout << "validate " << a->model << " on " << a->record << " (" << record.samples()
-                  << " samples; " << ic.describe() << ")\n"
-                  << v.report();
+        io::ValidateJob job;
+        job.record = a->record;
+        job.columns = a->columns;
+        job.model = a->model;
+        job.initial = a->initial;
+        job.lags = a->lags;
+        const io::ValidateJobResult r = io::run_validate_job(job, [&] {
+          if (!a->json.empty()) io::claim_output(a->json, "--json");
+          if (!a->figures.empty()) make_directory(a->figures);
+        });
+        const Record& record = r.record;
+        const ValidationResult& v = r.validation;
+        std::cout << r.report;
         if (!a->json.empty()) {
-          io::write_file_atomically(a->json, validation_json(v, ic, a->record, a->model).dump(2) + "\n");
+          io::write_file_atomically(a->json, io::validation_file(r));
           std::cout << "metrics -> " << a->json << "\n";
         }
         if (!a->figures.empty()) {

@@ -1,39 +1,20 @@
 #pragma once
-// --x0 and --P0 of `estimate` and `validate` (docs/data-jobs.md):
+// --x0 and --P0 of `estimate` and `validate` (docs/data-jobs.md); what they mean and how they are
+// resolved is io/initial_condition.hpp (a fleet row uses the defaults):
 //   --x0 estimate (default) | model | x1,x2,...     the prior mean of x_0
 //   --P0 model (default) | diffuse | k | p1,p2,...  the prior covariance: the model file's, the
 //                                                    diffuse prior, k·I, or a diagonal
-// "estimate" means x0 estimated for the record at hand (engine/initial_state.hpp); the model file's
-// x0 belongs to the record the model was learned on and is used only with --x0 model.
 
 #include <CLI/CLI.hpp>
-#include <string>
 
-#include "bomhe/models/types.hpp"
-#include "io/model_json.hpp"
+#include "io/initial_condition.hpp"
 
 namespace bomhe::cli {
 
-struct InitialOptions {
-  std::string x0 = "estimate", P0 = "model";
-};
+using io::InitialCondition;
+using io::InitialOptions;
+using io::resolve_initial_condition;
 
 void add_initial_options(CLI::App* app, InitialOptions& o);
-
-struct InitialCondition {
-  Vec x0;  // empty: estimate for the record
-  Mat P0;
-  bool P0_diffuse = false;
-  std::string describe() const;  // e.g. "x0 estimated for the record, P0 diffuse (1.2e13 I)"
-};
-
-// Parses the options (InvalidInput naming --x0 / --P0 on bad text, wrong length, non-SPD) and
-// sizes a diffuse P0 from the record.
-InitialCondition resolve_initial_condition(const InitialOptions& o, const io::ModelFile& m,
-                                           const Record& record, const std::string& model_file);
-// The same for a model of nx states whose file holds `mhe` (x0, P0) and P0_diffuse.
-InitialCondition resolve_initial_condition(const InitialOptions& o, int nx, const MheOptions& mhe,
-                                           bool P0_diffuse, const Record& record,
-                                           const std::string& model_file);
 
 }  // namespace bomhe::cli

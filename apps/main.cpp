@@ -2,20 +2,35 @@
 // output), 1 internal error.
 #include <CLI/CLI.hpp>
 #include <exception>
+#include <string>
 #include <iostream>
 #include <vector>
 
 #include "bomhe/models/types.hpp"
 #include "commands.hpp"
 #include "io/file_error.hpp"
+#include "ranks.hpp"
+
+namespace {
+// Under mpirun a rank that fails must not leave the others waiting on it: the job ends with the
+// status (rank 0 prints the message; every rank meets the same bad input, the program being the same).
+int failed(const std::string& message, int status) {
+  using bomhe::cli::ranks;
+  if (ranks().rank() == 0) std::cerr << message << "\n";
+  if (ranks().size() > 1) ranks().abort(status);
+  return status;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace bomhe::cli;
+  RanksScope scope(argc, argv);
   CLI::App app{"bomhe: data-driven moving horizon estimation learned by Bayesian optimisation", "bomhe"};
   app.set_version_flag("--version", std::string("bomhe ") + BOMHE_VERSION);
   app.require_subcommand(1);
   std::vector<Command> commands = {add_simulate(app), add_estimate(app), add_learn(app),   add_demo(app),
-                                   add_report(app),   add_identify(app), add_validate(app)};
+                                   add_report(app),   add_identify(app), add_validate(app),
+                                   add_fleet(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -28,14 +43,11 @@ int main(int argc, char** argv) {
     try {
       return c.run();
     } catch (const bomhe::InvalidInput& e) {
-      std::cerr << "bomhe " << c.app->get_name() << ": " << e.what() << "\n";
-      return 2;
+      return failed("bomhe " + c.app->get_name() + ": " + e.what(), 2);
     } catch (const bomhe::io::MachineError& e) {
-      std::cerr << "bomhe " << c.app->get_name() << ": " << e.what() << "\n";
-      return 1;
+      return failed("bomhe " + c.app->get_name() + ": " + e.what(), 1);
     } catch (const std::exception& e) {
-      std::cerr << "bomhe " << c.app->get_name() << ": internal error: " << e.what() << "\n";
-      return 1;
+      return failed("bomhe " + c.app->get_name() + ": internal error: " + e.what(), 1);
     }
   }
   return 1;

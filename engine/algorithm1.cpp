@@ -130,7 +130,8 @@ BayesOptResult bo_phase(const Problem& problem, const LearnerBaseOptions& option
         LearnEvaluation e = to_learn(problem, b);
         e.resumed = resumed;
         report(e);
-      });
+      },
+      options.write_checkpoint);
   const BayesOptResult& bo_result = phase.result;
   r.objective = options.objective;
   r.bo_seconds = phase.seconds;

@@ -12,10 +12,15 @@ namespace bomhe::learner_support {
 CheckpointedBo run_checkpointed_bo(
     const BayesOptOptions& bo, const std::function<double(const Vec&)>& objective, const Vec& lo,
     const Vec& hi, const std::string& checkpoint, bool resume, const std::string& fingerprint,
-    const std::function<void(const BayesOptEvaluation&, bool)>& on_evaluation) {
+    const std::function<void(const BayesOptEvaluation&, bool)>& on_evaluation, bool write_checkpoint) {
   std::vector<BayesOptEvaluation> resumed;
   std::unique_ptr<Checkpoint> file;
-  if (!checkpoint.empty()) {
+  if (!checkpoint.empty() && !write_checkpoint) {
+    if (resume) resumed = read_checkpoint(checkpoint, fingerprint, CheckpointBox{lo, hi});
+    if (static_cast<int>(resumed.size()) > bo.budget)
+      throw InvalidInput("checkpoint " + checkpoint + ": holds " + std::to_string(resumed.size()) +
+                         " evaluations, more than the budget " + std::to_string(bo.budget) + " (--budget)");
+  } else if (!checkpoint.empty()) {
     file = std::make_unique<Checkpoint>(checkpoint, resume);  // locked from here
     if (resume) resumed = file->read(fingerprint, CheckpointBox{lo, hi});
     if (static_cast<int>(resumed.size()) > bo.budget)

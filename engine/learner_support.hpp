@@ -65,11 +65,13 @@ struct CheckpointedBo {
 // box (more records than bo.budget is bad input), then it is (re)started. Replayed records are reported first
 // (on_evaluation(record, true)), then every new evaluation is appended to the file and reported
 // (on_evaluation(record, false)). Everything that can be bad input must be checked by the caller before:
-// nothing else may fail after the checkpoint is touched.
+// nothing else may fail after the checkpoint is touched. With write_checkpoint false the file is only
+// read (resume), without the lock, and nothing is appended (LearnerBaseOptions::write_checkpoint).
 CheckpointedBo run_checkpointed_bo(
     const BayesOptOptions& bo, const std::function<double(const Vec&)>& objective, const Vec& lo,
     const Vec& hi, const std::string& checkpoint, bool resume, const std::string& fingerprint,
-    const std::function<void(const BayesOptEvaluation&, bool resumed)>& on_evaluation);
+    const std::function<void(const BayesOptEvaluation&, bool resumed)>& on_evaluation,
+    bool write_checkpoint = true);
 
 // Local starts from a BO history: the best finite points by value, at most `count`, each more than
 // 5 % of the box (distance in box-width units) from those already chosen.

@@ -34,21 +34,25 @@ Record read_record(const std::string& path, const std::string& columns, const Co
   return r;
 }
 
-void warn_extreme_values(const Record& record, const std::string& file) {
+std::string extreme_value_warning(const Record& record, const std::string& file) {
   // sqrt(DBL_MAX) ~ 1.34e154: beyond it a squared residual is inf.
   const double limit = 1e154;
-  auto check = [&](const Mat& m, const char* kind) {
+  auto check = [&](const Mat& m, const char* kind) -> std::string {
     for (Eigen::Index k = 0; k < m.cols(); ++k)
       for (Eigen::Index i = 0; i < m.rows(); ++i)
-        if (std::isfinite(m(i, k)) && std::abs(m(i, k)) > limit) {
-          std::cerr << "bomhe: warning: " << file << ": sample " << k + 1 << ", column " << kind << i + 1
-                    << ": " << format_number(m(i, k))
-                    << " is so large that the costs overflow; the windows that see it fail\n";
-          return;
-        }
+        if (std::isfinite(m(i, k)) && std::abs(m(i, k)) > limit)
+          return "bomhe: warning: " + file + ": sample " + std::to_string(k + 1) + ", column " + kind +
+                 std::to_string(i + 1) + ": " + format_number(m(i, k)) +
+                 " is so large that the costs overflow; the windows that see it fail";
+    return "";
   };
-  check(record.u, "u");
-  check(record.y, "y");
+  const std::string u = check(record.u, "u"), y = check(record.y, "y");
+  return u.empty() || y.empty() ? u + y : u + "\n" + y;
+}
+
+void warn_extreme_values(const Record& record, const std::string& file) {
+  const std::string w = extreme_value_warning(record, file);
+  if (!w.empty()) std::cerr << w << "\n";
 }
 
 }  // namespace bomhe::io

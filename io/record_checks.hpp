@@ -25,5 +25,7 @@ Record read_record(const std::string& path, const std::string& columns,
 // Warns on stderr when values in the record are so large that squared residuals overflow (the
 // windows then fail, and the run says so).
 void warn_extreme_values(const Record& record, const std::string& file);
+// The warnings warn_extreme_values prints, one a line without the last newline ("" when none).
+std::string extreme_value_warning(const Record& record, const std::string& file);
 
 }  // namespace bomhe::io

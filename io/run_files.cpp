@@ -45,7 +45,10 @@ std::string base_name(const std::string& path) {
   return slash == std::string::npos ? path : path.substr(slash + 1);
 }
 
+thread_local InputLog* t_log = nullptr;
+
 void add_input(const struct stat& st, const std::string& path) {
+  if (t_log) t_log->add(path);
   std::lock_guard<std::mutex> lock(g_mutex);
   const Identity id{st.st_dev, st.st_ino, ""};
   for (const auto& e : g_inputs)
@@ -123,6 +126,14 @@ void claim_output(const std::string& path, const std::string& option) {
 
 void write_output(const std::string& path, const std::string& content) {
   write_file_atomically(path, content);
+}
+
+InputLog::InputLog() { t_log = this; }
+InputLog::~InputLog() { t_log = nullptr; }
+void InputLog::add(const std::string& path) {
+  for (const std::string& p : paths_)
+    if (p == path) return;
+  paths_.push_back(path);
 }
 
 void reset_run_files() {

@@ -21,6 +21,7 @@
 // The registry is per process and thread-safe; reset_run_files() clears it (tests only).
 
 #include <string>
+#include <vector>
 
 namespace bomhe::io {
 
@@ -42,5 +43,20 @@ void write_output(const std::string& path, const std::string& content);
 bool is_stream_target(const std::string& path);
 
 void reset_run_files();
+
+// The paths this thread registers as inputs while the object lives (note_input, read_text_file), in
+// the order first read: what a fleet row read, for its content hash (io/fleet.hpp). Not nested.
+class InputLog {
+ public:
+  InputLog();
+  ~InputLog();
+  InputLog(const InputLog&) = delete;
+  InputLog& operator=(const InputLog&) = delete;
+  const std::vector<std::string>& paths() const { return paths_; }
+  void add(const std::string& path);
+
+ private:
+  std::vector<std::string> paths_;
+};
 
 }  // namespace bomhe::io

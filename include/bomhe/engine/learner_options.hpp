@@ -53,6 +53,10 @@ struct LearnerBaseOptions {
   int refine_evaluations = 0;
   std::string checkpoint;  // JSONL file appended after every BO evaluation ("" = none)
   bool resume = false;     // continue from `checkpoint`
+  // false: `checkpoint` is only read (resume; no lock) and never written. The ranks of an SPMD run
+  // (docs/design.md, "Where evaluations run") other than the one that writes: each replays the same
+  // records, which the writer appends to only after every rank took part in the next evaluation.
+  bool write_checkpoint = true;
 };
 
 struct LearnEvaluation {
