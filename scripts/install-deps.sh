@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Installs bomhe's dependencies from Debian 12's archive (docs/dependencies.md says why each is
 # there). Does nothing when they are already installed.
-#   scripts/install-deps.sh command   what the library and the `bomhe` command need (scripts/demo.sh)
+#   scripts/install-deps.sh command   what the library and the `bomhe` command need (scripts/demo.sh),
+#                                     OpenMPI included (`mpirun -n K bomhe learn|fleet`)
 #   scripts/install-deps.sh [all]     also the tests, benchmarks, sanitizers, fuzzers, the Python
-#                                     module and its test references, and MPI
+#                                     module and its test references
 set -euo pipefail
 group=${1:-all}
 command_packages=(
@@ -11,6 +12,7 @@ command_packages=(
   libeigen3-dev coinor-libipopt-dev libsuitesparse-dev libnlopt-cxx-dev
   nlohmann-json3-dev libcli11-dev gnuplot-nox
   libslicot-dev gfortran libmatio-dev
+  libopenmpi-dev openmpi-bin
 )
 all_packages=(
   "${command_packages[@]}"
@@ -18,7 +20,6 @@ all_packages=(
   clang libclang-rt-14-dev clang-format
   python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
   python3-scipy python3-statsmodels python3-sklearn python3-h5py
-  libopenmpi-dev openmpi-bin
 )
 case "$group" in
   command) packages=("${command_packages[@]}") ;;
