@@ -36,7 +36,7 @@ __version__ = _bomhe.__version__
 __all__ = [
     "LinearModel", "Model", "Record", "MovingHorizonEstimator", "EstimateResult", "LearnResult",
     "IdentifyResult", "ValidationResult",
-    "simulate", "estimate", "learn", "identify", "validate", "read_model", "write_model", "read_record", "write_record",
+    "simulate", "estimate", "learn", "identify", "validate", "fleet", "read_model", "write_model", "read_record", "write_record",
     "reference_system", "reference_system_names", "__version__",
 ]
 
@@ -281,3 +281,21 @@ def validate(record, model, Q=None, R=None, x0=None, P0=None, lags=25):
     if isinstance(lags, bool) or not hasattr(lags, "__index__"):
         raise ValueError("lags: expected an integer, got %s" % type(lags).__name__)
     return _bomhe.validate(record, model, Q=Q, R=R, x0=x0, P0=P0, lags=int(lags.__index__()))
+
+
+def fleet(manifest, out, threads=0, batch=0, budget=0, seed=None, shard=None, quiet=False, merge=False):
+    """One learn + validate per manifest row (``bomhe fleet``, docs/scale-out.md), in this process.
+
+    ``manifest``: a CSV ``name,record,spec[,columns][,validation]`` (paths relative to its folder);
+    ``out``: the folder that receives ``<name>.json``, ``<name>.validation.json`` and
+    ``summary.csv``/``summary.json`` -- the very files the command writes. Rows complete from an
+    earlier run (same inputs, by content hash) are skipped; a bad row fails alone. ``threads``,
+    ``batch``, ``budget``, ``seed`` override every row's spec (0 / None: the spec's); ``shard``:
+    ``(i, K)``, 1-based, runs rows r with r mod K = i - 1 (no summary); ``merge=True`` only writes
+    the summary of ``out`` (``manifest`` is then ignored). Progress lines go to stderr unless
+    ``quiet``. Returns a dict: ``rows`` (summary.json's entries), ``ok``, ``failed``, ``missing``,
+    ``skipped``.
+    """
+    i, k = (1, 1) if shard is None else shard
+    return _bomhe.fleet(_os.fspath(manifest), _os.fspath(out), threads=threads, batch=batch, budget=budget,
+                        seed=seed, shard=i - 1, shards=k, quiet=quiet, merge=merge)

@@ -22,6 +22,7 @@
 #include "bomhe/models/simulate.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "convert.hpp"
+#include "fleet.hpp"
 #include "identify_validate.hpp"
 #include "io/learn_spec.hpp"
 #include "io/model_json.hpp"
@@ -712,6 +713,7 @@ PYBIND11_MODULE(_bomhe, mod) {
 
   // ---- identification and validation
   bind_identify_validate(mod);
+  bind_fleet(mod);
 
   mod.def("learn", &learn, "record"_a, "spec"_a = "", "spec_path"_a = "", "progress"_a = py::none(),
           "checkpoint"_a = "", "resume"_a = false, "batch"_a = 0, "threads"_a = 0, "budget"_a = 0,
