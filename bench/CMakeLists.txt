@@ -14,3 +14,11 @@ if(BOMHE_BENCH_SOURCES)
     target_sources(bench_mhe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/block_tridiagonal_reference.cpp)
   endif()
 endif()
+
+# The scaling model's check on the ranks of mpirun (docs/scale-out.md; bench/scale_out.sh runs it).
+if(TARGET bomhe_mpi)
+  add_executable(scale_out_bo ${CMAKE_CURRENT_SOURCE_DIR}/scale_out_bo.cpp)
+  target_include_directories(scale_out_bo PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(scale_out_bo PRIVATE bomhe_mpi bomhe Threads::Threads)
+  target_compile_options(scale_out_bo PRIVATE ${BOMHE_WARNINGS})
+endif()
