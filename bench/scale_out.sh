@@ -25,15 +25,21 @@ rows=${ROWS:-12}
 { echo "name,record,spec"; for i in $(seq 1 "$rows"); do
     "$cli" simulate --system leak --steps 90 --seed "$((i + 10))" -o "r$i.csv" >/dev/null
     echo "r$i,r$i.csv,spec.json"; done; } > fleet.csv
-t0=$(date +%s.%N); "$cli" fleet --manifest fleet.csv --out one -q >/dev/null; t1=$(date +%s.%N)
-"${mpi[@]}" -n 2 "$cli" fleet --manifest fleet.csv --out two -q >/dev/null 2>&1; t2=$(date +%s.%N)
-python3 - "$t0" "$t1" "$t2" "$rows" <<'PY'
+# Wall time and CPU time (user + sys of the process tree): on a machine shared with other jobs the
+# wall-clock speed-up is bounded by the cores left free; 2 · cpu(1) / cpu(2) is the speed-up on 2
+# idle cores (equal rows: no imbalance), i.e. what the ranks' own overhead leaves.
+TIMEFORMAT='%R %U %S'
+one=$( { time "$cli" fleet --manifest fleet.csv --out one -q >/dev/null; } 2>&1 )
+two=$( { time "${mpi[@]}" -n 2 "$cli" fleet --manifest fleet.csv --out two -q >/dev/null 2>/dev/null; } 2>&1 | tail -1)
+python3 - "$rows" $one $two <<'PY'
 import sys
-t0, t1, t2, rows = map(float, sys.argv[1:])
-a, b = t1 - t0, t2 - t1
-print("fleet of %d rows: 1 process %.2f s (%.2f rows/s), mpirun -n 2 %.2f s (%.2f rows/s): speed-up %.2fx"
-      % (rows, a, rows / a, b, rows / b, a / b))
+rows = float(sys.argv[1]); r1, u1, s1, r2, u2, s2 = map(float, sys.argv[2:8])
+c1, c2 = u1 + s1, u2 + s2
+print("fleet of %d rows: 1 process %.2f s wall (%.2f rows/s, %.2f s CPU), mpirun -n 2 %.2f s wall "
+      "(%.2f rows/s, %.2f s CPU): wall speed-up %.2fx, on 2 idle cores 2 * cpu1 / cpu2 = %.2fx"
+      % (rows, r1, rows / r1, c1, r2, rows / r2, c2, r1 / r2, 2 * c1 / c2))
 PY
+echo "load: $(cut -d' ' -f1-3 /proc/loadavg)"
 
 echo "== 2. coordinator cost per proposal vs one J(theta) pass (leak, d = 9, budget 200)"
 cat > spec200.json <<'JSON'
@@ -53,14 +59,16 @@ print("batch %s: coordinator %.3g ms per proposal, J(theta) %.3g ms per pass: ra
 PY
 done
 
+echo "load: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "== 3. the scaling model on a padded objective (Hartmann-6, 20 ms delay, batch 8, budget 58)"
 ref=$("$bo" --delay-ms 20 --batch 8 --budget 58)
 echo "$ref"
 coord=$(sed 's/.*coordinator=\([^ ]*\).*/\1/' <<<"$ref") obj=$(sed 's/.*objective=\([^ ]*\).*/\1/' <<<"$ref")
+spin=$(sed 's/.*spin=\([^ ]*\).*/\1/' <<<"$ref")
 fail=0
 for k in 2 4 8; do
   line=$("${mpi[@]}" -n "$k" "$bo" --delay-ms 20 --batch 8 --budget 58 --reference-coordinator "$coord" \
-         --reference-objective "$obj")
+         --reference-objective "$obj" --reference-spin "$spin")
   echo "$line"
   err=$(sed 's/.*error=\([^ ]*\).*/\1/' <<<"$line")
   python3 -c "import sys; sys.exit(0 if abs(float('$err')) <= 0.2 else 1)" || { echo "model off by more than 20 %"; fail=1; }

@@ -3,10 +3,12 @@
 // docs/scale-out.md:
 //   wall(K) ≈ C · max(1, K / P) + rounds(K) · (delay + j),
 // C the coordinator's time (GP updates and proposals: every rank computes them, so with K ranks on P
-// cores they share the cores), rounds(K) = Σ over the executor's map calls of ⌈n / K⌉, j the
+// idle cores they share the cores: max(1, K / P)), rounds(K) = Σ over the executor's map calls of ⌈n / K⌉, j the
 // objective's own time. C and j come from the one-process run of the same settings (--reference-*).
 // The delay sleeps, so oversubscribed ranks (K > P) wait without using a core, as ranks on their own
-// nodes would. Run by bench/scale_out.sh; prints one line of key=value pairs (rank 0).
+// nodes would. On a machine whose cores others use too, K / P is replaced by the measured slowdown
+// s(K) of K ranks running the same CPU-bound loop at once against one (printed as "contention"); on
+// idle cores s(K) = max(1, K / P). Run by bench/scale_out.sh; prints one line of key=value pairs (rank 0).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -37,6 +39,17 @@ class CountingExecutor final : public bomhe::Executor {
   int rounds_ = 0;
 };
 
+// A fixed CPU-bound loop (about 50 ms on one core): its time, with every rank running it at once.
+double spin_seconds() {
+  const auto start = std::chrono::steady_clock::now();
+  volatile double sink = 0.0;
+  double x = 1.0;
+  for (int i = 0; i < 40000000; ++i) x = x * 0.9999999 + 1e-9;
+  sink = x;
+  (void)sink;
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
 double arg(int argc, char** argv, const std::string& name, double fallback) {
   for (int i = 1; i + 1 < argc; ++i)
     if (argv[i] == "--" + name) return std::atof(argv[i + 1]);
@@ -54,6 +67,10 @@ int main(int argc, char** argv) {
   const int cores = static_cast<int>(arg(argc, argv, "cores", 2));
   const double ref_coordinator = arg(argc, argv, "reference-coordinator", -1);
   const double ref_objective = arg(argc, argv, "reference-objective", 0);
+  const double ref_spin = arg(argc, argv, "reference-spin", -1);
+  if (world) world->barrier();
+  const double spin = spin_seconds();
+  if (world) world->barrier();
 
   BayesOptOptions o;
   o.budget = static_cast<int>(arg(argc, argv, "budget", 60));
@@ -80,13 +97,18 @@ int main(int argc, char** argv) {
     // This run's own split (on one process it is the reference): coordinator = wall − rounds of objective.
     const double objective_seconds = r.evaluation_seconds / static_cast<double>(r.history.size());
     const double coordinator = wall - counting->rounds() * objective_seconds;
-    std::printf("ranks=%d batch=%d budget=%d delay_ms=%g rounds=%d wall=%.4f coordinator=%.4f objective=%.5f best=%.6f",
-                ranks, o.batch_size, o.budget, delay * 1e3, counting->rounds(), wall, coordinator,
-                objective_seconds - delay, r.best_value);
+    std::printf(
+        "ranks=%d batch=%d budget=%d delay_ms=%g rounds=%d wall=%.4f coordinator=%.4f objective=%.5f spin=%.4f "
+        "best=%.6f",
+        ranks, o.batch_size, o.budget, delay * 1e3, counting->rounds(), wall, coordinator, objective_seconds - delay,
+        spin, r.best_value);
     if (ref_coordinator >= 0) {
-      const double predicted = ref_coordinator * std::max(1.0, static_cast<double>(ranks) / cores) +
-                               counting->rounds() * (delay + ref_objective);
-      std::printf(" predicted=%.4f error=%.3f", predicted, (wall - predicted) / predicted);
+      const double idle = std::max(1.0, static_cast<double>(ranks) / cores);
+      const double contention = ref_spin > 0 ? std::max(1.0, spin / ref_spin) : idle;
+      const double rounds = counting->rounds() * (delay + ref_objective);
+      const double predicted = ref_coordinator * contention + rounds;
+      std::printf(" contention=%.2f predicted=%.4f error=%.3f idle_cores_prediction=%.4f", contention, predicted,
+                  (wall - predicted) / predicted, ref_coordinator * idle + rounds);
     }
     std::printf("\n");
   }
