@@ -6,8 +6,8 @@
 #include <iostream>
 #include <memory>
 
-#include "commands.hpp"
 #include "bomhe/engine/learner_options.hpp"
+#include "commands.hpp"
 #include "io/fleet.hpp"
 #include "ranks.hpp"
 #include "support.hpp"
@@ -25,8 +25,8 @@ void parse_shard(const std::string& text, io::FleetOptions& o) {
   const auto slash = text.find('/');
   int i = 0, k = 0;
   char extra = 0;
-  if (slash == std::string::npos || std::sscanf(text.c_str(), "%d/%d%c", &i, &k, &extra) != 2 || k < 1 || i < 1 ||
-      i > k)
+  if (slash == std::string::npos || std::sscanf(text.c_str(), "%d/%d%c", &i, &k, &extra) != 2 || k < 1 ||
+      i < 1 || i > k)
     throw InvalidInput("--shard: \"" + text + "\" is not i/K with 1 <= i <= K (e.g. 3/8)");
   o.shard = i - 1;
   o.shards = k;
@@ -53,7 +53,8 @@ Command add_fleet(CLI::App& parent) {
   CLI::App* app = parent.add_subcommand(
       "fleet", "Learn and validate one estimator per manifest row (name,record,spec[,columns][,validation])");
   app->add_option("--manifest", a->manifest, "Manifest (CSV): name,record,spec[,columns][,validation]");
-  app->add_option("--out", a->out, "Output directory: <name>.json, <name>.validation.json, summary.csv/.json");
+  app->add_option("--out", a->out,
+                  "Output directory: <name>.json, <name>.validation.json, summary.csv/.json");
   app->add_option("--shard", a->shard, "Run only share i of K (i/K, 1-based): rows r with r mod K = i-1");
   app->add_option("--merge", a->merge, "Write the summary of DIR (after the shards ran) and nothing else");
   app->add_option("--threads", a->threads, "Evaluations at once within a row (never changes a result)")
@@ -65,33 +66,34 @@ Command add_fleet(CLI::App& parent) {
   app->add_option("--seed", a->seed, "Seed for every row (default: each spec's)")->type_name(kSeedType);
   app->add_flag("-q,--quiet", a->quiet, "No progress output");
 
-  return {app, [a]() {
-            Ranks& world = ranks();
-            if (!a->merge.empty()) {
-              if (!a->manifest.empty() || !a->out.empty() || !a->shard.empty())
-                throw InvalidInput("--merge DIR takes no --manifest, --out or --shard");
-              if (world.rank() != 0) return 0;
-              return report(io::merge_fleet(a->merge), a->merge, true);
-            }
-            if (a->manifest.empty() || a->out.empty())
-              throw InvalidInput("--manifest and --out are required (or --merge DIR)");
-            io::FleetOptions o;
-            if (!a->shard.empty()) parse_shard(a->shard, o);
-            o.threads = a->threads;
-            o.batch = a->batch;
-            o.budget = a->budget;
-            if (!a->seed.empty()) o.seed = parse_seed(a->seed, "--seed");
-            o.quiet = a->quiet;
-            o.version = BOMHE_VERSION;
-            const bool writer = world.rank() == 0;
-            const io::FleetSummary s = io::run_fleet(
-                a->manifest, a->out, o,
-                [&world](const std::vector<int>& order, const std::function<std::string(int)>& work,
-                         const std::function<void(int, std::string&&)>& done) { world.share(order, work, done); },
-                writer);
-            if (!writer) return 0;
-            return report(s, a->out, o.shards == 1);
-          }};
+  return {
+      app, [a]() {
+        Ranks& world = ranks();
+        if (!a->merge.empty()) {
+          if (!a->manifest.empty() || !a->out.empty() || !a->shard.empty())
+            throw InvalidInput("--merge DIR takes no --manifest, --out or --shard");
+          if (world.rank() != 0) return 0;
+          return report(io::merge_fleet(a->merge), a->merge, true);
+        }
+        if (a->manifest.empty() || a->out.empty())
+          throw InvalidInput("--manifest and --out are required (or --merge DIR)");
+        io::FleetOptions o;
+        if (!a->shard.empty()) parse_shard(a->shard, o);
+        o.threads = a->threads;
+        o.batch = a->batch;
+        o.budget = a->budget;
+        if (!a->seed.empty()) o.seed = parse_seed(a->seed, "--seed");
+        o.quiet = a->quiet;
+        o.version = BOMHE_VERSION;
+        const bool writer = world.rank() == 0;
+        const io::FleetSummary s = io::run_fleet(
+            a->manifest, a->out, o,
+            [&world](const std::vector<int>& order, const std::function<std::string(int)>& work,
+                     const std::function<void(int, std::string&&)>& done) { world.share(order, work, done); },
+            writer);
+        if (!writer) return 0;
+        return report(s, a->out, o.shards == 1);
+      }};
 }
 
 }  // namespace bomhe::cli

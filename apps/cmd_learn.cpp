@@ -64,7 +64,9 @@ Command add_learn(CLI::App& parent) {
             job.version = BOMHE_VERSION;
             io::LearnJobHooks hooks;
             const bool quiet = a->quiet || !writer;
-            hooks.run = [quiet](BomheLearner& l, const Record& r) { return learn_with_progress(l, r, quiet); };
+            hooks.run = [quiet](BomheLearner& l, const Record& r) {
+              return learn_with_progress(l, r, quiet);
+            };
             hooks.run_grey_box = [quiet](GreyBoxLearner& l, const Record& r) {
               return learn_with_progress(l, r, quiet);
             };

@@ -3,12 +3,12 @@
 // docs/scale-out.md:
 //   wall(K) ≈ C · max(1, K / P) + rounds(K) · (delay + j),
 // C the coordinator's time (GP updates and proposals: every rank computes them, so with K ranks on P
-// idle cores they share the cores: max(1, K / P)), rounds(K) = Σ over the executor's map calls of ⌈n / K⌉, j the
-// objective's own time. C and j come from the one-process run of the same settings (--reference-*).
-// The delay sleeps, so oversubscribed ranks (K > P) wait without using a core, as ranks on their own
-// nodes would. On a machine whose cores others use too, K / P is replaced by the measured slowdown
-// s(K) of K ranks running the same CPU-bound loop at once against one (printed as "contention"); on
-// idle cores s(K) = max(1, K / P). Run by bench/scale_out.sh; prints one line of key=value pairs (rank 0).
+// idle cores they share the cores: max(1, K / P)), rounds(K) = Σ over the executor's map calls of ⌈n / K⌉, j
+// the objective's own time. C and j come from the one-process run of the same settings (--reference-*). The
+// delay sleeps, so oversubscribed ranks (K > P) wait without using a core, as ranks on their own nodes would.
+// On a machine whose cores others use too, K / P is replaced by the measured slowdown s(K) of K ranks running
+// the same CPU-bound loop at once against one (printed as "contention"); on idle cores s(K) = max(1, K / P).
+// Run by bench/scale_out.sh; prints one line of key=value pairs (rank 0).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -98,17 +98,18 @@ int main(int argc, char** argv) {
     const double objective_seconds = r.evaluation_seconds / static_cast<double>(r.history.size());
     const double coordinator = wall - counting->rounds() * objective_seconds;
     std::printf(
-        "ranks=%d batch=%d budget=%d delay_ms=%g rounds=%d wall=%.4f coordinator=%.4f objective=%.5f spin=%.4f "
+        "ranks=%d batch=%d budget=%d delay_ms=%g rounds=%d wall=%.4f coordinator=%.4f objective=%.5f "
+        "spin=%.4f "
         "best=%.6f",
-        ranks, o.batch_size, o.budget, delay * 1e3, counting->rounds(), wall, coordinator, objective_seconds - delay,
-        spin, r.best_value);
+        ranks, o.batch_size, o.budget, delay * 1e3, counting->rounds(), wall, coordinator,
+        objective_seconds - delay, spin, r.best_value);
     if (ref_coordinator >= 0) {
       const double idle = std::max(1.0, static_cast<double>(ranks) / cores);
       const double contention = ref_spin > 0 ? std::max(1.0, spin / ref_spin) : idle;
       const double rounds = counting->rounds() * (delay + ref_objective);
       const double predicted = ref_coordinator * contention + rounds;
-      std::printf(" contention=%.2f predicted=%.4f error=%.3f idle_cores_prediction=%.4f", contention, predicted,
-                  (wall - predicted) / predicted, ref_coordinator * idle + rounds);
+      std::printf(" contention=%.2f predicted=%.4f error=%.3f idle_cores_prediction=%.4f", contention,
+                  predicted, (wall - predicted) / predicted, ref_coordinator * idle + rounds);
     }
     std::printf("\n");
   }

@@ -9,10 +9,12 @@
 
 namespace bomhe::learner_support {
 
-CheckpointedBo run_checkpointed_bo(
-    const BayesOptOptions& bo, const std::function<double(const Vec&)>& objective, const Vec& lo,
-    const Vec& hi, const std::string& checkpoint, bool resume, const std::string& fingerprint,
-    const std::function<void(const BayesOptEvaluation&, bool)>& on_evaluation, bool write_checkpoint) {
+CheckpointedBo run_checkpointed_bo(const BayesOptOptions& bo,
+                                   const std::function<double(const Vec&)>& objective, const Vec& lo,
+                                   const Vec& hi, const std::string& checkpoint, bool resume,
+                                   const std::string& fingerprint,
+                                   const std::function<void(const BayesOptEvaluation&, bool)>& on_evaluation,
+                                   bool write_checkpoint) {
   std::vector<BayesOptEvaluation> resumed;
   std::unique_ptr<Checkpoint> file;
   if (!checkpoint.empty() && !write_checkpoint) {

@@ -66,8 +66,8 @@ std::string csv_quote(const std::string& s) {
 bool valid_name(const std::string& n) {
   if (n.empty() || n.front() == '.' || n == "summary" || n == "fleet") return false;
   return std::all_of(n.begin(), n.end(), [](char c) {
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '_' ||
-           c == '-';
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+           c == '_' || c == '-';
   });
 }
 
@@ -109,7 +109,9 @@ std::string row_hash(const FleetRow& row, const FleetOptions& o, const std::vect
   return text;
 }
 
-std::string result_path(const std::string& out, const std::string& name) { return out + "/" + name + ".json"; }
+std::string result_path(const std::string& out, const std::string& name) {
+  return out + "/" + name + ".json";
+}
 std::string validation_path(const std::string& out, const std::string& name) {
   return out + "/" + name + ".validation.json";
 }
@@ -147,8 +149,7 @@ bool complete(const FleetRow& row, const std::string& out, const FleetOptions& o
 
 json vector_json(const Vec& v) {
   json a = json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i)
-    a.push_back(std::isfinite(v[i]) ? json(v[i]) : json(nullptr));
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(std::isfinite(v[i]) ? json(v[i]) : json(nullptr));
   return a;
 }
 
@@ -202,10 +203,11 @@ FleetSummary write_summary(const std::string& out, const std::vector<std::string
       std::snprintf(text, sizeof text, "%.17g", e[key].get<double>());
       return std::string(text);
     };
-    csv << csv_quote(name) << "," << status << "," << e.value("objective", "") << "," << number("value") << ","
-        << number("seconds") << "," << join_numbers(e.value("fit_percent", json())) << ","
-        << join_numbers(e.value("one_step_rms", json())) << "," << join_numbers(e.value("simulation_rms", json()))
-        << "," << csv_quote(warnings) << "," << csv_quote(e.value("message", "")) << "\n";
+    csv << csv_quote(name) << "," << status << "," << e.value("objective", "") << "," << number("value")
+        << "," << number("seconds") << "," << join_numbers(e.value("fit_percent", json())) << ","
+        << join_numbers(e.value("one_step_rms", json())) << ","
+        << join_numbers(e.value("simulation_rms", json())) << "," << csv_quote(warnings) << ","
+        << csv_quote(e.value("message", "")) << "\n";
     summary.rows.push_back(e);
   }
   json j;
@@ -264,7 +266,8 @@ FleetManifest read_fleet_manifest(const std::string& path) {
       }
       for (const char* needed : {"name", "record", "spec"})
         if (!column.count(needed))
-          throw InvalidInput(where + ": the header has no column \"" + needed + "\" (name,record,spec[,columns][,validation])");
+          throw InvalidInput(where + ": the header has no column \"" + needed +
+                             "\" (name,record,spec[,columns][,validation])");
       width = f.size();
       continue;
     }
@@ -323,7 +326,8 @@ std::string run_fleet_row(const FleetRow& row, const std::string& out, const Fle
     o["value"] = std::isfinite(learned.value) ? json(learned.value) : json(nullptr);
     o["result_file"] = row.name + ".json";
     if (learned.grey_box) {
-      warnings.push_back("not validated: a grey-box result is not a linear model (bomhe validate takes linear ones)");
+      warnings.push_back(
+          "not validated: a grey-box result is not a linear model (bomhe validate takes linear ones)");
     } else {
       ValidateJob v;
       v.record = row.validation.empty() ? row.record : row.validation;
@@ -358,25 +362,27 @@ std::string run_fleet_row(const FleetRow& row, const std::string& out, const Fle
 FleetSummary run_fleet(const std::string& manifest_path, const std::string& out, const FleetOptions& options,
                        const FleetScheduler& scheduler, bool writer) {
   if (options.shards < 1 || options.shard < 0 || options.shard >= options.shards)
-    throw InvalidInput("--shard: " + std::to_string(options.shard + 1) + "/" + std::to_string(options.shards) +
-                       " is not a shard i/K with 1 <= i <= K");
+    throw InvalidInput("--shard: " + std::to_string(options.shard + 1) + "/" +
+                       std::to_string(options.shards) + " is not a shard i/K with 1 <= i <= K");
   const FleetManifest manifest = read_fleet_manifest(manifest_path);
   auto work = [&](int i) { return run_fleet_row(manifest.rows[static_cast<std::size_t>(i)], out, options); };
-  const FleetScheduler run = scheduler ? scheduler
-                                       : FleetScheduler([](const std::vector<int>& order, const auto& w, const auto& d) {
-                                           for (int i : order) d(i, w(i));
-                                         });
+  const FleetScheduler run =
+      scheduler ? scheduler : FleetScheduler([](const std::vector<int>& order, const auto& w, const auto& d) {
+        for (int i : order) d(i, w(i));
+      });
   if (!writer) {
     run({}, work, {});
     return {};
   }
   std::error_code ec;
   fs::create_directories(out, ec);
-  if (ec || !fs::is_directory(out)) throw FileError(out, 0, "", "cannot create the directory: " + ec.message());
+  if (ec || !fs::is_directory(out))
+    throw FileError(out, 0, "", "cannot create the directory: " + ec.message());
   json names = json::array();
   for (const FleetRow& row : manifest.rows) names.push_back(row.name);
-  write_file_atomically(out + "/fleet.json",
-                        json{{"format", "bomhe-fleet"}, {"manifest", manifest_path}, {"rows", names}}.dump(2) + "\n");
+  write_file_atomically(
+      out + "/fleet.json",
+      json{{"format", "bomhe-fleet"}, {"manifest", manifest_path}, {"rows", names}}.dump(2) + "\n");
 
   // Pending rows, longest first (the record's size in bytes stands for its length), so that the
   // last rows to start are short ones and no rank idles long at the end.
@@ -401,7 +407,8 @@ FleetSummary run_fleet(const std::string& manifest_path, const std::string& out,
   double pending_weight = 0.0;
   for (int i : pending) pending_weight += weight[static_cast<std::size_t>(i)];
   if (!options.quiet)
-    std::fprintf(stderr, "fleet: %d rows, %d complete already, %zu to run\n", in_shard, skipped, pending.size());
+    std::fprintf(stderr, "fleet: %d rows, %d complete already, %zu to run\n", in_shard, skipped,
+                 pending.size());
 
   const auto start = std::chrono::steady_clock::now();
   int done = 0, failed = 0;
@@ -448,7 +455,8 @@ FleetSummary run_fleet(const std::string& manifest_path, const std::string& out,
 
 FleetSummary merge_fleet(const std::string& out) {
   const std::string index = out + "/fleet.json";
-  if (!exists(index)) throw InvalidInput("--merge: " + out + " holds no fleet.json (not the --out of a fleet)");
+  if (!exists(index))
+    throw InvalidInput("--merge: " + out + " holds no fleet.json (not the --out of a fleet)");
   json j;
   try {
     j = json::parse(read_text_file(index));
@@ -459,7 +467,8 @@ FleetSummary merge_fleet(const std::string& out) {
     throw FileError(index, 0, "rows", "expected the list of row names");
   std::vector<std::string> names;
   for (const json& n : j["rows"]) {
-    if (!n.is_string() || !valid_name(n.get<std::string>())) throw FileError(index, 0, "rows", "not a row name");
+    if (!n.is_string() || !valid_name(n.get<std::string>()))
+      throw FileError(index, 0, "rows", "not a row name");
     names.push_back(n.get<std::string>());
   }
   return write_summary(out, names, 0);

@@ -40,18 +40,19 @@ struct FleetManifest {
 FleetManifest read_fleet_manifest(const std::string& path);
 
 struct FleetOptions {
-  int threads = 0;                     // per row (0: the spec's); never changes a result
-  int batch = 0, budget = 0;           // overrides for every row (0: the spec's)
-  std::optional<std::uint64_t> seed;   // override for every row
-  int shard = 0, shards = 1;           // this run takes rows i with i mod shards == shard
-  bool quiet = false;                  // no progress lines
-  std::string version;                 // bomhe's, written into the results and the hash
+  int threads = 0;                    // per row (0: the spec's); never changes a result
+  int batch = 0, budget = 0;          // overrides for every row (0: the spec's)
+  std::optional<std::uint64_t> seed;  // override for every row
+  int shard = 0, shards = 1;          // this run takes rows i with i mod shards == shard
+  bool quiet = false;                 // no progress lines
+  std::string version;                // bomhe's, written into the results and the hash
 };
 
 // What runs the pending rows: `order` on this process or on several, work(i) the row's outcome,
 // done(i, outcome) on the process that writes. Empty: one process, in order.
-using FleetScheduler = std::function<void(const std::vector<int>& order, const std::function<std::string(int)>& work,
-                                          const std::function<void(int, std::string&&)>& done)>;
+using FleetScheduler =
+    std::function<void(const std::vector<int>& order, const std::function<std::string(int)>& work,
+                       const std::function<void(int, std::string&&)>& done)>;
 
 struct FleetSummary {
   nlohmann::json rows = nlohmann::json::array();  // summary.json's "rows"

@@ -28,8 +28,8 @@ std::vector<double> numbers(const std::string& text, const std::string& option) 
 
 }  // namespace
 
-InitialCondition resolve_initial_condition(const InitialOptions& o, const ModelFile& m,
-                                           const Record& record, const std::string& model_file) {
+InitialCondition resolve_initial_condition(const InitialOptions& o, const ModelFile& m, const Record& record,
+                                           const std::string& model_file) {
   return resolve_initial_condition(o, m.model->nx(), m.mhe, m.P0_diffuse, record, model_file);
 }
 

@@ -27,8 +27,8 @@ struct InitialCondition {
 
 // Parses the options (InvalidInput naming --x0 / --P0 on bad text, wrong length, non-SPD) and
 // sizes a diffuse P0 from the record.
-InitialCondition resolve_initial_condition(const InitialOptions& o, const ModelFile& m,
-                                           const Record& record, const std::string& model_file);
+InitialCondition resolve_initial_condition(const InitialOptions& o, const ModelFile& m, const Record& record,
+                                           const std::string& model_file);
 // The same for a model of nx states whose file holds `mhe` (x0, P0) and P0_diffuse.
 InitialCondition resolve_initial_condition(const InitialOptions& o, int nx, const MheOptions& mhe,
                                            bool P0_diffuse, const Record& record,

@@ -54,7 +54,8 @@ std::string format_mae_line(const char* format, double a, double b, double c, do
   return line;
 }
 
-LearnJobResult run_grey_box_job(const LearnJob& job, const std::string& spec_text, const LearnJobHooks& hooks) {
+LearnJobResult run_grey_box_job(const LearnJob& job, const std::string& spec_text,
+                                const LearnJobHooks& hooks) {
   GreyBoxSpec spec = parse_grey_box_spec(spec_text, job.spec);
   const Record record = read_record(job.record, job.columns, spec.columns);
   const std::shared_ptr<const Model> nominal = spec.family.model(spec.family.nominal);

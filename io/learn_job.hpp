@@ -18,7 +18,7 @@
 namespace bomhe::io {
 
 struct LearnJob {
-  std::string record, spec, columns;  // paths as given; columns: the --columns text ("" none)
+  std::string record, spec, columns;       // paths as given; columns: the --columns text ("" none)
   int batch = 0, threads = 0, budget = 0;  // 0: the spec's
   std::optional<std::uint64_t> seed;       // empty: the spec's
   std::string checkpoint;                  // "" none
@@ -41,8 +41,8 @@ struct LearnJobHooks {
 };
 
 struct LearnJobResult {
-  std::string file;    // the result file (JSON), as `bomhe learn -o` writes it
-  std::string report;  // what `bomhe learn` prints on stdout before "result -> <file>"
+  std::string file;       // the result file (JSON), as `bomhe learn -o` writes it
+  std::string report;     // what `bomhe learn` prints on stdout before "result -> <file>"
   std::string objective;  // "mhe-cost" or "likelihood"
   double value = 0.0;     // the final objective value (NaN when no evaluation was finite)
   bool grey_box = false;

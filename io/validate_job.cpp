@@ -9,8 +9,8 @@
 namespace bomhe::io {
 
 namespace {
-nlohmann::json validation_json(const ValidationResult& v, const InitialCondition& ic, const std::string& record,
-                               const std::string& model) {
+nlohmann::json validation_json(const ValidationResult& v, const InitialCondition& ic,
+                               const std::string& record, const std::string& model) {
   nlohmann::json j;
   j["format"] = "bomhe-validation";
   j["record"] = record;
@@ -38,7 +38,8 @@ ValidateJobResult run_validate_job(const ValidateJob& job, const std::function<v
   ValidateJobResult out;
   out.record = read_record(job.record, job.columns);
   const Record& record = out.record;
-  const ModelFile m = job.model_text.empty() ? read_model_json(job.model) : parse_model_json(job.model_text, job.model);
+  const ModelFile m =
+      job.model_text.empty() ? read_model_json(job.model) : parse_model_json(job.model_text, job.model);
   check_record_fits(record, job.record, *m.model, job.model);
   if (job.lags >= record.samples())
     throw InvalidInput("--lags: " + std::to_string(job.lags) + " is not shorter than the record (" +

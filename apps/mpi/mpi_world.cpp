@@ -72,7 +72,8 @@ void World::abort(int status) const {
 void World::share_dynamically(const std::vector<int>& order, const std::function<std::string(int)>& work,
                               const std::function<void(int, std::string&&)>& done) const {
   auto fail = [this](const char* where, const std::exception* e) {
-    std::cerr << "bomhe: rank " << rank_ << ": " << where << ": " << (e ? e->what() : "unknown error") << "\n";
+    std::cerr << "bomhe: rank " << rank_ << ": " << where << ": " << (e ? e->what() : "unknown error")
+              << "\n";
     abort(1);
   };
   if (rank_ != 0) {
@@ -83,7 +84,7 @@ void World::share_dynamically(const std::vector<int>& order, const std::function
       std::memcpy(message.data(), &index, sizeof index);
       MPI_Request request;
       PMPI_Isend(message.data(), static_cast<int>(message.size()), MPI_BYTE, 0, kRequestTag, MPI_COMM_WORLD,
-                &request);
+                 &request);
       polite_wait(request);
       PMPI_Irecv(&index, 1, MPI_INT32_T, 0, kReplyTag, MPI_COMM_WORLD, &request);
       polite_wait(request);
@@ -132,7 +133,8 @@ void World::share_dynamically(const std::vector<int>& order, const std::function
       int bytes = 0;
       PMPI_Get_count(&status, MPI_BYTE, &bytes);
       buffer.resize(static_cast<std::size_t>(bytes));
-      PMPI_Recv(buffer.data(), bytes, MPI_BYTE, status.MPI_SOURCE, kRequestTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+      PMPI_Recv(buffer.data(), bytes, MPI_BYTE, status.MPI_SOURCE, kRequestTag, MPI_COMM_WORLD,
+                MPI_STATUS_IGNORE);
       std::int32_t index = -1;
       std::memcpy(&index, buffer.data(), sizeof index);
       if (index >= 0) deliver(index, buffer.substr(sizeof index));
@@ -191,13 +193,12 @@ std::vector<std::vector<double>> MpiExecutor::map(int n, const Task& task) {
     total += counts[static_cast<std::size_t>(r)];
   }
   std::vector<double> all_lengths(static_cast<std::size_t>(total));
-  PMPI_Iallgatherv(lengths.data(), static_cast<int>(lengths.size()), MPI_DOUBLE, all_lengths.data(), counts.data(),
-                  offsets.data(), MPI_DOUBLE, MPI_COMM_WORLD, &request);
+  PMPI_Iallgatherv(lengths.data(), static_cast<int>(lengths.size()), MPI_DOUBLE, all_lengths.data(),
+                   counts.data(), offsets.data(), MPI_DOUBLE, MPI_COMM_WORLD, &request);
   polite_wait(request);
-  auto size_of = [](double length) {
-    return static_cast<int>(length < 0 ? -1.0 - length : length);
-  };
-  std::vector<int> value_counts(static_cast<std::size_t>(ranks)), value_offsets(static_cast<std::size_t>(ranks));
+  auto size_of = [](double length) { return static_cast<int>(length < 0 ? -1.0 - length : length); };
+  std::vector<int> value_counts(static_cast<std::size_t>(ranks)),
+      value_offsets(static_cast<std::size_t>(ranks));
   int value_total = 0;
   for (int r = 0; r < ranks; ++r) {
     int c = 0;
@@ -208,8 +209,8 @@ std::vector<std::vector<double>> MpiExecutor::map(int n, const Task& task) {
     value_total += c;
   }
   std::vector<double> all_values(static_cast<std::size_t>(value_total));
-  PMPI_Iallgatherv(values.data(), static_cast<int>(values.size()), MPI_DOUBLE, all_values.data(), value_counts.data(),
-                  value_offsets.data(), MPI_DOUBLE, MPI_COMM_WORLD, &request);
+  PMPI_Iallgatherv(values.data(), static_cast<int>(values.size()), MPI_DOUBLE, all_values.data(),
+                   value_counts.data(), value_offsets.data(), MPI_DOUBLE, MPI_COMM_WORLD, &request);
   polite_wait(request);
 
   // Task i is rank (i mod K)'s (i div K)-th: where its values start, then the results in task order
@@ -231,8 +232,8 @@ std::vector<std::vector<double>> MpiExecutor::map(int n, const Task& task) {
     if (length_of[i] < 0) {
       std::string what;
       for (std::size_t k = 0; k < len; ++k) what += static_cast<char>(static_cast<int>(all_values[at + k]));
-      throw std::runtime_error("task " + std::to_string(i) + " (rank " + std::to_string(static_cast<int>(i) % ranks) +
-                               "): " + what);
+      throw std::runtime_error("task " + std::to_string(i) + " (rank " +
+                               std::to_string(static_cast<int>(i) % ranks) + "): " + what);
     }
     out[i].assign(all_values.begin() + static_cast<std::ptrdiff_t>(at),
                   all_values.begin() + static_cast<std::ptrdiff_t>(at + len));

@@ -42,9 +42,9 @@ void bind_fleet(py::module_& mod) {
         d["skipped"] = s.skipped;
         return d;
       },
-      py::arg("manifest"), py::arg("out"), py::arg("threads") = 0, py::arg("batch") = 0, py::arg("budget") = 0,
-      py::arg("seed") = py::none(), py::arg("shard") = 0, py::arg("shards") = 1, py::arg("quiet") = false,
-      py::arg("merge") = false);
+      py::arg("manifest"), py::arg("out"), py::arg("threads") = 0, py::arg("batch") = 0,
+      py::arg("budget") = 0, py::arg("seed") = py::none(), py::arg("shard") = 0, py::arg("shards") = 1,
+      py::arg("quiet") = false, py::arg("merge") = false);
 }
 
 }  // namespace bomhe::python
