@@ -2,6 +2,7 @@
 // simulation and one-step RMS, innovation whiteness, input–innovation correlation, log-likelihood.
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "bomhe/engine/model_validation.hpp"
 #include "commands.hpp"
@@ -47,18 +48,23 @@ Command add_validate(CLI::App& parent) {
         job.model = a->model;
         job.initial = a->initial;
         job.lags = a->lags;
+        std::optional<OutputDirectory> figures;
         const io::ValidateJobResult r = io::run_validate_job(job, [&] {
           if (!a->json.empty()) io::claim_output(a->json, "--json");
-          if (!a->figures.empty()) make_directory(a->figures);
+          if (!a->figures.empty()) {
+            figures.emplace(a->figures, "--figures");
+            io::claim_figure(a->figures + "/validation", "--figures");
+          }
         });
         const Record& record = r.record;
         const ValidationResult& v = r.validation;
         std::cout << r.report;
         if (!a->json.empty()) {
-          io::write_file_atomically(a->json, io::validation_file(r));
+          io::write_output(a->json, io::validation_file(r));
           std::cout << "metrics -> " << a->json << "\n";
         }
-        if (!a->figures.empty()) {
+        if (figures) {
+          figures->keep();
           io::TrajectoryFigure fig;
           fig.title = "validation: " + a->model + " on " + a->record;
           fig.t = record.times();

@@ -1,9 +1,6 @@
 #pragma once
-// --x0 and --P0 of `estimate` and `validate` (docs/data-jobs.md); what they mean and how they are
-// resolved is io/initial_condition.hpp (a fleet row uses the defaults):
-//   --x0 estimate (default) | model | x1,x2,...     the prior mean of x_0
-//   --P0 model (default) | diffuse | k | p1,p2,...  the prior covariance: the model file's, the
-//                                                    diffuse prior, k·I, or a diagonal
+// --x0 and --P0 of `estimate` and `validate`: the command-line spelling of the prior of x_0 whose
+// meaning and defaults io/initial_condition.hpp decides (for the CLI and Python alike).
 
 #include <CLI/CLI.hpp>
 

@@ -1,14 +1,22 @@
 // bomhe: the command-line tool. Exit status 0 ok, 2 bad input (one message on stderr, no partial
-// output), 1 internal error.
+// output), 1 a numerical failure on valid input (the reason on stderr), a failure of the machine
+// (out of memory, disk full, a file size limit, stdout that cannot be written) or an internal error.
+// The whole process is one run of the output rule (io/run_files.hpp), with `-` meaning the data
+// alone on stdout.
 #include <CLI/CLI.hpp>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
 #include <exception>
 #include <iostream>
-#include <string>
+#include <new>
 #include <vector>
 
 #include "bomhe/models/types.hpp"
 #include "commands.hpp"
 #include "io/file_error.hpp"
+#include "io/run_files.hpp"
 #include "ranks.hpp"
 
 namespace {
@@ -25,11 +33,16 @@ int failed(const std::string& message, int status) {
 int main(int argc, char** argv) {
   using namespace bomhe::cli;
   RanksScope scope(argc, argv);
+  // A file size limit (ulimit -f) makes write(2) fail with EFBIG instead of killing the process, so
+  // the temporary is removed and the message says which file.
+  std::signal(SIGXFSZ, SIG_IGN);
+  const bomhe::io::RunScope run(bomhe::io::Stdout::data);
   CLI::App app{"bomhe: data-driven moving horizon estimation learned by Bayesian optimisation", "bomhe"};
   app.set_version_flag("--version", std::string("bomhe ") + BOMHE_VERSION);
   app.require_subcommand(1);
-  std::vector<Command> commands = {add_simulate(app), add_estimate(app), add_learn(app),    add_demo(app),
-                                   add_report(app),   add_identify(app), add_validate(app), add_fleet(app)};
+  std::vector<Command> commands = {add_simulate(app), add_estimate(app), add_learn(app),   add_demo(app),
+                                   add_report(app),   add_identify(app), add_validate(app),
+                                   add_fleet(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -39,14 +52,27 @@ int main(int argc, char** argv) {
   }
   for (const Command& c : commands) {
     if (!c.app->parsed()) continue;
+    const std::string name = "bomhe " + c.app->get_name() + ": ";
     try {
-      return c.run();
+      const int status = c.run();
+      // Reports lost to a full or closed stdout are a failure, not a silent success.
+      errno = 0;
+      std::cout.flush();
+      if (std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout)
+        return failed(name + "standard output: cannot write the report" +
+                          (errno ? std::string(": ") + std::strerror(errno) : std::string()),
+                      1);
+      return status;
+    } catch (const std::bad_alloc&) {
+      return failed(name + "out of memory (the machine's, or a limit such as ulimit -v)", 1);
     } catch (const bomhe::InvalidInput& e) {
-      return failed("bomhe " + c.app->get_name() + ": " + e.what(), 2);
+      return failed(name + e.what(), 2);
+    } catch (const bomhe::NumericalFailure& e) {
+      return failed(name + "numerical failure: " + e.what(), 1);
     } catch (const bomhe::io::MachineError& e) {
-      return failed("bomhe " + c.app->get_name() + ": " + e.what(), 1);
+      return failed(name + e.what(), 1);
     } catch (const std::exception& e) {
-      return failed("bomhe " + c.app->get_name() + ": internal error: " + e.what(), 1);
+      return failed(name + "internal error: " + e.what(), 1);
     }
   }
   return 1;

@@ -1,6 +1,8 @@
 #pragma once
 // Learner progress on stderr: one updating line (iteration, value, best, ETA) on a terminal, otherwise
-// a plain line every few evaluations so that logs stay readable. The objective is named as it is
+// a plain line every few evaluations so that logs stay readable — and at least every 5 s, in the BO
+// phase as in the refinement, so that a slow run always shows where its time goes. The objective is named as
+// it is
 // ("J(θ)" for the MHE cost, "−log L" for the likelihood objective); the ETA comes from the measured
 // iteration times (bomhe/engine/learn_eta.hpp) and covers the BO phase and the refinement (whose
 // budget is an upper bound: "≤").
@@ -21,8 +23,9 @@ std::string objective_label(LearnObjective objective);
 class Progress {
  public:
   // budget: the BO evaluations; refine_budget: at most this many refinement evaluations (0: none).
+  // offset is added to the values shown (LearnResult::objective_constant: −log L with ½ log 2π).
   Progress(int budget, int refine_budget, LearnObjective objective, std::FILE* stream,
-           LearnEta::Clock clock = {});
+           LearnEta::Clock clock = {}, double offset = 0.0);
   // Thread-safe: the learner may report from its evaluation threads.
   void update(const LearnEvaluation& evaluation, double best);
   void finish();
@@ -34,8 +37,11 @@ class Progress {
   std::FILE* stream_;
   bool tty_;
   int every_;
+  double offset_;
   bool open_line_ = false;
   bool header_ = false;
+  double last_line_ = 0.0;  // elapsed seconds at the last line written (not a terminal)
+  static constexpr double kQuietSeconds = 5.0;
   LearnEta eta_;
   std::mutex mutex_;
 };

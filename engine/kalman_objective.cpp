@@ -1,11 +1,12 @@
 #include "bomhe/engine/kalman_objective.hpp"
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "bomhe/models/validation.hpp"
+#include "bomhe/solvers/filter/kalman.hpp"
 
 namespace bomhe {
 
@@ -28,9 +29,45 @@ KalmanObjective::KalmanObjective(const Record& record, const MheOptions& options
 
 namespace {
 
+// One sample's measurement update in the square-root form (solvers/filter/kalman.hpp: P = L Lᵀ stays
+// positive semi-definite however small R is against P), with what the sensitivity recursion needs:
+// S⁻¹, α = S⁻¹e, q = eᵀS⁻¹e, log det S, K = P⁻C_oᵀS⁻¹ and P⁻C_oᵀ (the last four only with
+// `sensitivities`: the value alone needs q and log det S). Updates L to the filtered factor and xf
+// to the filtered state. Returns false when S is singular or a value is not finite.
+struct SampleUpdate {
+  Mat Sinv, K, PC;
+  Vec alpha;
+  double q = 0.0, logdet = 0.0;
+};
+
+bool square_root_update(SquareRootKalmanStep& step, const Mat& y, int k, const Mat& C, const Mat& R,
+                        const std::vector<int>& obs, const Mat& P, bool sensitivities, Vec& xf, Mat& L,
+                        SampleUpdate& out) {
+  const Vec yk = y.col(k);
+  try {
+    step.update(yk, C * xf, C, R, obs, xf, L);
+  } catch (const NumericalFailure&) {
+    return false;
+  }
+  out.q = step.z.squaredNorm();
+  out.logdet = 2.0 * step.S_sqrt.diagonal().array().log().sum();
+  if (!sensitivities) return std::isfinite(out.q) && std::isfinite(out.logdet) && xf.allFinite();
+  const auto m = static_cast<Eigen::Index>(obs.size());
+  Mat Co(m, C.cols());
+  for (Eigen::Index a = 0; a < m; ++a) Co.row(a) = C.row(obs[static_cast<std::size_t>(a)]);
+  const Mat St = step.S_sqrt.transpose();
+  const Mat Linv = step.S_sqrt.triangularView<Eigen::Lower>().solve(Mat::Identity(m, m));
+  out.Sinv = St.triangularView<Eigen::Upper>().solve(Linv);
+  out.alpha = St.triangularView<Eigen::Upper>().solve(step.z);
+  out.K = step.K;
+  out.PC.noalias() = P * Co.transpose();
+  return std::isfinite(out.q) && std::isfinite(out.logdet) && xf.allFinite();
+}
+
 // One filter pass at θ with the sensitivities (dx̂, dP) of every free parameter: the measurement
 // update of step k (with the innovation terms of J and NLL and their derivatives), then the
-// prediction to k + 1. The recursion of kalman_objective.hpp, split into its two halves.
+// prediction to k + 1. The recursion of kalman_objective.hpp, split into its two halves; the filter
+// itself runs in the square-root form (P = L Lᵀ), P only formed for the sensitivities.
 class SensitivityPass {
  public:
   SensitivityPass(const LinearModel& model, const Mat& Q, const Mat& R, const std::vector<FreeEntry>& free,
@@ -45,6 +82,8 @@ class SensitivityPass {
         out_(out),
         x_(options.x0),
         P_(options.P0),
+        L_(psd_square_root(options.P0, "KalmanObjective: P0")),
+        Q_sqrt_(psd_square_root(Q, "KalmanObjective: Q")),
         dx_(static_cast<std::size_t>(d), Vec::Zero(model.nx())),
         dP_(static_cast<std::size_t>(d), Mat::Zero(model.nx(), model.nx())),
         pos_(static_cast<std::size_t>(model.C().rows())) {}
@@ -53,7 +92,6 @@ class SensitivityPass {
   // outputs observed at k (none: the prediction). False when S_k is not positive definite.
   bool update(const Mat& y, int k) {
     xf_ = x_;
-    Pf_ = P_;
     select_observed(y, k);
     if (obs_.empty()) return true;
     if (!innovation(y, k)) return false;
@@ -65,15 +103,23 @@ class SensitivityPass {
   // finite.
   bool predict(const Mat& u, int k) {
     const Mat& A = model_.A();
-    G_.noalias() = A * Pf_;
-    for (int i = 0; i < d_; ++i) predict_sensitivity(u, k, i);
+    if (d_ > 0) {
+      G_.noalias() = A * (L_ * L_.transpose());
+      for (int i = 0; i < d_; ++i) predict_sensitivity(u, k, i);
+    }
     x_ = model_.c();
     if (model_.nu() > 0) x_.noalias() += model_.B() * u.col(k);
     x_.noalias() += A * xf_;
-    P_ = Q_;
-    P_.noalias() += G_ * A.transpose();
-    P_ = 0.5 * (P_ + P_.transpose()).eval();
-    return x_.allFinite() && P_.allFinite();
+    try {
+      step_.predict(A, Q_sqrt_, L_);
+    } catch (const NumericalFailure&) {
+      return false;
+    }
+    if (d_ > 0) {  // P itself only for the sensitivities
+      P_ = L_ * L_.transpose();
+      P_ = 0.5 * (P_ + P_.transpose()).eval();
+    }
+    return x_.allFinite() && L_.allFinite();
   }
 
  private:
@@ -95,30 +141,21 @@ class SensitivityPass {
     const Mat& C = model_.C();
     Co_.resize(m, nx);
     e_.resize(m);
-    Mat Roo(m, m);
     for (int a = 0; a < m; ++a) {
       Co_.row(a) = C.row(obs_[static_cast<std::size_t>(a)]);
       e_[a] = y(obs_[static_cast<std::size_t>(a)], k);
-      for (int b = 0; b < m; ++b)
-        Roo(a, b) = R_(obs_[static_cast<std::size_t>(a)], obs_[static_cast<std::size_t>(b)]);
     }
     e_.noalias() -= Co_ * x_;
-    PC_.noalias() = P_ * Co_.transpose();
-    S_ = Roo;
-    S_.noalias() += Co_ * PC_;
-    llt_.compute(S_);
-    if (llt_.info() != Eigen::Success) return false;
-    const double logdet = 2.0 * llt_.matrixLLT().diagonal().array().log().sum();
-    Sinv_ = llt_.solve(Mat::Identity(m, m));
-    alpha_ = Sinv_ * e_;
-    const double q = e_.dot(alpha_);
+    if (!square_root_update(step_, y, k, C, R_, obs_, P_, d_ > 0, xf_, L_, su_)) return false;
     w_ = static_cast<double>(std::min(N_ + 1, n_ - k));
-    out_.J += w_ * q;
-    out_.nll += 0.5 * (q + logdet);
-    K_.noalias() = PC_ * Sinv_;
-    xf_.noalias() += K_ * e_;
+    out_.J += w_ * su_.q;
+    out_.nll += 0.5 * (su_.q + su_.logdet);
+    if (d_ == 0) return true;
+    PC_ = su_.PC;
+    Sinv_ = su_.Sinv;
+    alpha_ = su_.alpha;
+    K_ = su_.K;
     CP_ = PC_.transpose();
-    Pf_.noalias() -= K_ * CP_;
     return true;
   }
 
@@ -192,17 +229,18 @@ class SensitivityPass {
   const std::vector<FreeEntry>& free_;
   const int d_, n_, N_;
   KalmanObjectiveOutput& out_;
-  Vec x_;  // the prediction x⁻_k, then x⁻_{k+1}
-  Mat P_;
-  Vec xf_;  // the filtered x̂_k
-  Mat Pf_;
+  Vec x_;           // the prediction x⁻_k, then x⁻_{k+1}
+  Mat P_;           // its covariance (formed only for the sensitivities)
+  Mat L_, Q_sqrt_;  // P = L Lᵀ (the prediction's, then the filtered one), Q = Q_sqrt Q_sqrtᵀ
+  Vec xf_;          // the filtered x̂_k
+  SquareRootKalmanStep step_;
+  SampleUpdate su_;
   std::vector<Vec> dx_;
   std::vector<Mat> dP_;
   std::vector<int> obs_, pos_;  // the observed outputs at k; pos_[i]: output i's place among them (−1)
   double w_ = 0.0;              // windows holding sample k
-  Mat Co_, PC_, S_, Sinv_, K_, CP_, G_, dS_, dPC_, dK_, dPf_;
+  Mat Co_, PC_, Sinv_, K_, CP_, G_, dS_, dPC_, dK_, dPf_;
   Vec e_, alpha_, de_, dxf_;
-  Eigen::LLT<Mat> llt_;
 };
 
 }  // namespace
@@ -226,9 +264,14 @@ const KalmanObjectiveOutput& KalmanObjective::evaluate(const Vec& theta, bool gr
     out.dnll.setConstant(out.J);
     return out;
   };
-  SensitivityPass pass(model, Q, R, p.free_entries(), options_, d, n, out);
+  std::optional<SensitivityPass> pass;
+  try {
+    pass.emplace(model, Q, R, p.free_entries(), options_, d, n, out);
+  } catch (const NumericalFailure&) {
+    return fail();
+  }
   for (int k = 0; k < n; ++k)
-    if (!pass.update(y_, k) || !pass.predict(u_, k)) return fail();
+    if (!pass->update(y_, k) || !pass->predict(u_, k)) return fail();
   if (!std::isfinite(out.J) || !std::isfinite(out.nll)) return fail();
   return out;
 }

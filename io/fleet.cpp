@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -119,11 +120,16 @@ std::string status_path(const std::string& out, const std::string& name) {
   return out + "/" + name + ".status.json";
 }
 
+// The fleet's own bookkeeping (status files, fleet.json): read plainly, not as inputs of the run,
+// since the run writes them again (io/run_files.hpp refuses an output that is an input).
 std::optional<json> read_json_file(const std::string& path) {
-  struct stat st;
-  if (::stat(path.c_str(), &st) != 0) return std::nullopt;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (!in.good() && !in.eof()) return std::nullopt;
   try {
-    return json::parse(read_text_file(path));
+    return json::parse(text.str());
   } catch (const std::exception&) {
     return std::nullopt;  // unreadable or torn: as if absent, the row runs again
   }
@@ -216,8 +222,8 @@ FleetSummary write_summary(const std::string& out, const std::vector<std::string
   j["ok"] = summary.ok;
   j["failed"] = summary.failed;
   j["missing"] = summary.missing;
-  write_file_atomically(out + "/summary.json", j.dump(2) + "\n");
-  write_file_atomically(out + "/summary.csv", csv.str());
+  write_output(out + "/summary.json", j.dump(2) + "\n");
+  write_output(out + "/summary.csv", csv.str());
   return summary;
 }
 
@@ -380,7 +386,7 @@ FleetSummary run_fleet(const std::string& manifest_path, const std::string& out,
     throw FileError(out, 0, "", "cannot create the directory: " + ec.message());
   json names = json::array();
   for (const FleetRow& row : manifest.rows) names.push_back(row.name);
-  write_file_atomically(
+  write_output(
       out + "/fleet.json",
       json{{"format", "bomhe-fleet"}, {"manifest", manifest_path}, {"rows", names}}.dump(2) + "\n");
 
@@ -419,9 +425,9 @@ FleetSummary run_fleet(const std::string& manifest_path, const std::string& out,
     const json& status = wire["status"];
     // The results first, the status last: a kill in between leaves the row incomplete.
     const std::string result = wire.value("result", ""), validation = wire.value("validation", "");
-    if (!result.empty()) write_file_atomically(result_path(out, row.name), result);
-    if (!validation.empty()) write_file_atomically(validation_path(out, row.name), validation);
-    write_file_atomically(status_path(out, row.name), status.dump(2) + "\n");
+    if (!result.empty()) write_output(result_path(out, row.name), result);
+    if (!validation.empty()) write_output(validation_path(out, row.name), validation);
+    write_output(status_path(out, row.name), status.dump(2) + "\n");
     ++done;
     if (status.value("status", "") != "ok") ++failed;
     done_weight += weight[static_cast<std::size_t>(i)];
@@ -457,12 +463,9 @@ FleetSummary merge_fleet(const std::string& out) {
   const std::string index = out + "/fleet.json";
   if (!exists(index))
     throw InvalidInput("--merge: " + out + " holds no fleet.json (not the --out of a fleet)");
-  json j;
-  try {
-    j = json::parse(read_text_file(index));
-  } catch (const json::exception& e) {
-    throw FileError(index, 0, "", std::string("not JSON: ") + e.what());
-  }
+  const std::optional<json> parsed = read_json_file(index);
+  if (!parsed) throw FileError(index, 0, "", "not readable as JSON");
+  const json& j = *parsed;
   if (!j.is_object() || !j.contains("rows") || !j["rows"].is_array())
     throw FileError(index, 0, "rows", "expected the list of row names");
   std::vector<std::string> names;

@@ -7,7 +7,9 @@
 
 #include "bomhe/engine/model_validation.hpp"
 #include "io/atomic_file.hpp"
+#include "io/file_error.hpp"
 #include "io/learn_spec.hpp"
+#include "io/number_format.hpp"
 #include "io/record_checks.hpp"
 #include "io/record_csv.hpp"
 #include "io/result_json.hpp"
@@ -44,7 +46,7 @@ void apply_overrides(const LearnJob& job, Options& options) {
 
 void claim_outputs(const LearnJob& job) {
   if (!job.write_checkpoint) return;
-  if (!job.checkpoint.empty()) claim_output(job.checkpoint, "--checkpoint");
+  if (!job.checkpoint.empty()) claim_output(job.checkpoint, "--checkpoint", OutputKind::appended);
   if (!job.output.empty()) claim_output(job.output, job.output_option);
 }
 
@@ -65,6 +67,15 @@ LearnJobResult run_grey_box_job(const LearnJob& job, const std::string& spec_tex
   if (job.resume && job.checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
   GreyBoxOptions options = spec.options;
   check_horizon(options.mhe.horizon, record, job.spec);
+  for (std::size_t p = 0; p < options.initial_theta.size(); ++p)
+    for (std::size_t i = 0;
+         i < spec.free.size() && i < static_cast<std::size_t>(options.initial_theta[p].size()); ++i) {
+      const double v = options.initial_theta[p][static_cast<Eigen::Index>(i)];
+      if (!(v >= spec.free[i].lo && v <= spec.free[i].hi))
+        throw FileError(job.spec, 0, "initial_theta[" + std::to_string(p) + "][" + std::to_string(i) + "]",
+                        spec.free[i].name + " = " + format_number(v) + " lies outside its box [" +
+                            format_number(spec.free[i].lo) + ", " + format_number(spec.free[i].hi) + "]");
+    }
   apply_overrides(job, options);
   claim_outputs(job);
   emit_warnings(hooks, record, job.record);
@@ -117,7 +128,7 @@ LearnJobResult run_learn_job(const LearnJob& job, const LearnJobHooks& hooks) {
     throw InvalidInput(job.record + ": no observed output (every y is missing); learn needs measurements");
   if (job.resume && job.checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
   check_horizon(spec.options.mhe.horizon, record, job.spec);
-  LearnSetup setup = prepare_learn(spec, record);
+  LearnSetup setup = prepare_learn(spec, record, job.spec);
   for (const std::string& note : setup.notes) emit(hooks, "identify: " + note);
   LearnerOptions& options = setup.options;
   const ModelParametrization& param = setup.param;

@@ -6,6 +6,7 @@
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
 #include "io/json_fields.hpp"
+#include "io/run_files.hpp"
 
 namespace bomhe::io {
 
@@ -117,8 +118,13 @@ ModelFile parse_model_json(const std::string& text, const std::string& file) {
 
 ModelFile model_file_from_json(const json& j, const std::string& file) {
   // A learn-result file carries the learned model under "model".
-  if (j.is_object() && !j.contains("A") && j.contains("model"))
-    return model_from_json(j["model"], file, "model");
+  if (j.is_object() && !j.contains("A") && j.contains("model")) {
+    ModelFile out = model_from_json(j["model"], file, "model");
+    // Its free parameters are the learned θ entries (AIC/BIC of bomhe validate).
+    const auto names = j.find("theta_names");
+    if (names != j.end() && names->is_array()) out.parameters = static_cast<int>(names->size());
+    return out;
+  }
   return model_from_json(j, file, "");
 }
 
@@ -151,7 +157,7 @@ json model_to_json(const LinearModel& model, const MheOptions& mhe) {
 }
 
 void write_model_json(const std::string& path, const LinearModel& model, const MheOptions& mhe) {
-  write_file_atomically(path, model_to_json(model, mhe).dump(2) + "\n");
+  write_output(path, model_to_json(model, mhe).dump(2) + "\n");
 }
 
 }  // namespace bomhe::io

@@ -9,6 +9,7 @@
 #include "io/json_fields.hpp"
 #include "io/learn_spec.hpp"
 #include "io/model_json.hpp"
+#include "io/run_files.hpp"
 
 namespace bomhe::io {
 
@@ -93,6 +94,15 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
                 {"projected_gradient", finite_or_null(result.projected_gradient)},
                 {"spectral_radius", finite_or_null(result.spectral_radius)}};
   j["infeasible"] = {{"bo", result.bo_infeasible}, {"refinement", result.refine_infeasible}};
+  // The values above are the objective as minimised; for the likelihood objective −log L lacks
+  // objective_constant (½ log 2π per observed output). "likelihood" is the final model's, in the
+  // convention of bomhe validate (full Gaussian), with its parameter count, AIC and BIC.
+  j["objective_constant"] = result.objective_constant;
+  j["likelihood"] = {{"log_likelihood", finite_or_null(result.log_likelihood)},
+                     {"parameters", result.parameters},
+                     {"observations", result.observations},
+                     {"aic", finite_or_null(result.aic)},
+                     {"bic", finite_or_null(result.bic)}};
   j["states_up_to_similarity"] = result.similarity_freedom;
   j["settings"] = {{"budget", options.budget},   {"seed", options.seed},
                    {"refine", options.refine},   {"batch", options.batch},
@@ -120,7 +130,7 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
 void write_learn_result(const std::string& path, const LearnResult& result, const LearnerOptions& options,
                         const std::vector<std::string>& theta_names, const Record& record,
                         const std::optional<LearnMetrics>& metrics, const std::string& version) {
-  write_file_atomically(path, format_learn_result(result, options, theta_names, record, metrics, version));
+  write_output(path, format_learn_result(result, options, theta_names, record, metrics, version));
 }
 
 std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxParametrization& param,
@@ -201,7 +211,7 @@ void write_grey_box_result(const std::string& path, const GreyBoxResult& result,
                            const GreyBoxParametrization& param, const GreyBoxOptions& options,
                            const Record& record, const std::optional<GreyBoxMetrics>& metrics,
                            const std::string& version) {
-  write_file_atomically(path, format_grey_box_result(result, param, options, record, metrics, version));
+  write_output(path, format_grey_box_result(result, param, options, record, metrics, version));
 }
 
 LearnResultFile parse_learn_result(const std::string& text, const std::string& file) {
@@ -238,6 +248,14 @@ LearnResultFile parse_learn_result(const std::string& text, const std::string& f
     r.values.push_back(number_or_nan(in, in.required(h[i], "value", p), p + ".value"));
     const json* ref = in.member(h[i], "refinement", p);
     r.refinement.push_back(ref ? in.boolean(*ref, p + ".refinement") : false);
+  }
+  // The likelihood objective's values as −log L in the full convention (results written before the
+  // constant was recorded are read as they are).
+  if (const json* oc = in.member(j, "objective_constant", "")) {
+    r.objective_constant = in.number(*oc, "objective_constant");
+    r.bo_value += r.objective_constant;
+    r.value += r.objective_constant;
+    for (double& v : r.values) v += r.objective_constant;
   }
 
   const json& tr = in.required(j, "trajectory", "");

@@ -23,6 +23,10 @@ nlohmann::json validation_json(const ValidationResult& v, const InitialCondition
   j["log_likelihood"] = v.log_likelihood;
   j["innovation_samples"] = v.innovation_samples;
   j["diffuse_samples"] = v.diffuse_samples;
+  j["parameters"] = v.parameters;
+  j["observations"] = v.observations;
+  j["aic"] = v.aic;
+  j["bic"] = v.bic;
   j["band"] = v.band;
   j["lags"] = v.autocorrelation.cols();
   j["autocorrelation"] = to_json(v.autocorrelation);
@@ -47,7 +51,8 @@ ValidateJobResult run_validate_job(const ValidateJob& job, const std::function<v
   out.initial = resolve_initial_condition(job.initial, m, record, job.model);
   if (before_compute) before_compute();
 
-  ValidationOptions opt{m.mhe.Q, m.mhe.R, out.initial.P0, out.initial.P0_diffuse, out.initial.x0, job.lags};
+  ValidationOptions opt{m.mhe.Q, m.mhe.R, out.initial.P0, out.initial.P0_diffuse, out.initial.x0, job.lags,
+                        m.parameters};
   out.validation = validate_model(*m.model, record, opt);
   std::ostringstream report;
   report << "validate " << job.model << " on " << job.record << " (" << record.samples() << " samples; "

@@ -11,12 +11,12 @@ command_packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev coinor-libipopt-dev libsuitesparse-dev libnlopt-cxx-dev
   nlohmann-json3-dev libcli11-dev gnuplot-nox
-  libslicot-dev gfortran libmatio-dev
+  libslicot-dev gfortran libhdf5-dev zlib1g-dev
   libopenmpi-dev openmpi-bin
 )
 all_packages=(
   "${command_packages[@]}"
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libmatio-dev valgrind
   clang libclang-rt-14-dev clang-format
   python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib
   python3-scipy python3-statsmodels python3-sklearn python3-h5py

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "io/fleet.hpp"
+#include "io/run_files.hpp"
 
 namespace py = pybind11;
 
@@ -19,6 +20,7 @@ void bind_fleet(py::module_& mod) {
         io::FleetSummary s;
         {
           py::gil_scoped_release release;
+          io::RunScope run;  // one run of the output rule (io/run_files.hpp)
           if (merge) {
             s = io::merge_fleet(out);
           } else {

@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "bomhe/engine/initial_state.hpp"
@@ -13,8 +14,12 @@
 #include "bomhe/models/validation.hpp"
 #include "bomhe/solvers/identification/identified_model.hpp"
 #include "convert.hpp"
+#include "files.hpp"
 #include "io/model_json.hpp"
 #include "io/record_checks.hpp"
+#include "io/run_files.hpp"
+#include "results.hpp"
+#include "state.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -22,28 +27,6 @@ using namespace pybind11::literals;
 namespace bomhe::python {
 
 namespace {
-
-// What bomhe.identify returns: the identification and the model file `bomhe identify -o` writes.
-struct Identified {
-  IdentifiedModel im;
-  std::shared_ptr<LinearModel> model;
-  std::string method;
-  MheOptions file_options() const {
-    MheOptions o;
-    o.Q = im.Q;
-    o.R = im.R;
-    o.P0 = im.P0;
-    o.x0 = im.x0;
-    return o;
-  }
-};
-
-// What bomhe.validate returns: the metrics and the prior used.
-struct Validated {
-  ValidationResult v;
-  Mat P0;
-  bool P0_diffuse = false;
-};
 
 int parse_order(const py::object& order) {
   if (py::isinstance<py::str>(order)) {
@@ -71,8 +54,9 @@ int parse_block_rows(const py::object& block_rows) {
   return static_cast<int>(s);
 }
 
-std::shared_ptr<Identified> identify(const Record& record, const py::object& order, const std::string& method,
-                                     const py::object& block_rows, bool detrend) {
+std::shared_ptr<Identified> identify(const py::object& record_obj, const py::object& order,
+                                     const std::string& method, const py::object& block_rows, bool detrend) {
+  const Record& record = record_argument(record_obj);
   SubspaceOptions opt;
   opt.order = parse_order(order);
   opt.block_rows = parse_block_rows(block_rows);
@@ -86,13 +70,14 @@ std::shared_ptr<Identified> identify(const Record& record, const py::object& ord
     throw InvalidInput("method: expected \"combined\", \"moesp\" or \"n4sid\", got \"" + method + "\"");
   auto out = std::make_shared<Identified>();
   out->method = method;
+  out->inputs = sources_of(record_obj);
   try {
     py::gil_scoped_release release;
     out->im = identify_model(record.u, record.y, opt, detrend);
   } catch (const InvalidInput& e) {
     throw InvalidInput(std::string("record: ") + e.what());
-  } catch (const std::runtime_error& e) {  // a SLICOT routine failed on these data
-    throw InvalidInput(std::string("record: ") + e.what() + " (try another order, method or block_rows)");
+  } catch (const NumericalFailure& e) {  // a SLICOT routine failed on these data: RuntimeError
+    throw NumericalFailure(std::string("record: ") + e.what() + " (try another order, method or block_rows)");
   }
   out->model = std::make_shared<LinearModel>(out->im.model());
   return out;
@@ -104,14 +89,16 @@ Mat given_covariance(const py::object& obj, const char* name, int n) {
   return M;
 }
 
-std::shared_ptr<Validated> validate(const Record& record, const py::object& model_obj, const py::object& Q,
-                                    const py::object& R, const py::object& x0, const py::object& P0,
-                                    int lags) {
+std::shared_ptr<Validated> validate(const py::object& record_obj, const py::object& model_obj,
+                                    const py::object& Q, const py::object& R, const py::object& x0,
+                                    const py::object& P0, int lags) {
+  const Record& record = record_argument(record_obj);
   io::ModelFile file;
   std::string model_name = "model";
-  const bool from_file = py::isinstance<py::str>(model_obj);
+  const std::optional<std::string> path = path_argument(model_obj);
+  const bool from_file = path.has_value();
   if (from_file) {
-    model_name = model_obj.cast<std::string>();
+    model_name = *path;
     file = io::read_model_json(model_name);
   } else {
     std::shared_ptr<LinearModel> m;
@@ -130,6 +117,7 @@ std::shared_ptr<Validated> validate(const Record& record, const py::object& mode
 
   ValidationOptions opt;
   opt.max_lag = lags;
+  opt.parameters = file.parameters;  // a learn result's θ entries; -1: counted from the model
   if (!Q.is_none())
     opt.Q = given_covariance(Q, "Q", nx);
   else if (from_file)
@@ -168,7 +156,7 @@ std::shared_ptr<Validated> validate(const Record& record, const py::object& mode
   } else {
     opt.P0 = covariance(P0, "P0", nx);
   }
-  require_spd(opt.P0, "P0", nx);
+  if (!opt.P0_diffuse) require_spd(opt.P0, "P0", nx);
   if (lags < 1) throw InvalidInput("lags: must be at least 1, got " + std::to_string(lags));
   if (lags >= record.samples())
     throw InvalidInput("lags: " + std::to_string(lags) + " is not shorter than the record (" +
@@ -194,8 +182,8 @@ py::array cross_correlation_array(const Mat& m, int ny, int nu) {
 
 void bind_identify_validate(py::module_& mod) {
   using I = Identified;
-  py::class_<I, std::shared_ptr<I>>(mod, "IdentifyResult")
-      .def_property_readonly("model", [](const I& r) { return r.model; })
+  py::class_<I, std::shared_ptr<I>> identified(mod, "IdentifyResult");
+  identified.def_property_readonly("model", [](const I& r) { return r.model; })
       .def_readonly("method", &I::method)
       .def_property_readonly("A",
                              [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.A, s); })
@@ -226,14 +214,33 @@ void bind_identify_validate(py::module_& mod) {
       .def_property_readonly(
           "singular_values",
           [](py::object s) { return vector_view(s.cast<const I&>().im.subspace.singular_values, s); })
+      .def_property_readonly("D",
+                             [](py::object s) { return matrix_view(s.cast<const I&>().im.subspace.D, s); })
+      .def_property_readonly(
+          "order_score",
+          [](py::object s) { return vector_view(s.cast<const I&>().im.subspace.order_score, s); })
+      .def_property_readonly("held_out_from", [](const I& r) { return r.im.subspace.held_out_from; })
       .def_property_readonly("order", [](const I& r) { return r.im.subspace.order; })
       .def_property_readonly("block_rows", [](const I& r) { return r.im.subspace.block_rows; })
       .def_property_readonly("warnings", [](const I& r) { return r.im.subspace.warnings; })
       .def_property_readonly("gain_difference", [](const I& r) { return r.im.gain_difference; })
       .def(
           "save",
-          [](const I& r, const std::string& path) { io::write_model_json(path, *r.model, r.file_options()); },
+          [](const I& r, const py::object& path_obj) {
+            const std::string path = output_path_argument(path_obj);
+            py::gil_scoped_release release;
+            io::RunScope run(io::Stdout::refuse, r.inputs);  // not onto the record it came from
+            io::claim_output(path, "path");
+            io::write_model_json(path, *r.model, r.file_options());
+          },
           "path"_a, "The model file `bomhe identify -o` writes (JSON)")
+      .def(py::pickle([](const I& r) { return py::make_tuple(state_of(r)); },
+                      [](const py::tuple& t) {
+                        if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
+                          throw InvalidInput(
+                              "IdentifyResult.__setstate__: not the state of a bomhe IdentifyResult");
+                        return identified_from_state(t[0].cast<std::string>());
+                      }))
       .def("__repr__", [](const I& r) {
         return "IdentifyResult(method=" + r.method + ", order=" + std::to_string(r.im.subspace.order) +
                ", block_rows=" + std::to_string(r.im.subspace.block_rows) + ")";
@@ -243,6 +250,13 @@ void bind_identify_validate(py::module_& mod) {
 
   using V = Validated;
   py::class_<V, std::shared_ptr<V>>(mod, "ValidationResult")
+      .def(py::pickle([](const V& r) { return py::make_tuple(state_of(r)); },
+                      [](const py::tuple& t) {
+                        if (t.size() != 1 || !py::isinstance<py::str>(t[0]))
+                          throw InvalidInput(
+                              "ValidationResult.__setstate__: not the state of a bomhe ValidationResult");
+                        return validated_from_state(t[0].cast<std::string>());
+                      }))
       .def_property_readonly("fit_percent",
                              [](py::object s) { return vector_view(s.cast<const V&>().v.fit_percent, s); })
       .def_property_readonly("one_step_rms",
@@ -258,6 +272,10 @@ void bind_identify_validate(py::module_& mod) {
       .def_property_readonly("log_likelihood", [](const V& r) { return r.v.log_likelihood; })
       .def_property_readonly("innovation_samples", [](const V& r) { return r.v.innovation_samples; })
       .def_property_readonly("diffuse_samples", [](const V& r) { return r.v.diffuse_samples; })
+      .def_property_readonly("parameters", [](const V& r) { return r.v.parameters; })
+      .def_property_readonly("observations", [](const V& r) { return r.v.observations; })
+      .def_property_readonly("aic", [](const V& r) { return r.v.aic; })
+      .def_property_readonly("bic", [](const V& r) { return r.v.bic; })
       .def_property_readonly("band", [](const V& r) { return r.v.band; })
       .def_property_readonly("lags", [](const V& r) { return static_cast<int>(r.v.autocorrelation.cols()); })
       .def_property_readonly(
