@@ -386,9 +386,8 @@ FleetSummary run_fleet(const std::string& manifest_path, const std::string& out,
     throw FileError(out, 0, "", "cannot create the directory: " + ec.message());
   json names = json::array();
   for (const FleetRow& row : manifest.rows) names.push_back(row.name);
-  write_output(
-      out + "/fleet.json",
-      json{{"format", "bomhe-fleet"}, {"manifest", manifest_path}, {"rows", names}}.dump(2) + "\n");
+  write_output(out + "/fleet.json",
+               json{{"format", "bomhe-fleet"}, {"manifest", manifest_path}, {"rows", names}}.dump(2) + "\n");
 
   // Pending rows, longest first (the record's size in bytes stands for its length), so that the
   // last rows to start are short ones and no rank idles long at the end.

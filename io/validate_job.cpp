@@ -51,8 +51,8 @@ ValidateJobResult run_validate_job(const ValidateJob& job, const std::function<v
   out.initial = resolve_initial_condition(job.initial, m, record, job.model);
   if (before_compute) before_compute();
 
-  ValidationOptions opt{m.mhe.Q, m.mhe.R, out.initial.P0, out.initial.P0_diffuse, out.initial.x0, job.lags,
-                        m.parameters};
+  ValidationOptions opt{m.mhe.Q,        m.mhe.R,  out.initial.P0, out.initial.P0_diffuse,
+                        out.initial.x0, job.lags, m.parameters};
   out.validation = validate_model(*m.model, record, opt);
   std::ostringstream report;
   report << "validate " << job.model << " on " << job.record << " (" << record.samples() << " samples; "
