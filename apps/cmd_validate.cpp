@@ -8,11 +8,10 @@
 #include "commands.hpp"
 #include "initial_condition.hpp"
 #include "io/atomic_file.hpp"
-#include "io/json_fields.hpp"
-#include "io/model_json.hpp"
 #include "io/plot.hpp"
 #include "io/record_csv.hpp"
 #include "io/run_files.hpp"
+#include "io/validate_job.hpp"
 #include "support.hpp"
 
 namespace bomhe::cli {
@@ -23,34 +22,6 @@ struct ValidateArgs {
   InitialOptions initial;
   int lags = 25;
 };
-
-nlohmann::json validation_json(const ValidationResult& v, const InitialCondition& ic,
-                               const std::string& record, const std::string& model) {
-  nlohmann::json j;
-  j["format"] = "bomhe-validation";
-  j["record"] = record;
-  j["model"] = model;
-  j["fit_percent"] = io::to_json(v.fit_percent);
-  j["one_step_rms"] = io::to_json(v.one_step_rms);
-  j["simulation_rms"] = io::to_json(v.simulation_rms);
-  j["whiteness_fraction_inside"] = io::to_json(v.whiteness_fraction_inside);
-  j["cross_correlation_fraction_inside"] = io::to_json(v.cross_correlation_fraction_inside);
-  j["log_likelihood"] = v.log_likelihood;
-  j["innovation_samples"] = v.innovation_samples;
-  j["diffuse_samples"] = v.diffuse_samples;
-  j["parameters"] = v.parameters;
-  j["observations"] = v.observations;
-  j["aic"] = v.aic;
-  j["bic"] = v.bic;
-  j["band"] = v.band;
-  j["lags"] = v.autocorrelation.cols();
-  j["autocorrelation"] = io::to_json(v.autocorrelation);
-  j["cross_correlation"] = io::to_json(v.cross_correlation);
-  j["x0_simulation"] = io::to_json(v.x0_simulation);
-  j["x0_predictor"] = io::to_json(v.x0_predictor);
-  j["P0_diffuse"] = ic.P0_diffuse;
-  return j;
-}
 }  // namespace
 
 Command add_validate(CLI::App& parent) {
@@ -71,35 +42,25 @@ Command add_validate(CLI::App& parent) {
 
   return {
       app, [a]() {
-        const Record record = io::read_record(a->record, a->columns);
-        const io::AnyModelFile m = io::read_any_model_json(a->model);
-        io::check_record_fits(record, a->record, *m.model, a->model);
-        if (a->lags >= record.samples())
-          throw InvalidInput("--lags: " + std::to_string(a->lags) + " is not shorter than the record (" +
-                             std::to_string(record.samples()) + " samples)");
-        // A nonlinear model's x0 is not estimated: "estimate" (the default) is then the model file's.
-        InitialOptions initial = a->initial;
-        const bool prior_x0 = !m.linear && initial.x0 == "estimate";
-        if (prior_x0) initial.x0 = "model";
-        const InitialCondition ic =
-            resolve_initial_condition(initial, m.model->nx(), m.mhe, m.P0_diffuse, record, a->model);
-        if (!a->json.empty()) io::claim_output(a->json, "--json");
+        io::ValidateJob job;
+        job.record = a->record;
+        job.columns = a->columns;
+        job.model = a->model;
+        job.initial = a->initial;
+        job.lags = a->lags;
         std::optional<OutputDirectory> figures;
-        if (!a->figures.empty()) {
-          figures.emplace(a->figures, "--figures");
-          io::claim_figure(a->figures + "/validation", "--figures");
-        }
-
-        ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags, m.parameters};
-        const ValidationResult v = validate_model(*m.model, record, opt);
-        std::string initial_text = ic.describe();  // "x0 given, P0 ..."
-        if (prior_x0)
-          initial_text.replace(0, 8, "x0 the model file's (a nonlinear model's is not estimated)");
-        std::cout << "validate " << a->model << " on " << a->record << " (" << record.samples()
-                  << " samples; " << initial_text << ")\n"
-                  << v.report();
+        const io::ValidateJobResult r = io::run_validate_job(job, [&] {
+          if (!a->json.empty()) io::claim_output(a->json, "--json");
+          if (!a->figures.empty()) {
+            figures.emplace(a->figures, "--figures");
+            io::claim_figure(a->figures + "/validation", "--figures");
+          }
+        });
+        const Record& record = r.record;
+        const ValidationResult& v = r.validation;
+        std::cout << r.report;
         if (!a->json.empty()) {
-          io::write_output(a->json, validation_json(v, ic, a->record, a->model).dump(2) + "\n");
+          io::write_output(a->json, io::validation_file(r));
           std::cout << "metrics -> " << a->json << "\n";
         }
         if (figures) {

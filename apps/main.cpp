@@ -17,9 +17,22 @@
 #include "commands.hpp"
 #include "io/file_error.hpp"
 #include "io/run_files.hpp"
+#include "ranks.hpp"
+
+namespace {
+// Under mpirun a rank that fails must not leave the others waiting on it: the job ends with the
+// status (rank 0 prints the message; every rank meets the same bad input, the program being the same).
+int failed(const std::string& message, int status) {
+  using bomhe::cli::ranks;
+  if (ranks().rank() == 0) std::cerr << message << "\n";
+  if (ranks().size() > 1) ranks().abort(status);
+  return status;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace bomhe::cli;
+  RanksScope scope(argc, argv);
   // A file size limit (ulimit -f) makes write(2) fail with EFBIG instead of killing the process, so
   // the temporary is removed and the message says which file.
   std::signal(SIGXFSZ, SIG_IGN);
@@ -27,8 +40,8 @@ int main(int argc, char** argv) {
   CLI::App app{"bomhe: data-driven moving horizon estimation learned by Bayesian optimisation", "bomhe"};
   app.set_version_flag("--version", std::string("bomhe ") + BOMHE_VERSION);
   app.require_subcommand(1);
-  std::vector<Command> commands = {add_simulate(app), add_estimate(app), add_learn(app),   add_demo(app),
-                                   add_report(app),   add_identify(app), add_validate(app)};
+  std::vector<Command> commands = {add_simulate(app), add_estimate(app), add_learn(app),    add_demo(app),
+                                   add_report(app),   add_identify(app), add_validate(app), add_fleet(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -44,27 +57,21 @@ int main(int argc, char** argv) {
       // Reports lost to a full or closed stdout are a failure, not a silent success.
       errno = 0;
       std::cout.flush();
-      if (std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout) {
-        std::cerr << name << "standard output: cannot write the report"
-                  << (errno ? std::string(": ") + std::strerror(errno) : std::string()) << "\n";
-        return 1;
-      }
+      if (std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout)
+        return failed(name + "standard output: cannot write the report" +
+                          (errno ? std::string(": ") + std::strerror(errno) : std::string()),
+                      1);
       return status;
     } catch (const std::bad_alloc&) {
-      std::cerr << name << "out of memory (the machine's, or a limit such as ulimit -v)\n";
-      return 1;
+      return failed(name + "out of memory (the machine's, or a limit such as ulimit -v)", 1);
     } catch (const bomhe::InvalidInput& e) {
-      std::cerr << "bomhe " << c.app->get_name() << ": " << e.what() << "\n";
-      return 2;
+      return failed(name + e.what(), 2);
     } catch (const bomhe::NumericalFailure& e) {
-      std::cerr << "bomhe " << c.app->get_name() << ": numerical failure: " << e.what() << "\n";
-      return 1;
+      return failed(name + "numerical failure: " + e.what(), 1);
     } catch (const bomhe::io::MachineError& e) {
-      std::cerr << "bomhe " << c.app->get_name() << ": " << e.what() << "\n";
-      return 1;
+      return failed(name + e.what(), 1);
     } catch (const std::exception& e) {
-      std::cerr << "bomhe " << c.app->get_name() << ": internal error: " << e.what() << "\n";
-      return 1;
+      return failed(name + "internal error: " + e.what(), 1);
     }
   }
   return 1;

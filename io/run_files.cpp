@@ -158,7 +158,10 @@ void ensure_claimed(const std::string& path) {
   claim_output(path, "output");
 }
 
+thread_local InputLog* t_log = nullptr;
+
 void add_input(const struct stat& st, const std::string& path) {
+  if (t_log) t_log->add(path);
   detail::RunState* run = t_run;
   if (!run) return;
   std::lock_guard<std::mutex> lock(run->mutex);
@@ -210,6 +213,14 @@ RunScope::~RunScope() {
 std::vector<InputFile> RunScope::inputs() const {
   std::lock_guard<std::mutex> lock(run_->mutex);
   return run_->inputs;
+}
+
+InputLog::InputLog() { t_log = this; }
+InputLog::~InputLog() { t_log = nullptr; }
+void InputLog::add(const std::string& path) {
+  for (const std::string& p : paths_)
+    if (p == path) return;
+  paths_.push_back(path);
 }
 
 void note_input(const std::string& path) {

@@ -108,4 +108,19 @@ std::string resolve_output_path(const std::string& path);
 // Forgets the current run's files (tests).
 void reset_run_files();
 
+// The paths this thread registers as inputs while the object lives (note_input, read_text_file), in
+// the order first read: what a fleet row read, for its content hash (io/fleet.hpp). Not nested.
+class InputLog {
+ public:
+  InputLog();
+  ~InputLog();
+  InputLog(const InputLog&) = delete;
+  InputLog& operator=(const InputLog&) = delete;
+  const std::vector<std::string>& paths() const { return paths_; }
+  void add(const std::string& path);
+
+ private:
+  std::vector<std::string> paths_;
+};
+
 }  // namespace bomhe::io

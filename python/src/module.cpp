@@ -28,6 +28,7 @@
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "convert.hpp"
 #include "files.hpp"
+#include "fleet.hpp"
 #include "identify_validate.hpp"
 #include "io/arguments.hpp"
 #include "io/file_error.hpp"
@@ -1058,6 +1059,7 @@ PYBIND11_MODULE(_bomhe, mod) {
 
   // ---- identification and validation
   bind_identify_validate(mod);
+  bind_fleet(mod);
 
   mod.def("learn", &learn, "record"_a, "spec"_a = "", "spec_path"_a = "", "progress"_a = py::none(),
           "checkpoint"_a = "", "resume"_a = false, "batch"_a = py::none(), "threads"_a = py::none(),
