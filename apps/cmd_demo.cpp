@@ -73,7 +73,8 @@ Command add_demo(CLI::App& parent) {
         const MheResult baseline = truth_mhe.run(record);
         const double mae_true = mean_absolute_error(record.x, baseline.x_hat, sys.mae_states);
 
-        // BOMHE: θ = the non-zero entries of A in [theta_lo, theta_hi], C fixed (SPEC §6).
+        // BOMHE: θ = the non-zero entries of A in [theta_lo, theta_hi], C fixed (docs/conventions.md,
+        // "Reference systems").
         const ModelParametrization param =
             ModelParametrization::nonzeros_of_A(*sys.linear, sys.theta_lo, sys.theta_hi);
         LearnerOptions options;

@@ -1,5 +1,5 @@
-// bomhe simulate: a seeded run of a reference system (SPEC §6) to a CSV record, or of a model file on
-// the inputs of a given record (--model --record).
+// bomhe simulate: a seeded run of a reference system (docs/conventions.md, "Reference systems") to a CSV
+// record, or of a model file on the inputs of a given record (--model --record).
 #include <algorithm>
 #include <iostream>
 #include <memory>

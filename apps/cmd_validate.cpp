@@ -1,5 +1,6 @@
-// bomhe validate: how well a model file explains a record it was not learned on (SPEC §8): fit %,
-// simulation and one-step RMS, innovation whiteness, input–innovation correlation, log-likelihood.
+// bomhe validate: how well a model file explains a record it was not learned on (docs/conventions.md,
+// "Identification and validation"): fit %, simulation and one-step RMS, innovation whiteness,
+// input–innovation correlation, log-likelihood.
 #include <iostream>
 #include <memory>
 #include <optional>

@@ -45,8 +45,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);                         // --help or --version
-    std::cerr << "bomhe: " << e.what() << " (--help lists the options)\n";  // one line, SPEC §7
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help or --version
+    std::cerr << "bomhe: " << e.what()
+              << " (--help lists the options)\n";  // one line, docs/conventions.md, "Files and errors"
     return 2;
   }
   for (const Command& c : commands) {

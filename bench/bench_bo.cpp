@@ -1,4 +1,5 @@
-// bench_bo: the cost of Bayesian optimisation (SPEC §4–5) and how well it searches.
+// bench_bo: the cost of Bayesian optimisation (docs/conventions.md, "Bayesian optimisation" and "Learning")
+// and how well it searches.
 //
 //   bo/gp_fit_full/d:<d>/n:<n>     hyperparameter fit with the warm/default start + 3 random starts
 //   bo/gp_fit_warm/d:<d>/n:<n>     refit from the previous optimum only (what most iterations do)
@@ -7,7 +8,7 @@
 //                                  trust region, the stability constraint), 200 evaluations, d = 9, one core
 //   bo/leak_study_global/refine:<0|1>/seed:<1..5>  the same with the paper's global GP-EI loop
 //   bo/leak_study_unconstrained/refine:0/seed:<1..5>  global GP-EI with allow_unstable (every θ
-//                                  evaluated): the problem as the binaries before issue 9 posed it
+//                                  evaluated): the problem as the binaries before an earlier review posed it
 //   bo/plant24_likelihood/strategy:<global|trust_region>  2x2, 4-state plant, d = 24, −log L, BO only
 //   bo/plant24_learn/likelihood     the same plant, the whole learner (BO + gradient refinement)
 //
@@ -194,7 +195,7 @@ void BM_LeakStudy(benchmark::State& state, bool refine, std::uint64_t seed, bool
   state.counters["J_true_model"] = LinearMhePass(s.record, s.mhe()).evaluate(*s.sys.linear).total_cost;
 }
 
-// The 24-parameter case of issue 13: a 2-input, 2-output, 4-state plant (a complex eigenvalue pair
+// The 24-parameter case of an earlier review: a 2-input, 2-output, 4-state plant (a complex eigenvalue pair
 // 0.9 ± 0.2i and two real ones, 0.7 and 0.5, in a fixed non-modal basis), T = 200, every entry of A
 // and B free in [−1.5, 1.5] (d = 24), the likelihood objective, BO only (the gradient refinement is
 // branch learn's). Reported: the BO's best −log L against the true model's.

@@ -1,4 +1,5 @@
-// bench_mhe: where the time of moving horizon estimation goes (SPEC §3), on the reference systems.
+// bench_mhe: where the time of moving horizon estimation goes (docs/conventions.md, "Window solvers"), on the
+// reference systems.
 //
 //   window/<path>/<system>/N:<N>       one window solve: the block-tridiagonal reference floor,
 //                                      CHOLMOD, Ipopt cold / primal-shifted / fully warm-started
@@ -233,8 +234,8 @@ ReferenceSystem bench_system(const std::string& name, int steps = 0) {
 
 // A realistic window: window t = kWindowEnd of a simulated record, with the arrival cost the MHE
 // would use (x̄_s = f(x̂_{s−1|s−1}), P_s the Riccati prediction covariance). For the linear
-// systems the Kalman filter gives exactly the MHE's x̂_{s−1|s−1} and P_s (SPEC §2); for the
-// reactor it is the EKF's, a close stand-in.
+// systems the Kalman filter gives exactly the MHE's x̂_{s−1|s−1} and P_s (docs/conventions.md, "Estimation");
+// for the reactor it is the EKF's, a close stand-in.
 struct WindowCase {
   ReferenceSystem sys;
   std::shared_ptr<const Model> model;  // leak, heat: the exact linear (affine) model
@@ -289,9 +290,9 @@ const WindowCase& window_case(const std::string& system, int N) {
   return *slot;
 }
 
-// The previous window's Ipopt solution shifted one stage onto the next window (SPEC §3 warm start):
-// x and w move one column left, the new last state is predicted with w = 0, and the multipliers
-// move one stage in the solver's stage-wise ordering (lambda: nx per stage; z_lo, z_hi: 2·nx per
+// The previous window's Ipopt solution shifted one stage onto the next window (docs/conventions.md, "Window
+// solvers" warm start): x and w move one column left, the new last state is predicted with w = 0, and the
+// multipliers move one stage in the solver's stage-wise ordering (lambda: nx per stage; z_lo, z_hi: 2·nx per
 // stage [x_j, w_j]) with zeros for the new stage.
 WindowSolution shifted(const WindowSolution& prev, const WindowProblem& next, bool multipliers) {
   const Model& m = *next.model;

@@ -1,6 +1,6 @@
 #pragma once
-// The floor the CHOLMOD window path is held to (SPEC §3, "Reference limit"): a hand-written
-// block-tridiagonal Cholesky of the same linear window's normal equations.
+// The floor the CHOLMOD window path is held to (docs/conventions.md, "Window solvers", "Reference limit"): a
+// hand-written block-tridiagonal Cholesky of the same linear window's normal equations.
 //
 // Eliminating w_j = x_{j+1} − A x_j − d_j (d_j = B u_{s+j} + c) from the window objective of
 // window_problem.hpp leaves a least-squares problem in x_s..x_t whose (halved) normal equations

@@ -298,12 +298,12 @@ void MovingHorizonEstimator::advance_riccati() {
   sc.x_prior = x_pred_.col(j);
   sc.x_filtered = x_hat_.col(t_);
   const Mat& P_prior = P_pred_[static_cast<std::size_t>(j)];
-  // One-step innovations of this pass, for the likelihood objective (SPEC §5).
+  // One-step innovations of this pass, for the likelihood objective (docs/conventions.md, "Learning").
   model_->h_into(sc.x_prior, sc.hx);
   model_->h_jacobian_into(sc.x_prior, sc.H);
   nll_ += innovation_nll(sc.kalman, y_last_raw_, sc.hx, sc.H, P_prior, options_.R, obs);
   y_pred_hist_.col(t_) = sc.hx;
-  // Riccati recursion at the estimator's own filtered estimate (SPEC §2).
+  // Riccati recursion at the estimator's own filtered estimate (docs/conventions.md, "Estimation").
   model_->h_jacobian_into(sc.x_filtered, sc.H);
   covariance_update_into(sc.kalman, P_prior, sc.H, options_.R, obs, sc.P_filtered);
   var_hist_.col(t_) = sc.P_filtered.diagonal();

@@ -6,9 +6,9 @@
 //     "x_lo", "x_hi", "w_lo", "w_hi": bounds (optional; a number or a list, "inf"/"-inf" allowed) }
 //
 // A covariance is a number s (s·I), a list (its diagonal) or a full matrix, and must be SPD (the
-// costs use its inverse, SPEC §2); "P0" may also be "diffuse". A learn-result file is accepted too: its
-// "model" member is read. Errors throw FileError naming the file and the field path, e.g. `m.json: field
-// 'C[1]': ...`.
+// costs use its inverse, docs/conventions.md, "Estimation"); "P0" may also be "diffuse". A learn-result file
+// is accepted too: its "model" member is read. Errors throw FileError naming the file and the field path,
+// e.g. `m.json: field 'C[1]': ...`.
 
 #include <memory>
 #include <nlohmann/json.hpp>

@@ -1,8 +1,8 @@
 #pragma once
-// Records as CSV (SPEC §7). Header `t,u1..,y1..[,x1..]`: columns are found by name in any order,
-// u and x (the true state) are optional, numbering has no gaps. A missing measurement is an empty
-// cell or NaN in a y column; t, u and x cells must be finite numbers, t strictly increasing.
-// Every problem throws FileError naming the file, the line and the column, e.g.
+// Records as CSV (docs/conventions.md, "Files and errors"). Header `t,u1..,y1..[,x1..]`: columns are found by
+// name in any order, u and x (the true state) are optional, numbering has no gaps. A missing measurement is
+// an empty cell or NaN in a y column; t, u and x cells must be finite numbers, t strictly increasing. Every
+// problem throws FileError naming the file, the line and the column, e.g.
 //   record.csv:17: field 'u1': not a number: "abc"
 
 #include <string>

@@ -10,7 +10,8 @@ namespace bomhe {
 
 namespace {
 
-// Heat transfer (SPEC §6): the paper prints the equations but no constants; these are the project's.
+// Heat transfer (docs/conventions.md, "Reference systems"): the paper prints the equations but no constants;
+// these are the project's.
 constexpr double kHeatK1 = 0.3, kHeatK2 = 0.1, kHeatK3 = 0.2, kHeatKu = 2.0, kHeatTenv = 25.0;
 constexpr double kHeatDt = 0.5;
 constexpr int kHeatSubsteps = 10;
@@ -115,8 +116,8 @@ ReferenceSystem heat_system() {
   s.Q = Mat::Identity(3, 3);
   s.R = 5.0 * Mat::Identity(2, 2);
   s.P0 = 10.0 * Mat::Identity(3, 3);
-  // SPEC gives no prior mean for this system; the true initial state is used (P0 = 10 I expresses the
-  // confidence in it).
+  // The reference system's definition gives no prior mean for this system; the true initial state is used (P0
+  // = 10 I expresses the confidence in it).
   s.x0_prior = s.x0;
   s.horizon = 10;
   s.mae_states = {0, 2};

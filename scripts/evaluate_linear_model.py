@@ -18,7 +18,7 @@ def load(f):
     d = np.genfromtxt(f, delimiter=",", names=True); return d["u1"], d["y1"]
 for name in sys.argv[2:]:
     u, y = load(name); T = len(y); nx = A.shape[0]
-    # free response: x_k = A^k x0 + forced(k); x0 by least squares on all samples (SPEC §8: estimated for the record)
+    # free response: x_k = A^k x0 + forced(k); x0 by least squares on all samples (docs/conventions.md, "Identification and validation": estimated for the record)
     forced = np.zeros((T, nx)); x = np.zeros(nx); Phi = np.zeros((T, nx)); Ak = np.eye(nx)
     for k in range(T):
         forced[k] = x; Phi[k] = (C @ Ak).ravel(); x = A @ x + B.ravel()*u[k] + c; Ak = A @ Ak

@@ -4,7 +4,7 @@
     PYTHONPATH=build/release/python /usr/bin/python3 python/bench/bench_step.py \
         --model docs/examples/reactor.json --system reactor
 
-Default: the leak system (SPEC §6, N = 10, CHOLMOD path), one record of 91 samples, one estimator
+Default: the leak system (docs/conventions.md, "Reference systems", N = 10, CHOLMOD path), one record of 91 samples, one estimator
 object. With --model, a model file (e.g. the symbolic reactor, docs/examples/reactor.json: SQP path)
 with its own settings, on the record of the reference system --system, or else one simulated from the
 file's x0 with its Q and R, of --steps samples. "C++" is

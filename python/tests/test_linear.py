@@ -83,7 +83,7 @@ def test_mhe_equals_kalman_filter_with_its_covariance(leak_files):
     s = bomhe.read_model(str(leak_files[1]))
     mhe = bomhe.estimate(rec, **s)
     kf = bomhe.estimate(rec, **dict(s, method="kf"))
-    np.testing.assert_allclose(mhe.x_hat, kf.x_hat, rtol=1e-8, atol=1e-8)  # SPEC §2
+    np.testing.assert_allclose(mhe.x_hat, kf.x_hat, rtol=1e-8, atol=1e-8)  # docs/conventions.md, "Estimation"
     np.testing.assert_allclose(mhe.x_variance, kf.x_variance, rtol=1e-10, atol=1e-12)
     assert (kf.x_variance > 0).all() and kf.x_variance[0, 0] < s["P0"][0, 0]
 

@@ -14,7 +14,7 @@ namespace bomhe {
 
 namespace {
 
-constexpr double kMinNoise = 1e-8;      // SPEC §4: σ_n² ≥ 1e−8
+constexpr double kMinNoise = 1e-8;      // docs/conventions.md, "Bayesian optimisation": σ_n² ≥ 1e−8
 constexpr double kFirstJitter = 1e-10;  // relative to σ²
 constexpr int kJitterRetries = 9;       // 1e−10 σ² … 1e−2 σ², ×10 per retry
 const double kLog2Pi = std::log(2.0 * M_PI);

@@ -1,6 +1,6 @@
 #pragma once
-// Internal: one MHE window (SPEC §2) as an Ipopt TNLP. Used by IpoptWindowSolver and exposed here so
-// the tests can check every derivative against finite differences.
+// Internal: one MHE window (docs/conventions.md, "Estimation") as an Ipopt TNLP. Used by IpoptWindowSolver
+// and exposed here so the tests can check every derivative against finite differences.
 //
 // Variable ordering, stage-wise interleaved (L = window length, n = (2L−1)·nx):
 //   z = [x_s, w_s, x_{s+1}, w_{s+1}, ..., w_{t−1}, x_t],   x_j at 2·nx·j, w_j at 2·nx·j + nx.

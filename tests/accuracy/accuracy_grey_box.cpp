@@ -1,5 +1,6 @@
-// Grey-box learning on the reactor (issue 11): from a seeded reactor record (reactor_system(),
-// simulated with its own noise), learn two rate constants with the other two fixed at SPEC's values.
+// Grey-box learning on the reactor: from a seeded reactor record (reactor_system(),
+// simulated with its own noise), learn two rate constants with the other two fixed at the reference values
+//.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -17,7 +18,7 @@ namespace {
 using namespace bomhe;
 
 // Last-60 MAE over all states, as tests/accuracy/accuracy_mhe_reference.cpp measures the reactor's
-// constrained MHE, and SPEC §2's MAE over the whole record (t = 1..T).
+// constrained MHE, and docs/conventions.md, "Estimation"'s MAE over the whole record (t = 1..T).
 double last60_mae(const Record& rec, const Mat& x_hat) {
   const int last = 60;
   return mean_absolute_error(rec.x.rightCols(last + 1), x_hat.rightCols(last + 1),

@@ -1,5 +1,5 @@
-// Issue 9: the heat study learned from data alone. For records of the heat system (SPEC §6, seeds
-// 1–3, 101 samples) `bomhe learn` with {"base": <the heat model, for its size>, "free":
+// the heat study learned from data alone. For records of the heat system (docs/conventions.md, "Reference
+// systems", seeds 1–3, 101 samples) `bomhe learn` with {"base": <the heat model, for its size>, "free":
 // "observable-canonical", "initial": "subspace", "box": "around-initial", "objective": "likelihood",
 // "offset": true, budget 200} starts from a model identified from the record. The estimates are
 // judged by the output MAE (C x̂_{t|t} against the true x1, x3, which the sensors measure; the

@@ -1,5 +1,6 @@
-// Seeded accuracy studies of the BOMHE learner (issue: the BOMHE learner; SPEC §5–6). Each prints
-// the paper-faithful BO result and the refined one; docs/results.md quotes these lines.
+// Seeded accuracy studies of the BOMHE learner (issue: the BOMHE learner; docs/conventions.md, "Learning" and
+// "Reference systems"). Each prints the paper-faithful BO result and the refined one; docs/results.md quotes
+// these lines.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -74,14 +75,14 @@ SearchResult long_local_search(const ModelParametrization& p, const Record& rec,
   return best;
 }
 
-// Leak (SPEC §6, paper Table 1), 5 seeds (BOMHE_LEAK_SEEDS), 200 BO evaluations plus the refinement. The
-// paper's J: the learner must find J's minimum (within 0.5 % of a long multi-start local search) and
-// estimate like the true model in the median, with the default BO phase (the trust region), whose BO-only
-// median must also be within 1.05 of MHE-TRUE, and with the paper's global GP-EI loop. On some
-// records J's minimum itself lies on the box boundary and estimates worse (seed 3: 1.20x); the learner is
-// then held to the MAE of that minimum, since a better search cannot fix the criterion. The likelihood
-// objective has no such bias. BOMHE_LEAK_SEEDS=20 runs seeds 1..20 (issue 13's study; docs/results.md), about
-// 3 min.
+// Leak (docs/conventions.md, "Reference systems", paper Table 1), 5 seeds (BOMHE_LEAK_SEEDS), 200 BO
+// evaluations plus the refinement. The paper's J: the learner must find J's minimum (within 0.5 % of a long
+// multi-start local search) and estimate like the true model in the median, with the default BO phase (the
+// trust region), whose BO-only median must also be within 1.05 of MHE-TRUE, and with the paper's global GP-EI
+// loop. On some records J's minimum itself lies on the box boundary and estimates worse (seed 3: 1.20x); the
+// learner is then held to the MAE of that minimum, since a better search cannot fix the criterion. The
+// likelihood objective has no such bias. BOMHE_LEAK_SEEDS=20 runs seeds 1..20 (the study; docs/results.md),
+// about 3 min.
 TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) {
   const ReferenceSystem sys = leak_system();
   const ModelParametrization p = ModelParametrization::nonzeros_of_A(*sys.linear, sys.theta_lo, sys.theta_hi);
@@ -128,7 +129,7 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
         r_g.refine_seconds);
     ratio_bo_g.push_back(mae_bo_g / mae_true);
     ratio_refined_g.push_back(mae_g / mae_true);
-    // Issue 13: within 0.5 % of the long multi-start minimum (the refinement is SLSQP with analytic
+    // within 0.5 % of the long multi-start minimum (the refinement is SLSQP with analytic
     // gradients and the stability constraint; the minimum found by the unconstrained search is stable),
     // from either BO phase (the trust region's refinement starts from the best point of each of its
     // runs, so it covers the basins they found).
@@ -153,7 +154,7 @@ TEST(AccuracyLearnerLeak, PaperCostFindsItsMinimumAndEstimatesLikeTheTrueModel) 
       *std::max_element(ratio_refined_g.begin(), ratio_refined_g.end()));
   EXPECT_LE(median(ratio_refined), 1.05);
   EXPECT_LE(median(ratio_refined_g), 1.05);
-  // Issue 13's BO-only target, met by the default trust region; not by the paper's global loop (seeds
+  // the BO-only target, met by the default trust region; not by the paper's global loop (seeds
   // 1–5: 1.098; 1–20: 1.099), which the refinement then corrects (docs/results.md).
   EXPECT_LE(median(ratio_bo), 1.05);
 }
@@ -246,7 +247,7 @@ TEST(AccuracyLearnerHeat, LikelihoodWithOffsetEstimatesLikeTheExactModel) {
 }
 
 // With the paper's J the estimate beats the raw measurements; the ratio to exact-model MHE is
-// reported (J's minimum is biased when many entries are free, SPEC §5).
+// reported (J's minimum is biased when many entries are free, docs/conventions.md, "Learning").
 TEST(AccuracyLearnerHeat, PaperCostWithOffsetBeatsRawMeasurements) {
   const ReferenceSystem sys = heat_system();
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {

@@ -1,4 +1,4 @@
-// Seeded accuracy studies of MHE on the reference systems (SPEC §6).
+// Seeded accuracy studies of MHE on the reference systems (docs/conventions.md, "Reference systems").
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -70,7 +70,7 @@ TEST(AccuracyReactor, ConstrainedMheStaysFeasibleAndBeatsTheEkf) {
   }
 }
 
-// Issue 11: constrained MHE on the SQP path against the Ipopt path over seeds (last-60 MAE, never
+// constrained MHE on the SQP path against the Ipopt path over seeds (last-60 MAE, never
 // negative) and the EKF. BOMHE_REACTOR_SEEDS=40 gives the 40-seed run reported in docs/results.md.
 TEST(AccuracyReactor, SqpPathMatchesIpoptOverSeeds) {
   const ReferenceSystem sys = reactor_system();

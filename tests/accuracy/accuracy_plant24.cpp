@@ -1,4 +1,4 @@
-// The 24-parameter case of issue 13 (tests/support/plant24.hpp: 2 inputs, 2 outputs, 4 states,
+// The 24-parameter case of an earlier review (tests/support/plant24.hpp: 2 inputs, 2 outputs, 4 states,
 // every entry of A and B free): the learner with the likelihood objective — BO, then the L-BFGS
 // refinement with the analytic gradient — must reach the true model's likelihood within 1 %.
 // BO alone does not come near it (docs/performance.md); the refinement is what closes the gap.

@@ -86,7 +86,7 @@ TEST_F(Cli, EstimateMheEqualsKalmanFilterForALinearModel) {
   ASSERT_EQ(mhe.rows(), 91);
   ASSERT_EQ(mhe.cols(), 1 + 4 * 5 + 1);  // t, xhat1..5, yhat1..5, ypred1..5, var_x1..5, window_cost
   ASSERT_EQ(kf.cols(), 1 + 4 * 5);
-  // SPEC §2: without bounds the MHE estimate is the Kalman filter's.
+  // docs/conventions.md, "Estimation": without bounds the MHE estimate is the Kalman filter's.
   EXPECT_LT((mhe.middleCols(1, 20) - kf.middleCols(1, 20)).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_EQ(bomhe("estimate --record rec.csv --model leak.json --bounds 0,inf -o b.csv").status, 0);
   EXPECT_EQ(bomhe("estimate --record rec.csv --model leak.json --bounds 1,0 -o b2.csv").status, 2);
@@ -243,8 +243,8 @@ TEST_F(Cli, DemoPrintsTableOne) {
 
 namespace {
 
-// One bad-input case of SPEC §7 / the CLI issue: exit status 2, one line on stderr that contains
-// `needle` (file, line or field), and the output file `output` does not appear.
+// One bad-input case of docs/conventions.md, "Files and errors" / the CLI issue: exit status 2, one line on
+// stderr that contains `needle` (file, line or field), and the output file `output` does not appear.
 void expect_bad_input(const std::string& args, const std::string& needle, const std::string& output) {
   fs::remove(work_dir() / output);
   const Outcome r = bomhe(args);

@@ -50,7 +50,8 @@ TEST_F(CliGreyBox, ReactorSpecLearnsNamedConstantsWithStandardDeviations) {
     ASSERT_TRUE(c["std_dev"].is_number()) << k;
     EXPECT_GT(c["std_dev"].get<double>(), 0.0) << k;
   }
-  EXPECT_EQ(j["constants"]["km1"]["value"].get<double>(), 0.05);  // fixed at SPEC's value
+  EXPECT_EQ(j["constants"]["km1"]["value"].get<double>(),
+            0.05);  // fixed at the reference values
   EXPECT_FALSE(j["constants"]["km1"]["free"].get<bool>());
   EXPECT_TRUE(std::isfinite(j["J"].get<double>()));
   EXPECT_GT(j["seconds"]["total"].get<double>(), 0.0);

@@ -1,4 +1,4 @@
-// Issue 10 ("nothing lost: files, checkpoints and hostile input"), end to end through the built
+// An earlier review ("nothing lost: files, checkpoints and hostile input"), end to end through the built
 // binary: one test per defect of the issue (its number in the test name), plus the same-file rule
 // through every spelling, outputs onto a FIFO and a device, and two runs on one checkpoint.
 #include <fcntl.h>

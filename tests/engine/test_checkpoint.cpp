@@ -1,4 +1,4 @@
-// The learner's checkpoint reader and lock (issue 10): every record validated with file, line and
+// The learner's checkpoint reader and lock: every record validated with file, line and
 // field; only a torn last line without its newline dropped; one run per file; nothing written
 // before the run's input is validated.
 #include <gtest/gtest.h>
@@ -157,7 +157,7 @@ TEST(Checkpoint, OneHolderAtATime) {
   EXPECT_THROW(Checkpoint(std::filesystem::temp_directory_path().string(), false), InvalidInput);
 }
 
-// Issue 10, defect 5: bounds whose width overflows are refused before the checkpoint is touched.
+// bounds whose width overflows are refused before the checkpoint is touched.
 TEST(Checkpoint, BadInputLeavesAnExistingCheckpointUntouched) {
   const ReferenceSystem sys = leak_system();
   const Record rec = simulate(sys, 4);

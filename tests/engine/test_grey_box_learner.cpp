@@ -159,7 +159,8 @@ TEST(GreyBoxLearner, ShortRunRefinesAndResumesFromItsCheckpoint) {
   EXPECT_GE(r.theta[0], 0.25);
   EXPECT_LE(r.theta[0], 1.0);
   EXPECT_EQ(r.parameters.size(), 4);
-  EXPECT_EQ(r.parameters[1], 0.05);  // fixed constants stay at SPEC's values
+  EXPECT_EQ(r.parameters[1],
+            0.05);  // fixed constants stay at the reference values
   EXPECT_EQ(r.estimates.summary.failed_windows, 0);
   EXPECT_EQ(r.covariance_scale, 1.0);  // likelihood: cov = H⁻¹
   // The value at θ is the pass's −log L (an independent pass).

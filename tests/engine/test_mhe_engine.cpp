@@ -1,5 +1,6 @@
 // The moving horizon estimator against independent references: the Kalman filter (exact for a
-// linear model without bounds, SPEC §2), Ipopt vs CHOLMOD, bounds, fallbacks and bad input.
+// linear model without bounds, docs/conventions.md, "Estimation"), Ipopt vs CHOLMOD, bounds, fallbacks and
+// bad input.
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -349,8 +349,9 @@ TEST(ModelValidation, SmoothedInitialStateSurvivesAnUnstableModeTheOutputDoesNot
   EXPECT_TRUE(x0.allFinite());
 }
 
-// Real data (SPEC §8, issue 9): the DaISy dryer, an ARX(2,2) model by least squares on the first
-// half, validated on the second. The x0 estimated for the record beats the model file's x0 = 0.
+// Real data (docs/conventions.md, "Identification and validation", an earlier review): the DaISy dryer, an
+// ARX(2,2) model by least squares on the first half, validated on the second. The x0 estimated for the record
+// beats the model file's x0 = 0.
 TEST(ModelValidationRealData, DryerX0EstimatedForTheRecordBeatsACarriedOverX0) {
   std::ifstream in(BOMHE_SOURCE_DIR "/../shared/data/real/daisy_dryer.csv");
   if (!in) GTEST_SKIP() << "shared/data/real is absent";

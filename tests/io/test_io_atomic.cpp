@@ -1,4 +1,5 @@
-// Atomic output (SPEC §7): on any failure the existing file is untouched and no temporary is left.
+// Atomic output (docs/conventions.md, "Files and errors"): on any failure the existing file is untouched and
+// no temporary is left.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>

@@ -1,5 +1,6 @@
-// The observable canonical form (SPEC §8): same Markov parameters as the model it came from, the
-// documented structure, the same form for every similar model (uniqueness), and a round trip.
+// The observable canonical form (docs/conventions.md, "Identification and validation"): same Markov
+// parameters as the model it came from, the documented structure, the same form for every similar model
+// (uniqueness), and a round trip.
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>

@@ -27,7 +27,7 @@ TEST(ReactorFamily, NamesAndNominalValuesAreSpecs) {
   EXPECT_EQ(fam.name, "reactor");
   EXPECT_EQ(fam.parameter_names, (std::vector<std::string>{"k1", "km1", "k2", "km2"}));
   ASSERT_EQ(fam.nominal.size(), 4);
-  EXPECT_EQ(fam.nominal[0], 0.5);  // Rawlings & Mayne Example 4.27, SPEC §6
+  EXPECT_EQ(fam.nominal[0], 0.5);  // Rawlings & Mayne Example 4.27, docs/conventions.md, "Reference systems"
   EXPECT_EQ(fam.nominal[1], 0.05);
   EXPECT_EQ(fam.nominal[2], 0.2);
   EXPECT_EQ(fam.nominal[3], 0.01);

@@ -286,7 +286,7 @@ TEST_F(NoAllocation, RepeatedFullInformationSolves) {
   EXPECT_TRUE(out.success);
 }
 
-// The structured QP interior point (issue 11): sliding bounded windows, one solution per length;
+// The structured QP interior point: sliding bounded windows, one solution per length;
 // after the first pass every solve, interior-point iterations included, allocates nothing.
 void expect_qp_windows_allocate_nothing(const ts::System& sys, std::uint64_t seed) {
   Rng rng(seed);
@@ -340,7 +340,7 @@ TEST_F(NoAllocation, QpInteriorPointRandomSystemWindows) {
   expect_qp_windows_allocate_nothing(ts::random_system(rng), 14);
 }
 
-// The Gauss–Newton SQP on the nonlinear reactor (issue 11): sliding windows with the bound x ≥ 0,
+// The Gauss–Newton SQP on the nonlinear reactor: sliding windows with the bound x ≥ 0,
 // each warm-started from the previous solution of its length; after the first pass (which sizes the
 // solver's buffers and the model's per-thread AutoDiff/RK4 stages) full-length windows allocate
 // nothing, model evaluations and Jacobians included.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 10: kill -9 at random (seeded) moments of a short `bomhe learn --checkpoint`, resume each
+# An earlier review: kill -9 at random (seeded) moments of a short `bomhe learn --checkpoint`, resume each
 # time, and the final result equals the uninterrupted run's bit for bit (timings aside). Also: the
 # checkpoint is never left unresumable, whatever moment the kill hits.
 set -euo pipefail

@@ -1,6 +1,6 @@
-// Gauss–Newton SQP against Ipopt (the reference) on every window of a pass: the reactor (SPEC §6,
-// c ≥ 0), a two-tank model with sqrt outflow, the damped pendulum window; the linear window equals
-// the QP; NaN/inf from the model is rejected and reported; the real-time iteration mode.
+// Gauss–Newton SQP against Ipopt (the reference) on every window of a pass: the reactor (docs/conventions.md,
+// "Reference systems", c ≥ 0), a two-tank model with sqrt outflow, the damped pendulum window; the linear
+// window equals the QP; NaN/inf from the model is rejected and reported; the real-time iteration mode.
 #include <gtest/gtest.h>
 
 #include <cmath>

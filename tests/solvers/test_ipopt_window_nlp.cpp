@@ -1,5 +1,5 @@
-// The window TNLP's derivatives against central finite differences (SPEC §3: exact Jacobian and
-// exact Lagrangian Hessian), for a linear model with input and a nonlinear pendulum.
+// The window TNLP's derivatives against central finite differences (docs/conventions.md, "Window solvers":
+// exact Jacobian and exact Lagrangian Hessian), for a linear model with input and a nonlinear pendulum.
 
 #include <gtest/gtest.h>
 

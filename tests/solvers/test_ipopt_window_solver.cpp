@@ -1,6 +1,6 @@
-// IpoptWindowSolver (SPEC §3) against independent computations: the dense least-squares solution
-// of linear windows, KKT conditions of the reduced dense problem with bounds, the stationarity of
-// the reduced nonlinear objective by finite differences; plus warm starts, structure reuse,
+// IpoptWindowSolver (docs/conventions.md, "Window solvers") against independent computations: the dense
+// least-squares solution of linear windows, KKT conditions of the reduced dense problem with bounds, the
+// stationarity of the reduced nonlinear objective by finite differences; plus warm starts, structure reuse,
 // failures, bad input and concurrent use.
 
 #include <gtest/gtest.h>

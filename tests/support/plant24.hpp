@@ -1,5 +1,5 @@
 #pragma once
-// The 24-parameter case of issue 13: a 2-input, 2-output, 4-state plant (eigenvalues 0.9 ± 0.2i,
+// The 24-parameter case of an earlier review: a 2-input, 2-output, 4-state plant (eigenvalues 0.9 ± 0.2i,
 // 0.7, 0.5 in a fixed non-modal basis), T = 200, record seed 3; every entry of A and B free in
 // [−1.5, 1.5] with C known. Shared by tests/accuracy/accuracy_plant24.cpp and bench/bench_bo.cpp.
 #include <Eigen/LU>

@@ -1,7 +1,7 @@
 #pragma once
 // Test systems shared by test_kalman, test_cholmod_window and test_no_allocation_cholmod: a random
-// stable system with an input and an offset, and the leak system of SPEC §6, simulated with
-// bomhe::Rng, plus an independent dense reference for the linear window problem.
+// stable system with an input and an offset, and the leak system of docs/conventions.md, "Reference systems",
+// simulated with bomhe::Rng, plus an independent dense reference for the linear window problem.
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -45,7 +45,7 @@ inline System random_system(Rng& rng, int nx = 4, int nu = 2, int ny = 3) {
                 random_spd(rng, nx, 0.5), random_spd(rng, ny, 1.0), random_spd(rng, nx, 2.0), rng.normal(nx)};
 }
 
-// SPEC §6 leak detection: nx = ny = 5, no input, the estimator's Q, R, P0.
+// docs/conventions.md, "Reference systems" leak detection: nx = ny = 5, no input, the estimator's Q, R, P0.
 inline System leak_system() {
   Mat A(5, 5);
   A << 0.89168, 0, 0, 0, 1.0,           //

@@ -1,14 +1,14 @@
 #pragma once
-// The learner's checkpoint (SPEC §4, §7): one JSON object per line. The first line identifies the
-// run (a fingerprint of the record, the parametrization and the options); every later line is one
-// finished evaluation, appended as soon as it finishes, with θ and J at full double precision so
-// that a resumed run continues the exact sequence.
+// The learner's checkpoint (docs/conventions.md, "Bayesian optimisation" and "Files and errors"): one JSON
+// object per line. The first line identifies the run (a fingerprint of the record, the parametrization and
+// the options); every later line is one finished evaluation, appended as soon as it finishes, with θ and J at
+// full double precision so that a resumed run continues the exact sequence.
 //
-// Format 2 (written since issue 10): every evaluation line ends with "check", the FNV-1a hash of
+// Format 2 (written since an earlier review): every evaluation line ends with "check", the FNV-1a hash of
 // the run's fingerprint followed by the line's bytes before `,"check"` (plus the closing `}`), so a
 // changed byte is caught. Format 1 lines (no "check") are still read.
 //
-// Safety (issue 10):
+// Safety:
 //   * The file is held under an exclusive flock(2) for the whole run; a second run on it fails at
 //     once, naming the file and the holder's PID, which a POSIX record lock on the same file
 //     publishes (fcntl F_GETLK). Nothing is written beside the checkpoint: no sidecar file.

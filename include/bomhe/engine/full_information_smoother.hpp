@@ -1,7 +1,7 @@
 #pragma once
-// The fixed-interval smoother x̂_{t|T} of any model as the full-information problem (SPEC §2 with
-// s = 0: the window over the whole record with the prior (x̂0, P0) on x_0): for a linear model
-// without bounds the CHOLMOD batch (solvers/window/full_information.hpp, which equals the RTS
+// The fixed-interval smoother x̂_{t|T} of any model as the full-information problem (docs/conventions.md,
+// "Estimation" with s = 0: the window over the whole record with the prior (x̂0, P0) on x_0): for a linear
+// model without bounds the CHOLMOD batch (solvers/window/full_information.hpp, which equals the RTS
 // smoother); otherwise one long window solved by the Gauss–Newton SQP with the model's exact
 // Hessians, started from `guess` (e.g. the MHE estimates x̂_{t|t}), and by Ipopt when the SQP fails.
 

@@ -1,7 +1,7 @@
 #pragma once
-// The initial state of a record (SPEC §8): x0 estimated for the record at hand, and the diffuse
-// prior. A model file's x0 belongs to the record it was estimated on; on a new record the state at
-// k = 0 is estimated from that record instead (unless the user asks for a given x0).
+// The initial state of a record (docs/conventions.md, "Identification and validation"): x0 estimated for the
+// record at hand, and the diffuse prior. A model file's x0 belongs to the record it was estimated on; on a
+// new record the state at k = 0 is estimated from that record instead (unless the user asks for a given x0).
 //
 // Two estimates, one per use:
 // - free run (validation's simulation, fit %): x0 = argmin Σ_k Σ_i (y_ik − ŷ_ik(x0))² / R_ii over the

@@ -1,7 +1,7 @@
 #pragma once
-// The fast exact J(θ) evaluation (SPEC §3, issue "CHOLMOD batch solver"): a whole MHE pass over a
-// record with a linear model, no bounds and the filtering arrival cost, every window solved by
-// CHOLMOD. The workspace is kept between evaluations, so repeated passes with models of the same
+// The fast exact J(θ) evaluation (docs/conventions.md, "Window solvers", issue "CHOLMOD batch solver"): a
+// whole MHE pass over a record with a linear model, no bounds and the filtering arrival cost, every window
+// solved by CHOLMOD. The workspace is kept between evaluations, so repeated passes with models of the same
 // shape allocate nothing after the first (CHOLMOD's symbolic analyses are done once per window
 // length). Gives the same numbers as MovingHorizonEstimator on the same problem.
 

@@ -1,5 +1,6 @@
 #pragma once
-// θ ↔ (A, B, C, c): which entries of a linear model are free, with per-entry bounds (SPEC §5).
+// θ ↔ (A, B, C, c): which entries of a linear model are free, with per-entry bounds (docs/conventions.md,
+// "Learning").
 
 #include <string>
 #include <vector>
@@ -10,7 +11,8 @@ namespace bomhe {
 
 struct FreeEntry {
   // 'A', 'B', 'C', 'c' (offset), or 'Q' / 'R': the log-variance log Q_ii / log R_ii of a diagonal
-  // entry of the noise covariances (row = i, col = 0; likelihood objective only, SPEC §5).
+  // entry of the noise covariances (row = i, col = 0; likelihood objective only, docs/conventions.md,
+  // "Learning").
   char matrix = 'A';
   int row = 0, col = 0;
   double lo = 0.0, hi = 1.0;

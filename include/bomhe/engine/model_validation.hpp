@@ -1,6 +1,6 @@
 #pragma once
-// Validation of a linear model on a record (SPEC §8), the way system-identification users judge a
-// model without a true state (MATLAB compare / resid, statsmodels' llf):
+// Validation of a linear model on a record (docs/conventions.md, "Identification and validation"), the way
+// system-identification users judge a model without a true state (MATLAB compare / resid, statsmodels' llf):
 // - fit % of the free-run simulation: 100 (1 − ‖y − ŷ‖₂ / ‖y − mean(y)‖₂) per output, ŷ the noise-free
 //   simulation from the free-run x0 (initial_state.hpp, or the given one);
 // - simulation RMS of y − ŷ (free run) and one-step RMS of the innovations e_k = y_k − C x̂_{k|k−1}

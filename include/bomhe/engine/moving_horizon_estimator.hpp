@@ -168,7 +168,8 @@ class MovingHorizonEstimator {
   std::unique_ptr<Scratch> scratch_;
 };
 
-// Mean absolute error over t = 1..T and the selected states (SPEC §2; empty = all states).
+// Mean absolute error over t = 1..T and the selected states (docs/conventions.md, "Estimation"; empty = all
+// states).
 double mean_absolute_error(const Mat& x_true, const Mat& x_hat, const std::vector<int>& states = {});
 double root_mean_square_error(const Mat& x_true, const Mat& x_hat, const std::vector<int>& states = {});
 // Output-space error mean |C x_t − C x̂_t| over t = 1..T and all outputs.

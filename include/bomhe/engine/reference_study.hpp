@@ -1,6 +1,6 @@
 #pragma once
-// The estimator settings SPEC §6 gives each reference system (Q, R, P0, x̂0, N and its state
-// bounds), as MheOptions: one place for the studies in apps/, tests/ and bench/.
+// The estimator settings docs/conventions.md, "Reference systems" gives each reference system (Q, R, P0, x̂0,
+// N and its state bounds), as MheOptions: one place for the studies in apps/, tests/ and bench/.
 
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/models/reference_systems.hpp"

@@ -1,5 +1,6 @@
 #pragma once
-// x_{k+1} = A x_k + B u_k + c + w_k,   y_k = C x_k + v_k   (paper eq. 5, with SPEC §5's offset c).
+// x_{k+1} = A x_k + B u_k + c + w_k,   y_k = C x_k + v_k   (paper eq. 5, with docs/conventions.md,
+// "Learning"'s offset c).
 
 #include "bomhe/models/model.hpp"
 

@@ -1,5 +1,6 @@
 #pragma once
-// The system interface:  x_{k+1} = f(x_k, u_k) + w_k,  y_k = h(x_k) + v_k   (SPEC §2, paper eq. 1).
+// The system interface:  x_{k+1} = f(x_k, u_k) + w_k,  y_k = h(x_k) + v_k   (docs/conventions.md,
+// "Estimation", paper eq. 1).
 
 #include "bomhe/models/types.hpp"
 

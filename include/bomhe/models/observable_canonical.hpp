@@ -1,6 +1,7 @@
 #pragma once
-// The observable canonical form (SPEC §8), one block per output for MIMO (Luenberger's form with
-// the observability indices chosen in the order c_1, …, c_p, c_1 A, …, c_p A, c_1 A², …):
+// The observable canonical form (docs/conventions.md, "Identification and validation"), one block per output
+// for MIMO (Luenberger's form with the observability indices chosen in the order c_1, …, c_p, c_1 A, …, c_p
+// A, c_1 A², …):
 //   z = T x with the rows of T = c_i A^k (i = 1..p, k < ν_i), so C T⁻¹ has a unit row per output
 //   (the first state of its block), every row of A but the last of each block is a shift, and the
 //   last row of block i holds the coefficients α of c_i A^{ν_i} = Σ_j Σ_{k < ν_ij} α_ijk c_j A^k,

@@ -1,6 +1,7 @@
 #pragma once
-// Seeded randomness (SPEC §2): every draw comes from std::mt19937_64; uniform and normal variates
-// are made here from its raw output, so results are bitwise identical across standard libraries.
+// Seeded randomness (docs/conventions.md, "Estimation"): every draw comes from std::mt19937_64; uniform and
+// normal variates are made here from its raw output, so results are bitwise identical across standard
+// libraries.
 
 #include <cstdint>
 #include <random>

@@ -1,8 +1,8 @@
 #pragma once
-// The reactor of SPEC §6 (Rawlings & Mayne Example 4.27: A <-> B + C, 2B <-> C) with its four rate
-// constants as parameters: p = (k1, k−1, k2, k−2), named "k1", "km1", "k2", "km2". reactor_system()
-// (reference_systems.hpp) is this family at SPEC's constants; reactor_family() is the ModelFamily
-// the grey-box learner takes.
+// The reactor of docs/conventions.md, "Reference systems" (Rawlings & Mayne Example 4.27: A <-> B + C, 2B <->
+// C) with its four rate constants as parameters: p = (k1, k−1, k2, k−2), named "k1", "km1", "k2", "km2".
+// reactor_system() (reference_systems.hpp) is this family at the reference values (docs/conventions.md,
+// "Reference systems"); reactor_family() is the ModelFamily the grey-box learner takes.
 
 #include "bomhe/models/parametrized_model.hpp"
 #include "bomhe/models/rk4.hpp"
@@ -10,7 +10,8 @@
 namespace bomhe {
 
 namespace reactor {
-// SPEC's constants: rates r1 = k1 cA − k−1 cB cC, r2 = k2 cB² − k−2 cC; y = RT (cA + cB + cC).
+// the reference values: rates r1 = k1 cA − k−1 cB cC, r2 = k2
+// cB² − k−2 cC; y = RT (cA + cB + cC).
 inline constexpr double kK1 = 0.5, kKm1 = 0.05, kK2 = 0.2, kKm2 = 0.01;
 inline constexpr double kRT = 32.84;
 inline constexpr double kDt = 0.25;  // sample time, RK4 with kSubsteps sub-steps

@@ -1,6 +1,7 @@
 #pragma once
-// The three reference systems of SPEC §6, with exactly SPEC's constants: the true model, the noise
-// actually applied in simulation, and the estimator's and learner's default settings.
+// The three reference systems of docs/conventions.md, "Reference systems", with exactly the reference values
+//: the true model, the noise actually applied in simulation, and
+// the estimator's and learner's default settings.
 
 #include <functional>
 #include <memory>
@@ -25,7 +26,7 @@ struct ReferenceSystem {
   std::function<Vec(int)> input_law;          // u_k for any k >= 0 (size nu)
   Mat inputs;                                 // input_law at k = 0..T, nu x (T + 1) (0 rows when nu = 0)
 
-  // Estimator settings (covariances, SPEC §2).
+  // Estimator settings (covariances, docs/conventions.md, "Estimation").
   Mat Q, R, P0;
   Vec x0_prior;
   int horizon = 10;  // N
@@ -40,14 +41,16 @@ struct ReferenceSystem {
 
 // Paper §5.1 (after Rao & Rawlings 2002): 5 tanks, no input.
 ReferenceSystem leak_system();
-// Paper §5.2 with this project's constants (SPEC §6), sampled by RK4 with 10 sub-steps.
+// Paper §5.2 with this project's constants (docs/conventions.md, "Reference systems"), sampled by RK4 with 10
+// sub-steps.
 ReferenceSystem heat_system();
 // Rawlings & Mayne Example 4.27: A <-> B + C, 2B <-> C, sampled by RK4 with 2 sub-steps.
 ReferenceSystem reactor_system();
 
 // The reactor as a family in its rate constants p = (k1, k−1, k2, k−2) (models/reactor.hpp): names
-// {"k1", "km1", "k2", "km2"}, SPEC's values as the nominal p. reactor_family().model(
-// reactor_rate_constants()) is reactor_system().model, evaluation for evaluation.
+// {"k1", "km1", "k2", "km2"}, the reference values as the
+// nominal p. reactor_family().model( reactor_rate_constants()) is reactor_system().model, evaluation for
+// evaluation.
 std::vector<std::string> reactor_rate_constant_names();
 Vec reactor_rate_constants();
 ModelFamily reactor_family();

@@ -2,8 +2,8 @@
 // Sampled continuous-time systems: classical fourth-order Runge-Kutta with M equal sub-steps over the
 // sample time, input held constant over the sample (zero-order hold). The discrete model f *is* this
 // integrator, and AutoDiffModel differentiates it exactly, so the estimator's derivatives are those of
-// the map it simulates with, not of the ODE (SPEC §6: "the discrete model is this integrator,
-// differentiated exactly").
+// the map it simulates with, not of the ODE (docs/conventions.md, "Reference systems": "the discrete model is
+// this integrator, differentiated exactly").
 //
 // A continuous-time functor provides
 //   int nx, nu, ny;

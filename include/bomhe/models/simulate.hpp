@@ -1,5 +1,6 @@
 #pragma once
-// Seeded simulation of x_{k+1} = f(x_k, u_k) + w_k, y_k = h(x_k) + v_k (SPEC §2), k = 0..T.
+// Seeded simulation of x_{k+1} = f(x_k, u_k) + w_k, y_k = h(x_k) + v_k (docs/conventions.md, "Estimation"), k
+// = 0..T.
 //
 // Draw order (fixed, part of the reproducibility contract): one Rng(seed) stream; for k = 0..T,
 // first v_k ~ N(0, measurement_noise) (ny normals), then, for k < T, w_k ~ N(0, process_noise)

@@ -1,5 +1,6 @@
 #pragma once
-// Expected improvement for minimisation (SPEC §4; the paper's eq. 15 is written for maximisation):
+// Expected improvement for minimisation (docs/conventions.md, "Bayesian optimisation"; the paper's eq. 15 is
+// written for maximisation):
 //   EI(θ) = (J⁺ − μ − ξ) Φ(z) + σ φ(z),  z = (J⁺ − μ − ξ)/σ,  EI = 0 where σ = 0,
 // with μ, σ² the GP posterior (standardised units), J⁺ the best standardised target and ξ ≥ 0.
 // Writing EI = σ h(z) with h(z) = z Φ(z) + φ(z), log EI = log σ + log h(z) is evaluated stably for

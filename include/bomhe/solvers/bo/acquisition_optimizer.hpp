@@ -1,7 +1,8 @@
 #pragma once
-// Maximiser of log EI on the unit cube (SPEC §4): NLopt GN_DIRECT_L with an evaluation budget scaled
-// with d, then an LD_LBFGS polish (analytic gradient) from the best few distinct DIRECT points and from
-// perturbations of the best observed points. Near-duplicates of existing points are never proposed.
+// Maximiser of log EI on the unit cube (docs/conventions.md, "Bayesian optimisation"): NLopt GN_DIRECT_L with
+// an evaluation budget scaled with d, then an LD_LBFGS polish (analytic gradient) from the best few distinct
+// DIRECT points and from perturbations of the best observed points. Near-duplicates of existing points are
+// never proposed.
 
 #include <functional>
 

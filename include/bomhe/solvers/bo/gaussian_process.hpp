@@ -1,5 +1,5 @@
 #pragma once
-// Gaussian-process regression for Bayesian optimisation (SPEC §4).
+// Gaussian-process regression for Bayesian optimisation (docs/conventions.md, "Bayesian optimisation").
 //  - Inputs live in the unit cube (the optimiser scales the box); targets are standardised inside
 //    (mean 0, sd 1) and the prior mean is zero on the standardised values — or, with
 //    GpTargetOptions::fixed_mean, used as given minus a fixed prior mean (no scaling).
@@ -82,7 +82,7 @@ class GaussianProcess {
   int size() const { return static_cast<int>(X_.cols()); }
 
   // Sets (log σ², log ℓ_1..ℓ_d, log σ_n²) and refactorises when data are present. σ_n² is raised to
-  // 1e-8 at least (SPEC §4).
+  // 1e-8 at least (docs/conventions.md, "Bayesian optimisation").
   void set_log_parameters(const Vec& p);
   const Vec& log_parameters() const { return kernel_.log_parameters(); }
   const SquaredExponentialArd& kernel() const { return kernel_; }

@@ -1,6 +1,6 @@
 #pragma once
-// Initial design for Bayesian optimisation (SPEC §4): a seeded Latin hypercube on the unit cube, or
-// user-given points scaled into it.
+// Initial design for Bayesian optimisation (docs/conventions.md, "Bayesian optimisation"): a seeded Latin
+// hypercube on the unit cube, or user-given points scaled into it.
 
 #include <vector>
 

@@ -1,5 +1,6 @@
 #pragma once
-// Squared-exponential ARD kernel (the paper's eq. 10, SPEC §4) with its hyperparameters kept in log space:
+// Squared-exponential ARD kernel (the paper's eq. 10, docs/conventions.md, "Bayesian optimisation") with its
+// hyperparameters kept in log space:
 //   k(a, b) = σ² exp(−½ Σ_i (a_i − b_i)² / ℓ_i²),   parameters p = (log σ², log ℓ_1..log ℓ_d, log σ_n²).
 // The noise variance σ_n² belongs to the parameter vector (as in Limbo) but is added by the GP on the
 // diagonal only; k itself is noise-free.

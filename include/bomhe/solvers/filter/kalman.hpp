@@ -1,6 +1,6 @@
 #pragma once
-// Kalman filter / EKF (filtering form, SPEC §2) and the Rauch–Tung–Striebel smoother.
-// Convention: the prior (x̂0, P0) is on x_0 before y_0 is used; then for each k
+// Kalman filter / EKF (filtering form, docs/conventions.md, "Estimation") and the Rauch–Tung–Striebel
+// smoother. Convention: the prior (x̂0, P0) is on x_0 before y_0 is used; then for each k
 //   update:  K = P⁻Hᵀ(HP⁻Hᵀ + R)⁻¹, x⁺ = x⁻ + K(y − h(x⁻)), P⁺ = (I − KH)P⁻
 //   predict: x⁻_{k+1} = f(x⁺_k, u_k), P⁻_{k+1} = F P⁺ Fᵀ + Q with F = ∂f/∂x at x⁺_k.
 // Missing components of y_k (NaN) are left out of the update (rows of H, R dropped).
@@ -35,7 +35,8 @@ double innovation_nll(const Vec& y, const Vec& h_pred, const Mat& H, const Mat& 
                       const std::vector<int>& obs);
 
 // log 2π: the full Gaussian log-likelihood is −Σ_k (½ m_k log 2π + innovation_nll_k), m_k the observed
-// outputs at k (the convention printed everywhere a likelihood is shown, SPEC §8).
+// outputs at k (the convention printed everywhere a likelihood is shown, docs/conventions.md, "Identification
+// and validation").
 inline constexpr double kLog2Pi = 1.8378770664093454836;
 // ½ log 2π times the number of observed (finite) entries of y: what turns a negative log-likelihood
 // without the constant into the full Gaussian one, log L = −(nll + log_likelihood_constant(y)).

@@ -1,8 +1,8 @@
 #pragma once
-// The full-information (batch) problem over the record k = 0..t (SPEC §3, "CHOLMOD batch"): the
-// window problem with s = 0 and the user's prior (x̂0, P0) on x_0. For a linear model its
-// solution is the Rauch–Tung–Striebel smoother over 0..t, and its last state the Kalman filter's
-// x̂_{t|t}. It is one long window for CholmodWindowSolver.
+// The full-information (batch) problem over the record k = 0..t (docs/conventions.md, "Window solvers",
+// "CHOLMOD batch"): the window problem with s = 0 and the user's prior (x̂0, P0) on x_0. For a linear model
+// its solution is the Rauch–Tung–Striebel smoother over 0..t, and its last state the Kalman filter's x̂_{t|t}.
+// It is one long window for CholmodWindowSolver.
 
 #include "bomhe/solvers/window/cholmod_window_solver.hpp"
 

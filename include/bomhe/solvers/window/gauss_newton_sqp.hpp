@@ -1,7 +1,7 @@
 #pragma once
-// Gauss–Newton SQP for a nonlinear window (SPEC §3, "Structured QP interior point and Gauss–Newton
-// SQP"). The window of window_problem.hpp with w eliminated, w_j = x_{j+1} − f(x_j, u_j), is a
-// nonlinear least-squares problem in X = (x_s..x_t) with simple bounds on x and nonlinear
+// Gauss–Newton SQP for a nonlinear window (docs/conventions.md, "Window solvers", "Structured QP interior
+// point and Gauss–Newton SQP"). The window of window_problem.hpp with w eliminated, w_j = x_{j+1} − f(x_j,
+// u_j), is a nonlinear least-squares problem in X = (x_s..x_t) with simple bounds on x and nonlinear
 // inequalities w_lo ≤ x_{j+1} − f(x_j) ≤ w_hi. Each iteration linearises f and h at the iterate
 // (F_j = ∂f/∂x, H_j = ∂h/∂x), which gives exactly the structured window QP of
 // qp_interior_point.hpp (Gauss–Newton Hessian: the exact gradient, no second derivatives; after

@@ -1,7 +1,7 @@
 #pragma once
-// Ipopt solve of one MHE window (SPEC §3): a TNLP over z = (x_s..x_t, w_s..w_{t−1}) with the
-// dynamics as equality constraints, exact sparse Jacobian and exact Lagrangian Hessian. The sparsity
-// structure is built once per window length and reused; MUMPS is the linear solver.
+// Ipopt solve of one MHE window (docs/conventions.md, "Window solvers"): a TNLP over z = (x_s..x_t,
+// w_s..w_{t−1}) with the dynamics as equality constraints, exact sparse Jacobian and exact Lagrangian
+// Hessian. The sparsity structure is built once per window length and reused; MUMPS is the linear solver.
 //
 // Thread safety: distinct solver objects may be used from different threads. Ipopt 3.11 with
 // MUMPS is not safe for concurrent solves (MUMPS keeps process-wide state; Ipopt >= 3.14 serialises
