@@ -80,7 +80,7 @@ Command add_validate(CLI::App& parent) {
         if (!a->json.empty()) io::claim_output(a->json, "--json");
         if (!a->figures.empty()) make_directory(a->figures);
 
-        ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags, m.parameters};
+        ValidationOptions opt{m.mhe.Q, m.mhe.R, ic.P0, ic.P0_diffuse, ic.x0, a->lags, m.parameters, m.K};
         const ValidationResult v = validate_model(*m.model, record, opt);
         std::cout << "validate " << a->model << " on " << a->record << " (" << record.samples()
                   << " samples; " << ic.describe() << ")\n"

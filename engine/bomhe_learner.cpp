@@ -15,6 +15,7 @@
 #include "algorithm1.hpp"
 #include "bomhe/engine/kalman_objective.hpp"
 #include "bomhe/engine/linear_mhe_pass.hpp"
+#include "bomhe/engine/prediction_error.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
 
 namespace bomhe {
@@ -89,9 +90,7 @@ double spectral_radius_gradient(const Mat& A, Mat& grad) {
   return rho;
 }
 
-const char* objective_name(LearnObjective o) {
-  return o == LearnObjective::mhe_cost ? "mhe-cost" : "likelihood";
-}
+const char* objective_name(LearnObjective o) { return learn_objective_name(o); }
 
 // The final model's log-likelihood, parameter count, AIC and BIC (bomhe_learner.hpp, LearnResult).
 void information_criteria(const Record& record, LearnObjective objective, int parameters,
@@ -128,13 +127,16 @@ class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
         param_(param),
         o_(options),
         passes_([this] { return std::make_unique<LinearMhePass>(record_, o_.mhe); }),  // validates Q, R, …
-        kalman_([this] { return std::make_unique<KalmanObjective>(record_, o_.mhe, param_); }) {}
+        kalman_([this] { return std::make_unique<KalmanObjective>(record_, o_.mhe, param_); }),
+        limit_(o_.initial_theta.empty()
+                   ? 1.0 - o_.stability_margin
+                   : stability_limit(o_.stability_margin, spectral_radius(param_.model(o_.initial_theta[0]).A()))) {}
 
   std::string name() const override { return "learner"; }
   Vec lower() const override { return param_.lower(); }
   Vec upper() const override { return param_.upper(); }
   bool feasible(const Vec& theta) const override {
-    return o_.allow_unstable || spectral_radius(param_.model(theta).A()) < 1.0 - o_.stability_margin;
+    return o_.allow_unstable || spectral_radius(param_.model(theta).A()) < limit_;
   }
   // An infeasible θ is not evaluated: +inf.
   double evaluate(const Vec& theta) const override {
@@ -157,7 +159,7 @@ class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
   void configure(BayesOptOptions& bo) const override {
     if (o_.allow_unstable) return;
     bo.violation = [this](const Vec& theta) {
-      return std::max(0.0, spectral_radius(param_.model(theta).A()) - (1.0 - o_.stability_margin));
+      return std::max(0.0, spectral_radius(param_.model(theta).A()) - limit_);
     };
     bo.known_feasible = [this](const Vec& theta) { return feasible(theta); };
   }
@@ -226,6 +228,8 @@ class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
   const LearnerOptions& o_;
   Pool<LinearMhePass> passes_;
   Pool<KalmanObjective> kalman_;
+  // ρ(A) < limit_: 1 − margin, or what admits the start (prediction_error.hpp, stability_limit).
+  double limit_;
 };
 
 // One bounded local run; every evaluation is returned. The gradient method: L-BFGS when unstable
@@ -243,7 +247,7 @@ std::vector<algorithm1::LocalEvaluation> LinearProblem::local_search(const Vec& 
   Mat unused;
   const bool constrained = lbfgs && !o_.allow_unstable &&
                            (!polish || spectral_radius_gradient(param_.model(start).A(), unused) >
-                                           1.0 - o_.stability_margin - 1e-3);
+                                           limit_ - 1e-3);
   KalmanObjective kf(record_, o_.mhe, param_);  // this search's own workspace
   std::vector<algorithm1::LocalEvaluation> out;
   auto note = [&](const Vec& x, double v, double secs) {
@@ -288,7 +292,7 @@ std::vector<algorithm1::LocalEvaluation> LinearProblem::local_search(const Vec& 
     const double rho = rho_and_gradient(Eigen::Map<const Vec>(xv.data(), d), g);
     if (!grad.empty()) std::copy(g.data(), g.data() + d, grad.begin());
     // A small safety margin inside the feasible set: SLSQP's iterates may overshoot slightly.
-    return std::isfinite(rho) ? rho - (1.0 - o_.stability_margin) + 1e-9 : 1.0;
+    return std::isfinite(rho) ? rho - limit_ + 1e-9 : 1.0;
   };
   learner_support::run_local(run, objective, start, lo, hi, constrained ? &stability : nullptr);
   return out;
@@ -306,7 +310,7 @@ void LinearProblem::local_minimum_check(LearnResult& result) const {
   const double v = value_and_gradient(kf, result.theta, g);
   Vec grho;
   if (!o_.allow_unstable && std::isfinite(v)) {
-    const double slack = 1.0 - o_.stability_margin - rho_and_gradient(result.theta, grho);
+    const double slack = limit_ - rho_and_gradient(result.theta, grho);
     double num = 0.0, den = 0.0;
     for (int i = 0; i < param_.dimension(); ++i) {
       const double tol = 1e-12 * (hi[i] - lo[i]);
@@ -341,6 +345,18 @@ void LinearProblem::estimates(LearnResult& result) const {
       MovingHorizonEstimator(std::make_shared<LinearModel>(param_.model(result.bo_theta)), mhe_bo)
           .run(record_);
   information_criteria(record_, o_.objective, param_.dimension(), result);
+  if (!o_.initial_theta.empty())
+    for (const LearnEvaluation& e : result.history)
+      if (e.theta == o_.initial_theta[0]) {
+        result.start_value = e.value;
+        break;
+      }
+  const Vec lo = param_.lower(), hi = param_.upper();
+  for (int i = 0; i < param_.dimension(); ++i) {
+    const double tol = 1e-9 * (hi[i] - lo[i]);
+    if (result.theta[i] <= lo[i] + tol) result.on_bound.push_back(param_.describe(i) + " (lower)");
+    if (result.theta[i] >= hi[i] - tol) result.on_bound.push_back(param_.describe(i) + " (upper)");
+  }
 }
 
 }  // namespace
@@ -355,13 +371,35 @@ BomheLearner::BomheLearner(ModelParametrization parametrization, LearnerOptions 
     throw InvalidInput(
         "learner: noise log-variances in θ need the likelihood objective (J(θ) only decreases as the "
         "variances grow)");
+  if (param_.has_gain() && options_.objective != LearnObjective::prediction_error)
+    throw InvalidInput("learner: predictor-gain entries (K) in θ need the prediction-error objective");
+  if (error_objective() && (!options_.checkpoint.empty() || options_.resume))
+    throw InvalidInput(
+        "learner: checkpoint and resume belong to the BO phase; the prediction-error and simulation "
+        "objectives run Levenberg–Marquardt from their start");
 }
 
 void BomheLearner::on_progress(std::function<void(const LearnEvaluation&, double)> callback) {
   progress_ = std::move(callback);
 }
 
+bool BomheLearner::error_objective() const {
+  return options_.objective == LearnObjective::prediction_error ||
+         options_.objective == LearnObjective::simulation;
+}
+
 LearnResult BomheLearner::learn(const Record& record) {
+  if (error_objective()) {
+    LearnResult result = learn_by_error(checked_record(record, param_.base()), param_, options_);
+    if (progress_) {
+      double best = std::numeric_limits<double>::infinity();
+      for (const LearnEvaluation& e : result.history) {
+        if (e.finite) best = std::min(best, e.value);
+        progress_(e, best);
+      }
+    }
+    return result;
+  }
   const LinearProblem problem(record, param_, options_);  // checks the record, builds J(θ)
   return algorithm1::run(problem, options_, progress_);
 }
@@ -372,6 +410,19 @@ int BomheLearner::refinement_budget() const {
 
 std::string LearnResult::brief_report() const {
   std::ostringstream os;
+  if (objective == LearnObjective::prediction_error || objective == LearnObjective::simulation) {
+    os << "BOMHE (" << objective_name(objective) << ", −log L with Σ̂ concentrated out, ½ log 2π included): start "
+       << std::setprecision(8) << start_value + objective_constant << " -> result " << value + objective_constant
+       << " (" << refine_method << ", " << history.size() << " evaluations, " << std::setprecision(3)
+       << bo_seconds + refine_seconds << " s)";
+    if (refine_infeasible > 0) os << "; " << refine_infeasible << " steps rejected (unstable A or A − K C)";
+    if (similarity_freedom) os << "; states defined only up to a change of coordinates";
+    for (const std::string& b : on_bound) os << "\nwarning: " << b << " ends on its bound";
+    os << "\nfinal model: log-likelihood " << std::setprecision(10) << log_likelihood << " (full Gaussian), "
+       << parameters << " parameters (x0 included), AIC " << aic << ", BIC " << bic << " (N = " << observations
+       << ")";
+    return os.str();
+  }
   const auto bo_evals =
       std::count_if(history.begin(), history.end(), [](const LearnEvaluation& e) { return !e.refinement; });
   os << "BOMHE (" << objective_name(objective)
@@ -388,6 +439,10 @@ std::string LearnResult::brief_report() const {
     os << "; " << bo_infeasible << " BO proposals and " << refine_infeasible
        << " refinement points infeasible (unstable A)";
   if (similarity_freedom) os << "; states defined only up to a change of coordinates";
+  if (std::isfinite(start_value))
+    os << "\nstart -> result: " << std::setprecision(8) << start_value + objective_constant << " -> "
+       << value + objective_constant;
+  for (const std::string& b : on_bound) os << "\nwarning: " << b << " ends on its bound";
   os << "\nfinal model: log-likelihood " << std::setprecision(10) << log_likelihood << " (full Gaussian), "
      << parameters << " parameters, AIC " << aic << ", BIC " << bic << " (N = " << observations << ")";
   return os.str();

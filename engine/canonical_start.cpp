@@ -5,7 +5,7 @@ namespace bomhe {
 namespace {
 
 CanonicalStart start_of(const ObservableCanonical& oc) {
-  return {std::make_shared<const LinearModel>(oc.model), oc.free_A(), oc.indices};
+  return {std::make_shared<const LinearModel>(oc.model), oc.free_A(), oc.indices, Mat()};
 }
 
 }  // namespace
@@ -26,7 +26,9 @@ CanonicalStart canonical_start(const IdentifiedModel& identified, MheOptions& mh
   mhe.x0 = oc.T * identified.x0;
   mhe.Q = 0.5 * (mhe.Q + mhe.Q.transpose()).eval();
   mhe.P0 = 0.5 * (mhe.P0 + mhe.P0.transpose()).eval();
-  return start_of(oc);
+  CanonicalStart start = start_of(oc);
+  if (identified.subspace.K.rows() == oc.T.cols()) start.K = oc.T * identified.subspace.K;
+  return start;
 }
 
 }  // namespace bomhe

@@ -42,8 +42,12 @@ ModelParametrization::ModelParametrization(LinearModel base, std::vector<FreeEnt
         rows = base_.ny();
         cols = 1;
         break;
+      case 'K':
+        rows = base_.nx();
+        cols = base_.ny();
+        break;
       default:
-        throw InvalidInput(name + ": matrix must be 'A', 'B', 'C', 'c', 'Q' or 'R', got '" +
+        throw InvalidInput(name + ": matrix must be 'A', 'B', 'C', 'c', 'Q', 'R' or 'K', got '" +
                            std::string(1, e.matrix) + "'");
     }
     if (e.row < 0 || e.row >= rows || e.col < 0 || e.col >= cols)
@@ -106,7 +110,7 @@ LinearModel ModelParametrization::model(const Vec& theta) const {
     const FreeEntry& e = free_[static_cast<std::size_t>(i)];
     if (e.matrix == 'c')
       c[e.row] = theta[i];
-    else if (e.matrix == 'Q' || e.matrix == 'R')
+    else if (e.matrix == 'Q' || e.matrix == 'R' || e.matrix == 'K')
       continue;
     else
       matrix_of(e.matrix, A, B, C)(e.row, e.col) = theta[i];
@@ -114,7 +118,7 @@ LinearModel ModelParametrization::model(const Vec& theta) const {
   return LinearModel(std::move(A), std::move(B), std::move(C), std::move(c));
 }
 
-Vec ModelParametrization::theta(const LinearModel& m, const Mat* Q, const Mat* R) const {
+Vec ModelParametrization::theta(const LinearModel& m, const Mat* Q, const Mat* R, const Mat* K) const {
   if (m.nx() != base_.nx() || m.nu() != base_.nu() || m.ny() != base_.ny())
     throw InvalidInput("model parametrization: the model's shape differs from the base model's");
   Vec th(dimension());
@@ -127,6 +131,13 @@ Vec ModelParametrization::theta(const LinearModel& m, const Mat* Q, const Mat* R
         throw InvalidInput("model parametrization: " + describe(i) + " needs a " + std::to_string(n) + "x" +
                            std::to_string(n) + " covariance with a positive diagonal");
       th[i] = std::log((*M)(e.row, e.row));
+      continue;
+    }
+    if (e.matrix == 'K') {
+      if (!K || K->rows() != base_.nx() || K->cols() != base_.ny())
+        throw InvalidInput("model parametrization: " + describe(i) + " needs an " + std::to_string(base_.nx()) +
+                           "x" + std::to_string(base_.ny()) + " predictor gain K");
+      th[i] = (*K)(e.row, e.col);
       continue;
     }
     th[i] = e.matrix == 'A'   ? m.A()(e.row, e.col)
@@ -150,6 +161,21 @@ bool ModelParametrization::has_noise() const {
   for (const FreeEntry& e : free_)
     if (e.matrix == 'Q' || e.matrix == 'R') return true;
   return false;
+}
+
+bool ModelParametrization::has_gain() const {
+  for (const FreeEntry& e : free_)
+    if (e.matrix == 'K') return true;
+  return false;
+}
+
+Mat ModelParametrization::gain(const Vec& theta, const Mat& K) const {
+  if (theta.size() != dimension() || K.rows() != base_.nx() || K.cols() != base_.ny())
+    throw InvalidInput("model parametrization: gain needs a θ of the parametrization's size and an nx x ny K");
+  Mat out = K;
+  for (std::size_t i = 0; i < free_.size(); ++i)
+    if (free_[i].matrix == 'K') out(free_[i].row, free_[i].col) = theta[static_cast<Eigen::Index>(i)];
+  return out;
 }
 
 namespace {
@@ -186,15 +212,18 @@ std::string ModelParametrization::describe(int i) const {
   if (e.matrix == 'Q' || e.matrix == 'R')
     return "log" + std::string(1, e.matrix) + "(" + std::to_string(e.row + 1) + ")";
   if (e.matrix == 'c') return "c(" + std::to_string(e.row + 1) + ")";
+  if (e.matrix == 'K')
+    return "K(" + std::to_string(e.row + 1) + "," + std::to_string(e.col + 1) + ")";
   return std::string(1, e.matrix) + "(" + std::to_string(e.row + 1) + "," + std::to_string(e.col + 1) + ")";
 }
 
-ModelParametrization ModelParametrization::around_base(double width, const Mat* Q, const Mat* R) const {
-  const Vec theta0 = theta(base_, Q, R);
+ModelParametrization ModelParametrization::around_base(double width, const Mat* Q, const Mat* R,
+                                                       const Mat* K) const {
+  const Vec theta0 = theta(base_, Q, R, K);
   std::vector<FreeEntry> free = free_;
   for (std::size_t i = 0; i < free.size(); ++i) {
     FreeEntry& e = free[i];
-    if (e.matrix == 'Q' || e.matrix == 'R') continue;  // noise entries keep their own bounds
+    if (e.matrix == 'Q' || e.matrix == 'R' || e.matrix == 'K') continue;  // they keep their own bounds
     double mean = 0.0;
     int count = 0;
     for (std::size_t j = 0; j < free.size(); ++j)

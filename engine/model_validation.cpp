@@ -4,6 +4,10 @@
 #include <iomanip>
 #include <limits>
 #include <sstream>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/QR>
 
 #include "bomhe/engine/initial_state.hpp"
 #include "bomhe/models/validation.hpp"
@@ -128,6 +132,76 @@ void information_criteria(const LinearModel& model, const Record& record, const 
                 : kNaN;
 }
 
+// The innovation form's fixed-gain predictor from x0 (ValidationOptions::K): x̂ (nx x T) and the
+// innovations (NaN where y is missing).
+void fixed_gain_predictor(const LinearModel& model, const Mat& u, const Mat& y, const Mat& K, const Vec& x0,
+                          Mat& x_pred, Mat& e) {
+  const Eigen::Index n = y.cols();
+  const int ny = model.ny();
+  x_pred.resize(model.nx(), n);
+  e.resize(ny, n);
+  Vec x = x0, ek(ny);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    x_pred.col(k) = x;
+    ek.noalias() = y.col(k) - model.C() * x;
+    e.col(k) = ek;
+    for (int i = 0; i < ny; ++i)
+      if (!std::isfinite(ek[i])) ek[i] = 0.0;
+    x = model.drive(u.col(k)) + model.A() * x + K * ek;
+  }
+}
+
+// The least-squares x0 of the fixed-gain predictor's innovations: e_k(x0) = e_k(0) − C M_k x0 with
+// M_0 = I, M_{k+1} = (A − K E_k C) M_k (E_k: the observed outputs), by a rank-revealing QR.
+Vec fixed_gain_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& K) {
+  const int nx = model.nx(), ny = model.ny();
+  Mat xp, e0;
+  fixed_gain_predictor(model, u, y, K, Vec::Zero(nx), xp, e0);
+  const Eigen::Index n = y.cols();
+  Mat Phi = Mat::Zero(ny * n, nx);
+  Vec r = Vec::Zero(ny * n);
+  Mat M = Mat::Identity(nx, nx), CM;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    CM.noalias() = model.C() * M;
+    for (int i = 0; i < ny; ++i) {
+      if (!std::isfinite(y(i, k))) {
+        CM.row(i).setZero();
+        continue;
+      }
+      Phi.row(k * ny + i) = CM.row(i);
+      r[k * ny + i] = e0(i, k);
+    }
+    M = (model.A() * M - K * CM).eval();
+    if (!M.allFinite()) break;  // an unstable predictor: the later rows carry nothing usable
+  }
+  Eigen::ColPivHouseholderQR<Mat> qr(Phi);
+  qr.setThreshold(1e-10);
+  const Vec x0 = qr.solve(r);
+  return x0.allFinite() ? x0 : Vec::Zero(nx);
+}
+
+// −½ Σ_k (m_k log 2π + log det R_oo + e_oᵀ R_oo⁻¹ e_o) over the observed components o of each sample.
+double fixed_gain_log_likelihood(const Mat& e, const Mat& R) {
+  double ll = 0.0;
+  for (Eigen::Index k = 0; k < e.cols(); ++k) {
+    std::vector<int> obs;
+    for (int i = 0; i < e.rows(); ++i)
+      if (std::isfinite(e(i, k))) obs.push_back(i);
+    if (obs.empty()) continue;
+    const auto m = static_cast<Eigen::Index>(obs.size());
+    Mat Ro(m, m);
+    Vec eo(m);
+    for (Eigen::Index a = 0; a < m; ++a) {
+      eo[a] = e(obs[static_cast<std::size_t>(a)], k);
+      for (Eigen::Index b = 0; b < m; ++b) Ro(a, b) = R(obs[static_cast<std::size_t>(a)], obs[static_cast<std::size_t>(b)]);
+    }
+    const Eigen::LLT<Mat> llt(Ro);
+    const double logdet = 2.0 * Mat(llt.matrixL()).diagonal().array().log().sum();
+    ll -= 0.5 * (static_cast<double>(m) * 1.8378770664093453 + logdet + eo.dot(llt.solve(eo)));
+  }
+  return ll;
+}
+
 }  // namespace
 
 ValidationResult validate_model(const LinearModel& model, const Record& record,
@@ -157,18 +231,37 @@ ValidationResult validate_model(const LinearModel& model, const Record& record,
   res.x0_simulation = opt.x0.size() ? opt.x0 : free_run_initial_state(model, u, record.y, opt.R);
   res.y_simulated = free_run_outputs(model, u, res.x0_simulation, n);
 
-  // Kalman predictor (square-root form; the exact diffuse initialisation with a diffuse P0).
-  res.x0_predictor = opt.x0.size() ? opt.x0 : smoothed_initial_state(model, u, record.y, opt.Q, opt.R);
-  KalmanOptions ko{opt.Q, opt.R, opt.P0, res.x0_predictor};
-  if (opt.P0_diffuse) ko.prior = KalmanPrior::diffuse;
-  const KalmanResult kf = kalman_filter(model, u, record.y, ko);
-  res.y_one_step = model.C() * kf.x_predicted;
-  res.innovations = record.y - res.y_one_step;  // NaN where y is missing
-  for (Eigen::Index k = 0; k < n; ++k)
-    if (kf.diffuse_updates[static_cast<std::size_t>(k)] > 0) res.innovations.col(k).setConstant(kNaN);
-  res.log_likelihood = kf.log_likelihood;
-  res.diffuse_samples = kf.diffuse_samples;
-  information_criteria(model, record, opt, res);
+  if (opt.K.size()) {
+    // The innovation form's own predictor (ValidationOptions::K).
+    if (opt.K.rows() != nx || opt.K.cols() != ny)
+      throw InvalidInput("validate_model: the predictor gain K must be " + std::to_string(nx) + "x" +
+                         std::to_string(ny));
+    require_finite(opt.K, "validate_model: predictor gain K");
+    res.x0_predictor = opt.x0.size() ? opt.x0 : fixed_gain_initial_state(model, u, record.y, opt.K);
+    Mat xp;
+    fixed_gain_predictor(model, u, record.y, opt.K, res.x0_predictor, xp, res.innovations);
+    res.y_one_step = model.C() * xp;
+    if (!res.y_one_step.allFinite())
+      throw NumericalFailure("validate_model: the predictor A − K C diverges on this record");
+    res.log_likelihood = fixed_gain_log_likelihood(res.innovations, opt.R);
+    res.diffuse_samples = 0;
+    ValidationOptions counted = opt;
+    counted.P0_diffuse = false;  // x0 is estimated by least squares here
+    information_criteria(model, record, counted, res);
+  } else {
+    // Kalman predictor (square-root form; the exact diffuse initialisation with a diffuse P0).
+    res.x0_predictor = opt.x0.size() ? opt.x0 : smoothed_initial_state(model, u, record.y, opt.Q, opt.R);
+    KalmanOptions ko{opt.Q, opt.R, opt.P0, res.x0_predictor};
+    if (opt.P0_diffuse) ko.prior = KalmanPrior::diffuse;
+    const KalmanResult kf = kalman_filter(model, u, record.y, ko);
+    res.y_one_step = model.C() * kf.x_predicted;
+    res.innovations = record.y - res.y_one_step;  // NaN where y is missing
+    for (Eigen::Index k = 0; k < n; ++k)
+      if (kf.diffuse_updates[static_cast<std::size_t>(k)] > 0) res.innovations.col(k).setConstant(kNaN);
+    res.log_likelihood = kf.log_likelihood;
+    res.diffuse_samples = kf.diffuse_samples;
+    information_criteria(model, record, opt, res);
+  }
 
   res.fit_percent.resize(ny);
   res.simulation_rms.resize(ny);

@@ -37,8 +37,8 @@ SubspaceStart identify_learner_start(const Record& record, int nx, bool offset, 
     LinearMhePass pass(record, mhe);
     const PassOutput& pass_out = pass.evaluate(im.model());  // a reference into `pass`
     const double v = !pass_out.success                            ? std::numeric_limits<double>::infinity()
-                     : lo.objective == LearnObjective::likelihood ? pass_out.neg_log_likelihood
-                                                                  : pass_out.total_cost;
+                     : lo.objective != LearnObjective::mhe_cost ? pass_out.neg_log_likelihood
+                                                                : pass_out.total_cost;
     if (v < best_value || out.model.subspace.order == 0) {
       if (v < best_value) best_value = v;
       out.model = std::move(im);
@@ -61,7 +61,7 @@ SubspaceStart identify_learner_start(const Record& record, int nx, bool offset, 
   } else if (automatic_s > nx + 1) {
     std::ostringstream os;
     os << "block rows s = " << out.model.subspace.block_rows << " (the best "
-       << (lo.objective == LearnObjective::likelihood ? "-log L" : "J") << " of s = " << nx + 1 << ".."
+       << (lo.objective != LearnObjective::mhe_cost ? "-log L" : "J") << " of s = " << nx + 1 << ".."
        << automatic_s << ": " << std::setprecision(6) << best_value << ")";
     out.notes.push_back(os.str());
   }

@@ -1,5 +1,6 @@
 #include "io/learn_spec.hpp"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <set>
@@ -138,8 +139,13 @@ void read_search_options(const JsonFields& in, const json& j, LearnerBaseOptions
       o.objective = LearnObjective::mhe_cost;
     else if (s == "likelihood")
       o.objective = LearnObjective::likelihood;
+    else if (s == "prediction-error")
+      o.objective = LearnObjective::prediction_error;
+    else if (s == "simulation")
+      o.objective = LearnObjective::simulation;
     else
-      in.fail("objective", "expected \"mhe-cost\" or \"likelihood\", got \"" + s + "\"");
+      in.fail("objective", "expected \"mhe-cost\", \"likelihood\", \"prediction-error\" or \"simulation\", got \"" +
+                               s + "\"");
   }
   if (const json* v = in.member(j, "refine", "")) o.refine = in.boolean(*v, "refine");
   if (const json* v = in.member(j, "refine_starts", ""))
@@ -289,6 +295,7 @@ void read_box_and_initial(const JsonFields& in, const json& j, LearnSpec& spec) 
   }
   if (const json* v = in.member(j, "box_width", "")) {
     spec.box_width = in.number(*v, "box_width");
+    spec.box_width_given = true;
     if (!(spec.box_width > 0.0)) in.fail("box_width", "must be positive");
   }
   if (const json* v = in.member(j, "initial", "")) {
@@ -357,6 +364,7 @@ int free_count(const LearnSpec& spec) {
   }
   if (spec.offset) d += nx;
   if (spec.learn_noise) d += nx + ny;
+  if (spec.options.objective == LearnObjective::prediction_error) d += nx * ny;  // K
   return d;
 }
 
@@ -397,6 +405,12 @@ LearnSpec parse_learn_spec(const std::string& text, const std::string& file) {
     }
   }
   read_linear_options(in, j, spec);
+  // The error objectives search by Levenberg–Marquardt under the stability constraints, which bound
+  // the model; their default box only keeps it finite.
+  const LearnObjective objective = spec.options.objective;
+  if (!spec.box_width_given &&
+      (objective == LearnObjective::prediction_error || objective == LearnObjective::simulation))
+    spec.box_width = 100.0;
   read_initial_theta(in, j, spec);
   spec.mae_states = mae_states(in, j, spec.base->nx());
   spec.columns = column_map(in, j, file);
@@ -494,6 +508,8 @@ GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file
     if (!in.boolean(*v, "state_bounds")) mhe.bounds = Bounds();
 
   read_search_options(in, j, o);
+  if (o.objective == LearnObjective::prediction_error || o.objective == LearnObjective::simulation)
+    in.fail("objective", "grey-box learning takes \"mhe-cost\" or \"likelihood\"");
   if (const json* v = in.member(j, "hessian_step", "")) {
     o.hessian_step = in.number(*v, "hessian_step");
     if (!(o.hessian_step > 0.0 && o.hessian_step <= 0.1))
@@ -517,9 +533,26 @@ namespace {
 // "initial": "subspace": the model identify_learner_start chooses (engine/subspace_start.hpp)
 // replaces the base, in observable canonical form, with its Q, R, x0 (estimated for this record, not
 // carried over) and steady-state prediction covariance P0 (engine/canonical_start.hpp).
+// The predictor gain of the base's Q, R (S = 0): K = A P Cᵀ (C P Cᵀ + R)⁻¹, P the steady-state prediction
+// covariance; zero when Q, R are not given or the Riccati recursion does not converge.
+Mat steady_state_gain(const LinearModel& base, const MheOptions& mhe) {
+  const int nx = base.nx(), ny = base.ny();
+  if (mhe.Q.rows() != nx || mhe.R.rows() != ny) return Mat::Zero(nx, ny);
+  try {
+    const Mat P = steady_state_prediction_covariance(base.A(), base.C(), mhe.Q, mhe.R, Mat::Zero(nx, ny));
+    const Mat S = base.C() * P * base.C().transpose() + mhe.R;
+    const Mat K = S.ldlt().solve(base.C() * P * base.A().transpose()).transpose();  // S symmetric
+    return K.allFinite() ? K : Mat::Zero(nx, ny);
+  } catch (const InvalidInput&) {
+    return Mat::Zero(nx, ny);
+  }
+}
+
 std::vector<std::string> start_from_subspace(LearnSpec& spec, const Record& record) {
   SubspaceStart start = identify_learner_start(record, spec.base->nx(), spec.offset, spec.options);
-  use_canonical_start(canonical_start(start.model, spec.options.mhe), spec);
+  const CanonicalStart canonical = canonical_start(start.model, spec.options.mhe);
+  use_canonical_start(canonical, spec);
+  spec.options.gain = canonical.K;  // the identified Kalman gain, S included
   return std::move(start.notes);
 }
 
@@ -529,6 +562,8 @@ LearnSetup prepare_learn(LearnSpec& spec, const Record& record) {
   std::vector<std::string> notes;
   // Before the options are copied: the identified model brings its own Q, R, P0 and x0.
   if (spec.initial_subspace) notes = start_from_subspace(spec, record);
+  if (spec.options.objective == LearnObjective::prediction_error && spec.options.gain.size() == 0)
+    spec.options.gain = steady_state_gain(*spec.base, spec.options.mhe);
   LearnerOptions options = spec.options;
   ModelParametrization param = make_parametrization(spec);
   add_initial_design(spec, param, options);

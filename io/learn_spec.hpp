@@ -8,7 +8,10 @@
 //     "free_C": false             ("all" only: C free as well),
 //     "offset": false, "offset_bounds": [-10, 10]   (learn the offset c as well),
 //     "Q", "R", "P0", "x0", "horizon"   (override those of the base),
-//     "budget": 200, "seed": 1, "objective": "mhe-cost" | "likelihood", "refine": true,
+//     "budget": 200, "seed": 1, "objective": "mhe-cost" | "likelihood" | "prediction-error" | "simulation"
+//     (the last two: engine/prediction_error.hpp; "prediction-error" adds the predictor gain K, nx x ny,
+//     to θ, started from the identified Kalman gain, else from the steady-state gain of Q, R; both run
+//     Levenberg–Marquardt from the start, without the BO phase), "refine": true,
 //     "refine_starts": 5, "refine_evaluations": 0 (auto: 100 d^2), "batch": 1 (proposals per BO
 //     iteration: with the seed it fixes the result), "threads": 1 (evaluations at once: only the
 //     speed), "initial_points": -1, "initial_theta": [[..], ..], "xi": 0.01, "log_transform": true,
@@ -20,7 +23,7 @@
 //     "initial": "none" | "base" (θ of the base model first in the design) | "subspace" (with
 //                "observable-canonical": a model identified from the record by subspace identification,
 //                in canonical form, replaces the base, with its Q, R, x0 and steady-state P0),
-//     "box": "given" | "around-initial", "box_width": 0.5 }
+//     "box": "given" | "around-initial", "box_width": 0.5 (100 with "prediction-error" and "simulation") }
 //
 // "free": "observable-canonical" converts the base to the observable canonical form
 // (engine/canonical_start.hpp, docs/identification.md); its α entries, all of B (and c with "offset") are
@@ -66,7 +69,8 @@ struct LearnSpec {
   bool initial_base = false;
   bool initial_subspace = false;  // "initial": "subspace" (done by the caller: see cmd_learn.cpp)
   bool box_around_initial = false;
-  double box_width = 0.5;
+  double box_width = 0.5;  // 100 for the prediction-error and simulation objectives unless given
+  bool box_width_given = false;
 };
 
 LearnSpec parse_learn_spec(const std::string& text, const std::string& file);
@@ -146,15 +150,25 @@ inline ModelParametrization make_parametrization(const LearnSpec& spec) {
                       spec.noise_bounds_given ? spec.noise_hi : v + spread});
     }
   }
+  if (spec.options.objective == LearnObjective::prediction_error) {
+    // The predictor gain K of the innovation form, around its start (prepare_learn): the box only
+    // keeps the search finite; A − K C's stability is what bounds K.
+    const Mat K0 = spec.options.gain.size() ? spec.options.gain : Mat::Zero(base.nx(), base.ny());
+    const double scale = std::max(K0.size() ? K0.cwiseAbs().maxCoeff() : 0.0, 1.0);
+    for (int i = 0; i < base.nx(); ++i)
+      for (int j = 0; j < base.ny(); ++j)
+        free.push_back({'K', i, j, K0(i, j) - 100.0 * scale, K0(i, j) + 100.0 * scale});
+  }
   ModelParametrization param(base, std::move(free));
-  return spec.box_around_initial ? param.around_base(spec.box_width, &mhe.Q, &mhe.R) : param;
+  return spec.box_around_initial ? param.around_base(spec.box_width, &mhe.Q, &mhe.R, &spec.options.gain)
+                                 : param;
 }
 
 // The spec's initial design: θ of the base model first when "initial": "base", then the listed points.
 inline void add_initial_design(const LearnSpec& spec, const ModelParametrization& param,
                                LearnerOptions& options) {
   if (!spec.initial_base) return;
-  const Vec theta0 = param.theta(*spec.base, &options.mhe.Q, &options.mhe.R);
+  const Vec theta0 = param.theta(*spec.base, &options.mhe.Q, &options.mhe.R, &options.gain);
   for (int i = 0; i < param.dimension(); ++i)
     if (!(theta0[i] >= param.lower()[i] && theta0[i] <= param.upper()[i]))
       throw InvalidInput("learn spec: \"initial\": \"base\": the base model's " + param.describe(i) + " = " +

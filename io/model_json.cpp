@@ -15,7 +15,7 @@ namespace {
 
 const std::vector<std::string> kModelKeys = {"A",    "B",    "C",    "c",       "Q",
                                              "R",    "P0",   "x0",   "horizon", "x_lo",
-                                             "x_hi", "w_lo", "w_hi", "name",    "description"};
+                                             "x_hi", "w_lo", "w_hi", "name",    "description", "K"};
 
 void read_bounds(const JsonFields& in, const json& j, const std::string& path, const char* lo_key,
                  const char* hi_key, int n, Vec& lo, Vec& hi, bool noise) {
@@ -108,6 +108,12 @@ ModelFile model_from_json(const json& j, const std::string& file, const std::str
   ModelFile out;
   out.model = std::make_shared<const LinearModel>(A, B, C, c);
   estimator_from_json(j, file, path, nx, ny, weights_required, out);
+  if (const json* jk = in.member(j, "K", path)) {
+    out.K = in.matrix(*jk, join_path(path, "K"), nx);
+    if (out.K.cols() != ny)
+      in.fail(join_path(path, "K"), "expected " + std::to_string(ny) + " columns (the outputs of C), got " +
+                                        std::to_string(out.K.cols()));
+  }
   return out;
 }
 
@@ -145,12 +151,13 @@ void estimator_to_json(const MheOptions& mhe, json& j) {
   }
 }
 
-json model_to_json(const LinearModel& model, const MheOptions& mhe) {
+json model_to_json(const LinearModel& model, const MheOptions& mhe, const Mat& K) {
   json j;
   j["A"] = to_json(model.A());
   if (model.nu() > 0) j["B"] = to_json(model.B());
   j["C"] = to_json(model.C());
   if (!model.c().isZero(0.0)) j["c"] = to_json(model.c());
+  if (K.size()) j["K"] = to_json(K);
   estimator_to_json(mhe, j);
   return j;
 }

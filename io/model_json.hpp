@@ -3,7 +3,10 @@
 //
 //   { "A": [[..], ..],  "B": [[..], ..] (optional: no input),  "C": [[..], ..],  "c": [..] (optional),
 //     "Q": cov, "R": cov, "P0": cov,  "x0": [..] (optional, zeros),  "horizon": N (optional, 10),
-//     "x_lo", "x_hi", "w_lo", "w_hi": bounds (optional; a number or a list, "inf"/"-inf" allowed) }
+//     "x_lo", "x_hi", "w_lo", "w_hi": bounds (optional; a number or a list, "inf"/"-inf" allowed),
+//     "K": [[..], ..] (optional, nx x ny: the predictor gain of the innovation form x⁺ = A x + B u + c + K e,
+//          y = C x + e with cov(e) = R, which a prediction-error learn writes; validation's one-step
+//          prediction and likelihood then use this predictor, the MHE keeps Q and R) }
 //
 // A covariance is a number s (s·I), a list (its diagonal) or a full matrix, and must be SPD (the
 // costs use its inverse, SPEC §2); "P0" may also be "diffuse". A learn-result file is accepted too: its
@@ -27,6 +30,7 @@ struct ModelFile {
   // A learn result's free parameters (its θ entries, "theta_names"); -1 for a plain model file, whose
   // count follows model_parameter_count (engine/model_validation.hpp).
   int parameters = -1;
+  Mat K;  // "K": the innovation form's predictor gain (empty when absent)
 };
 
 ModelFile parse_model_json(const std::string& text, const std::string& file);
@@ -44,7 +48,7 @@ void estimator_from_json(const nlohmann::json& j, const std::string& file, const
                          int ny, bool weights_required, ModelFile& out);
 void estimator_to_json(const MheOptions& mhe, nlohmann::json& j);
 // The inverse of parse_model_json (what `bomhe learn` writes for the learned model).
-nlohmann::json model_to_json(const LinearModel& model, const MheOptions& mhe);
+nlohmann::json model_to_json(const LinearModel& model, const MheOptions& mhe, const Mat& K = Mat());
 void write_model_json(const std::string& path, const LinearModel& model, const MheOptions& mhe);  // atomic
 
 }  // namespace bomhe::io

@@ -69,12 +69,17 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
   json j;
   j["format"] = kFormat;
   j["version"] = version;
-  j["objective"] = result.objective == LearnObjective::likelihood ? "likelihood" : "mhe-cost";
+  j["objective"] = learn_objective_name(result.objective);
   MheOptions mhe = options.mhe;
   mhe.bounds = Bounds();  // the learner ignores bounds; the learned model is stated without them
   if (result.Q.size()) mhe.Q = result.Q;  // learned when θ holds noise log-variances
   if (result.R.size()) mhe.R = result.R;
-  j["model"] = model_to_json(*result.model, mhe);
+  if (result.x0.size()) mhe.x0 = result.x0;  // estimated by the error objectives
+  j["model"] = model_to_json(*result.model, mhe, result.K);
+  if (std::isfinite(result.start_value)) j["start_value"] = result.start_value;
+  json bound = json::array();
+  for (const std::string& b : result.on_bound) bound.push_back(b);
+  j["on_bound"] = std::move(bound);
   j["theta_names"] = theta_names;
   j["bo"] = {{"theta", to_json(result.bo_theta)},
              {"value", finite_or_null(result.bo_value)},

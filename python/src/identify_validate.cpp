@@ -131,6 +131,8 @@ std::shared_ptr<Validated> validate(const Record& record, const py::object& mode
   ValidationOptions opt;
   opt.max_lag = lags;
   opt.parameters = file.parameters;  // a learn result's θ entries; -1: counted from the model
+  // A model file's innovation-form gain (a prediction-error learn's "K"), unless Q or R are given.
+  if (from_file && Q.is_none() && R.is_none()) opt.K = file.K;
   if (!Q.is_none())
     opt.Q = given_covariance(Q, "Q", nx);
   else if (from_file)

@@ -187,6 +187,7 @@ py::dict model_file_dict(const io::ModelFile& m) {
   d["P0"] = matrix_array(m.mhe.P0);
   d["x0"] = vector_array(m.mhe.x0);
   d["horizon"] = m.mhe.horizon;
+  if (m.K.size()) d["K"] = matrix_array(m.K);  // the innovation form's predictor gain (prediction-error)
   py::dict b;
   if (m.mhe.bounds.x_lo.size()) {
     b["x_lo"] = vector_array(m.mhe.bounds.x_lo);
@@ -709,10 +710,14 @@ PYBIND11_MODULE(_bomhe, mod) {
   // ---- learning
   py::class_<Learned, std::shared_ptr<Learned>>(mod, "LearnResult")
       .def_property_readonly("objective",
-                             [](const Learned& l) {
-                               return l.result.objective == LearnObjective::mhe_cost ? "mhe-cost"
-                                                                                     : "likelihood";
+                             [](const Learned& l) { return learn_objective_name(l.result.objective); })
+      .def_property_readonly("K",
+                             [](const Learned& l) -> py::object {
+                               if (!l.result.K.size()) return py::none();
+                               return matrix_array(l.result.K);
                              })
+      .def_property_readonly("start_value", [](const Learned& l) { return l.result.start_value; })
+      .def_property_readonly("on_bound", [](const Learned& l) { return l.result.on_bound; })
       .def_property_readonly(
           "theta", [](py::object s) { return vector_view(s.cast<const Learned&>().result.theta, s); })
       .def_property_readonly("value", [](const Learned& l) { return l.result.value; })

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -31,8 +32,13 @@ struct LearnerOptions : LearnerBaseOptions {
   // Stability as a constraint (docs/learning-from-data.md): θ whose A has spectral radius >= 1 −
   // stability_margin is infeasible: it is not passed to the MHE, its value is +inf in the history and
   // the checkpoint, and the GP sees it at the worst feasible value (the BO's rule for non-finite values).
+  // (When the start, options' first initial_theta, lies beyond the margin, the limit is halfway from its
+  // ρ to 1: engine/prediction_error.hpp, stability_limit.)
   double stability_margin = 1e-3;
   bool allow_unstable = false;
+  // The prediction-error objective's start for the predictor gain K (nx x ny) of the innovation form,
+  // the entries θ does not hold included (empty: zero).
+  Mat gain;
 };
 
 struct LearnResult : LearnerBaseResult {
@@ -58,6 +64,14 @@ struct LearnResult : LearnerBaseResult {
   int parameters = 0, observations = 0;
   double aic = 0.0, bic = 0.0;
   double objective_constant = 0.0;
+  // The start's objective (the first point of the initial design, or the error objectives' start;
+  // NaN without one), the predictor gain of the prediction-error objective (empty otherwise) and
+  // the initial state the error objectives estimated (empty otherwise).
+  double start_value = std::numeric_limits<double>::quiet_NaN();
+  Mat K;
+  Vec x0;
+  // The θ entries that end on a bound of their box (describe names; each a warning for the user).
+  std::vector<std::string> on_bound;
   std::string brief_report() const;
   std::string full_report() const;
 };
@@ -73,6 +87,7 @@ class BomheLearner {
   int refinement_budget() const;
 
  private:
+  bool error_objective() const;  // prediction-error or simulation (engine/prediction_error.hpp)
   ModelParametrization param_;
   LearnerOptions options_;
   std::function<void(const LearnEvaluation&, double)> progress_;

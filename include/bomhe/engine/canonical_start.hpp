@@ -17,6 +17,7 @@ struct CanonicalStart {
   std::shared_ptr<const LinearModel> base;  // the model in canonical form
   std::vector<std::pair<int, int>> free_A;  // its α entries (ObservableCanonical::free_A)
   std::vector<int> indices;                 // the observability indices
+  Mat K;  // an identified model's Kalman gain in the canonical coordinates (T K; empty otherwise)
 };
 
 // The spec's base in canonical form; Q, P0 and x0 of `mhe` (given in the base's coordinates) become

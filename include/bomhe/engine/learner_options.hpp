@@ -18,7 +18,25 @@ namespace bomhe {
 enum class LearnObjective {
   mhe_cost,    // the paper's J(θ) = Σ_t J'_t (default)
   likelihood,  // Σ_k ½(e_kᵀS_k⁻¹e_k + log det S_k) of the same pass's innovations
+  // The linear learner only (engine/prediction_error.hpp, docs/conventions.md "Learning objectives"):
+  prediction_error,  // ½ N log det of the one-step prediction errors' covariance, innovation form with K
+  simulation,        // the same of the free-run (output) errors, x0 estimated
 };
+
+// "mhe-cost", "likelihood", "prediction-error" or "simulation" (the learn spec's names).
+inline const char* learn_objective_name(LearnObjective o) {
+  switch (o) {
+    case LearnObjective::mhe_cost:
+      return "mhe-cost";
+    case LearnObjective::likelihood:
+      return "likelihood";
+    case LearnObjective::prediction_error:
+      return "prediction-error";
+    case LearnObjective::simulation:
+      return "simulation";
+  }
+  return "mhe-cost";
+}
 
 // The largest number of evaluation threads (the spec's "threads", `--threads`).
 inline constexpr int kMaxThreads = 64;

@@ -10,7 +10,9 @@ namespace bomhe {
 
 struct FreeEntry {
   // 'A', 'B', 'C', 'c' (offset), or 'Q' / 'R': the log-variance log Q_ii / log R_ii of a diagonal
-  // entry of the noise covariances (row = i, col = 0; likelihood objective only, SPEC §5).
+  // entry of the noise covariances (row = i, col = 0; likelihood objective only, SPEC §5), or 'K':
+  // an entry of the predictor gain of the innovation form x⁺ = A x + B u + c + K e (nx x ny; the
+  // prediction-error objective only, engine/prediction_error.hpp).
   char matrix = 'A';
   int row = 0, col = 0;
   double lo = 0.0, hi = 1.0;
@@ -36,8 +38,13 @@ class ModelParametrization {
   LinearModel model(const Vec& theta) const;  // throws InvalidInput on a wrong-sized θ
   // The free entries of a model of the same shape; the noise entries ('Q', 'R') are read from Q and
   // R (log of the diagonal), which must then be given (InvalidInput otherwise).
-  Vec theta(const LinearModel& model, const Mat* Q = nullptr, const Mat* R = nullptr) const;
+  // The gain entries ('K') are read from K, which must then be given.
+  Vec theta(const LinearModel& model, const Mat* Q = nullptr, const Mat* R = nullptr,
+            const Mat* K = nullptr) const;
   bool has_noise() const;  // any 'Q' or 'R' entry
+  bool has_gain() const;   // any 'K' entry
+  // K (nx x ny) with the entries that θ holds replaced by them.
+  Mat gain(const Vec& theta, const Mat& K) const;
   // Q (R) with the diagonal entries that θ holds replaced by exp(θ_i); a covariance with any entry
   // in θ is diagonal (its off-diagonal entries are dropped), so it is SPD everywhere in the box.
   Mat noise_Q(const Vec& theta, const Mat& Q) const;
@@ -45,8 +52,9 @@ class ModelParametrization {
   const LinearModel& base() const { return base_; }
   // The same entries with their boxes around θ0 = theta(base(), Q, R): θ0_i ± width · max(|θ0_i|,
   // 0.1 · mean |θ0| over the entries of its matrix, 1e-2) (a learn spec's "box": "around-initial");
-  // the noise entries ('Q', 'R') keep their boxes.
-  ModelParametrization around_base(double width, const Mat* Q = nullptr, const Mat* R = nullptr) const;
+  // the noise entries ('Q', 'R') and the gain entries ('K') keep their boxes.
+  ModelParametrization around_base(double width, const Mat* Q = nullptr, const Mat* R = nullptr,
+                                   const Mat* K = nullptr) const;
   // True when a change of state coordinates x → T x can keep the free structure and the
   // input–output behaviour: A fully free and C free somewhere or nx > ny. The states of such a
   // parametrization are defined only up to that change; physical states need a structured

@@ -56,6 +56,12 @@ struct ValidationOptions {
   Vec x0;                   // given initial state for both the free run and the predictor; empty = estimated
   int max_lag = 25;         // lags of the whiteness and cross-correlation tests
   int parameters = -1;      // the model's free parameters for AIC/BIC; -1: model_parameter_count
+  // The predictor gain of an innovation-form model (nx x ny; a prediction-error learn's "K"): the one-step
+  // prediction is then x̂_{k+1} = A x̂_k + B u_k + c + K e_k (the observed components of e_k), with the
+  // innovation covariance R in the log-likelihood, and x0 (unless given) the least-squares x0 of these
+  // innovations (linear in x0; also with P0_diffuse, which this predictor has no use for). Empty: the
+  // Kalman filter of Q, R.
+  Mat K;
 };
 
 struct ValidationResult {
