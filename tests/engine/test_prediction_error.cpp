@@ -176,10 +176,9 @@ InnovationSystem innovation_system(std::uint64_t seed, int nx, int ny, int T, do
 
 }  // namespace
 
-// From the subspace start, prediction-error learning recovers the canonical (A, B, C, K) of the
-// system within the confidence region of its noise: (θ̂ − θ)ᵀ Cov⁻¹ (θ̂ − θ) ≤ the χ²_d 0.9999
-// quantile (Wilson–Hilferty), Cov the Gauss–Newton covariance (Σ J_kᵀ Σ̂⁻¹ J_k)⁻¹ of θ at θ̂ (x0
-// marginalised). Also: never worse than its start.
+// From the subspace start, prediction-error learning recovers the canonical (A, B, K) of the system
+// within the confidence region of its noise: the true θ inside the likelihood-ratio region at the χ²_d
+// 0.9999 quantile (Wilson–Hilferty), with a fit at least the truth's. Also: never worse than its start.
 TEST(PredictionErrorLearner, RecoversInnovationFormSystems) {
   int runs = 0;
   for (int ny : {1, 2})
@@ -199,11 +198,17 @@ TEST(PredictionErrorLearner, RecoversInnovationFormSystems) {
         const ObservableCanonical truth_oc = observable_canonical(sys.model);
         if (cs.indices != truth_oc.indices) continue;  // a different structure: not comparable entry-wise
         std::vector<FreeEntry> free;
-        for (const auto& rc : cs.free_A) free.push_back({'A', rc.first, rc.second, -100.0, 100.0});
+        for (const auto& rc : cs.free_A) free.push_back({'A', rc.first, rc.second, -1.0, 1.0});
         for (int i = 0; i < nx; ++i)
-          for (int j = 0; j < ny; ++j) free.push_back({'B', i, j, -100.0, 100.0});
+          for (int j = 0; j < ny; ++j) free.push_back({'B', i, j, -1.0, 1.0});
         for (int i = 0; i < nx; ++i)
-          for (int j = 0; j < ny; ++j) free.push_back({'K', i, j, -100.0, 100.0});
+          for (int j = 0; j < ny; ++j) free.push_back({'K', i, j, -1.0, 1.0});
+        const Vec start_theta = ModelParametrization(*cs.base, free).theta(*cs.base, nullptr, nullptr, &cs.K);
+        for (std::size_t i = 0; i < free.size(); ++i) {  // a box that only keeps the search finite
+          const double t = start_theta[static_cast<Eigen::Index>(i)];
+          free[i].lo = t - 100.0 * std::max(std::abs(t), 1.0);
+          free[i].hi = t + 100.0 * std::max(std::abs(t), 1.0);
+        }
         const ModelParametrization param(*cs.base, free);
         options.mhe = mhe;
         options.gain = cs.K;
@@ -211,26 +216,19 @@ TEST(PredictionErrorLearner, RecoversInnovationFormSystems) {
         BomheLearner learner(param, options);
         const LearnResult r = learner.learn(sys.record);
         EXPECT_LE(r.value, r.start_value);
-        // The covariance at θ̂.
+        // The likelihood-ratio region: 2 (V(θ) − V(θ̂)) ≤ χ²_d, V the concentrated −log L (x0 of θ̂
+        // for both: conservative for θ). The Wald form with the Gauss–Newton covariance is not used:
+        // near a pole–zero cancellation the MIMO canonical form's covariance is nearly singular.
         ErrorObjective obj(sys.record, param, LearnObjective::prediction_error, cs.K);
-        Vec z(param.dimension() + nx);
-        z << r.theta, r.x0;
-        const ErrorObjectiveOutput& out = obj.evaluate(z, true);
-        const Eigen::LLT<Mat> llt(out.sigma);
-        const Mat L = llt.matrixL();
-        Mat Jw(out.jacobian.rows(), out.jacobian.cols());
-        for (Eigen::Index k = 0; k < sys.record.samples(); ++k)
-          Jw.middleRows(k * ny, ny) = L.triangularView<Eigen::Lower>().solve(out.jacobian.middleRows(k * ny, ny));
-        const Mat H = Jw.transpose() * Jw;
-        const Mat cov = H.ldlt().solve(Mat::Identity(H.rows(), H.cols()));
         const int d = param.dimension();
-        const Vec truth = param.theta(sys.model, nullptr, nullptr, &sys.K);
-        const Vec err = r.theta - truth;
-        const Mat cov_theta = cov.topLeftCorner(d, d);
-        const double q = err.dot(cov_theta.ldlt().solve(err));
+        Vec zt(d + nx);
+        zt << param.theta(sys.model, nullptr, nullptr, &sys.K), r.x0;
+        const double v_truth = obj.evaluate(zt, false).value;
         const double h = 2.0 / (9.0 * d), zq = 3.719;  // z of 0.9999
         const double chi2 = d * std::pow(1.0 - h + zq * std::sqrt(h), 3.0);
-        EXPECT_LT(q, chi2) << "nx " << nx << " ny " << ny << " seed " << seed << ": " << r.brief_report();
+        EXPECT_LT(r.value, v_truth) << "nx " << nx << " ny " << ny << " seed " << seed;  // at least the truth's fit
+        EXPECT_LT(2.0 * (v_truth - r.value), chi2)
+            << "nx " << nx << " ny " << ny << " seed " << seed << ": " << r.brief_report();
         ++runs;
       }
     }
