@@ -40,6 +40,11 @@ if(BOMHE_BUILD_TESTS)
     list(APPEND BOMHE_PY_ENV "BOMHE_CLI_PATH=$<TARGET_FILE:bomhe_cli>")
   endif()
   add_test(NAME python_bindings
-           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider -m "not accuracy"
+                   ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python_bindings PROPERTIES LABELS "integration" TIMEOUT 300 ENVIRONMENT "${BOMHE_PY_ENV}")
+  # The comparisons with the classical toolchain on real records (python/tests/test_objectives_real.py).
+  add_test(NAME python_accuracy
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider -m accuracy ${CMAKE_CURRENT_SOURCE_DIR}/tests)
+  set_tests_properties(python_accuracy PROPERTIES LABELS "accuracy" TIMEOUT 600 ENVIRONMENT "${BOMHE_PY_ENV}")
 endif()

@@ -15,6 +15,10 @@ REAL_DATA = next((p for p in (SOURCE_DIR.parent / "shared" / "data" / "real",
                  SOURCE_DIR.parent / "shared" / "data" / "real")
 
 
+def pytest_configure(config):
+    config.addinivalue_line("markers", "accuracy: seeded comparisons on real records (ctest label accuracy)")
+
+
 @pytest.fixture(scope="session")
 def cli():
     path = os.environ.get("BOMHE_CLI_PATH")
