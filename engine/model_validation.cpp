@@ -151,9 +151,10 @@ void fixed_gain_predictor(const LinearModel& model, const Mat& u, const Mat& y, 
   }
 }
 
-// The least-squares x0 of the fixed-gain predictor's innovations: e_k(x0) = e_k(0) − C M_k x0 with
-// M_0 = I, M_{k+1} = (A − K E_k C) M_k (E_k: the observed outputs), by a rank-revealing QR.
-Vec fixed_gain_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& K) {
+// The least-squares x0 of the fixed-gain predictor's innovations, output i weighted by 1/R_ii (as the
+// free run's x0, initial_state.hpp): e_k(x0) = e_k(0) − C M_k x0 with M_0 = I, M_{k+1} = (A − K E_k C)
+// M_k (E_k: the observed outputs), by a rank-revealing QR.
+Vec fixed_gain_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& K, const Mat& R) {
   const int nx = model.nx(), ny = model.ny();
   Mat xp, e0;
   fixed_gain_predictor(model, u, y, K, Vec::Zero(nx), xp, e0);
@@ -168,8 +169,9 @@ Vec fixed_gain_initial_state(const LinearModel& model, const Mat& u, const Mat& 
         CM.row(i).setZero();
         continue;
       }
-      Phi.row(k * ny + i) = CM.row(i);
-      r[k * ny + i] = e0(i, k);
+      const double w = 1.0 / std::sqrt(R(i, i));
+      Phi.row(k * ny + i) = w * CM.row(i);
+      r[k * ny + i] = w * e0(i, k);
     }
     M = (model.A() * M - K * CM).eval();
     if (!M.allFinite()) break;  // an unstable predictor: the later rows carry nothing usable
@@ -237,7 +239,7 @@ ValidationResult validate_model(const LinearModel& model, const Record& record,
       throw InvalidInput("validate_model: the predictor gain K must be " + std::to_string(nx) + "x" +
                          std::to_string(ny));
     require_finite(opt.K, "validate_model: predictor gain K");
-    res.x0_predictor = opt.x0.size() ? opt.x0 : fixed_gain_initial_state(model, u, record.y, opt.K);
+    res.x0_predictor = opt.x0.size() ? opt.x0 : fixed_gain_initial_state(model, u, record.y, opt.K, opt.R);
     Mat xp;
     fixed_gain_predictor(model, u, record.y, opt.K, res.x0_predictor, xp, res.innovations);
     res.y_one_step = model.C() * xp;

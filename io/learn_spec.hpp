@@ -19,7 +19,8 @@
 //     "columns": {"t": "t_s", "u": ["u_V"], "y": ["y_V"], "x": [..]}  (the record's column names for
 //                 each role, as `--columns`; a single name may be a string; --columns overrides),
 //     "refine_method": "lbfgs" | "bobyqa", "stability_margin": 1e-3, "allow_unstable": false,
-//     "learn_noise": false, "noise_bounds": [lo, hi] (log-variances; default log v ± ln 1e4 per entry),
+//     "learn_noise": false, "noise_bounds": [lo, hi] (log-variances; default log v ± ln 1e4 per entry,
+//                  R's lower bound raised to log(0.01 (C P0 Cᵀ + R)_ii), the start's innovation variance),
 //     "initial": "none" | "base" (θ of the base model first in the design) | "subspace" (with
 //                "observable-canonical": a model identified from the record by subspace identification,
 //                in canonical form, replaces the base, with its Q, R, x0 and steady-state P0),
@@ -144,9 +145,18 @@ inline ModelParametrization make_parametrization(const LearnSpec& spec) {
       free.push_back({'Q', i, 0, spec.noise_bounds_given ? spec.noise_lo : v - spread,
                       spec.noise_bounds_given ? spec.noise_hi : v + spread});
     }
+    // R's floor (docs/learning-from-data.md, "Learning the noise"): a hundredth of the start's
+    // innovation variance S_ii = (C P0 Cᵀ + R)_ii, so that no fast state can take the measurement
+    // noise over (R → 0, C x̂ = y); the start itself stays inside.
+    const bool have_P0 = mhe.P0.rows() == base.nx() && mhe.P0.cols() == base.nx();
     for (int i = 0; i < base.ny(); ++i) {
       const double v = std::log(mhe.R(i, i));
-      free.push_back({'R', i, 0, spec.noise_bounds_given ? spec.noise_lo : v - spread,
+      double lo = v - spread;
+      if (have_P0) {
+        const double S = base.C().row(i).dot(mhe.P0 * base.C().row(i).transpose()) + mhe.R(i, i);
+        if (S > 0.0 && std::isfinite(S)) lo = std::max(lo, std::min(v, std::log(1e-2 * S)));
+      }
+      free.push_back({'R', i, 0, spec.noise_bounds_given ? spec.noise_lo : lo,
                       spec.noise_bounds_given ? spec.noise_hi : v + spread});
     }
   }

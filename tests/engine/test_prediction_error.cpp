@@ -11,6 +11,7 @@
 #include "bomhe/engine/bomhe_learner.hpp"
 #include "bomhe/engine/canonical_start.hpp"
 #include "bomhe/engine/kalman_objective.hpp"
+#include "bomhe/engine/model_validation.hpp"
 #include "bomhe/engine/prediction_error.hpp"
 #include "bomhe/engine/subspace_start.hpp"
 #include "bomhe/models/observable_canonical.hpp"
@@ -264,4 +265,43 @@ TEST(SimulationLearner, ReachesTheNoiseLevelOfAnOutputErrorSystem) {
   const double rms = std::sqrt(obj.evaluate(z, false).sigma(0, 0));
   EXPECT_LT(rms, 0.05 * 1.05);
   EXPECT_GT(rms, 0.05 * 0.9);
+}
+
+// validate_model with the innovation form's gain runs the same predictor: at the learner's z its
+// log-likelihood is −(V + constant) with R = Σ̂, and its innovations are the learner's errors.
+TEST(ErrorObjective, ValidationWithTheGainRunsTheSamePredictor) {
+  const auto c = bomhe::testing::random_linear_case(41, 3, 1, 2, 80, 0.05);
+  const ModelParametrization p = full_parametrization(*c.model, true);
+  ErrorObjective obj(c.record, p, LearnObjective::prediction_error);
+  const Vec z = random_point(p, *c.model, 42);
+  const ErrorObjectiveOutput out = obj.evaluate(z, false);
+  ValidationOptions vo;
+  vo.Q = Mat::Identity(3, 3);
+  vo.R = out.sigma;
+  vo.P0 = Mat::Identity(3, 3);
+  vo.x0 = z.tail(3);
+  vo.K = obj.gain(z);
+  vo.max_lag = 5;
+  const ValidationResult v = validate_model(obj.model(z), c.record, vo);
+  // With missing components the likelihood of validate uses each sample's observed block of R; on
+  // the fully observed samples the two agree term by term, so compare on a fully observed record too.
+  for (Eigen::Index k = 0; k < c.record.samples(); ++k)
+    for (int i = 0; i < 2; ++i)
+      if (std::isfinite(c.record.y(i, k))) {
+        EXPECT_NEAR(v.innovations(i, k), out.errors(i, k), 1e-10 * std::max(1.0, std::abs(out.errors(i, k))));
+      }
+  Record full = c.record;
+  for (Eigen::Index k = 0; k < full.samples(); ++k)
+    for (int i = 0; i < 2; ++i)
+      if (!std::isfinite(full.y(i, k))) full.y(i, k) = 0.0;
+  ErrorObjective obj_full(full, p, LearnObjective::prediction_error);
+  const ErrorObjectiveOutput of = obj_full.evaluate(z, false);
+  vo.R = of.sigma;
+  const ValidationResult vf = validate_model(obj_full.model(z), full, vo);
+  EXPECT_NEAR(vf.log_likelihood, -(of.value + obj_full.objective_constant()), 1e-8 * std::abs(of.value));
+  // And the x0 validate estimates for the gain's predictor is the least-squares one: no worse.
+  vo.x0 = Vec();
+  const ValidationResult ve = validate_model(obj_full.model(z), full, vo);
+  EXPECT_GE(ve.log_likelihood, vf.log_likelihood - 1e-9);
+  EXPECT_EQ(ve.diffuse_samples, 0);
 }
