@@ -273,7 +273,12 @@ TEST(ErrorObjective, ValidationWithTheGainRunsTheSamePredictor) {
   const auto c = bomhe::testing::random_linear_case(41, 3, 1, 2, 80, 0.05);
   const ModelParametrization p = full_parametrization(*c.model, true);
   ErrorObjective obj(c.record, p, LearnObjective::prediction_error);
-  const Vec z = random_point(p, *c.model, 42);
+  Vec z = random_point(p, *c.model, 42);
+  // A stable predictor A − K C (its errors stay of the data's size).
+  for (int i = 0; i < 60 && !(spectral_radius(obj.model(z).A() - obj.gain(z) * obj.model(z).C()) < 0.98); ++i)
+    for (int j = 0; j < p.dimension(); ++j)
+      if (p.free_entries()[static_cast<std::size_t>(j)].matrix == 'K') z[j] *= 0.5;
+  ASSERT_LT(spectral_radius(obj.model(z).A() - obj.gain(z) * obj.model(z).C()), 0.98);
   const ErrorObjectiveOutput out = obj.evaluate(z, false);
   ValidationOptions vo;
   vo.Q = Mat::Identity(3, 3);
