@@ -20,5 +20,6 @@ Command add_demo(CLI::App& parent);
 Command add_report(CLI::App& parent);
 Command add_identify(CLI::App& parent);
 Command add_validate(CLI::App& parent);
+Command add_select(CLI::App& parent);
 
 }  // namespace bomhe::cli

@@ -14,8 +14,8 @@ int main(int argc, char** argv) {
   CLI::App app{"bomhe: data-driven moving horizon estimation learned by Bayesian optimisation", "bomhe"};
   app.set_version_flag("--version", std::string("bomhe ") + BOMHE_VERSION);
   app.require_subcommand(1);
-  std::vector<Command> commands = {add_simulate(app), add_estimate(app), add_learn(app),   add_demo(app),
-                                   add_report(app),   add_identify(app), add_validate(app)};
+  std::vector<Command> commands = {add_simulate(app), add_estimate(app), add_learn(app),    add_demo(app),
+                                   add_report(app),   add_identify(app), add_validate(app), add_select(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -29,7 +29,7 @@ std::string duration(double seconds) {
 }  // namespace
 
 std::string objective_label(LearnObjective objective) {
-  return objective == LearnObjective::likelihood ? "−log L" : "J(θ)";
+  return objective == LearnObjective::mhe_cost ? "J(θ)" : "−log L";
 }
 
 Progress::Progress(int budget, int refine_budget, LearnObjective objective, std::FILE* stream,
@@ -121,8 +121,13 @@ auto run_with_progress(Learner& learner, const Record& record, bool quiet, Learn
 
 LearnResult learn_with_progress(BomheLearner& learner, const Record& record, bool quiet) {
   const LearnObjective objective = learner.options().objective;
-  return run_with_progress(learner, record, quiet, objective,
-                           objective == LearnObjective::likelihood ? log_likelihood_constant(record.y) : 0.0);
+  double offset = objective == LearnObjective::mhe_cost ? 0.0 : log_likelihood_constant(record.y);
+  if (objective == LearnObjective::prediction_error || objective == LearnObjective::simulation) {
+    // The error objectives' −log L adds N ny / 2 (engine/prediction_error.hpp, objective_constant).
+    const auto observed = record.y.array().isFinite().colwise().any().count();
+    offset += 0.5 * static_cast<double>(observed) * record.ny();
+  }
+  return run_with_progress(learner, record, quiet, objective, offset);
 }
 
 GreyBoxResult learn_with_progress(GreyBoxLearner& learner, const Record& record, bool quiet) {

@@ -130,7 +130,8 @@ class LinearProblem final : public algorithm1::LearningProblem<LearnResult> {
         kalman_([this] { return std::make_unique<KalmanObjective>(record_, o_.mhe, param_); }),
         limit_(o_.initial_theta.empty()
                    ? 1.0 - o_.stability_margin
-                   : stability_limit(o_.stability_margin, spectral_radius(param_.model(o_.initial_theta[0]).A()))) {}
+                   : stability_limit(o_.stability_margin,
+                                     spectral_radius(param_.model(o_.initial_theta[0]).A()))) {}
 
   std::string name() const override { return "learner"; }
   Vec lower() const override { return param_.lower(); }
@@ -245,9 +246,9 @@ std::vector<algorithm1::LocalEvaluation> LinearProblem::local_search(const Vec& 
   const Vec lo = param_.lower(), hi = param_.upper();
   const bool lbfgs = o_.refine_method == RefineMethod::lbfgs;
   Mat unused;
-  const bool constrained = lbfgs && !o_.allow_unstable &&
-                           (!polish || spectral_radius_gradient(param_.model(start).A(), unused) >
-                                           limit_ - 1e-3);
+  const bool constrained =
+      lbfgs && !o_.allow_unstable &&
+      (!polish || spectral_radius_gradient(param_.model(start).A(), unused) > limit_ - 1e-3);
   KalmanObjective kf(record_, o_.mhe, param_);  // this search's own workspace
   std::vector<algorithm1::LocalEvaluation> out;
   auto note = [&](const Vec& x, double v, double secs) {
@@ -411,16 +412,17 @@ int BomheLearner::refinement_budget() const {
 std::string LearnResult::brief_report() const {
   std::ostringstream os;
   if (objective == LearnObjective::prediction_error || objective == LearnObjective::simulation) {
-    os << "BOMHE (" << objective_name(objective) << ", −log L with Σ̂ concentrated out, ½ log 2π included): start "
-       << std::setprecision(8) << start_value + objective_constant << " -> result " << value + objective_constant
-       << " (" << refine_method << ", " << history.size() << " evaluations, " << std::setprecision(3)
+    os << "BOMHE (" << objective_name(objective)
+       << ", −log L with Σ̂ concentrated out, ½ log 2π included): start " << std::setprecision(8)
+       << start_value + objective_constant << " -> result " << value + objective_constant << " ("
+       << refine_method << ", " << history.size() << " evaluations, " << std::setprecision(3)
        << bo_seconds + refine_seconds << " s)";
     if (refine_infeasible > 0) os << "; " << refine_infeasible << " steps rejected (unstable A or A − K C)";
     if (similarity_freedom) os << "; states defined only up to a change of coordinates";
     for (const std::string& b : on_bound) os << "\nwarning: " << b << " ends on its bound";
     os << "\nfinal model: log-likelihood " << std::setprecision(10) << log_likelihood << " (full Gaussian), "
-       << parameters << " parameters (x0 included), AIC " << aic << ", BIC " << bic << " (N = " << observations
-       << ")";
+       << parameters << " parameters (x0 included), AIC " << aic << ", BIC " << bic
+       << " (N = " << observations << ")";
     return os.str();
   }
   const auto bo_evals =

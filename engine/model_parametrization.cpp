@@ -135,8 +135,9 @@ Vec ModelParametrization::theta(const LinearModel& m, const Mat* Q, const Mat* R
     }
     if (e.matrix == 'K') {
       if (!K || K->rows() != base_.nx() || K->cols() != base_.ny())
-        throw InvalidInput("model parametrization: " + describe(i) + " needs an " + std::to_string(base_.nx()) +
-                           "x" + std::to_string(base_.ny()) + " predictor gain K");
+        throw InvalidInput("model parametrization: " + describe(i) + " needs an " +
+                           std::to_string(base_.nx()) + "x" + std::to_string(base_.ny()) +
+                           " predictor gain K");
       th[i] = (*K)(e.row, e.col);
       continue;
     }
@@ -171,7 +172,8 @@ bool ModelParametrization::has_gain() const {
 
 Mat ModelParametrization::gain(const Vec& theta, const Mat& K) const {
   if (theta.size() != dimension() || K.rows() != base_.nx() || K.cols() != base_.ny())
-    throw InvalidInput("model parametrization: gain needs a θ of the parametrization's size and an nx x ny K");
+    throw InvalidInput(
+        "model parametrization: gain needs a θ of the parametrization's size and an nx x ny K");
   Mat out = K;
   for (std::size_t i = 0; i < free_.size(); ++i)
     if (free_[i].matrix == 'K') out(free_[i].row, free_[i].col) = theta[static_cast<Eigen::Index>(i)];
@@ -212,8 +214,7 @@ std::string ModelParametrization::describe(int i) const {
   if (e.matrix == 'Q' || e.matrix == 'R')
     return "log" + std::string(1, e.matrix) + "(" + std::to_string(e.row + 1) + ")";
   if (e.matrix == 'c') return "c(" + std::to_string(e.row + 1) + ")";
-  if (e.matrix == 'K')
-    return "K(" + std::to_string(e.row + 1) + "," + std::to_string(e.col + 1) + ")";
+  if (e.matrix == 'K') return "K(" + std::to_string(e.row + 1) + "," + std::to_string(e.col + 1) + ")";
   return std::string(1, e.matrix) + "(" + std::to_string(e.row + 1) + "," + std::to_string(e.col + 1) + ")";
 }
 

@@ -1,13 +1,12 @@
 #include "bomhe/engine/model_validation.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <cmath>
 #include <iomanip>
 #include <limits>
 #include <sstream>
 #include <vector>
-
-#include <Eigen/Cholesky>
-#include <Eigen/QR>
 
 #include "bomhe/engine/initial_state.hpp"
 #include "bomhe/models/validation.hpp"
@@ -154,7 +153,8 @@ void fixed_gain_predictor(const LinearModel& model, const Mat& u, const Mat& y, 
 // The least-squares x0 of the fixed-gain predictor's innovations, output i weighted by 1/R_ii (as the
 // free run's x0, initial_state.hpp): e_k(x0) = e_k(0) − C M_k x0 with M_0 = I, M_{k+1} = (A − K E_k C)
 // M_k (E_k: the observed outputs), by a rank-revealing QR.
-Vec fixed_gain_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& K, const Mat& R) {
+Vec fixed_gain_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& K,
+                             const Mat& R) {
   const int nx = model.nx(), ny = model.ny();
   Mat xp, e0;
   fixed_gain_predictor(model, u, y, K, Vec::Zero(nx), xp, e0);
@@ -195,7 +195,8 @@ double fixed_gain_log_likelihood(const Mat& e, const Mat& R) {
     Vec eo(m);
     for (Eigen::Index a = 0; a < m; ++a) {
       eo[a] = e(obs[static_cast<std::size_t>(a)], k);
-      for (Eigen::Index b = 0; b < m; ++b) Ro(a, b) = R(obs[static_cast<std::size_t>(a)], obs[static_cast<std::size_t>(b)]);
+      for (Eigen::Index b = 0; b < m; ++b)
+        Ro(a, b) = R(obs[static_cast<std::size_t>(a)], obs[static_cast<std::size_t>(b)]);
     }
     const Eigen::LLT<Mat> llt(Ro);
     const double logdet = 2.0 * Mat(llt.matrixL()).diagonal().array().log().sum();

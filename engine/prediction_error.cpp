@@ -57,7 +57,8 @@ ErrorObjective::ErrorObjective(const Record& record, const ModelParametrization&
     observations_ += m > 0;
     entries += m;
   }
-  if (observations_ == 0) throw InvalidInput("learner: the record has no observed output (every y is missing)");
+  if (observations_ == 0)
+    throw InvalidInput("learner: the record has no observed output (every y is missing)");
   constant_ = 0.5 * observations_ * ny + 0.5 * entries * kLog2Pi;
 }
 
@@ -181,7 +182,9 @@ struct Point {
   Vec gradient;
 };
 
-Point point_of(const Vec& z, const ErrorObjectiveOutput& o) { return {z, o.value, o.jacobian, o.sigma, o.gradient}; }
+Point point_of(const Vec& z, const ErrorObjectiveOutput& o) {
+  return {z, o.value, o.jacobian, o.sigma, o.gradient};
+}
 
 }  // namespace
 
@@ -246,7 +249,8 @@ LearnResult learn_by_error(const Record& record, const ModelParametrization& par
     Mat Jx(ny * T, nx);
     Vec r(ny * T);
     for (Eigen::Index k = 0; k < T; ++k) {
-      Jx.middleRows(k * ny, ny) = L.triangularView<Eigen::Lower>().solve(cur.jacobian.block(k * ny, d, ny, nx));
+      Jx.middleRows(k * ny, ny) =
+          L.triangularView<Eigen::Lower>().solve(cur.jacobian.block(k * ny, d, ny, nx));
       r.segment(k * ny, ny) = L.triangularView<Eigen::Lower>().solve(first.errors.col(k));
     }
     Eigen::ColPivHouseholderQR<Mat> qr(Jx);
@@ -340,7 +344,8 @@ LearnResult learn_by_error(const Record& record, const ModelParametrization& par
     // keeps K for the predictor: docs/conventions.md, "Learning objectives").
     result.Q = definite_covariance(result.K * cur.sigma * result.K.transpose());
   } else {
-    result.Q = options.mhe.Q.size() ? options.mhe.Q : Mat(1e-6 * result.R.trace() / ny * Mat::Identity(nx, nx));
+    result.Q =
+        options.mhe.Q.size() ? options.mhe.Q : Mat(1e-6 * result.R.trace() / ny * Mat::Identity(nx, nx));
   }
   const Vec g = cur.gradient;
   Vec stepped = cur.z - g;
@@ -368,7 +373,8 @@ LearnResult learn_by_error(const Record& record, const ModelParametrization& par
   result.parameters = D;
   result.observations = objective.observations();
   result.aic = -2.0 * result.log_likelihood + 2.0 * result.parameters;
-  result.bic = -2.0 * result.log_likelihood + result.parameters * std::log(static_cast<double>(result.observations));
+  result.bic =
+      -2.0 * result.log_likelihood + result.parameters * std::log(static_cast<double>(result.observations));
   return result;
 }
 

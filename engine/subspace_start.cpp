@@ -36,7 +36,7 @@ SubspaceStart identify_learner_start(const Record& record, int nx, bool offset, 
     mhe.x0 = im.x0;
     LinearMhePass pass(record, mhe);
     const PassOutput& pass_out = pass.evaluate(im.model());  // a reference into `pass`
-    const double v = !pass_out.success                            ? std::numeric_limits<double>::infinity()
+    const double v = !pass_out.success                          ? std::numeric_limits<double>::infinity()
                      : lo.objective != LearnObjective::mhe_cost ? pass_out.neg_log_likelihood
                                                                 : pass_out.total_cost;
     if (v < best_value || out.model.subspace.order == 0) {

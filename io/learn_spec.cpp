@@ -144,8 +144,9 @@ void read_search_options(const JsonFields& in, const json& j, LearnerBaseOptions
     else if (s == "simulation")
       o.objective = LearnObjective::simulation;
     else
-      in.fail("objective", "expected \"mhe-cost\", \"likelihood\", \"prediction-error\" or \"simulation\", got \"" +
-                               s + "\"");
+      in.fail(
+          "objective",
+          "expected \"mhe-cost\", \"likelihood\", \"prediction-error\" or \"simulation\", got \"" + s + "\"");
   }
   if (const json* v = in.member(j, "refine", "")) o.refine = in.boolean(*v, "refine");
   if (const json* v = in.member(j, "refine_starts", ""))

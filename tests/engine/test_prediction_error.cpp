@@ -49,7 +49,8 @@ Vec random_point(const ModelParametrization& p, const LinearModel& m, std::uint6
 
 void check_derivatives(LearnObjective objective, std::uint64_t seed, int nx, int nu, int ny, double missing) {
   const auto c = bomhe::testing::random_linear_case(seed, nx, nu, ny, 50, missing);
-  const ModelParametrization p = full_parametrization(*c.model, objective == LearnObjective::prediction_error);
+  const ModelParametrization p =
+      full_parametrization(*c.model, objective == LearnObjective::prediction_error);
   ErrorObjective obj(c.record, p, objective);
   const Vec z = random_point(p, *c.model, seed + 100);
   const ErrorObjectiveOutput out = obj.evaluate(z, true);
@@ -71,7 +72,8 @@ void check_derivatives(LearnObjective objective, std::uint64_t seed, int nx, int
 }  // namespace
 
 TEST(ErrorObjective, PredictionErrorDerivativesMatchCentralDifferences) {
-  for (std::uint64_t seed : {1, 2, 3}) check_derivatives(LearnObjective::prediction_error, seed, 3, 1, 1, 0.0);
+  for (std::uint64_t seed : {1, 2, 3})
+    check_derivatives(LearnObjective::prediction_error, seed, 3, 1, 1, 0.0);
   for (std::uint64_t seed : {4, 5}) check_derivatives(LearnObjective::prediction_error, seed, 4, 2, 2, 0.1);
 }
 
@@ -84,8 +86,7 @@ TEST(ErrorObjective, SimulationDerivativesMatchCentralDifferences) {
 TEST(ErrorObjective, LikelihoodGradientMatchesCentralDifferencesAtRandomTheta) {
   for (std::uint64_t seed : {11, 12}) {
     const auto c = bomhe::testing::random_linear_case(seed, 3, 1, 2, 50, 0.1);
-    const ModelParametrization p =
-        ModelParametrization::general(3, 1, c.model->C(), -10.0, 10.0, true, true);
+    const ModelParametrization p = ModelParametrization::general(3, 1, c.model->C(), -10.0, 10.0, true, true);
     Rng rng(seed);
     Vec th = p.theta(*c.model);
     for (Eigen::Index i = 0; i < th.size(); ++i) th[i] *= 1.0 + 0.02 * rng.normal();
@@ -123,8 +124,9 @@ TEST(ErrorObjective, RejectsWhatDoesNotBelong) {
   EXPECT_THROW(ErrorObjective(c.record, with_gain, LearnObjective::likelihood), InvalidInput);
   std::vector<FreeEntry> noise = with_gain.free_entries();
   noise.push_back({'R', 0, 0, -5.0, 5.0});
-  EXPECT_THROW(ErrorObjective(c.record, ModelParametrization(*c.model, noise), LearnObjective::prediction_error),
-               InvalidInput);
+  EXPECT_THROW(
+      ErrorObjective(c.record, ModelParametrization(*c.model, noise), LearnObjective::prediction_error),
+      InvalidInput);
   LearnerOptions o;
   o.objective = LearnObjective::likelihood;
   EXPECT_THROW(BomheLearner(with_gain, o), InvalidInput);  // K entries need the prediction error
@@ -227,7 +229,8 @@ TEST(PredictionErrorLearner, RecoversInnovationFormSystems) {
         const double v_truth = obj.evaluate(zt, false).value;
         const double h = 2.0 / (9.0 * d), zq = 3.719;  // z of 0.9999
         const double chi2 = d * std::pow(1.0 - h + zq * std::sqrt(h), 3.0);
-        EXPECT_LT(r.value, v_truth) << "nx " << nx << " ny " << ny << " seed " << seed;  // at least the truth's fit
+        EXPECT_LT(r.value, v_truth) << "nx " << nx << " ny " << ny << " seed "
+                                    << seed;  // at least the truth's fit
         EXPECT_LT(2.0 * (v_truth - r.value), chi2)
             << "nx " << nx << " ny " << ny << " seed " << seed << ": " << r.brief_report();
         ++runs;

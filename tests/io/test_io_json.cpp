@@ -277,7 +277,8 @@ TEST(LearnSpec, BadInput) {
   EXPECT_EQ(spec_error(b + R"("free": [{"matrix": "A", "row": 1, "col": 1}]})"),
             "learn.json: field 'free[0]': needs lo and hi (or a spec-wide \"bounds\")");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "objective": "mse"})"),
-            "learn.json: field 'objective': expected \"mhe-cost\" or \"likelihood\", got \"mse\"");
+            "learn.json: field 'objective': expected \"mhe-cost\", \"likelihood\", \"prediction-error\" or "
+            "\"simulation\", got \"mse\"");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "threads": 0})"),
             "learn.json: field 'threads': must be in [1, 64], got 0");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "horizon": 0})"),

@@ -54,7 +54,8 @@ TEST(LearnSpecData, ObservableCanonicalWithInitialBoxAndNoise) {
     EXPECT_GE(p.upper()[i], t0[i]);
   }
   // around-initial: θ0 ± 0.25 |θ0| for A(2,2) = 1.7; the noise keeps log v ± ln 1e4, except R's floor:
-  // a hundredth of the innovation variance C P0 Cᵀ + R = 1 + 0.5 (P0 = I, C T⁻¹ = [1 0], T P0 Tᵀ's (1,1) = 1).
+  // a hundredth of the innovation variance C P0 Cᵀ + R = 1 + 0.5 (P0 = I, C T⁻¹ = [1 0], T P0 Tᵀ's (1,1) =
+  // 1).
   EXPECT_NEAR(p.upper()[1] - p.lower()[1], 2 * 0.25 * 1.7, 1e-12);
   EXPECT_NEAR(p.upper()[7] - p.lower()[7], 2 * std::log(1e4), 1e-12);
   EXPECT_NEAR(p.lower()[8], std::log(0.01 * 1.5), 1e-12);

@@ -26,10 +26,10 @@ std::string spec_error(const std::string& body) {
 
 }  // namespace objectives_test
 
-
 TEST(LearnSpecObjectives, PredictionErrorAddsTheGainAroundItsStart) {
-  LearnSpec s = parse_learn_spec(
-      std::string("{") + objectives_test::kBase + R"(, "free": "observable-canonical", "objective": "prediction-error"})", "s.json");
+  LearnSpec s = parse_learn_spec(std::string("{") + objectives_test::kBase +
+                                     R"(, "free": "observable-canonical", "objective": "prediction-error"})",
+                                 "s.json");
   EXPECT_EQ(s.options.objective, LearnObjective::prediction_error);
   EXPECT_EQ(s.box_width, 100.0);  // the error objectives' default box
   // The start gain, as prepare_learn sets it without a subspace start: the steady-state gain of Q, R.
@@ -52,18 +52,24 @@ TEST(LearnSpecObjectives, PredictionErrorAddsTheGainAroundItsStart) {
 }
 
 TEST(LearnSpecObjectives, SimulationAndTheErrors) {
-  const LearnSpec s = parse_learn_spec(
-      std::string("{") + objectives_test::kBase + R"(, "free": "observable-canonical", "objective": "simulation", "box_width": 2})",
-      "s.json");
+  const LearnSpec s =
+      parse_learn_spec(std::string("{") + objectives_test::kBase +
+                           R"(, "free": "observable-canonical", "objective": "simulation", "box_width": 2})",
+                       "s.json");
   EXPECT_EQ(s.options.objective, LearnObjective::simulation);
-  EXPECT_EQ(s.box_width, 2.0);  // given: kept
+  EXPECT_EQ(s.box_width, 2.0);                        // given: kept
   EXPECT_EQ(make_parametrization(s).dimension(), 4);  // α, B: no K
-  EXPECT_NE(objectives_test::spec_error(R"("free": "all", "bounds": [-1, 1], "objective": "pem")").find("prediction-error"), std::string::npos);
-  EXPECT_NE(objectives_test::spec_error(R"("free": "all", "bounds": [-1, 1], "objective": "simulation", "learn_noise": true)").find("learn_noise"),
+  EXPECT_NE(objectives_test::spec_error(R"("free": "all", "bounds": [-1, 1], "objective": "pem")")
+                .find("prediction-error"),
+            std::string::npos);
+  EXPECT_NE(objectives_test::spec_error(
+                R"("free": "all", "bounds": [-1, 1], "objective": "simulation", "learn_noise": true)")
+                .find("learn_noise"),
             std::string::npos);
   // Grey-box learning keeps its two objectives.
   try {
-    parse_grey_box_spec(R"({"system": "reactor", "free": {"k1": [0.1, 1]}, "objective": "simulation"})", "g.json");
+    parse_grey_box_spec(R"({"system": "reactor", "free": {"k1": [0.1, 1]}, "objective": "simulation"})",
+                        "g.json");
     ADD_FAILURE() << "accepted";
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("objective"), std::string::npos);
