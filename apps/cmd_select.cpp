@@ -104,6 +104,10 @@ std::string spec_text(int n, int nu, int ny, LearnObjective objective, bool offs
   if (nu > 0)
     base["B"] = std::vector<std::vector<double>>(static_cast<std::size_t>(n), std::vector<double>(nu, 0.0));
   base["C"] = std::vector<std::vector<double>>(static_cast<std::size_t>(ny), std::vector<double>(n, 0.0));
+  // The weights only fill the spec: the identified model brings its own (prepare_learn).
+  base["Q"] = 1.0;
+  base["R"] = 1.0;
+  base["P0"] = 1.0;
   nlohmann::json j = {{"base", base},          {"free", "observable-canonical"},
                       {"initial", "subspace"}, {"objective", learn_objective_name(objective)},
                       {"offset", offset},      {"budget", budget}};
@@ -152,7 +156,8 @@ struct Row {
   std::string error;
   int parameters = 0;
   double nll = NAN, aic = NAN, bic = NAN, one_step = NAN, simulation = NAN, fit = NAN, whiteness = NAN;
-  double held_out = NAN;  // −log L on the held-out tail
+  double held_out = NAN;             // −log L on the held-out tail
+  double held_out_simulation = NAN;  // simulation RMS on the held-out tail (outputs' root mean square)
 };
 
 double root_mean_square(const Vec& v) { return std::sqrt(v.squaredNorm() / static_cast<double>(v.size())); }
@@ -192,8 +197,9 @@ Command add_select(CLI::App& parent) {
                   "Objectives to try (comma-separated): prediction-error, simulation, likelihood, mhe-cost")
       ->capture_default_str();
   app->add_option("--criterion", a->criterion,
-                  "bic (learned on the whole record), or holdout (learned on the head, −log L of the tail)")
-      ->check(CLI::IsMember({"bic", "holdout"}))
+                  "bic (learned on the whole record), holdout (learned on the head, −log L of the tail) or "
+                  "holdout-simulation (the tail's simulation RMS)")
+      ->check(CLI::IsMember({"bic", "holdout", "holdout-simulation"}))
       ->capture_default_str();
   app->add_option("--holdout", a->holdout, "Fraction of the record held out at its end (holdout)")
       ->check(CLI::Range(0.05, 0.5))
@@ -214,7 +220,13 @@ Command add_select(CLI::App& parent) {
         const std::vector<LearnObjective> objectives = parse_objectives(a->objectives);
         io::claim_output(a->output, "-o");
         if (!a->table.empty()) io::claim_output(a->table, "--table");
-        const bool holdout = a->criterion == "holdout";
+        const bool holdout = a->criterion != "bic";
+        // The criterion: BIC on the whole record, or the held-out tail's −log L or simulation RMS.
+        const auto score_of = [&](const Row& r) {
+          return a->criterion == "bic"       ? r.bic
+                 : a->criterion == "holdout" ? r.held_out
+                                             : r.held_out_simulation;
+        };
         const Eigen::Index T = record.samples();
         const Eigen::Index head = holdout ? static_cast<Eigen::Index>(std::floor((1.0 - a->holdout) * T)) : T;
         const Record learn_on = holdout ? slice(record, 0, head) : record;
@@ -230,8 +242,12 @@ Command add_select(CLI::App& parent) {
             try {
               const Learned l = learn_candidate(learn_on, n, o, *a);
               fill(row, validate_candidate(l, learn_on));
-              if (holdout) row.held_out = -validate_candidate(l, tail).log_likelihood;
-              row.ok = std::isfinite(holdout ? row.held_out : row.bic);
+              if (holdout) {
+                const ValidationResult vt = validate_candidate(l, tail);
+                row.held_out = -vt.log_likelihood;
+                row.held_out_simulation = root_mean_square(vt.simulation_rms);
+              }
+              row.ok = std::isfinite(score_of(row));
               if (!row.ok) row.error = "not finite";
             } catch (const std::exception& e) {  // InvalidInput (the order does not fit) or NumericalFailure
               row.error = e.what();
@@ -240,9 +256,7 @@ Command add_select(CLI::App& parent) {
               std::fprintf(stderr, "select: order %d, %s: %s\n", n, learn_objective_name(o),
                            row.error.c_str());
             rows.push_back(row);
-            const double score = holdout ? row.held_out : row.bic;
-            if (row.ok && (best < 0 || score < (holdout ? rows[static_cast<std::size_t>(best)].held_out
-                                                        : rows[static_cast<std::size_t>(best)].bic)))
+            if (row.ok && (best < 0 || score_of(row) < score_of(rows[static_cast<std::size_t>(best)])))
               best = static_cast<int>(rows.size()) - 1;
           }
         if (best < 0) throw NumericalFailure("select: no candidate could be learned (the reasons above)");
@@ -251,11 +265,10 @@ Command add_select(CLI::App& parent) {
         std::ostringstream table, csv;
         table << "order  objective         params      -log L         AIC         BIC    1-step  simulation"
                  "    fit %  white"
-              << (holdout ? "  held-out -log L" : "") << "\n";
-        csv << "order,objective,parameters,neg_log_likelihood,aic,bic,one_step_rms,simulation_rms,fit_"
-               "percent,"
-               "whiteness"
-            << (holdout ? ",held_out_neg_log_likelihood" : "") << "\n";
+              << (holdout ? "  held-out -log L  sim RMS" : "") << "\n";
+        csv << "order,objective,parameters,neg_log_likelihood,aic,bic,one_step_rms,simulation_rms,"
+               "fit_percent,whiteness"
+            << (holdout ? ",held_out_neg_log_likelihood,held_out_simulation_rms" : "") << "\n";
         for (std::size_t i = 0; i < rows.size(); ++i) {
           const Row& r = rows[i];
           char line[256];
@@ -264,12 +277,15 @@ Command add_select(CLI::App& parent) {
                         number(r.nll, 7).c_str(), number(r.aic, 7).c_str(), number(r.bic, 7).c_str(),
                         number(r.one_step, 4).c_str(), number(r.simulation, 4).c_str(),
                         number(r.fit, 4).c_str(), number(r.whiteness, 2).c_str());
-          table << line << (holdout ? "  " + number(r.held_out, 7) : "")
+          table << line
+                << (holdout ? "  " + number(r.held_out, 7) + "  " + number(r.held_out_simulation, 4) : "")
                 << (static_cast<int>(i) == best ? "  <- chosen" : "") << "\n";
           csv << r.order << "," << learn_objective_name(r.objective) << "," << (r.ok ? r.parameters : 0)
               << "," << number(r.nll, 12) << "," << number(r.aic, 12) << "," << number(r.bic, 12) << ","
               << number(r.one_step, 12) << "," << number(r.simulation, 12) << "," << number(r.fit, 12) << ","
-              << number(r.whiteness, 12) << (holdout ? "," + number(r.held_out, 12) : "") << "\n";
+              << number(r.whiteness, 12)
+              << (holdout ? "," + number(r.held_out, 12) + "," + number(r.held_out_simulation, 12) : "")
+              << "\n";
         }
         const Row& chosen = rows[static_cast<std::size_t>(best)];
         // The chosen candidate, learned on the whole record (with holdout it saw only the head).
@@ -283,7 +299,10 @@ Command add_select(CLI::App& parent) {
                   << ")\n"
                   << table.str() << "chosen: order " << chosen.order << ", "
                   << learn_objective_name(chosen.objective) << " (the smallest "
-                  << (holdout ? "held-out −log L" : "BIC") << ")\nmodel -> " << a->output << "\n";
+                  << (a->criterion == "bic"       ? "BIC"
+                      : a->criterion == "holdout" ? "held-out −log L"
+                                                  : "held-out simulation RMS")
+                  << ")\nmodel -> " << a->output << "\n";
         if (!a->table.empty()) std::cout << "table -> " << a->table << "\n";
         return 0;
       }};
