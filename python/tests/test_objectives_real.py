@@ -179,3 +179,4 @@ def test_simulation_free_run_matches_oe_and_arx(cli, tmp_path, name):
     best = min(arx, oe)
     assert ours <= 1.02 * best, "simulation RMS %.5g vs ARX%s %.5g, OE%s %.5g (ratio %.4f)" % (
         ours, arx_orders, arx, oe_orders, oe, ours / best)
+
