@@ -291,7 +291,7 @@ Command add_select(CLI::App& parent) {
         // The chosen candidate, learned on the whole record (with holdout it saw only the head).
         const Learned l = learn_candidate(record, chosen.order, chosen.objective, *a);
         io::write_learn_result(a->output, l.result, l.options, l.names, record, std::nullopt, BOMHE_VERSION);
-        if (!a->table.empty()) io::write_file_atomically(a->table, csv.str());
+        if (!a->table.empty()) io::write_output(a->table, csv.str());
         std::cout << "select on " << a->record << " (" << T << " samples"
                   << (holdout ? "; learned on the first " + std::to_string(head) + ", held out " +
                                     std::to_string(T - head)

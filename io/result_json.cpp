@@ -9,6 +9,7 @@
 #include "io/json_fields.hpp"
 #include "io/learn_spec.hpp"
 #include "io/model_json.hpp"
+#include "io/run_files.hpp"
 
 namespace bomhe::io {
 
@@ -134,7 +135,7 @@ std::string format_learn_result(const LearnResult& result, const LearnerOptions&
 void write_learn_result(const std::string& path, const LearnResult& result, const LearnerOptions& options,
                         const std::vector<std::string>& theta_names, const Record& record,
                         const std::optional<LearnMetrics>& metrics, const std::string& version) {
-  write_file_atomically(path, format_learn_result(result, options, theta_names, record, metrics, version));
+  write_output(path, format_learn_result(result, options, theta_names, record, metrics, version));
 }
 
 std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxParametrization& param,
@@ -215,7 +216,7 @@ void write_grey_box_result(const std::string& path, const GreyBoxResult& result,
                            const GreyBoxParametrization& param, const GreyBoxOptions& options,
                            const Record& record, const std::optional<GreyBoxMetrics>& metrics,
                            const std::string& version) {
-  write_file_atomically(path, format_grey_box_result(result, param, options, record, metrics, version));
+  write_output(path, format_grey_box_result(result, param, options, record, metrics, version));
 }
 
 LearnResultFile parse_learn_result(const std::string& text, const std::string& file) {
@@ -335,10 +336,11 @@ GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string
   return grey_box_model_from_json(parse_json_text(text, file), file);
 }
 
-std::variant<ModelFile, GreyBoxModelFile> parse_estimate_model(const std::string& text,
-                                                               const std::string& file) {
+std::variant<ModelFile, GreyBoxModelFile, SymbolicModelFile> parse_estimate_model(const std::string& text,
+                                                                                  const std::string& file) {
   const json j = parse_json_text(text, file);
   if (has_grey_box_format(j)) return grey_box_model_from_json(j, file);
+  if (is_symbolic_model_json(j)) return symbolic_model_from_json(j, text, file);
   return model_file_from_json(j, file);
 }
 
