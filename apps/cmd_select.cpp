@@ -124,7 +124,7 @@ Learned learn_candidate(const Record& record, int n, LearnObjective objective, c
   io::LearnSpec spec =
       io::parse_learn_spec(spec_text(n, record.nu(), record.ny(), objective, !a.no_offset, a.budget),
                            "select (order " + std::to_string(n) + ")");
-  io::LearnSetup setup = io::prepare_learn(spec, record);
+  io::LearnSetup setup = io::prepare_learn(spec, record, "select (order " + std::to_string(n) + ")");
   BomheLearner learner(setup.param, setup.options);
   Learned out{learner.learn(record), setup.options, {}};
   for (int i = 0; i < setup.param.dimension(); ++i) out.names.push_back(setup.param.describe(i));

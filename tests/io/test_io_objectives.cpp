@@ -36,7 +36,7 @@ TEST(LearnSpecObjectives, PredictionErrorAddsTheGainAroundItsStart) {
   Record rec;
   rec.u = Mat::Zero(1, 30);
   rec.y = Mat::Zero(1, 30);
-  const LearnSetup setup = prepare_learn(s, rec);
+  const LearnSetup setup = prepare_learn(s, rec, "s.json");
   ASSERT_EQ(setup.options.gain.rows(), 2);
   ASSERT_EQ(setup.options.gain.cols(), 1);
   const ModelParametrization& p = setup.param;

@@ -61,7 +61,7 @@ struct ValidationOptions {
   // innovation covariance R in the log-likelihood, and x0 (unless given) the least-squares x0 of these
   // innovations (linear in x0; also with P0_diffuse, which this predictor has no use for). Empty: the
   // Kalman filter of Q, R.
-  Mat K;
+  Mat K = Mat();
 };
 
 struct ValidationResult {
