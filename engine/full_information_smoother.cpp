@@ -32,7 +32,7 @@ SmootherSolution full_information_smoother(const Model& model, const Record& rec
     out.w = s.w;
     out.cost = s.cost;
     out.success = s.success;
-    out.solver = WindowSolver::cholmod;
+    out.solver = "cholmod";
     if (!s.success) out.reason = "CHOLMOD could not factorise the batch problem";
     return out;
   }
@@ -47,13 +47,13 @@ SmootherSolution full_information_smoother(const Model& model, const Record& rec
   GaussNewtonSqp solver(sqp);
   WindowSolution s;
   solver.solve(pb, start.x.size() ? &start : nullptr, s);
-  out.solver = WindowSolver::sqp;
+  out.solver = "sqp";
   if (!s.success) {
     out.reason = std::string("SQP: ") + sqp_status_name(solver.last_status());
     IpoptWindowSolver ipopt(options.ipopt);
     WindowSolution from = s;
     ipopt.solve(pb, s.x.size() ? &from : nullptr, s);
-    out.solver = WindowSolver::ipopt;
+    out.solver = "ipopt";
     if (!s.success) out.reason += "; Ipopt: status " + std::to_string(s.status);
   }
   out.x = s.x;

@@ -129,7 +129,7 @@ MheOptions checked_mhe_options(const Record& record, const GreyBoxParametrizatio
   if (!record.y.array().isFinite().any())
     throw InvalidInput("grey-box learner: the record has no observed output (every y is missing)");
   MheOptions mhe = options.mhe;
-  mhe.solver = SolverChoice::automatic;            // nonlinear windows: Gauss–Newton SQP, Ipopt as fallback
+  mhe.solver = "automatic";                        // nonlinear windows: Gauss–Newton SQP, Ipopt as fallback
   { MovingHorizonEstimator check(nominal, mhe); }  // validates Q, R, P0, x0, N, bounds
   return mhe;
 }

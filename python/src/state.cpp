@@ -74,6 +74,7 @@ struct Reader {
 };
 
 json put(const WindowStats& v);
+json put(const SolverTally& v);
 json put(const MheSummary& v);
 json put(const MheResult& v);
 json put(const LearnEvaluation& v);
@@ -83,6 +84,7 @@ json put(const SubspaceResult& v);
 json put(const IdentifiedModel& v);
 json put(const ValidationResult& v);
 void get(const json& j, WindowStats& v);
+void get(const json& j, SolverTally& v);
 void get(const json& j, MheSummary& v);
 void get(const json& j, MheResult& v);
 void get(const json& j, LearnEvaluation& v);
@@ -115,31 +117,31 @@ void Reader::operator()(const char* key, T& v) {
 
 template <class A>
 void fields(A& a, WindowStats& w) {
-  int solver = static_cast<int>(w.solver);
   a("t", w.t);
-  a("solver", solver);
+  a("solver", w.solver);
   a("success", w.success);
   a("status", w.status);
   a("iterations", w.iterations);
   a("seconds", w.seconds);
   a("fallback", w.fallback);
   a("reason", w.reason);
-  w.solver = static_cast<WindowSolver>(solver);
+}
+
+template <class A>
+void fields(A& a, SolverTally& t) {
+  a("name", t.name);
+  a("label", t.label);
+  a("windows", t.windows);
+  a("iterations", t.iterations);
 }
 
 template <class A>
 void fields(A& a, MheSummary& s) {
   a("windows", s.windows);
-  a("cholmod_windows", s.cholmod_windows);
-  a("qp_windows", s.qp_windows);
-  a("sqp_windows", s.sqp_windows);
-  a("ipopt_windows", s.ipopt_windows);
   a("failed_windows", s.failed_windows);
   a("fallback_windows", s.fallback_windows);
-  a("qp_iterations", s.qp_iterations);
-  a("sqp_iterations", s.sqp_iterations);
-  a("ipopt_iterations", s.ipopt_iterations);
   a("rejected_non_finite", s.rejected_non_finite);
+  a("solvers", s.solvers);
   a("failures", s.failures);
   a("total_seconds", s.total_seconds);
   a("max_window_seconds", s.max_window_seconds);
@@ -267,6 +269,7 @@ void get_struct(const json& j, T& v) {
 }
 
 json put(const WindowStats& v) { return put_struct(v); }
+json put(const SolverTally& v) { return put_struct(v); }
 json put(const MheSummary& v) { return put_struct(v); }
 json put(const MheResult& v) { return put_struct(v); }
 json put(const LearnEvaluation& v) { return put_struct(v); }
@@ -276,6 +279,7 @@ json put(const SubspaceResult& v) { return put_struct(v); }
 json put(const IdentifiedModel& v) { return put_struct(v); }
 json put(const ValidationResult& v) { return put_struct(v); }
 void get(const json& j, WindowStats& v) { get_struct(j, v); }
+void get(const json& j, SolverTally& v) { get_struct(j, v); }
 void get(const json& j, MheSummary& v) { get_struct(j, v); }
 void get(const json& j, MheResult& v) { get_struct(j, v); }
 void get(const json& j, LearnEvaluation& v) { get_struct(j, v); }

@@ -103,7 +103,7 @@ void expect_dense_kkt(std::uint64_t seed, bool on_x, bool on_w) {
   p.bounds = cutting_bounds(free, on_x, on_w);
   QpInteriorPointSolver qp;
   WindowSolution out;
-  qp.solve(p, out);
+  qp.solve(p, nullptr, out);
   ASSERT_TRUE(out.success) << qp_status_name(qp.last_status());
   EXPECT_GT(out.iterations, 1);
   const Inequalities in = inequalities(p);
@@ -161,13 +161,48 @@ TEST(QpIpmDenseKkt, StateAndNoiseBounds) {
   for (std::uint64_t seed = 9; seed <= 12; ++seed) expect_dense_kkt(seed, true, true);
 }
 
+// Warm starts (the estimator passes the previous window's solution shifted one stage): from a
+// perturbed copy of the window's own solution and from a poor guess the solve ends at the cold
+// solution, which expect_dense_kkt certifies for the same cases; a guess of another shape is ignored.
+TEST(QpIpm, WarmStartsReachTheColdSolution) {
+  for (std::uint64_t seed = 9; seed <= 12; ++seed) {
+    auto wc = bomhe::testing::linear_case(seed, 3, 1, 2, 14, 2, 11, seed % 2 ? 0.2 : 0.0);
+    WindowProblem& p = wc->problem;
+    p.bounds = cutting_bounds(bomhe::testing::dense_linear_solution(p), true, true);
+    QpInteriorPointSolver qp;
+    WindowSolution cold, warm;
+    qp.solve(p, nullptr, cold);
+    ASSERT_TRUE(cold.success);
+    const double scale = std::max(1.0, cold.x.cwiseAbs().maxCoeff());
+    Rng rng(seed);
+    WindowSolution guess = cold;
+    for (Eigen::Index k = 0; k < guess.x.size(); ++k) guess.x.data()[k] += 0.05 * scale * rng.normal();
+    guess.z_lo *= 1.5;
+    guess.z_hi *= 0.5;
+    qp.solve(p, &guess, warm);
+    ASSERT_TRUE(warm.success) << "seed " << seed << ": " << warm.reason;
+    EXPECT_LT(rel_diff(warm.x, cold.x), 1e-8) << "seed " << seed;
+    EXPECT_NEAR(warm.cost, cold.cost, 1e-9 * std::max(1.0, cold.cost));
+    guess.x.setZero();
+    guess.z_lo.setConstant(1e3);
+    guess.z_hi.setConstant(1e3);
+    qp.solve(p, &guess, warm);
+    ASSERT_TRUE(warm.success) << "seed " << seed << ": " << warm.reason;
+    EXPECT_LT(rel_diff(warm.x, cold.x), 1e-8) << "seed " << seed;
+    guess.x.resize(guess.x.rows(), guess.x.cols() - 1);
+    qp.solve(p, &guess, warm);
+    EXPECT_EQ(warm.iterations, cold.iterations);
+    EXPECT_EQ(rel_diff(warm.x, cold.x), 0.0);
+  }
+}
+
 TEST(QpIpm, UnconstrainedIsTheDenseSolutionInOneStep) {
   for (std::uint64_t seed = 20; seed < 24; ++seed) {
     auto wc = bomhe::testing::linear_case(seed, 4, 2, 3, 16, 3, 14, 0.1);
     const DenseSolution d = bomhe::testing::dense_linear_solution(wc->problem);
     QpInteriorPointSolver qp;
     WindowSolution out;
-    qp.solve(wc->problem, out);
+    qp.solve(wc->problem, nullptr, out);
     ASSERT_TRUE(out.success);
     EXPECT_EQ(out.iterations, 1);
     EXPECT_LT(rel_diff(out.x, d.x), 1e-10);
@@ -182,10 +217,10 @@ TEST(QpIpm, InconsistentInputIsRejected) {
   WindowSolution out;
   wc->problem.bounds.x_lo = Vec::Zero(2);
   wc->problem.bounds.x_hi = Vec::Ones(2);
-  EXPECT_THROW(qp.solve(wc->problem, out), InvalidInput);
+  EXPECT_THROW(qp.solve(wc->problem, nullptr, out), InvalidInput);
   EXPECT_THROW(QpInteriorPointSolver(QpIpmOptions{0.0, 10, 0.99}), InvalidInput);
   auto nl = bomhe::testing::pendulum_case(31, 10, 0, 5);
-  EXPECT_THROW(qp.solve(nl->problem, out), InvalidInput);
+  EXPECT_THROW(qp.solve(nl->problem, nullptr, out), InvalidInput);
 }
 
 TEST(QpIpm, InfeasibleBoundsFailWithAReasonAndNeverThrow) {
@@ -198,7 +233,7 @@ TEST(QpIpm, InfeasibleBoundsFailWithAReasonAndNeverThrow) {
   p.bounds.w_hi = Vec::Constant(2, 6.0);
   QpInteriorPointSolver qp;
   WindowSolution out;
-  EXPECT_NO_THROW(qp.solve(p, out));
+  EXPECT_NO_THROW(qp.solve(p, nullptr, out));
   EXPECT_FALSE(out.success);
   EXPECT_NE(qp.last_status(), QpStatus::solved);
   EXPECT_STRNE(qp_status_name(qp.last_status()), "solved");
@@ -206,7 +241,7 @@ TEST(QpIpm, InfeasibleBoundsFailWithAReasonAndNeverThrow) {
 
 // ---- Whole passes: QP-IPM against Ipopt on every window, and against the Kalman filter. ----
 
-MheResult run_with(const std::shared_ptr<const Model>& model, MheOptions opt, SolverChoice s,
+MheResult run_with(const std::shared_ptr<const Model>& model, MheOptions opt, const std::string& s,
                    const Record& rec) {
   opt.solver = s;
   MovingHorizonEstimator mhe(model, opt);
@@ -216,10 +251,10 @@ MheResult run_with(const std::shared_ptr<const Model>& model, MheOptions opt, So
 // Returns the number of windows where a bound was active (the QP needed interior-point steps).
 int expect_qp_equals_ipopt(const std::shared_ptr<const Model>& model, const MheOptions& opt,
                            const Record& rec, const char* what) {
-  const MheResult q = run_with(model, opt, SolverChoice::qp, rec);
-  const MheResult i = run_with(model, opt, SolverChoice::ipopt, rec);
-  EXPECT_EQ(q.summary.qp_windows, rec.samples()) << what << "\n" << q.summary.full_report();
-  EXPECT_EQ(i.summary.ipopt_windows, rec.samples()) << what;
+  const MheResult q = run_with(model, opt, "qp", rec);
+  const MheResult i = run_with(model, opt, "ipopt", rec);
+  EXPECT_EQ(q.summary.windows_by("qp"), rec.samples()) << what << "\n" << q.summary.full_report();
+  EXPECT_EQ(i.summary.windows_by("ipopt"), rec.samples()) << what;
   int active = 0;
   for (int t = 0; t < rec.samples(); ++t) {
     const double sx = std::max(1.0, i.x_hat.col(t).cwiseAbs().maxCoeff());
@@ -268,7 +303,7 @@ TEST(QpIpmEqualsIpopt, HeatWithActiveStateAndNoiseBounds) {
   const ReferenceSystem sys = heat_system();
   const Record rec = simulate(sys, 8);
   MheOptions o = reference_options(sys);
-  const MheResult free = run_with(sys.linear, o, SolverChoice::cholmod, rec);
+  const MheResult free = run_with(sys.linear, o, "cholmod", rec);
   o.bounds.x_lo = Vec::Constant(3, -kInf);
   o.bounds.x_hi = Vec::Constant(3, kInf);
   o.bounds.x_hi[0] =
@@ -281,7 +316,7 @@ TEST(QpIpmEqualsIpopt, HeatWithActiveStateAndNoiseBounds) {
 TEST(QpIpmEqualsIpopt, SeededRandomConstrainedLinearSystems) {
   for (std::uint64_t seed = 40; seed < 44; ++seed) {
     const bomhe::testing::LinearCase lc = bomhe::testing::random_linear_case(seed, 3, 1, 2, 30, 0.1);
-    const MheResult free = run_with(lc.model, lc.options, SolverChoice::cholmod, lc.record);
+    const MheResult free = run_with(lc.model, lc.options, "cholmod", lc.record);
     MheOptions o = lc.options;
     o.bounds.x_lo = Vec(3);
     o.bounds.x_hi = Vec(3);
@@ -305,8 +340,8 @@ TEST(QpIpm, UnconstrainedPassEqualsKalmanFilter) {
     const KalmanResult kf =
         kalman_filter(*lc.model, lc.record.u, lc.record.y,
                       KalmanOptions{lc.options.Q, lc.options.R, lc.options.P0, lc.options.x0});
-    const MheResult q = run_with(lc.model, lc.options, SolverChoice::qp, lc.record);
-    EXPECT_EQ(q.summary.qp_windows, lc.record.samples());
+    const MheResult q = run_with(lc.model, lc.options, "qp", lc.record);
+    EXPECT_EQ(q.summary.windows_by("qp"), lc.record.samples());
     EXPECT_LT(bomhe::testing::relative_difference(q.x_hat, kf.x_filtered), 1e-9);
   }
 }
@@ -317,10 +352,10 @@ TEST(QpIpm, AutomaticChoiceSendsBoundedLinearWindowsToTheQp) {
   MheOptions o = reference_options(sys);
   o.bounds.x_lo = Vec::Constant(5, -5.0);
   o.bounds.x_hi = Vec::Constant(5, 5.0);
-  const MheResult r = run_with(sys.linear, o, SolverChoice::automatic, rec);
-  EXPECT_EQ(r.summary.qp_windows, rec.samples());
-  EXPECT_EQ(r.summary.windows, r.summary.cholmod_windows + r.summary.qp_windows + r.summary.ipopt_windows +
-                                   r.summary.failed_windows);
+  const MheResult r = run_with(sys.linear, o, "automatic", rec);
+  EXPECT_EQ(r.summary.windows_by("qp"), rec.samples());
+  EXPECT_EQ(r.summary.windows, r.summary.windows_by("cholmod") + r.summary.windows_by("qp") +
+                                   r.summary.windows_by("ipopt") + r.summary.failed_windows);
   EXPECT_NE(r.summary.brief_report().find("QP-IPM"), std::string::npos);
 }
 
@@ -331,11 +366,11 @@ TEST(QpIpm, FailedQpFallsBackToIpoptWithItsReason) {
   o.bounds.x_lo = Vec::Constant(5, -5.0);
   o.bounds.x_hi = Vec::Constant(5, 5.0);
   o.qp.max_iterations = 1;  // too few for an active bound
-  const MheResult r = run_with(sys.linear, o, SolverChoice::qp, rec);
+  const MheResult r = run_with(sys.linear, o, "qp", rec);
   EXPECT_GT(r.summary.fallback_windows, 0);
   EXPECT_EQ(r.summary.failed_windows, 0);
-  EXPECT_EQ(r.summary.qp_windows + r.summary.ipopt_windows, rec.samples());
-  EXPECT_EQ(r.summary.ipopt_windows, r.summary.fallback_windows);
+  EXPECT_EQ(r.summary.windows_by("qp") + r.summary.windows_by("ipopt"), rec.samples());
+  EXPECT_EQ(r.summary.windows_by("ipopt"), r.summary.fallback_windows);
   ASSERT_FALSE(r.summary.failures.empty());
   EXPECT_NE(r.summary.failures.front().find("QP-IPM: maximum number"), std::string::npos)
       << r.summary.failures.front();
@@ -350,7 +385,7 @@ TEST(QpIpm, FallbackEstimateIsProjectedOntoTheBounds) {
   o.bounds.x_hi = Vec::Constant(5, 5.0);
   o.qp.max_iterations = 1;
   o.ipopt.max_iter = 0;  // both fail where a bound is active: the prediction serves, projected
-  const MheResult r = run_with(sys.linear, o, SolverChoice::qp, rec);
+  const MheResult r = run_with(sys.linear, o, "qp", rec);
   EXPECT_GT(r.summary.failed_windows, 0);
   EXPECT_LE(r.x_hat.maxCoeff(), 5.0);
   EXPECT_GE(r.x_hat.minCoeff(), -5.0);

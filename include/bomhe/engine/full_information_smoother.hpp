@@ -13,12 +13,12 @@
 namespace bomhe {
 
 struct SmootherSolution {
-  Mat x;                 // nx x (T+1): x̂_{t|T}
-  Mat w;                 // nx x T
-  double cost = 0.0;     // the full-information objective at x, w
-  bool success = false;  // false: no solver converged (x is the last iterate)
-  WindowSolver solver = WindowSolver::cholmod;
-  std::string reason;  // why a solver failed, "" when none did
+  Mat x;                           // nx x (T+1): x̂_{t|T}
+  Mat w;                           // nx x T
+  double cost = 0.0;               // the full-information objective at x, w
+  bool success = false;            // false: no solver converged (x is the last iterate)
+  std::string solver = "cholmod";  // the window solver that produced x (its registry name)
+  std::string reason;              // why a solver failed, "" when none did
 };
 
 // options: Q, R, P0, x0, bounds (horizon, arrival and solver are ignored; the SQP and Ipopt
