@@ -1,10 +1,13 @@
 #include "bomhe/engine/model_validation.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <cmath>
 #include <iomanip>
 #include <limits>
 #include <sstream>
+#include <vector>
 
 #include "bomhe/engine/initial_state.hpp"
 #include "bomhe/models/validation.hpp"
@@ -169,6 +172,80 @@ void finish_validation(const Record& record, const Mat& u, int max_lag, Validati
   }
 }
 
+// The innovation form's fixed-gain predictor from x0 (ValidationOptions::K): x̂ (nx x T) and the
+// innovations (NaN where y is missing).
+void fixed_gain_predictor(const LinearModel& model, const Mat& u, const Mat& y, const Mat& K, const Vec& x0,
+                          Mat& x_pred, Mat& e) {
+  const Eigen::Index n = y.cols();
+  const int ny = model.ny();
+  x_pred.resize(model.nx(), n);
+  e.resize(ny, n);
+  Vec x = x0, ek(ny);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    x_pred.col(k) = x;
+    ek.noalias() = y.col(k) - model.C() * x;
+    e.col(k) = ek;
+    for (int i = 0; i < ny; ++i)
+      if (!std::isfinite(ek[i])) ek[i] = 0.0;
+    x = model.drive(u.col(k)) + model.A() * x + K * ek;
+  }
+}
+
+// The least-squares x0 of the fixed-gain predictor's innovations, output i weighted by 1/R_ii (as the
+// free run's x0, initial_state.hpp): e_k(x0) = e_k(0) − C M_k x0 with M_0 = I, M_{k+1} = (A − K E_k C)
+// M_k (E_k: the observed outputs), by a rank-revealing QR.
+Vec fixed_gain_initial_state(const LinearModel& model, const Mat& u, const Mat& y, const Mat& K,
+                             const Mat& R) {
+  const int nx = model.nx(), ny = model.ny();
+  Mat xp, e0;
+  fixed_gain_predictor(model, u, y, K, Vec::Zero(nx), xp, e0);
+  const Eigen::Index n = y.cols();
+  Mat Phi = Mat::Zero(ny * n, nx);
+  Vec r = Vec::Zero(ny * n);
+  Mat M = Mat::Identity(nx, nx), CM;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    CM.noalias() = model.C() * M;
+    for (int i = 0; i < ny; ++i) {
+      if (!std::isfinite(y(i, k))) {
+        CM.row(i).setZero();
+        continue;
+      }
+      const double w = 1.0 / std::sqrt(R(i, i));
+      Phi.row(k * ny + i) = w * CM.row(i);
+      r[k * ny + i] = w * e0(i, k);
+    }
+    M = (model.A() * M - K * CM).eval();
+    if (!M.allFinite()) break;  // an unstable predictor: the later rows carry nothing usable
+  }
+  Eigen::ColPivHouseholderQR<Mat> qr(Phi);
+  qr.setThreshold(1e-10);
+  const Vec x0 = qr.solve(r);
+  return x0.allFinite() ? x0 : Vec::Zero(nx);
+}
+
+// −½ Σ_k (m_k log 2π + log det R_oo + e_oᵀ R_oo⁻¹ e_o) over the observed components o of each sample.
+double fixed_gain_log_likelihood(const Mat& e, const Mat& R) {
+  double ll = 0.0;
+  for (Eigen::Index k = 0; k < e.cols(); ++k) {
+    std::vector<int> obs;
+    for (int i = 0; i < e.rows(); ++i)
+      if (std::isfinite(e(i, k))) obs.push_back(i);
+    if (obs.empty()) continue;
+    const auto m = static_cast<Eigen::Index>(obs.size());
+    Mat Ro(m, m);
+    Vec eo(m);
+    for (Eigen::Index a = 0; a < m; ++a) {
+      eo[a] = e(obs[static_cast<std::size_t>(a)], k);
+      for (Eigen::Index b = 0; b < m; ++b)
+        Ro(a, b) = R(obs[static_cast<std::size_t>(a)], obs[static_cast<std::size_t>(b)]);
+    }
+    const Eigen::LLT<Mat> llt(Ro);
+    const double logdet = 2.0 * Mat(llt.matrixL()).diagonal().array().log().sum();
+    ll -= 0.5 * (static_cast<double>(m) * 1.8378770664093453 + logdet + eo.dot(llt.solve(eo)));
+  }
+  return ll;
+}
+
 // The checks both forms share.
 void check_validation_input(const Model& model, const Record& record, const ValidationOptions& opt) {
   record.validate();
@@ -205,18 +282,38 @@ ValidationResult validate_model(const LinearModel& model, const Record& record,
   res.x0_simulation = opt.x0.size() ? opt.x0 : free_run_initial_state(model, u, record.y, opt.R);
   res.y_simulated = free_run_outputs(model, u, res.x0_simulation, n);
 
-  // Kalman predictor (square-root form; the exact diffuse initialisation with a diffuse P0).
-  res.x0_predictor = opt.x0.size() ? opt.x0 : smoothed_initial_state(model, u, record.y, opt.Q, opt.R);
-  KalmanOptions ko{opt.Q, opt.R, opt.P0, res.x0_predictor};
-  if (opt.P0_diffuse) ko.prior = KalmanPrior::diffuse;
-  const KalmanResult kf = kalman_filter(model, u, record.y, ko);
-  res.y_one_step = model.C() * kf.x_predicted;
-  res.innovations = record.y - res.y_one_step;  // NaN where y is missing
-  for (Eigen::Index k = 0; k < n; ++k)
-    if (kf.diffuse_updates[static_cast<std::size_t>(k)] > 0) res.innovations.col(k).setConstant(kNaN);
-  res.log_likelihood = kf.log_likelihood;
-  res.diffuse_samples = kf.diffuse_samples;
-  information_criteria(model_parameter_count(model, opt.x0.size() == 0 && !opt.P0_diffuse), record, opt, res);
+  if (opt.K.size()) {
+    // The innovation form's own predictor (ValidationOptions::K).
+    const int nx = model.nx(), ny = model.ny();
+    if (opt.K.rows() != nx || opt.K.cols() != ny)
+      throw InvalidInput("validate_model: the predictor gain K must be " + std::to_string(nx) + "x" +
+                         std::to_string(ny));
+    require_finite(opt.K, "validate_model: predictor gain K");
+    res.x0_predictor = opt.x0.size() ? opt.x0 : fixed_gain_initial_state(model, u, record.y, opt.K, opt.R);
+    Mat xp;
+    fixed_gain_predictor(model, u, record.y, opt.K, res.x0_predictor, xp, res.innovations);
+    res.y_one_step = model.C() * xp;
+    if (!res.y_one_step.allFinite())
+      throw NumericalFailure("validate_model: the predictor A − K C diverges on this record");
+    res.log_likelihood = fixed_gain_log_likelihood(res.innovations, opt.R);
+    res.diffuse_samples = 0;
+    // x0 is estimated by least squares here, also with the diffuse prior.
+    information_criteria(model_parameter_count(model, opt.x0.size() == 0), record, opt, res);
+  } else {
+    // Kalman predictor (square-root form; the exact diffuse initialisation with a diffuse P0).
+    res.x0_predictor = opt.x0.size() ? opt.x0 : smoothed_initial_state(model, u, record.y, opt.Q, opt.R);
+    KalmanOptions ko{opt.Q, opt.R, opt.P0, res.x0_predictor};
+    if (opt.P0_diffuse) ko.prior = KalmanPrior::diffuse;
+    const KalmanResult kf = kalman_filter(model, u, record.y, ko);
+    res.y_one_step = model.C() * kf.x_predicted;
+    res.innovations = record.y - res.y_one_step;  // NaN where y is missing
+    for (Eigen::Index k = 0; k < n; ++k)
+      if (kf.diffuse_updates[static_cast<std::size_t>(k)] > 0) res.innovations.col(k).setConstant(kNaN);
+    res.log_likelihood = kf.log_likelihood;
+    res.diffuse_samples = kf.diffuse_samples;
+    information_criteria(model_parameter_count(model, opt.x0.size() == 0 && !opt.P0_diffuse), record, opt,
+                         res);
+  }
 
   finish_validation(record, u, opt.max_lag, res);
   return res;
@@ -225,6 +322,7 @@ ValidationResult validate_model(const LinearModel& model, const Record& record,
 ValidationResult validate_model(const Model& model, const Record& record, const ValidationOptions& opt) {
   if (const LinearModel* linear = model.as_linear()) return validate_model(*linear, record, opt);
   check_validation_input(model, record, opt);
+  if (opt.K.size()) throw InvalidInput("validate_model: a predictor gain K needs a linear model");
   if (!opt.x0.size())
     throw InvalidInput(
         "validate_model: a nonlinear model needs x0 (its initial state is not estimated for the record)");

@@ -55,7 +55,7 @@ ValidateJobResult run_validate_job(const ValidateJob& job, const std::function<v
   out.initial = resolve_initial_condition(initial, m.model->nx(), m.mhe, m.P0_diffuse, record, job.model);
   if (before_compute) before_compute();
   ValidationOptions opt{m.mhe.Q,        m.mhe.R,  out.initial.P0, out.initial.P0_diffuse,
-                        out.initial.x0, job.lags, m.parameters};
+                        out.initial.x0, job.lags, m.parameters,   m.K};
   out.validation = validate_model(*m.model, record, opt);
   std::string initial_text = out.initial.describe();  // "x0 given, P0 ..."
   if (prior_x0) initial_text.replace(0, 8, "x0 the model file's (a nonlinear model's is not estimated)");

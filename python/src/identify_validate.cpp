@@ -120,6 +120,8 @@ std::shared_ptr<Validated> validate(const py::object& record_obj, const py::obje
   ValidationOptions opt;
   opt.max_lag = lags;
   opt.parameters = file.parameters;  // a learn result's θ entries; -1: counted from the model
+  // A model file's innovation-form gain (a prediction-error learn's "K"), unless Q or R are given.
+  if (from_file && Q.is_none() && R.is_none()) opt.K = file.K;
   if (!Q.is_none())
     opt.Q = given_covariance(Q, "Q", nx);
   else if (from_file)

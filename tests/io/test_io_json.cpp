@@ -149,7 +149,7 @@ TEST(ModelJson, MissingAndMisshapenFields) {
   EXPECT_EQ(
       model_error(R"({"A": [[1]], "C": [[1]], "Q": 1, "R": 1, "P0": 1, "P_0": 1})"),
       "m.json: field 'P_0': unknown field (known: A, B, C, c, Q, R, P0, x0, horizon, x_lo, x_hi, w_lo, w_hi, "
-      "name, description)");
+      "name, description, K)");
 }
 
 TEST(ModelJson, CovariancesMustBeSpd) {
@@ -277,7 +277,8 @@ TEST(LearnSpec, BadInput) {
   EXPECT_EQ(spec_error(b + R"("free": [{"matrix": "A", "row": 1, "col": 1}]})"),
             "learn.json: field 'free[0]': needs lo and hi (or a spec-wide \"bounds\")");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "objective": "mse"})"),
-            "learn.json: field 'objective': expected \"mhe-cost\" or \"likelihood\", got \"mse\"");
+            "learn.json: field 'objective': expected \"mhe-cost\", \"likelihood\", \"prediction-error\" or "
+            "\"simulation\", got \"mse\"");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "threads": 0})"),
             "learn.json: field 'threads': must be in [1, 64], got 0");
   EXPECT_EQ(spec_error(b + R"("free": "all", "bounds": [0, 1], "horizon": 0})"),
