@@ -1,5 +1,6 @@
-// bomhe learn, grey-box form: the free rate constants of a built-in system by BO + BOBYQA over
-// nonlinear MHE passes, with their standard deviations from the curvature of J.
+// bomhe learn, grey-box form: the free constants of a built-in system or of a symbolic model file by
+// BO + BOBYQA over nonlinear MHE passes, with their standard deviations from the curvature of J and a
+// warning for each constant the record determines poorly.
 #include "cmd_learn_grey_box.hpp"
 
 #include <cstdio>
@@ -23,7 +24,8 @@ int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   io::GreyBoxSpec spec = io::parse_grey_box_spec(spec_text, a.spec);
   const Record record = io::read_record(a.record, a.columns, spec.columns);
   const std::shared_ptr<const Model> nominal = spec.family.model(spec.family.nominal);
-  io::check_record_fits(record, a.record, *nominal, a.spec + " (system " + spec.system + ")");
+  io::check_record_fits(record, a.record, *nominal,
+                        a.spec + (spec.symbolic ? " (model " : " (system ") + spec.system + ")");
   if (!record.y.array().isFinite().any())
     throw InvalidInput(a.record + ": no observed output (every y is missing); learn needs measurements");
   if (a.resume && a.checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
@@ -77,6 +79,8 @@ int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   io::write_grey_box_result(a.output, result, learner->parametrization(), options, record, metrics,
                             BOMHE_VERSION);
   std::cout << result.full_report();
+  for (const GreyBoxWarning& w : result.warnings)
+    std::cerr << "warning: " << w.message << "\n  " << w.advice << "\n";
   if (metrics) std::printf("MAE %.6g  RMSE %.6g\n", metrics->mae, metrics->rmse);
   std::cout << "result -> " << a.output << "\n";
   return 0;

@@ -1,6 +1,7 @@
 #include "bomhe/engine/grey_box_learner.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -43,7 +44,115 @@ double windows_per_observed_sample(const Record& record, int horizon) {
   return observed > 0 ? sum / observed : kNaN;
 }
 
+std::string number(double v, int digits = 3) {
+  std::ostringstream os;
+  os << std::setprecision(digits) << v;
+  return os.str();
+}
+
+// What more excitation would mean for this record (the advice of a warning).
+std::string excitation_advice(const Record& record) {
+  if (record.nu() == 0)
+    return "a record with more excitation (it has no input: one that starts further from equilibrium, or "
+           "a plant driven by inputs)";
+  bool varies = false;
+  for (int i = 0; i < record.nu() && !varies; ++i)
+    varies = record.u.row(i).maxCoeff() > record.u.row(i).minCoeff();
+  return varies ? "more excitation (larger or more varied input moves that act on the dynamics it governs)"
+                : "more excitation (the inputs are constant over the record: steps or a varying input)";
+}
+
+// The poorly determined constants at θ (grey_box_learner.hpp, GreyBoxWarning).
+std::vector<GreyBoxWarning> poorly_determined(const GreyBoxResult& r, const GreyBoxParametrization& param,
+                                              const Record& record) {
+  using Kind = GreyBoxWarning::Kind;
+  std::vector<GreyBoxWarning> out;
+  const int d = param.dimension();
+  const std::string excite = excitation_advice(record);
+  const int observed = static_cast<int>((record.y.array().isFinite().colwise().any()).count());
+  auto name = [&](int i) { return param.free_parameters()[static_cast<std::size_t>(i)].name; };
+  for (int i = 0; i < d; ++i) {
+    const double v = r.theta[i], sd = r.std_dev[i];
+    if (std::isfinite(sd) && sd > kPoorlyDeterminedFraction * std::abs(v)) {
+      const double longer = std::ceil(observed * (sd / (kPoorlyDeterminedFraction * std::abs(v))) *
+                                      (sd / (kPoorlyDeterminedFraction * std::abs(v))));
+      GreyBoxWarning w;
+      w.kind = Kind::large_std_dev;
+      w.name = name(i);
+      w.message = name(i) + " = " + number(v, 6) + " ± " + number(sd) + ": the standard deviation is " +
+                  number(100.0 * sd / std::abs(v), 3) + " % of the value (over " +
+                  number(100.0 * kPoorlyDeterminedFraction, 3) + " %): the record determines it poorly";
+      w.advice = "what would help: " + excite + "; a longer record (the standard deviation falls about as " +
+                 "1/√T: about " + number(longer, 6) + " observed samples instead of " +
+                 std::to_string(observed) + " for 25 %" + "); or fixing " + name(i) + " at a known value";
+      out.push_back(std::move(w));
+    }
+    const FreeParameter& f = param.free_parameters()[static_cast<std::size_t>(i)];
+    const double margin = 1e-3 * (f.hi - f.lo);
+    if (v <= f.lo + margin || v >= f.hi - margin) {
+      const bool lower = v <= f.lo + margin;
+      GreyBoxWarning w;
+      w.kind = Kind::on_bound;
+      w.name = f.name;
+      w.message = f.name + " = " + number(v, 6) + " ended on the " + (lower ? "lower" : "upper") +
+                  " bound of its box [" + number(f.lo, 6) + ", " + number(f.hi, 6) +
+                  "]: the best value may lie beyond it, or the objective is flat there";
+      w.advice = "what would help: widening the box if the bound is not physical; else " + excite +
+                 " or a longer record, so that the record can tell values near the bound apart";
+      out.push_back(std::move(w));
+    }
+  }
+  if (!r.hessian.allFinite()) return out;
+  const Mat H = 0.5 * (r.hessian + r.hessian.transpose());
+  const Vec diag = H.diagonal();
+  std::string why;
+  Vec direction;
+  if ((diag.array() > 0.0).all()) {
+    const Vec s = diag.cwiseSqrt().cwiseInverse();
+    const Eigen::SelfAdjointEigenSolver<Mat> eig(s.asDiagonal() * H * s.asDiagonal());
+    const Vec ev = eig.eigenvalues();  // ascending
+    const double rcond = ev[0] / ev[d - 1];
+    if (!(rcond >= 1e-6)) {
+      why = ev[0] <= 0.0 ? "is not positive definite"
+                         : "is near-singular (reciprocal condition " + number(rcond) + " of its scaled form)";
+      direction = eig.eigenvectors().col(0);
+    }
+  } else {
+    why = "is not positive definite (a non-positive curvature along a constant's own axis)";
+    direction = (diag.array() > 0.0).select(Vec::Zero(d), Vec::Ones(d));
+    direction.normalize();
+  }
+  if (why.empty()) return out;
+  std::string names;
+  for (int i = 0; i < d; ++i)
+    if (std::abs(direction[i]) >= 0.3) names += (names.empty() ? "" : ", ") + name(i);
+  for (int i = 0; i < d; ++i) {
+    if (std::abs(direction[i]) < 0.3) continue;
+    GreyBoxWarning w;
+    w.kind = Kind::near_singular;
+    w.name = name(i);
+    w.message = "the Hessian of the objective " + why + "; the direction the record does not see involves " +
+                names;
+    w.advice = "what would help: " + excite + " that acts on " + names +
+               " differently; a longer record; or fixing one of them at a known value";
+    out.push_back(std::move(w));
+  }
+  return out;
+}
+
 }  // namespace
+
+const char* grey_box_warning_name(GreyBoxWarning::Kind kind) {
+  switch (kind) {
+    case GreyBoxWarning::Kind::large_std_dev:
+      return "large-std-dev";
+    case GreyBoxWarning::Kind::on_bound:
+      return "on-bound";
+    case GreyBoxWarning::Kind::near_singular:
+      return "near-singular";
+  }
+  return "?";
+}
 
 GreyBoxParametrization::GreyBoxParametrization(ModelFamily family, std::vector<FreeParameter> free)
     : family_(std::move(family)), free_(std::move(free)) {
@@ -161,6 +270,7 @@ class GreyBoxProblem final : public algorithm1::LearningProblem<GreyBoxResult> {
     for (const Vec* v : {&mhe_.x0, &mhe_.bounds.x_lo, &mhe_.bounds.x_hi}) fp.add(*v);
     fp.add_value(mhe_.horizon);
     fp.add(family.name);
+    if (!family.structure.empty()) fp.add(family.structure);  // a symbolic model's expressions
     fp.add(family.nominal);
     for (const FreeParameter& f : param_.free_parameters()) {
       fp.add(f.name);
@@ -235,6 +345,13 @@ void GreyBoxProblem::local_minimum_check(GreyBoxResult& result) const {
       result.std_dev = result.covariance.diagonal().cwiseSqrt();
     }
   }
+  result.correlation = Mat::Constant(d, d, kNaN);
+  if (result.hessian_spd) {
+    const Vec inv = result.std_dev.cwiseInverse();
+    result.correlation = inv.asDiagonal() * result.covariance * inv.asDiagonal();
+    result.correlation.diagonal().setOnes();
+  }
+  result.warnings = poorly_determined(result, param_, record_);
   result.hessian_seconds = seconds_since(start);
 }
 
@@ -281,6 +398,13 @@ std::string GreyBoxResult::brief_report() const {
     if (std::isfinite(std_dev[k])) os << " ± " << std::setprecision(3) << std_dev[k];
   }
   if (!hessian_spd) os << " (no uncertainty: " << hessian_note << ")";
+  if (!warnings.empty()) {
+    std::set<std::string> poor;
+    for (const GreyBoxWarning& w : warnings) poor.insert(w.name);
+    std::string list;
+    for (const std::string& n : poor) list += (list.empty() ? "" : ", ") + n;
+    os << "; poorly determined: " << list;
+  }
   return os.str();
 }
 
@@ -313,6 +437,17 @@ std::string GreyBoxResult::full_report() const {
        << std::setprecision(6) << theta[k] << "  " << std::setw(12) << std_dev[k] << "\n";
   }
   if (!hessian_spd) os << "  no covariance: " << hessian_note << "\n";
+  if (hessian_spd && names.size() > 1) {
+    os << "  correlations\n";
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      os << "  " << std::left << std::setw(16) << names[i] << std::right;
+      for (std::size_t j = 0; j <= i; ++j)
+        os << std::setw(9) << std::fixed << std::setprecision(3)
+           << correlation(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) << std::defaultfloat;
+      os << "\n";
+    }
+  }
+  for (const GreyBoxWarning& w : warnings) os << "  warning: " << w.message << "\n    " << w.advice << "\n";
   os << std::setprecision(4) << "  time: BO " << bo_seconds << " s, refinement " << refine_seconds
      << " s, Hessian " << hessian_seconds << " s, total " << total_seconds << " s\n"
      << "  final estimator         " << estimates.summary.brief_report() << "\n";

@@ -1,5 +1,7 @@
 #include "bomhe/engine/model_validation.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 #include <iomanip>
 #include <limits>

@@ -14,6 +14,7 @@
 #include "io/json_fields.hpp"
 #include "io/model_json.hpp"
 #include "io/number_format.hpp"
+#include "io/symbolic_model_json.hpp"
 
 namespace bomhe::io {
 
@@ -409,6 +410,7 @@ LearnSpec read_learn_spec(const std::string& path) { return parse_learn_spec(rea
 namespace {
 
 const std::vector<std::string> kGreyBoxKeys = {"system",
+                                               "model",
                                                "free",
                                                "Q",
                                                "R",
@@ -451,28 +453,88 @@ GreyBoxParametrization GreyBoxSpec::parametrization() const { return GreyBoxPara
 
 bool is_grey_box_spec(const std::string& text) {
   const json j = json::parse(text, nullptr, false);
-  return j.is_object() && j.contains("system");
+  return j.is_object() && (j.contains("system") || j.contains("model"));
 }
+
+namespace {
+
+// "model": a symbolic model file (a path relative to the spec's directory, or the file's object inline).
+SymbolicModelFile grey_box_symbolic_model(const JsonFields& in, const json& j, const std::string& text,
+                                          const std::string& file) {
+  const json& jm = j.at("model");
+  if (jm.is_string()) {
+    std::string path = jm.get<std::string>();
+    if (!path.empty() && path.front() != '/') path = directory_of(file) + path;
+    try {
+      return parse_symbolic_model_json(read_text_file(path), path);
+    } catch (const FileError& e) {
+      in.fail("model", "cannot read the symbolic model: " + std::string(e.what()));
+    }
+  }
+  if (!is_symbolic_model_json(jm))
+    in.fail("model", "expected the path of a symbolic model file or its object (\"format\": \"" +
+                         std::string(kSymbolicModelFormat) + "\")");
+  // The object's own text: the order of its "parameters" and "definitions" is read from it.
+  const std::string own = nlohmann::ordered_json::parse(text).at("model").dump();
+  try {
+    return symbolic_model_from_json(jm, own, file);
+  } catch (const FileError& e) {
+    in.fail("model", e.what());
+  }
+}
+
+// The family's name for a symbolic model: the file's stem ("plant" for "models/plant.json"), else "model".
+std::string model_family_name(const json& j) {
+  const json& jm = j.at("model");
+  if (!jm.is_string()) return "model";
+  std::string name = jm.get<std::string>();
+  if (const auto slash = name.find_last_of('/'); slash != std::string::npos) name = name.substr(slash + 1);
+  if (name.size() > 5 && name.compare(name.size() - 5, 5, ".json") == 0) name.resize(name.size() - 5);
+  return name.empty() ? std::string("model") : name;
+}
+
+}  // namespace
 
 GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file) {
   const json j = parse_json_text(text, file);
   const JsonFields in(file);
   in.only_keys(j, kGreyBoxKeys, "");
   GreyBoxSpec spec;
-  spec.system = in.string(in.required(j, "system", ""), "system");
-  spec.family = grey_box_family(in, spec.system);
+  const bool symbolic = j.contains("model");
+  if (symbolic && j.contains("system"))
+    in.fail("model", "give either \"system\" (a built-in system) or \"model\" (a symbolic model file), not both");
+  MheOptions defaults;
+  int nx = 0, ny = 0;
+  if (symbolic) {
+    SymbolicModelFile mf = grey_box_symbolic_model(in, j, text, file);
+    spec.system = model_family_name(j);
+    spec.symbolic = mf.model;
+    spec.family = symbolic_model_family(mf.model, spec.system);
+    if (spec.family.parameters() == 0)
+      in.fail("model", "the symbolic model has no \"parameters\": nothing to learn");
+    defaults = mf.mhe;
+    if (mf.P0_diffuse) defaults.P0.resize(0, 0);
+    nx = mf.model->nx();
+    ny = mf.model->ny();
+  } else {
+    spec.system = in.string(in.required(j, "system", ""), "system");
+    spec.family = grey_box_family(in, spec.system);
+    const ReferenceSystem sys = reference_system(spec.system);
+    nx = sys.model->nx();
+    ny = sys.model->ny();
+    defaults = estimator_options(sys);
+  }
   const ModelFamily& family = spec.family;
-  const ReferenceSystem sys = reference_system(spec.system);
-  const int nx = sys.model->nx(), ny = sys.model->ny();
+  const std::string what = symbolic ? "the model" : spec.system;
 
   const json& jf = in.required(j, "free", "");
   if (!jf.is_object() || jf.empty())
-    in.fail("free", "expected an object of free constants and their boxes, e.g. {\"k1\": [0.1, 1]} (names: " +
-                        names_list(family.parameter_names) + ")");
+    in.fail("free", "expected an object of free constants and their boxes, e.g. {\"" + family.parameter_names[0] +
+                        "\": [lo, hi]} (names: " + names_list(family.parameter_names) + ")");
   for (auto it = jf.begin(); it != jf.end(); ++it)
     if (std::find(family.parameter_names.begin(), family.parameter_names.end(), it.key()) ==
         family.parameter_names.end())
-      in.fail(join_path("free", it.key()), "not a constant of " + spec.system +
+      in.fail(join_path("free", it.key()), "not a constant of " + what +
                                                " (valid names: " + names_list(family.parameter_names) + ")");
   for (const std::string& name : family.parameter_names) {  // θ in the family's order
     const json* box = in.member(jf, name, "free");
@@ -485,11 +547,16 @@ GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file
 
   GreyBoxOptions& o = spec.options;
   MheOptions& mhe = o.mhe;
-  mhe = estimator_options(sys);
+  mhe = defaults;
   if (const json* v = in.member(j, "Q", "")) mhe.Q = in.covariance(*v, "Q", nx);
   if (const json* v = in.member(j, "R", "")) mhe.R = in.covariance(*v, "R", ny);
   if (const json* v = in.member(j, "P0", "")) mhe.P0 = in.covariance(*v, "P0", nx);
+  for (const char* key : {"Q", "R", "P0"}) {
+    const Mat& M = key[0] == 'Q' ? mhe.Q : key[0] == 'R' ? mhe.R : mhe.P0;
+    if (M.size() == 0) in.fail(key, "missing (give it in the spec or in the model file; P0 as a covariance)");
+  }
   if (const json* v = in.member(j, "x0", "")) mhe.x0 = in.vector(*v, "x0", nx);
+  if (mhe.x0.size() == 0) mhe.x0 = Vec::Zero(nx);
   if (const json* v = in.member(j, "horizon", "")) mhe.horizon = bounded_int(in, *v, "horizon", 1, 1000000);
   if (const json* v = in.member(j, "state_bounds", ""))
     if (!in.boolean(*v, "state_bounds")) mhe.bounds = Bounds();

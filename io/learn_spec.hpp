@@ -42,6 +42,7 @@
 #include "bomhe/engine/model_parametrization.hpp"
 #include "io/json_fields.hpp"
 #include "io/record_csv.hpp"
+#include "io/symbolic_model_json.hpp"
 
 namespace bomhe::io {
 
@@ -86,8 +87,18 @@ LearnSpec read_learn_spec(const std::string& path);
 //     "hessian_step": 1e-3 (fraction of each box width), "mae_states", "columns", "description" }
 //
 // θ holds the free constants in the order of the system's names, whatever the order in "free".
+//
+// In place of "system", any symbolic model file (symbolic_model_json.hpp) and its named "parameters":
+//
+//   { "model": "plant.json" (a path relative to the spec's directory) | {the file's object inline},
+//     "free": {"a1": [lo, hi], ..}  (names from the model's "parameters"; the others keep the file's values),
+//     "Q", "R", "P0", "x0", "horizon"  (default: the model file's; Q, R and P0 must be given in one of them),
+//     "state_bounds": true  (the file's x_lo / x_hi; false: none), and the search settings above }
+//
+// θ then holds the free constants in the order of the file's "parameters"; `system` is the file's stem.
 struct GreyBoxSpec {
-  std::string system;
+  std::string system;                             // the built-in system, or the model file's stem
+  std::shared_ptr<const SymbolicModel> symbolic;  // "model": the file's model at its own values
   ModelFamily family;               // the system's parametrised form
   std::vector<FreeParameter> free;  // in the family's order
   GreyBoxOptions options;           // options.mhe: Q, R, P0, x0, horizon, state bounds
@@ -96,7 +107,7 @@ struct GreyBoxSpec {
   GreyBoxParametrization parametrization() const;
 };
 
-// True when the spec text is a JSON object with a "system" member (a grey-box spec); false for
+// True when the spec text is a JSON object with a "system" or "model" member (a grey-box spec); false for
 // anything else (parse_learn_spec then reports what is wrong).
 bool is_grey_box_spec(const std::string& text);
 // The parametrised families grey-box learning knows, by system name (in.fail names "system" else).

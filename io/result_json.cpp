@@ -174,6 +174,7 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
   j["uncertainty"] = {{"std_dev", to_json(result.std_dev)},
                       {"covariance", to_json(result.covariance)},
                       {"hessian", to_json(result.hessian)},
+                      {"correlation", to_json(result.correlation)},
                       {"positive_definite", result.hessian_spd},
                       {"windows_per_sample", finite_or_null(result.windows_per_sample)},
                       {"covariance_scale", finite_or_null(result.covariance_scale)},
@@ -181,6 +182,17 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
                                              : "covariance = 2 m H^-1 (H: Hessian of J, m: windows per "
                                                "observed sample)"},
                       {"note", result.hessian_note}};
+  json warnings = json::array();
+  for (const GreyBoxWarning& w : result.warnings) {
+    warnings.push_back({{"constant", w.name},
+                        {"kind", grey_box_warning_name(w.kind)},
+                        {"message", w.message},
+                        {"advice", w.advice}});
+    j["constants"][w.name]["poorly_determined"] = true;
+  }
+  for (const std::string& name : result.names)
+    if (!j["constants"][name].contains("poorly_determined")) j["constants"][name]["poorly_determined"] = false;
+  j["warnings"] = std::move(warnings);
   j["estimator"] = result.estimates.summary.brief_report();
   if (metrics)
     j["metrics"] = {{"mae", finite_or_null(metrics->mae)},
@@ -204,6 +216,15 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
                  {"refinement", e.refinement}});
   j["history"] = std::move(h);
   j["trajectory"] = trajectory(record, result.estimates.x_hat);
+  // A symbolic model's result carries the model at the learned constants (a symbolic model file,
+  // estimator settings included), so that `estimate --model result.json` needs nothing else. Its
+  // objects keep their order (definitions are evaluated in order): the file is written ordered, the
+  // other members in the order they have always had.
+  if (const auto sym = std::dynamic_pointer_cast<const SymbolicModel>(result.model)) {
+    nlohmann::ordered_json out = nlohmann::ordered_json::parse(j.dump());
+    out["model"] = symbolic_model_to_json(*sym, options.mhe);
+    return out.dump(1) + "\n";
+  }
   return j.dump(1) + "\n";
 }
 
@@ -299,11 +320,19 @@ bool has_grey_box_format(const json& j) {
   return j.is_object() && j.contains("format") && j["format"] == kGreyBoxFormat;
 }
 
-GreyBoxModelFile grey_box_model_from_json(const json& j, const std::string& file) {
+GreyBoxModelFile grey_box_model_from_json(const json& j, const std::string& text, const std::string& file) {
   const JsonFields in(file);
   GreyBoxModelFile g;
   g.system = in.string(in.required(j, "system", ""), "system");
-  const ModelFamily family = grey_box_family(in, g.system);
+  ModelFamily family;
+  if (const json* jm = in.member(j, "model", "")) {  // a symbolic model's result: the model itself
+    if (!is_symbolic_model_json(*jm))
+      in.fail("model", std::string("expected a symbolic model (\"format\": \"") + kSymbolicModelFormat + "\")");
+    const std::string own = nlohmann::ordered_json::parse(text).at("model").dump();
+    family = symbolic_model_family(symbolic_model_from_json(*jm, own, file).model, g.system);
+  } else {
+    family = grey_box_family(in, g.system);
+  }
   g.parameter_names = family.parameter_names;
   g.parameters = family.nominal;
   const std::vector<GreyBoxConstant> constants = grey_box_constants(in, j);
@@ -328,13 +357,13 @@ GreyBoxModelFile grey_box_model_from_json(const json& j, const std::string& file
 }  // namespace
 
 GreyBoxModelFile parse_grey_box_model(const std::string& text, const std::string& file) {
-  return grey_box_model_from_json(parse_json_text(text, file), file);
+  return grey_box_model_from_json(parse_json_text(text, file), text, file);
 }
 
 std::variant<ModelFile, GreyBoxModelFile, SymbolicModelFile> parse_estimate_model(const std::string& text,
                                                                                   const std::string& file) {
   const json j = parse_json_text(text, file);
-  if (has_grey_box_format(j)) return grey_box_model_from_json(j, file);
+  if (has_grey_box_format(j)) return grey_box_model_from_json(j, text, file);
   if (is_symbolic_model_json(j)) return symbolic_model_from_json(j, text, file);
   return model_file_from_json(j, file);
 }

@@ -43,19 +43,24 @@ void write_learn_result(const std::string& path, const LearnResult& result, cons
 
 // The grey-box result (`bomhe learn` with a "system" spec; `bomhe report` reads it as well):
 //
-//   { "format": "bomhe-grey-box-result", "version": .., "system": "reactor",
+//   { "format": "bomhe-grey-box-result", "version": .., "system": "reactor" (or a symbolic model file's stem),
 //     "objective": "mhe-cost" | "likelihood",
-//     "constants": {"k1": {"value": v, "free": true, "std_dev": s or null, "lo": .., "hi": ..},
+//     "constants": {"k1": {"value": v, "free": true, "std_dev": s or null, "lo": .., "hi": ..,
+//                          "poorly_determined": b},
 //                   "km1": {"value": v, "free": false}, ..},
+//     "warnings": [{"constant": "k2", "kind": "large-std-dev" | "on-bound" | "near-singular",
+//                   "message": "..", "advice": ".."}, ..]  (GreyBoxWarning, engine/grey_box_learner.hpp),
 //     "theta_names": [..], "J": J, "seconds": {"bo": .., "refinement": .., "hessian": .., "total": ..},
 //     "bo": {"theta": [..], "value": J}, "final": {"theta": [..], "value": J, "refined": b},
-//     "uncertainty": {"std_dev": [..], "covariance": [[..]], "hessian": [[..]], "positive_definite": b,
+//     "uncertainty": {"std_dev": [..], "covariance": [[..]], "hessian": [[..]], "correlation": [[..]],
+//                     "positive_definite": b,
 //                     "windows_per_sample": m, "covariance_scale": c (cov = c H^-1), "scaling": "..",
 //                     "note": ".."},
 //     "estimator": "<the final pass's summary>", "metrics": {"mae": .., "rmse": .., "mae_states": [..]}
 //     (only with the truth), "settings": {..}, "estimator_settings": {Q, R, P0, x0, horizon, x_lo, ..
 //     as in a model file}, "history": [..],
-//     "trajectory": {"t": [..], "y": [[..]], "x": [[..]] (truth, optional), "x_hat": [[..]]} }
+//     "trajectory": {"t": [..], "y": [[..]], "x": [[..]] (truth, optional), "x_hat": [[..]]},
+//     "model": {a symbolic model file at the learned constants} (last; only for a symbolic model) }
 struct GreyBoxMetrics {
   double mae = 0.0, rmse = 0.0;
   std::vector<int> mae_states;  // 0-based; empty = all
@@ -98,8 +103,8 @@ struct LearnResultFile {
 LearnResultFile parse_learn_result(const std::string& text, const std::string& file);
 
 // The learned grey-box model and its estimator settings ("estimator_settings": Q, R, P0, x0,
-// horizon, bounds as in a model file), for `bomhe estimate --model`: the system's family at the
-// file's constants. Errors throw FileError naming the file and the field.
+// horizon, bounds as in a model file), for `bomhe estimate --model`: the system's family (or the
+// result's symbolic "model") at the file's constants. Errors throw FileError naming the file and the field.
 struct GreyBoxModelFile {
   std::string system;
   std::vector<std::string> parameter_names;  // the family's order

@@ -6,6 +6,7 @@
 #include "io/file_error.hpp"
 #include "io/json_fields.hpp"
 #include "io/model_json.hpp"
+#include "io/run_files.hpp"
 
 namespace bomhe::io {
 

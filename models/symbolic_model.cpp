@@ -2,7 +2,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <iomanip>
 #include <set>
+#include <sstream>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -344,6 +346,33 @@ std::shared_ptr<const SymbolicModel> SymbolicModel::with_parameters(const Vec& p
       throw InvalidInput("SymbolicModel::with_parameters: " + names[static_cast<std::size_t>(i)] +
                          " is not finite");
   return std::shared_ptr<const SymbolicModel>(new SymbolicModel(compiled_, p));
+}
+
+ModelFamily symbolic_model_family(std::shared_ptr<const SymbolicModel> model, std::string name) {
+  if (!model) throw InvalidInput("symbolic_model_family: no model");
+  ModelFamily family;
+  family.name = std::move(name);
+  family.parameter_names = model->parameter_names();
+  family.nominal = model->parameter_values();
+  const SymbolicModelText t = model->text();
+  std::string& s = family.structure;
+  for (const auto* list : {&t.states, &t.inputs, &t.outputs}) {
+    for (const std::string& n : *list) s += n + ",";
+    s += ";";
+  }
+  for (const auto& [n, e] : t.definitions) s += n + "=" + e + ";";
+  s += t.continuous ? "ode:" : "step:";
+  for (const std::string& e : t.dynamics) s += e + ";";
+  for (const std::string& e : t.output) s += e + ";";
+  if (t.continuous) {
+    std::ostringstream os;
+    os << std::setprecision(17) << t.sample_time << "/" << t.integrator_steps;
+    s += os.str();
+  }
+  family.make = [model = std::move(model)](const Vec& p) -> std::shared_ptr<const Model> {
+    return model->with_parameters(p);
+  };
+  return family;
 }
 
 // ---- evaluation ---------------------------------------------------------------------------------

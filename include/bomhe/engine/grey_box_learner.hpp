@@ -79,6 +79,26 @@ struct GreyBoxOptions : LearnerBaseOptions {
   double hessian_step = 1e-3;  // central-difference step, relative to each parameter's box width
 };
 
+// A learned constant the record determines poorly (docs/user-guide.md, "Grey-box learning"), one of:
+//   large_std_dev  its standard deviation exceeds kPoorlyDeterminedFraction (25 %) of |value|;
+//   on_bound       it ended within 10⁻³ of its box width of a bound of the box (the minimum may lie
+//                  beyond, or the objective is flat there);
+//   near_singular  the Hessian of the objective is not positive definite, or its scaled form
+//                  D^{-1/2} H D^{-1/2} (D = diag H) has a reciprocal condition number below 10⁻⁶:
+//                  a direction of θ the data do not see; the constants named are those with a share
+//                  of at least 0.3 in that direction (the eigenvector of the smallest eigenvalue).
+// message: one sentence naming the constant and the numbers; advice: what would help (inputs that
+// excite the dynamics the constant governs, a longer record with the length the standard deviation
+// suggests, widening the box, fixing a constant).
+struct GreyBoxWarning {
+  enum class Kind { large_std_dev, on_bound, near_singular };
+  Kind kind = Kind::large_std_dev;
+  std::string name;  // the constant
+  std::string message, advice;
+};
+const char* grey_box_warning_name(GreyBoxWarning::Kind kind);  // "large-std-dev", "on-bound", "near-singular"
+inline constexpr double kPoorlyDeterminedFraction = 0.25;
+
 struct GreyBoxResult : LearnerBaseResult {
   GreyBoxResult() { objective = LearnObjective::likelihood; }
   std::vector<std::string> names;      // of the free parameters, θ's order
@@ -95,6 +115,10 @@ struct GreyBoxResult : LearnerBaseResult {
   double windows_per_sample = 0.0;
   double covariance_scale = 0.0;  // cov = covariance_scale · H⁻¹: 2 m̄ (mhe_cost) or 1 (likelihood)
   std::string hessian_note;
+  // corr(θ)ᵢⱼ = covᵢⱼ / (sdᵢ sdⱼ) (NaN without a covariance).
+  Mat correlation;
+  // The constants the record does not pin down (see GreyBoxWarning), and what would help.
+  std::vector<GreyBoxWarning> warnings;
   std::string brief_report() const;
   std::string full_report() const;
 };

@@ -102,6 +102,9 @@ struct ModelFamily {
   std::vector<std::string> parameter_names;  // one per entry of p
   Vec nominal;                               // the default p (fixed parameters keep these values)
   std::function<std::shared_ptr<const Model>(const Vec& p)> make;
+  // What else tells two families of one name apart, for a learn run's checkpoint fingerprint: empty
+  // for the built-in families (their name says it all), the printed expressions of a symbolic model.
+  std::string structure;
 
   int parameters() const { return static_cast<int>(parameter_names.size()); }
   // Throws InvalidInput when p has the wrong size or a non-finite entry.

@@ -24,6 +24,7 @@
 
 #include "bomhe/models/expression.hpp"
 #include "bomhe/models/model.hpp"
+#include "bomhe/models/parametrized_model.hpp"
 
 namespace bomhe {
 
@@ -133,5 +134,10 @@ class SymbolicModel final : public Model {
   // Preset blocks of the six tapes at parameters_ (expression_tape.hpp).
   std::vector<double> preset_f_, preset_h_, preset_fj_, preset_hj_, preset_fh_, preset_hh_;
 };
+
+// The model as a family over its named parameters (what the grey-box learner takes): p ↦
+// model.with_parameters(p), the tapes compiled once and shared by every member, only the preset blocks
+// of parameter-only values recomputed per p. nominal: the model's own values; structure: its text.
+ModelFamily symbolic_model_family(std::shared_ptr<const SymbolicModel> model, std::string name);
 
 }  // namespace bomhe
