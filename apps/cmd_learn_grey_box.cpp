@@ -23,24 +23,9 @@ namespace bomhe::cli {
 int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   io::GreyBoxSpec spec = io::parse_grey_box_spec(spec_text, a.spec);
   const Record record = io::read_record(a.record, a.columns, spec.columns);
-  const std::shared_ptr<const Model> nominal = spec.family.model(spec.family.nominal);
-  io::check_record_fits(record, a.record, *nominal,
-                        a.spec + (spec.symbolic ? " (model " : " (system ") + spec.system + ")");
-  if (!record.y.array().isFinite().any())
-    throw InvalidInput(a.record + ": no observed output (every y is missing); learn needs measurements");
+  io::check_grey_box_learn(spec, record, a.record, a.spec);
   if (a.resume && a.checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
   GreyBoxOptions options = spec.options;
-  io::check_horizon(options.mhe.horizon, record, a.spec);
-  for (std::size_t p = 0; p < options.initial_theta.size(); ++p)
-    for (std::size_t i = 0;
-         i < spec.free.size() && i < static_cast<std::size_t>(options.initial_theta[p].size()); ++i) {
-      const double v = options.initial_theta[p][static_cast<Eigen::Index>(i)];
-      if (!(v >= spec.free[i].lo && v <= spec.free[i].hi))
-        throw io::FileError(a.spec, 0, "initial_theta[" + std::to_string(p) + "][" + std::to_string(i) + "]",
-                            spec.free[i].name + " = " + io::format_number(v) + " lies outside its box [" +
-                                io::format_number(spec.free[i].lo) + ", " +
-                                io::format_number(spec.free[i].hi) + "]");
-    }
   if (a.batch > 0) options.batch = a.batch;
   if (a.threads > 0) options.threads = a.threads;
   if (a.budget > 0) options.budget = a.budget;
@@ -69,7 +54,7 @@ int learn_grey_box(const LearnArgs& a, const std::string& spec_text) {
   }
 
   std::optional<io::GreyBoxMetrics> metrics;
-  if (record.has_truth() && record.x.rows() == nominal->nx()) {
+  if (record.has_truth() && record.x.rows() == result.model->nx()) {
     io::GreyBoxMetrics m;
     m.mae_states = spec.mae_states;
     m.mae = mean_absolute_error(record.x, result.estimates.x_hat, spec.mae_states);

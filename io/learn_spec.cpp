@@ -14,6 +14,7 @@
 #include "io/json_fields.hpp"
 #include "io/model_json.hpp"
 #include "io/number_format.hpp"
+#include "io/record_checks.hpp"
 #include "io/symbolic_model_json.hpp"
 
 namespace bomhe::io {
@@ -447,6 +448,25 @@ std::string names_list(const std::vector<std::string>& names) {
 ModelFamily grey_box_family(const JsonFields& in, const std::string& system) {
   if (system == "reactor") return reactor_family();
   in.fail("system", "no grey-box (parametrised) form of \"" + system + "\"; known: \"reactor\"");
+}
+
+void check_grey_box_learn(const GreyBoxSpec& spec, const Record& record, const std::string& record_file,
+                          const std::string& file) {
+  const std::shared_ptr<const Model> nominal = spec.family.model(spec.family.nominal);
+  check_record_fits(record, record_file, *nominal,
+                    file + (spec.symbolic ? " (model " : " (system ") + spec.system + ")");
+  if (!record.y.array().isFinite().any())
+    throw InvalidInput(record_file + ": no observed output (every y is missing); learn needs measurements");
+  check_horizon(spec.options.mhe.horizon, record, file);
+  const std::vector<Vec>& initial = spec.options.initial_theta;
+  for (std::size_t p = 0; p < initial.size(); ++p)
+    for (std::size_t i = 0; i < spec.free.size() && i < static_cast<std::size_t>(initial[p].size()); ++i) {
+      const double v = initial[p][static_cast<Eigen::Index>(i)];
+      if (!(v >= spec.free[i].lo && v <= spec.free[i].hi))
+        throw FileError(file, 0, index_path(index_path("initial_theta", p), i),
+                        spec.free[i].name + " = " + format_number(v) + " lies outside its box [" +
+                            format_number(spec.free[i].lo) + ", " + format_number(spec.free[i].hi) + "]");
+    }
 }
 
 GreyBoxParametrization GreyBoxSpec::parametrization() const { return GreyBoxParametrization(family, free); }

@@ -107,6 +107,12 @@ struct GreyBoxSpec {
   GreyBoxParametrization parametrization() const;
 };
 
+// What `bomhe learn` and the Python learn() check before a grey-box run (the CLI's messages): the record
+// fits the model and has an observed output, the horizon suits the record, every "initial_theta"
+// point lies in its box. record_file names the record in the messages.
+void check_grey_box_learn(const GreyBoxSpec& spec, const Record& record, const std::string& record_file,
+                          const std::string& file);
+
 // True when the spec text is a JSON object with a "system" or "model" member (a grey-box spec); false for
 // anything else (parse_learn_spec then reports what is wrong).
 bool is_grey_box_spec(const std::string& text);

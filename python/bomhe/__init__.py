@@ -18,6 +18,7 @@ from ._bomhe import (  # noqa: F401  (re-exported)
     FilterSummary,
     IdentifyResult,
     LearnResult,
+    GreyBoxLearnResult,
     LinearModel,
     MheSummary,
     Model,
@@ -38,7 +39,7 @@ __version__ = _bomhe.__version__
 
 __all__ = [
     "LinearModel", "Model", "SymbolicModel", "sym", "Record", "MovingHorizonEstimator", "EstimateResult",
-    "LearnResult", "IdentifyResult", "ValidationResult", "MheSummary", "FilterSummary",
+    "LearnResult", "GreyBoxLearnResult", "IdentifyResult", "ValidationResult", "MheSummary", "FilterSummary",
     "simulate", "estimate", "learn", "identify", "validate", "read_model", "write_model", "read_record", "write_record",
     "reference_system", "reference_system_names", "__version__",
 ]
@@ -183,6 +184,8 @@ def _spec_text(spec):
     spec = dict(spec)
     if isinstance(spec.get("base"), LinearModel):
         spec["base"] = _model_dict(spec["base"])
+    if isinstance(spec.get("model"), _bomhe.SymbolicModel):  # a grey-box spec's model, inline
+        spec["model"] = _json.loads(_bomhe._symbolic_model_text(spec["model"]))
 
     def plain(v):
         if hasattr(v, "tolist"):
@@ -218,10 +221,15 @@ class _TqdmProgress:
 
 def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=None, budget=None, seed=None,
           batch=None):
-    """BOMHE (the paper's Algorithm 1): learn the free entries of a linear model from a record.
+    """BOMHE (the paper's Algorithm 1): learn the free entries of a linear model from a record, or
+    (grey box) the named constants of a nonlinear model.
 
     ``spec`` is a dict in the JSON schema of ``bomhe learn --spec`` (its "base" may be a
-    LinearModel), or its JSON text. ``progress``: None shows a tqdm bar when tqdm is installed,
+    LinearModel), or its JSON text. A grey-box spec names a built-in "system" or a symbolic
+    "model" (a file's path, its dict, or a SymbolicModel) with {"free": {"name": [lo, hi], ..}}; it
+    returns a GreyBoxLearnResult (constants, std_dev, correlation, warnings for the constants the
+    record determines poorly, also issued as UserWarning; save() writes the file `bomhe estimate
+    --model` reads). ``progress``: None shows a tqdm bar when tqdm is installed,
     False shows nothing, a callable is called after every evaluation with a dict (iteration,
     budget, theta, value, finite, best, refinement, seconds). ``checkpoint`` (a path) appends every
     evaluation; ``resume=True`` continues from it. Ctrl-C (KeyboardInterrupt) stops the run at the
@@ -240,8 +248,10 @@ def learn(record, spec, progress=None, checkpoint=None, resume=False, threads=No
     callback = None
     if progress is None:
         try:
+            parsed = _json.loads(text) if text else {}
+            default = 40 if ("system" in parsed or "model" in parsed) else 200  # the learners' defaults
             total = budget if isinstance(budget, int) and not isinstance(budget, bool) and budget > 0 else (
-                _json.loads(text).get("budget", 200) if text else 200)
+                parsed.get("budget", default))
             bar = _TqdmProgress(total)
             callback = bar
         except (ImportError, ValueError, AttributeError):

@@ -28,8 +28,10 @@
 #include "bomhe/solvers/filter/kalman.hpp"
 #include "convert.hpp"
 #include "files.hpp"
+#include "grey_box.hpp"
 #include "identify_validate.hpp"
 #include "io/arguments.hpp"
+#include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
 #include "io/initial_condition.hpp"
 #include "io/learn_spec.hpp"
@@ -410,17 +412,20 @@ std::string learn_result_text(const Learned& l) {
                                  BOMHE_VERSION);
 }
 
-std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& spec_text,
-                               const std::string& spec_path, const py::object& progress,
-                               const std::string& checkpoint, bool resume, const py::object& batch,
-                               const py::object& threads, const py::object& budget, const py::object& seed) {
+py::object learn(const py::object& record_obj, const std::string& spec_text, const std::string& spec_path,
+                 const py::object& progress, const std::string& checkpoint, bool resume, const py::object& batch,
+                 const py::object& threads, const py::object& budget, const py::object& seed) {
   const Record& record = record_argument(record_obj);
   // One run of the output rule: the record's files, the spec and its base are inputs; the
   // checkpoint may be none of them.
   io::RunScope run(io::Stdout::refuse, sources_of(record_obj));
   const std::string source = spec_path.empty() ? std::string("spec") : spec_path;
-  io::LearnSpec spec =
-      spec_path.empty() ? io::parse_learn_spec(spec_text, source) : io::read_learn_spec(spec_path);
+  const std::string text = spec_path.empty() ? spec_text : io::read_text_file(spec_path);
+  // A spec naming a built-in "system" or a symbolic "model": the grey-box learner (grey_box.cpp).
+  if (io::is_grey_box_spec(text))
+    return learn_grey_box(record_obj, text, source, progress, checkpoint, resume, batch, threads, budget, seed,
+                          run);
+  io::LearnSpec spec = io::parse_learn_spec(text, source);
   io::check_record_fits(record, "record", *spec.base, source + " (base)");
   if (!record.y.array().isFinite().any())
     throw InvalidInput("record: no observed output (every y is missing); learn needs measurements");
@@ -482,7 +487,7 @@ std::shared_ptr<Learned> learn(const py::object& record_obj, const std::string& 
   const LinearModel& lm = *out->result.model;
   out->estimates = from_mhe(lm, out->result.estimates);
   out->bo_estimates = from_mhe(lm, out->result.bo_estimates);
-  return out;
+  return py::cast(out);
 }
 
 // ---- bomhe.MovingHorizonEstimator: its lock (results.hpp).
@@ -1063,11 +1068,14 @@ PYBIND11_MODULE(_bomhe, mod) {
                       }))
       .def("__repr__", [](const Learned& l) { return l.result.brief_report(); });
 
+  bind_grey_box(mod);
+
   // ---- identification and validation
   bind_identify_validate(mod);
 
   mod.def("learn", &learn, "record"_a, "spec"_a = "", "spec_path"_a = "", "progress"_a = py::none(),
           "checkpoint"_a = "", "resume"_a = false, "batch"_a = py::none(), "threads"_a = py::none(),
           "budget"_a = py::none(), "seed"_a = py::none(),
-          "BOMHE over the record; spec is the JSON text of a learn specification");
+          "BOMHE over the record; spec is the JSON text of a learn specification (a grey-box one: \"system\" or "
+          "\"model\")");
 }
