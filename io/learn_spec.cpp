@@ -494,10 +494,13 @@ SymbolicModelFile grey_box_symbolic_model(const JsonFields& in, const json& j, c
   if (!is_symbolic_model_json(jm))
     in.fail("model", "expected the path of a symbolic model file or its object (\"format\": \"" +
                          std::string(kSymbolicModelFormat) + "\")");
-  // The object's own text: the order of its "parameters" and "definitions" is read from it.
-  const std::string own = nlohmann::ordered_json::parse(text).at("model").dump();
+  // The object's own text: the order of its "parameters" and "definitions" is read from it. The
+  // spec's estimator settings complete an inline model that has none (a Python SymbolicModel's).
+  nlohmann::ordered_json own = nlohmann::ordered_json::parse(text).at("model");
+  for (const char* key : {"Q", "R", "P0", "x0", "horizon"})
+    if (!own.contains(key) && j.contains(key)) own[key] = nlohmann::ordered_json::parse(j.at(key).dump());
   try {
-    return symbolic_model_from_json(jm, own, file);
+    return symbolic_model_from_json(json::parse(own.dump()), own.dump(), file);
   } catch (const FileError& e) {
     in.fail("model", e.what());
   }
