@@ -14,6 +14,7 @@
 #include "cmd_estimate_nonlinear.hpp"
 #include "commands.hpp"
 #include "initial_condition.hpp"
+#include "io/arguments.hpp"
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
@@ -117,6 +118,11 @@ Command add_estimate(CLI::App& parent) {
                   "MHE window solver: automatic (CHOLMOD without bounds, the structured QP with them), "
                   "cholmod, qp, sqp (Gauss-Newton SQP) or ipopt (the reference)")
       ->check(CLI::IsMember(solver_choice_names()));
+  app->add_option("--solver-option", a->solver_options,
+                  "A window solver option by its C++ name, name=value, repeated (e.g. sqp.max_iterations=200, "
+                  "sqp.exact_hessian_after=0, sqp.real_time_iterations=2, ipopt.tol=1e-8); see the user guide")
+      ->take_all()
+      ->allow_extra_args(false);
   app->add_option("--mae-states", a->mae_states,
                   "States (1-based, e.g. 3,5) of the reported MAE/RMSE (default all)");
   add_initial_options(app, a->initial);
@@ -152,6 +158,11 @@ Command add_estimate(CLI::App& parent) {
               if (a->method != "mhe")
                 throw InvalidInput("--solver: the window solver applies to --method mhe only");
               m.mhe.solver = parse_solver_choice(a->solver, "--solver");
+            }
+            if (!a->solver_options.empty()) {
+              if (a->method != "mhe")
+                throw InvalidInput("--solver-option: the window solver applies to --method mhe only");
+              io::apply_solver_options(a->solver_options, m.mhe, "--solver-option");
             }
             std::vector<int> states;
             if (!a->mae_states.empty()) states = parse_states(a->mae_states, model.nx(), "--mae-states");

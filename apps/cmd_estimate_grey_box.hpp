@@ -13,6 +13,7 @@ namespace bomhe::cli {
 
 struct EstimateArgs {
   std::string record, model, output, method = "mhe", bounds, mae_states, columns, solver;
+  std::vector<std::string> solver_options;  // --solver-option name=value, repeated
   int horizon = 0;
   bool smooth = false;
   InitialOptions initial;

@@ -6,6 +6,7 @@
 
 #include "bomhe/engine/full_information_smoother.hpp"
 #include "bomhe/solvers/filter/kalman.hpp"
+#include "io/arguments.hpp"
 #include "io/atomic_file.hpp"
 #include "io/number_format.hpp"
 #include "io/run_files.hpp"
@@ -41,6 +42,10 @@ int estimate_nonlinear(const EstimateArgs& a, NonlinearModelRun m) {
   if (!a.solver.empty()) {
     if (a.method != "mhe") throw InvalidInput("--solver: the window solver applies to --method mhe only");
     m.mhe.solver = parse_solver_choice(a.solver, "--solver");
+  }
+  if (!a.solver_options.empty()) {
+    if (a.method != "mhe") throw InvalidInput("--solver-option: the window solver applies to --method mhe only");
+    io::apply_solver_options(a.solver_options, m.mhe, "--solver-option");
   }
   std::vector<int> states;
   if (!a.mae_states.empty()) states = parse_states(a.mae_states, model.nx(), "--mae-states");

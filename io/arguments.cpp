@@ -3,6 +3,7 @@
 #include <charconv>
 #include <limits>
 
+#include "bomhe/engine/solver_options.hpp"
 #include "bomhe/models/types.hpp"
 
 namespace bomhe::io {
@@ -22,6 +23,19 @@ std::uint64_t parse_seed(const std::string& text, const std::string& option) {
     throw InvalidInput(option + ": \"" + text + "\" is not a seed (an integer in 0.." +
                        std::to_string(std::numeric_limits<std::uint64_t>::max()) + ")");
   return v;
+}
+
+void apply_solver_options(const std::vector<std::string>& assignments, MheOptions& mhe, const std::string& option) {
+  for (const std::string& a : assignments) {
+    const auto eq = a.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw InvalidInput(option + " " + a + ": expected name=value, e.g. sqp.max_iterations=200");
+    try {
+      set_solver_option(mhe, a.substr(0, eq), a.substr(eq + 1));
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(option + ": " + e.what());
+    }
+  }
 }
 
 }  // namespace bomhe::io

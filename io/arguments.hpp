@@ -4,6 +4,9 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
+
+#include "bomhe/engine/moving_horizon_estimator.hpp"
 
 namespace bomhe::io {
 
@@ -18,5 +21,10 @@ long long require_in_range(long long value, long long lo, long long hi, const st
 // A seed: a decimal integer in 0..2^64-1, nothing else (no sign, no clamping); InvalidInput naming
 // `option` otherwise.
 std::uint64_t parse_seed(const std::string& text, const std::string& option);
+
+// `--solver-option name=value` (repeated): each assignment applied by set_solver_option
+// (engine/solver_options.hpp); InvalidInput "<option> <assignment>: ..." for a missing '=', an unknown
+// name (the valid ones listed) or a bad value.
+void apply_solver_options(const std::vector<std::string>& assignments, MheOptions& mhe, const std::string& option);
 
 }  // namespace bomhe::io

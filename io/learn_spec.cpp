@@ -412,6 +412,7 @@ namespace {
 
 const std::vector<std::string> kGreyBoxKeys = {"system",
                                                "model",
+                                               "solver_options",
                                                "free",
                                                "Q",
                                                "R",
@@ -583,6 +584,7 @@ GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file
   if (const json* v = in.member(j, "horizon", "")) mhe.horizon = bounded_int(in, *v, "horizon", 1, 1000000);
   if (const json* v = in.member(j, "state_bounds", ""))
     if (!in.boolean(*v, "state_bounds")) mhe.bounds = Bounds();
+  if (const json* v = in.member(j, "solver_options", "")) read_solver_options(in, *v, "solver_options", mhe);
 
   read_search_options(in, j, o);
   if (const json* v = in.member(j, "hessian_step", "")) {

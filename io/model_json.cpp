@@ -2,10 +2,12 @@
 
 #include <limits>
 
+#include "bomhe/engine/solver_options.hpp"
 #include "bomhe/models/validation.hpp"
 #include "io/atomic_file.hpp"
 #include "io/file_error.hpp"
 #include "io/json_fields.hpp"
+#include "io/number_format.hpp"
 #include "io/run_files.hpp"
 #include "io/symbolic_model_json.hpp"
 
@@ -17,7 +19,8 @@ namespace {
 
 const std::vector<std::string> kModelKeys = {"A",    "B",    "C",    "c",       "Q",
                                              "R",    "P0",   "x0",   "horizon", "x_lo",
-                                             "x_hi", "w_lo", "w_hi", "name",    "description"};
+                                             "x_hi", "w_lo", "w_hi", "name",    "description",
+                                             "solver_options"};
 
 void read_bounds(const JsonFields& in, const json& j, const std::string& path, const char* lo_key,
                  const char* hi_key, int n, Vec& lo, Vec& hi, bool noise) {
@@ -81,6 +84,30 @@ void estimator_from_json(const json& j, const std::string& file, const std::stri
   }
   read_bounds(in, j, path, "x_lo", "x_hi", nx, out.mhe.bounds.x_lo, out.mhe.bounds.x_hi, false);
   read_bounds(in, j, path, "w_lo", "w_hi", nx, out.mhe.bounds.w_lo, out.mhe.bounds.w_hi, true);
+  if (const json* js = in.member(j, "solver_options", path))
+    read_solver_options(in, *js, join_path(path, "solver_options"), out.mhe);
+}
+
+void read_solver_options(const JsonFields& in, const json& j, const std::string& path, MheOptions& mhe) {
+  if (!j.is_object())
+    in.fail(path, "expected an object of window solver options by name, e.g. {\"sqp.max_iterations\": 200}");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string field = join_path(path, it.key());
+    std::string value;
+    if (it->is_boolean())
+      value = it->get<bool>() ? "true" : "false";
+    else if (it->is_number())
+      value = format_number(it->get<double>());
+    else if (it->is_string())
+      value = it->get<std::string>();
+    else
+      in.fail(field, "expected a number, true/false or a string");
+    try {
+      set_solver_option(mhe, it.key(), value);
+    } catch (const InvalidInput& e) {
+      in.fail(field, e.what());
+    }
+  }
 }
 
 ModelFile model_from_json(const json& j, const std::string& file, const std::string& path,
@@ -144,6 +171,20 @@ void estimator_to_json(const MheOptions& mhe, json& j) {
   if (mhe.bounds.w_lo.size()) {
     j["w_lo"] = bound_to_json(mhe.bounds.w_lo);
     j["w_hi"] = bound_to_json(mhe.bounds.w_hi);
+  }
+  // Only the options set away from their defaults (a file without any reads as before).
+  const auto changed = changed_solver_options(mhe);
+  if (!changed.empty()) {
+    json o = json::object();
+    for (const auto& [name, value] : changed) {
+      if (value == "true" || value == "false")
+        o[name] = value == "true";
+      else if (name == "ipopt.mu_strategy")
+        o[name] = value;
+      else
+        o[name] = std::stod(value);
+    }
+    j["solver_options"] = std::move(o);
   }
 }
 

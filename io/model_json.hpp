@@ -17,6 +17,7 @@
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/symbolic_model.hpp"
+#include "io/json_fields.hpp"
 
 namespace bomhe::io {
 
@@ -44,6 +45,10 @@ ModelFile model_from_json(const nlohmann::json& j, const std::string& file, cons
 void estimator_from_json(const nlohmann::json& j, const std::string& file, const std::string& path, int nx,
                          int ny, bool weights_required, ModelFile& out);
 void estimator_to_json(const MheOptions& mhe, nlohmann::json& j);
+// "solver_options": {"sqp.max_iterations": 200, "ipopt.mu_strategy": "monotone", ..} (names and values as
+// engine/solver_options.hpp; a number, true/false or a string each), applied to mhe; errors name
+// path.<option>. estimator_to_json writes the options that differ from the defaults.
+void read_solver_options(const JsonFields& in, const nlohmann::json& j, const std::string& path, MheOptions& mhe);
 // The inverse of parse_model_json (what `bomhe learn` writes for the learned model).
 nlohmann::json model_to_json(const LinearModel& model, const MheOptions& mhe);
 void write_model_json(const std::string& path, const LinearModel& model, const MheOptions& mhe);  // atomic

@@ -18,7 +18,7 @@ namespace {
 const std::vector<std::string> kSymbolicKeys = {
     "format", "name",    "description", "states",     "inputs", "outputs", "parameters", "definitions",
     "ode",    "step",    "sample_time", "integrator", "output", "Q",       "R",          "P0",
-    "x0",     "horizon", "x_lo",        "x_hi",       "w_lo",   "w_hi"};
+    "x0",     "horizon", "x_lo",        "x_hi",       "w_lo",   "w_hi",    "solver_options"};
 
 std::vector<std::string> strings(const JsonFields& in, const json& j, const std::string& path) {
   if (!j.is_array()) in.fail(path, "expected an array of strings");
@@ -142,7 +142,7 @@ ordered_json symbolic_model_to_json(const SymbolicModel& model, const MheOptions
   j["output"] = t.output;
   json settings;
   estimator_to_json(mhe, settings);
-  for (const char* key : {"Q", "R", "P0", "x0", "horizon", "x_lo", "x_hi", "w_lo", "w_hi"})
+  for (const char* key : {"Q", "R", "P0", "x0", "horizon", "x_lo", "x_hi", "w_lo", "w_hi", "solver_options"})
     if (settings.contains(key)) j[key] = settings[key];
   return j;
 }
