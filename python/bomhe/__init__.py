@@ -32,6 +32,7 @@ from ._bomhe import (  # noqa: F401  (re-exported)
     read_record,
     reference_system,
     reference_system_names,
+    solver_option_names,
     write_record,
 )
 
@@ -41,7 +42,7 @@ __all__ = [
     "LinearModel", "Model", "SymbolicModel", "sym", "Record", "MovingHorizonEstimator", "EstimateResult",
     "LearnResult", "GreyBoxLearnResult", "IdentifyResult", "ValidationResult", "MheSummary", "FilterSummary",
     "simulate", "estimate", "learn", "identify", "validate", "read_model", "write_model", "read_record", "write_record",
-    "reference_system", "reference_system_names", "__version__",
+    "reference_system", "reference_system_names", "solver_option_names", "__version__",
 ]
 
 
@@ -117,7 +118,7 @@ def simulate(system, seed=1, steps=None, u=None, x0=None, Q=None, R=None, dt=Non
 
 
 def estimate(record, model, method="mhe", horizon=None, Q=None, R=None, P0=None, x0=None, bounds=None,
-             arrival="filtering", solver="automatic", smooth=False):
+             arrival="filtering", solver="automatic", smooth=False, solver_options=None):
     """State estimates over a record: MHE (``method="mhe"``), Kalman filter ("kf") or EKF ("ekf").
 
     ``model`` is a LinearModel, a Model, or a model file's path: then every setting left None is the
@@ -128,7 +129,10 @@ def estimate(record, model, method="mhe", horizon=None, Q=None, R=None, P0=None,
     with a model object), "diffuse" (the exact diffuse prior for "kf"/"ekf", its large-kappa form
     for "mhe", as the CLI's ``--P0 diffuse``), or a covariance. ``horizon``: None is a model
     file's, else 10. ``bounds``: (x_lo, x_hi) on the states or a dict with x_lo, x_hi, w_lo, w_hi
-    (MHE only). ``smooth``: also the fixed-interval smoother x_{t|T} (``bomhe estimate --smooth``:
+    (MHE only). ``solver_options``: a dict of window solver options by their C++ names (MHE only;
+    e.g. {"sqp.max_iterations": 200, "sqp.exact_hessian_after": 0, "sqp.real_time_iterations": 2,
+    "ipopt.tol": 1e-8}; ``bomhe estimate --solver-option``; an unknown name lists the valid ones),
+    over a model file's "solver_options". ``smooth``: also the fixed-interval smoother x_{t|T} (``bomhe estimate --smooth``:
     the full-information batch for "mhe", linear models without bounds; RTS for "kf"/"ekf").
     Returns an EstimateResult: x_hat, y_hat (h(x_{t|t})), y_pred (the one-step prediction
     h(x_{t|t-1}), the CLI's ypred), x_variance (samples x channels), x_smooth and y_smooth (None
@@ -137,7 +141,8 @@ def estimate(record, model, method="mhe", horizon=None, Q=None, R=None, P0=None,
     and summary (MheSummary, or a FilterSummary for "kf" and "ekf").
     """
     return _bomhe.estimate(record, model, method=method, horizon=horizon, Q=Q, R=R, P0=P0, x0=x0,
-                           arrival=arrival, solver=solver, smooth=smooth, **_bounds_kwargs(bounds))
+                           arrival=arrival, solver=solver, smooth=smooth, solver_options=solver_options,
+                           **_bounds_kwargs(bounds))
 
 
 class MovingHorizonEstimator(_MovingHorizonEstimator):
@@ -146,13 +151,14 @@ class MovingHorizonEstimator(_MovingHorizonEstimator):
     ``model``: a LinearModel, a Model or a model file's path (its settings are the defaults).
     ``x0`` None: a model file's x0, zeros for a LinearModel (online there is no record to estimate
     it from); a nonlinear Model needs x0. One estimator may be used from several threads: its calls
-    take turns (a call from inside its own model callback raises ValueError).
+    take turns (a call from inside its own model callback raises ValueError). ``solver_options``: as
+    for ``estimate``.
     """
 
     def __init__(self, model, horizon=None, Q=None, R=None, P0=None, x0=None, bounds=None,
-                 arrival="filtering", solver="automatic"):
+                 arrival="filtering", solver="automatic", solver_options=None):
         super().__init__(model, horizon=horizon, Q=Q, R=R, P0=P0, x0=x0, arrival=arrival, solver=solver,
-                         **_bounds_kwargs(bounds))
+                         solver_options=solver_options, **_bounds_kwargs(bounds))
 
 
 def write_model(path, model, Q, R, P0, x0=None, horizon=10, bounds=None):

@@ -13,6 +13,7 @@
 #include <optional>
 
 #include "bomhe/engine/grey_box_learner.hpp"
+#include "bomhe/engine/solver_options.hpp"
 #include "convert.hpp"
 #include "files.hpp"
 #include "io/arguments.hpp"
@@ -137,6 +138,8 @@ py::object learn_grey_box(const py::object& record_obj, const std::string& spec_
 }
 
 void bind_grey_box(py::module_& mod) {
+  mod.def("solver_option_names", &solver_option_names,
+          "The window solver options by their C++ names (estimate's and MovingHorizonEstimator's solver_options)");
   mod.def(
       "_symbolic_model_text",
       [](const std::shared_ptr<SymbolicModel>& model) {

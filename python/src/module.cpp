@@ -20,6 +20,7 @@
 #include "bomhe/engine/moving_horizon_estimator.hpp"
 #include "bomhe/engine/reference_study.hpp"
 #include "bomhe/engine/smoothing.hpp"
+#include "bomhe/engine/solver_options.hpp"
 #include "bomhe/models/linear_model.hpp"
 #include "bomhe/models/reference_systems.hpp"
 #include "bomhe/models/simulate.hpp"
@@ -155,6 +156,36 @@ void set_arrival_and_solver(MheOptions& o, const std::string& arrival, const std
   o.solver = parse_solver_choice(solver);
 }
 
+// solver_options={"sqp.max_iterations": 200, ...}: the window solver options by their C++ names
+// (engine/solver_options.hpp), as `--solver-option` and the files' "solver_options" take them.
+void set_solver_options(MheOptions& o, const py::object& options) {
+  if (options.is_none()) return;
+  if (!py::isinstance<py::dict>(options))
+    throw InvalidInput("solver_options: expected a dict of window solver options by name, e.g. "
+                       "{\"sqp.max_iterations\": 200}");
+  for (const auto& item : options.cast<py::dict>()) {
+    if (!py::isinstance<py::str>(item.first)) throw InvalidInput("solver_options: the names must be strings");
+    const std::string name = item.first.cast<std::string>();
+    const py::handle v = item.second;
+    std::string value;
+    if (py::isinstance<py::bool_>(v))
+      value = v.cast<bool>() ? "true" : "false";
+    else if (py::isinstance<py::int_>(v))
+      value = py::str(v).cast<std::string>();
+    else if (py::isinstance<py::float_>(v))
+      value = io::format_number(v.cast<double>());
+    else if (py::isinstance<py::str>(v))
+      value = v.cast<std::string>();
+    else
+      throw InvalidInput("solver_options[\"" + name + "\"]: expected a number, a bool or a string");
+    try {
+      set_solver_option(o, name, value);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(std::string("solver_options: ") + e.what());
+    }
+  }
+}
+
 // A model argument: a Model, or a model file's path (str or os.PathLike), whose settings then are
 // the defaults of every argument left None — as `--model` is for the CLI.
 struct ModelArgument {
@@ -222,7 +253,8 @@ io::InitialOptions initial_options(const py::object& x0, const py::object& P0, i
 // (online there is no record to estimate it from), and required for a nonlinear model.
 MheOptions online_options(const ModelArgument& m, const py::object& horizon, const py::object& Q,
                           const py::object& R, const py::object& P0, const py::object& x0,
-                          const Bounds& bounds, const std::string& arrival, const std::string& solver) {
+                          const Bounds& bounds, const std::string& arrival, const std::string& solver,
+                          const py::object& solver_options) {
   const Model& model = *m.model;
   MheOptions o = m.file ? m.file->mhe : MheOptions();
   o.horizon = horizon.is_none() ? (m.file ? o.horizon : 10)
@@ -245,6 +277,7 @@ MheOptions online_options(const ModelArgument& m, const py::object& horizon, con
     throw InvalidInput("x0: needed for a nonlinear model (the prior mean of x_0 has no default)");
   if (bounds.any() || !m.file) o.bounds = bounds;
   set_arrival_and_solver(o, arrival, solver);
+  set_solver_options(o, solver_options);
   return o;
 }
 
@@ -304,7 +337,7 @@ std::shared_ptr<Estimate> estimate(const py::object& record_obj, const py::objec
                                    const py::object& Q, const py::object& R, const py::object& P0,
                                    const py::object& x0, const py::object& x_lo, const py::object& x_hi,
                                    const py::object& w_lo, const py::object& w_hi, const std::string& arrival,
-                                   const std::string& solver, bool smooth) {
+                                   const std::string& solver, bool smooth, const py::object& solver_options) {
   const Record& record = record_argument(record_obj);
   const ModelArgument m = model_argument(model_obj);
   const ModelPtr& model = m.model;
@@ -328,6 +361,9 @@ std::shared_ptr<Estimate> estimate(const py::object& record_obj, const py::objec
   o.Q = weight(Q, "Q", model->nx(), m, m.file ? m.file->mhe.Q : Mat());
   o.R = weight(R, "R", model->ny(), m, m.file ? m.file->mhe.R : Mat());
   set_arrival_and_solver(o, arrival, solver);
+  if (!solver_options.is_none() && method != "mhe")
+    throw InvalidInput("solver_options: the window solver applies to method \"mhe\" only");
+  set_solver_options(o, solver_options);
   // Checked before x0 is estimated with them, in the estimator's words.
   require_spd(o.Q, "process noise covariance Q", model->nx());
   require_spd(o.R, "measurement noise covariance R", model->ny());
@@ -895,21 +931,23 @@ PYBIND11_MODULE(_bomhe, mod) {
   mod.def("estimate", &estimate, "record"_a, "model"_a, "method"_a = "mhe", "horizon"_a = py::none(),
           "Q"_a = py::none(), "R"_a = py::none(), "P0"_a = py::none(), "x0"_a = py::none(),
           "x_lo"_a = py::none(), "x_hi"_a = py::none(), "w_lo"_a = py::none(), "w_hi"_a = py::none(),
-          "arrival"_a = "filtering", "solver"_a = "automatic", "smooth"_a = false);
+          "arrival"_a = "filtering", "solver"_a = "automatic", "smooth"_a = false, "solver_options"_a = py::none());
 
   py::class_<Estimator, std::shared_ptr<Estimator>>(mod, "MovingHorizonEstimator")
       .def(py::init([](const py::object& model_obj, const py::object& horizon, const py::object& Q,
                        const py::object& R, const py::object& P0, const py::object& x0,
                        const py::object& x_lo, const py::object& x_hi, const py::object& w_lo,
-                       const py::object& w_hi, const std::string& arrival, const std::string& solver) {
+                       const py::object& w_hi, const std::string& arrival, const std::string& solver,
+                       const py::object& solver_options) {
              const ModelArgument m = model_argument(model_obj);
              const Bounds bounds = make_bounds(m.model->nx(), x_lo, x_hi, w_lo, w_hi);
-             return make_estimator(m.model,
-                                   online_options(m, horizon, Q, R, P0, x0, bounds, arrival, solver));
+             return make_estimator(
+                 m.model, online_options(m, horizon, Q, R, P0, x0, bounds, arrival, solver, solver_options));
            }),
            "model"_a, "horizon"_a = py::none(), "Q"_a = py::none(), "R"_a = py::none(), "P0"_a = py::none(),
            "x0"_a = py::none(), "x_lo"_a = py::none(), "x_hi"_a = py::none(), "w_lo"_a = py::none(),
-           "w_hi"_a = py::none(), "arrival"_a = "filtering", "solver"_a = "automatic")
+           "w_hi"_a = py::none(), "arrival"_a = "filtering", "solver"_a = "automatic",
+           "solver_options"_a = py::none())
       .def(
           "step",
           [](Estimator& e, const py::object& y, const py::object& u) {

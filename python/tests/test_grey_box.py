@@ -82,3 +82,29 @@ def test_bad_grey_box_specs_name_the_field(record):
         bomhe.learn(record, {"model": str(REACTOR_FILE), "free": {"k3": [0, 1]}}, progress=False)
     with pytest.raises(ValueError, match="budget"):
         bomhe.learn(record, dict(SPEC, model=str(REACTOR_FILE)), budget=0, progress=False)
+
+
+def test_solver_options_by_their_cxx_names(record, cli, tmp_path):
+    assert "sqp.max_iterations" in bomhe.solver_option_names()
+    d = bomhe.read_model(REACTOR_FILE)
+    kw = dict(Q=d["Q"], R=d["R"], P0=d["P0"], x0=d["x0"], horizon=d["horizon"], bounds=d["bounds"])
+    full = bomhe.estimate(record, d["model"], **kw)
+    rti = bomhe.estimate(record, d["model"], solver_options={"sqp.real_time_iterations": 1}, **kw)
+    assert all(w.iterations == 1 for w in rti.windows if w.solver == "sqp")
+    assert sum(w.iterations for w in full.windows) > len(full.windows)
+    # The CLI's --solver-option gives the same estimates.
+    bomhe.write_record(tmp_path / "rec.csv", record)
+    cli("estimate", "--model", REACTOR_FILE, "--record", tmp_path / "rec.csv", "-o", tmp_path / "est.csv",
+        "--solver-option", "sqp.real_time_iterations=1")
+    est = read_csv(tmp_path / "est.csv")
+    np.testing.assert_allclose(est["xhat1"], rti.x_hat[:, 0], rtol=1e-12, atol=1e-15)
+    online = bomhe.MovingHorizonEstimator(d["model"], solver_options={"sqp.exact_hessian_after": 0,
+                                                                      "ipopt.warm_start": False}, **kw)
+    online.step(record.y[0])
+    with pytest.raises(ValueError, match=r"unknown solver option \"sqp.maxiter\".*sqp\.max_iterations"):
+        bomhe.estimate(record, d["model"], solver_options={"sqp.maxiter": 3}, **kw)
+    with pytest.raises(ValueError, match=r"sqp\.max_iterations=0"):
+        bomhe.estimate(record, d["model"], solver_options={"sqp.max_iterations": 0}, **kw)
+    kw.pop("bounds")
+    with pytest.raises(ValueError, match="method \"mhe\" only"):
+        bomhe.estimate(record, d["model"], method="ekf", solver_options={"sqp.tol": 1e-6}, **kw)
