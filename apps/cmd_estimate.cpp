@@ -118,9 +118,10 @@ Command add_estimate(CLI::App& parent) {
                   "MHE window solver: automatic (CHOLMOD without bounds, the structured QP with them), "
                   "cholmod, qp, sqp (Gauss-Newton SQP) or ipopt (the reference)")
       ->check(CLI::IsMember(solver_choice_names()));
-  app->add_option("--solver-option", a->solver_options,
-                  "A window solver option by its C++ name, name=value, repeated (e.g. sqp.max_iterations=200, "
-                  "sqp.exact_hessian_after=0, sqp.real_time_iterations=2, ipopt.tol=1e-8); see the user guide")
+  app->add_option(
+         "--solver-option", a->solver_options,
+         "A window solver option by its C++ name, name=value, repeated (e.g. sqp.max_iterations=200, "
+         "sqp.exact_hessian_after=0, sqp.real_time_iterations=2, ipopt.tol=1e-8); see the user guide")
       ->take_all()
       ->allow_extra_args(false);
   app->add_option("--mae-states", a->mae_states,

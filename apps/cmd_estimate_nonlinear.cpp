@@ -44,7 +44,8 @@ int estimate_nonlinear(const EstimateArgs& a, NonlinearModelRun m) {
     m.mhe.solver = parse_solver_choice(a.solver, "--solver");
   }
   if (!a.solver_options.empty()) {
-    if (a.method != "mhe") throw InvalidInput("--solver-option: the window solver applies to --method mhe only");
+    if (a.method != "mhe")
+      throw InvalidInput("--solver-option: the window solver applies to --method mhe only");
     io::apply_solver_options(a.solver_options, m.mhe, "--solver-option");
   }
   std::vector<int> states;

@@ -131,8 +131,8 @@ std::vector<GreyBoxWarning> poorly_determined(const GreyBoxResult& r, const Grey
     GreyBoxWarning w;
     w.kind = Kind::near_singular;
     w.name = name(i);
-    w.message = "the Hessian of the objective " + why + "; the direction the record does not see involves " +
-                names;
+    w.message =
+        "the Hessian of the objective " + why + "; the direction the record does not see involves " + names;
     w.advice = "what would help: " + excite + " that acts on " + names +
                " differently; a longer record; or fixing one of them at a known value";
     out.push_back(std::move(w));

@@ -21,7 +21,8 @@ struct Entry {
   throw InvalidInput("solver option " + name + "=" + value + ": expected " + expected);
 }
 
-double real(const std::string& name, const std::string& value, bool positive, double lo = 0.0, double hi = 0.0) {
+double real(const std::string& name, const std::string& value, bool positive, double lo = 0.0,
+            double hi = 0.0) {
   const char* s = value.c_str();
   char* end = nullptr;
   errno = 0;
@@ -59,7 +60,8 @@ const std::vector<Entry>& table() {
   using O = MheOptions;
   using S = const std::string&;
   static const std::vector<Entry> t = {
-      {"sqp.tol", [](O& o, S n, S v) { o.sqp.tol = real(n, v, true); }, [](const O& o) { return text(o.sqp.tol); }},
+      {"sqp.tol", [](O& o, S n, S v) { o.sqp.tol = real(n, v, true); },
+       [](const O& o) { return text(o.sqp.tol); }},
       {"sqp.max_iterations", [](O& o, S n, S v) { o.sqp.max_iterations = integer(n, v, 1, kMaxIterations); },
        [](const O& o) { return std::to_string(o.sqp.max_iterations); }},
       {"sqp.real_time_iterations",
@@ -68,7 +70,8 @@ const std::vector<Entry>& table() {
       {"sqp.exact_hessian_after",
        [](O& o, S n, S v) { o.sqp.exact_hessian_after = integer(n, v, -1, kMaxIterations); },
        [](const O& o) { return std::to_string(o.sqp.exact_hessian_after); }},
-      {"qp.tol", [](O& o, S n, S v) { o.qp.tol = real(n, v, true); }, [](const O& o) { return text(o.qp.tol); }},
+      {"qp.tol", [](O& o, S n, S v) { o.qp.tol = real(n, v, true); },
+       [](const O& o) { return text(o.qp.tol); }},
       {"qp.max_iterations", [](O& o, S n, S v) { o.qp.max_iterations = integer(n, v, 1, kMaxIterations); },
        [](const O& o) { return std::to_string(o.qp.max_iterations); }},
       {"qp.step_fraction", [](O& o, S n, S v) { o.qp.step_fraction = real(n, v, false, 0.0, 1.0); },

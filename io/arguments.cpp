@@ -25,7 +25,8 @@ std::uint64_t parse_seed(const std::string& text, const std::string& option) {
   return v;
 }
 
-void apply_solver_options(const std::vector<std::string>& assignments, MheOptions& mhe, const std::string& option) {
+void apply_solver_options(const std::vector<std::string>& assignments, MheOptions& mhe,
+                          const std::string& option) {
   for (const std::string& a : assignments) {
     const auto eq = a.find('=');
     if (eq == std::string::npos || eq == 0)

@@ -25,6 +25,7 @@ std::uint64_t parse_seed(const std::string& text, const std::string& option);
 // `--solver-option name=value` (repeated): each assignment applied by set_solver_option
 // (engine/solver_options.hpp); InvalidInput "<option> <assignment>: ..." for a missing '=', an unknown
 // name (the valid ones listed) or a bad value.
-void apply_solver_options(const std::vector<std::string>& assignments, MheOptions& mhe, const std::string& option);
+void apply_solver_options(const std::vector<std::string>& assignments, MheOptions& mhe,
+                          const std::string& option);
 
 }  // namespace bomhe::io

@@ -526,7 +526,8 @@ GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file
   GreyBoxSpec spec;
   const bool symbolic = j.contains("model");
   if (symbolic && j.contains("system"))
-    in.fail("model", "give either \"system\" (a built-in system) or \"model\" (a symbolic model file), not both");
+    in.fail("model",
+            "give either \"system\" (a built-in system) or \"model\" (a symbolic model file), not both");
   MheOptions defaults;
   int nx = 0, ny = 0;
   if (symbolic) {
@@ -553,13 +554,14 @@ GreyBoxSpec parse_grey_box_spec(const std::string& text, const std::string& file
 
   const json& jf = in.required(j, "free", "");
   if (!jf.is_object() || jf.empty())
-    in.fail("free", "expected an object of free constants and their boxes, e.g. {\"" + family.parameter_names[0] +
+    in.fail("free", "expected an object of free constants and their boxes, e.g. {\"" +
+                        family.parameter_names[0] +
                         "\": [lo, hi]} (names: " + names_list(family.parameter_names) + ")");
   for (auto it = jf.begin(); it != jf.end(); ++it)
     if (std::find(family.parameter_names.begin(), family.parameter_names.end(), it.key()) ==
         family.parameter_names.end())
-      in.fail(join_path("free", it.key()), "not a constant of " + what +
-                                               " (valid names: " + names_list(family.parameter_names) + ")");
+      in.fail(join_path("free", it.key()),
+              "not a constant of " + what + " (valid names: " + names_list(family.parameter_names) + ")");
   for (const std::string& name : family.parameter_names) {  // θ in the family's order
     const json* box = in.member(jf, name, "free");
     if (!box) continue;

@@ -99,10 +99,10 @@ LearnSpec read_learn_spec(const std::string& path);
 struct GreyBoxSpec {
   std::string system;                             // the built-in system, or the model file's stem
   std::shared_ptr<const SymbolicModel> symbolic;  // "model": the file's model at its own values
-  ModelFamily family;               // the system's parametrised form
-  std::vector<FreeParameter> free;  // in the family's order
-  GreyBoxOptions options;           // options.mhe: Q, R, P0, x0, horizon, state bounds
-  std::vector<int> mae_states;      // 0-based; empty = all
+  ModelFamily family;                             // the system's parametrised form
+  std::vector<FreeParameter> free;                // in the family's order
+  GreyBoxOptions options;                         // options.mhe: Q, R, P0, x0, horizon, state bounds
+  std::vector<int> mae_states;                    // 0-based; empty = all
   ColumnMap columns;
   GreyBoxParametrization parametrization() const;
 };

@@ -17,10 +17,9 @@ using nlohmann::json;
 
 namespace {
 
-const std::vector<std::string> kModelKeys = {"A",    "B",    "C",    "c",       "Q",
-                                             "R",    "P0",   "x0",   "horizon", "x_lo",
-                                             "x_hi", "w_lo", "w_hi", "name",    "description",
-                                             "solver_options"};
+const std::vector<std::string> kModelKeys = {
+    "A",       "B",    "C",    "c",    "Q",    "R",    "P0",          "x0",
+    "horizon", "x_lo", "x_hi", "w_lo", "w_hi", "name", "description", "solver_options"};
 
 void read_bounds(const JsonFields& in, const json& j, const std::string& path, const char* lo_key,
                  const char* hi_key, int n, Vec& lo, Vec& hi, bool noise) {

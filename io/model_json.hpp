@@ -48,7 +48,8 @@ void estimator_to_json(const MheOptions& mhe, nlohmann::json& j);
 // "solver_options": {"sqp.max_iterations": 200, "ipopt.mu_strategy": "monotone", ..} (names and values as
 // engine/solver_options.hpp; a number, true/false or a string each), applied to mhe; errors name
 // path.<option>. estimator_to_json writes the options that differ from the defaults.
-void read_solver_options(const JsonFields& in, const nlohmann::json& j, const std::string& path, MheOptions& mhe);
+void read_solver_options(const JsonFields& in, const nlohmann::json& j, const std::string& path,
+                         MheOptions& mhe);
 // The inverse of parse_model_json (what `bomhe learn` writes for the learned model).
 nlohmann::json model_to_json(const LinearModel& model, const MheOptions& mhe);
 void write_model_json(const std::string& path, const LinearModel& model, const MheOptions& mhe);  // atomic

@@ -191,7 +191,8 @@ std::string format_grey_box_result(const GreyBoxResult& result, const GreyBoxPar
     j["constants"][w.name]["poorly_determined"] = true;
   }
   for (const std::string& name : result.names)
-    if (!j["constants"][name].contains("poorly_determined")) j["constants"][name]["poorly_determined"] = false;
+    if (!j["constants"][name].contains("poorly_determined"))
+      j["constants"][name]["poorly_determined"] = false;
   j["warnings"] = std::move(warnings);
   j["estimator"] = result.estimates.summary.brief_report();
   if (metrics)
@@ -327,7 +328,8 @@ GreyBoxModelFile grey_box_model_from_json(const json& j, const std::string& text
   ModelFamily family;
   if (const json* jm = in.member(j, "model", "")) {  // a symbolic model's result: the model itself
     if (!is_symbolic_model_json(*jm))
-      in.fail("model", std::string("expected a symbolic model (\"format\": \"") + kSymbolicModelFormat + "\")");
+      in.fail("model",
+              std::string("expected a symbolic model (\"format\": \"") + kSymbolicModelFormat + "\")");
     const std::string own = nlohmann::ordered_json::parse(text).at("model").dump();
     family = symbolic_model_family(symbolic_model_from_json(*jm, own, file).model, g.system);
   } else {

@@ -43,7 +43,8 @@ void write_learn_result(const std::string& path, const LearnResult& result, cons
 
 // The grey-box result (`bomhe learn` with a "system" spec; `bomhe report` reads it as well):
 //
-//   { "format": "bomhe-grey-box-result", "version": .., "system": "reactor" (or a symbolic model file's stem),
+//   { "format": "bomhe-grey-box-result", "version": .., "system": "reactor" (or a symbolic model file's
+//   stem),
 //     "objective": "mhe-cost" | "likelihood",
 //     "constants": {"k1": {"value": v, "free": true, "std_dev": s or null, "lo": .., "hi": ..,
 //                          "poorly_determined": b},

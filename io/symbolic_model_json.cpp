@@ -16,9 +16,11 @@ using nlohmann::ordered_json;
 namespace {
 
 const std::vector<std::string> kSymbolicKeys = {
-    "format", "name",    "description", "states",     "inputs", "outputs", "parameters", "definitions",
-    "ode",    "step",    "sample_time", "integrator", "output", "Q",       "R",          "P0",
-    "x0",     "horizon", "x_lo",        "x_hi",       "w_lo",   "w_hi",    "solver_options"};
+    "format",      "name",       "description",   "states", "inputs",
+    "outputs",     "parameters", "definitions",   "ode",    "step",
+    "sample_time", "integrator", "output",        "Q",      "R",
+    "P0",          "x0",         "horizon",       "x_lo",   "x_hi",
+    "w_lo",        "w_hi",       "solver_options"};
 
 std::vector<std::string> strings(const JsonFields& in, const json& j, const std::string& path) {
   if (!j.is_array()) in.fail(path, "expected an array of strings");

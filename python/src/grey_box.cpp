@@ -20,8 +20,8 @@
 #include "io/learn_spec.hpp"
 #include "io/record_checks.hpp"
 #include "io/result_json.hpp"
-#include "io/symbolic_model_json.hpp"
 #include "io/run_files.hpp"
+#include "io/symbolic_model_json.hpp"
 #include "python_model.hpp"
 
 namespace bomhe::python {
@@ -50,7 +50,9 @@ std::shared_ptr<GreyBoxLearned> from_text(std::string text, std::string brief, s
   return out;
 }
 
-double number(const json& v) { return v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN(); }
+double number(const json& v) {
+  return v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN();
+}
 
 Vec vector_of(const json& a) {
   Vec v(static_cast<Eigen::Index>(a.size()));
@@ -75,17 +77,19 @@ struct LearnInterrupted : std::runtime_error {
 
 }  // namespace
 
-py::object learn_grey_box(const py::object& record_obj, const std::string& spec_text, const std::string& source,
-                          const py::object& progress, const std::string& checkpoint, bool resume,
-                          const py::object& batch, const py::object& threads, const py::object& budget,
-                          const py::object& seed, const io::RunScope& run) {
+py::object learn_grey_box(const py::object& record_obj, const std::string& spec_text,
+                          const std::string& source, const py::object& progress,
+                          const std::string& checkpoint, bool resume, const py::object& batch,
+                          const py::object& threads, const py::object& budget, const py::object& seed,
+                          const io::RunScope& run) {
   const Record& record = record_argument(record_obj);
   io::GreyBoxSpec spec = io::parse_grey_box_spec(spec_text, source);
   io::check_grey_box_learn(spec, record, "record", source);
   if (resume && checkpoint.empty()) throw InvalidInput("resume: needs a checkpoint file");
   GreyBoxOptions options = spec.options;
   if (!batch.is_none()) options.batch = static_cast<int>(int_argument(batch, "batch", 1, kMaxBatch));
-  if (!threads.is_none()) options.threads = static_cast<int>(int_argument(threads, "threads", 1, kMaxThreads));
+  if (!threads.is_none())
+    options.threads = static_cast<int>(int_argument(threads, "threads", 1, kMaxThreads));
   if (!budget.is_none()) options.budget = static_cast<int>(int_argument(budget, "budget", 1, io::kMaxBudget));
   if (const std::optional<std::uint64_t> s = seed_argument(seed)) options.seed = *s;
   options.checkpoint = checkpoint;
@@ -139,7 +143,8 @@ py::object learn_grey_box(const py::object& record_obj, const std::string& spec_
 
 void bind_grey_box(py::module_& mod) {
   mod.def("solver_option_names", &solver_option_names,
-          "The window solver options by their C++ names (estimate's and MovingHorizonEstimator's solver_options)");
+          "The window solver options by their C++ names (estimate's and MovingHorizonEstimator's "
+          "solver_options)");
   mod.def(
       "_symbolic_model_text",
       [](const std::shared_ptr<SymbolicModel>& model) {
@@ -151,61 +156,75 @@ void bind_grey_box(py::module_& mod) {
       "What bomhe.learn returns for a grey-box spec (\"system\" or \"model\"): the constants learned, their "
       "uncertainty and warnings; the content of the result file `bomhe learn -o` writes")
       .def_property_readonly("system", [](const GreyBoxLearned& l) { return l.model.system; })
-      .def_property_readonly("objective", [](const GreyBoxLearned& l) { return l.j.at("objective").get<std::string>(); })
-      .def_property_readonly("theta_names",
-                             [](const GreyBoxLearned& l) { return l.j.at("theta_names").get<std::vector<std::string>>(); })
-      .def_property_readonly("theta", [](const GreyBoxLearned& l) { return vector_array(vector_of(l.j.at("final").at("theta"))); })
-      .def_property_readonly("value", [](const GreyBoxLearned& l) { return number(l.j.at("final").at("value")); })
-      .def_property_readonly("bo_theta", [](const GreyBoxLearned& l) { return vector_array(vector_of(l.j.at("bo").at("theta"))); })
-      .def_property_readonly("bo_value", [](const GreyBoxLearned& l) { return number(l.j.at("bo").at("value")); })
-      .def_property_readonly("constants",
+      .def_property_readonly("objective",
+                             [](const GreyBoxLearned& l) { return l.j.at("objective").get<std::string>(); })
+      .def_property_readonly(
+          "theta_names",
+          [](const GreyBoxLearned& l) { return l.j.at("theta_names").get<std::vector<std::string>>(); })
+      .def_property_readonly(
+          "theta",
+          [](const GreyBoxLearned& l) { return vector_array(vector_of(l.j.at("final").at("theta"))); })
+      .def_property_readonly("value",
+                             [](const GreyBoxLearned& l) { return number(l.j.at("final").at("value")); })
+      .def_property_readonly(
+          "bo_theta",
+          [](const GreyBoxLearned& l) { return vector_array(vector_of(l.j.at("bo").at("theta"))); })
+      .def_property_readonly("bo_value",
+                             [](const GreyBoxLearned& l) { return number(l.j.at("bo").at("value")); })
+      .def_property_readonly(
+          "constants",
+          [](const GreyBoxLearned& l) {
+            py::dict d;
+            for (std::size_t i = 0; i < l.model.parameter_names.size(); ++i)
+              d[py::str(l.model.parameter_names[i])] = l.model.parameters[static_cast<Eigen::Index>(i)];
+            return d;
+          },
+          "Every constant of the model at the learned values (a dict, the model's order)")
+      .def_property_readonly("std_dev",
                              [](const GreyBoxLearned& l) {
-                               py::dict d;
-                               for (std::size_t i = 0; i < l.model.parameter_names.size(); ++i)
-                                 d[py::str(l.model.parameter_names[i])] =
-                                     l.model.parameters[static_cast<Eigen::Index>(i)];
-                               return d;
-                             },
-                             "Every constant of the model at the learned values (a dict, the model's order)")
-      .def_property_readonly("std_dev", [](const GreyBoxLearned& l) {
-        return vector_array(vector_of(l.j.at("uncertainty").at("std_dev")));
-      })
-      .def_property_readonly("covariance", [](const GreyBoxLearned& l) {
-        return matrix_array(matrix_of(l.j.at("uncertainty").at("covariance")));
-      })
-      .def_property_readonly("correlation", [](const GreyBoxLearned& l) {
-        return matrix_array(matrix_of(l.j.at("uncertainty").at("correlation")));
-      })
-      .def_property_readonly("hessian", [](const GreyBoxLearned& l) {
-        return matrix_array(matrix_of(l.j.at("uncertainty").at("hessian")));
-      })
-      .def_property_readonly("warnings",
+                               return vector_array(vector_of(l.j.at("uncertainty").at("std_dev")));
+                             })
+      .def_property_readonly("covariance",
                              [](const GreyBoxLearned& l) {
-                               py::list out;
-                               for (const json& w : l.j.at("warnings"))
-                                 out.append(py::dict("constant"_a = w.at("constant").get<std::string>(),
-                                                     "kind"_a = w.at("kind").get<std::string>(),
-                                                     "message"_a = w.at("message").get<std::string>(),
-                                                     "advice"_a = w.at("advice").get<std::string>()));
-                               return out;
-                             },
-                             "One dict per poorly determined constant (constant, kind: large-std-dev | "
-                             "on-bound | near-singular, message, advice)")
+                               return matrix_array(matrix_of(l.j.at("uncertainty").at("covariance")));
+                             })
+      .def_property_readonly("correlation",
+                             [](const GreyBoxLearned& l) {
+                               return matrix_array(matrix_of(l.j.at("uncertainty").at("correlation")));
+                             })
+      .def_property_readonly("hessian",
+                             [](const GreyBoxLearned& l) {
+                               return matrix_array(matrix_of(l.j.at("uncertainty").at("hessian")));
+                             })
+      .def_property_readonly(
+          "warnings",
+          [](const GreyBoxLearned& l) {
+            py::list out;
+            for (const json& w : l.j.at("warnings"))
+              out.append(py::dict("constant"_a = w.at("constant").get<std::string>(),
+                                  "kind"_a = w.at("kind").get<std::string>(),
+                                  "message"_a = w.at("message").get<std::string>(),
+                                  "advice"_a = w.at("advice").get<std::string>()));
+            return out;
+          },
+          "One dict per poorly determined constant (constant, kind: large-std-dev | "
+          "on-bound | near-singular, message, advice)")
       .def_property_readonly("poorly_determined",
                              [](const GreyBoxLearned& l) {
                                std::vector<std::string> names;
                                for (const json& w : l.j.at("warnings")) {
                                  const std::string n = w.at("constant").get<std::string>();
-                                 if (std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
+                                 if (std::find(names.begin(), names.end(), n) == names.end())
+                                   names.push_back(n);
                                }
                                return names;
                              })
-      .def_property_readonly("model",
-                             [](const GreyBoxLearned& l) { return std::const_pointer_cast<Model>(l.model.model); },
-                             "The model at the learned constants (a SymbolicModel for a symbolic model)")
-      .def_property_readonly("x_hat", [](const GreyBoxLearned& l) {
-        return signal_array(matrix_of(l.j.at("trajectory").at("x_hat")));
-      })
+      .def_property_readonly(
+          "model", [](const GreyBoxLearned& l) { return std::const_pointer_cast<Model>(l.model.model); },
+          "The model at the learned constants (a SymbolicModel for a symbolic model)")
+      .def_property_readonly(
+          "x_hat",
+          [](const GreyBoxLearned& l) { return signal_array(matrix_of(l.j.at("trajectory").at("x_hat"))); })
       .def_property_readonly("history",
                              [](const GreyBoxLearned& l) {
                                const json& h = l.j.at("history");
@@ -239,8 +258,9 @@ void bind_grey_box(py::module_& mod) {
       .def(py::pickle([](const GreyBoxLearned& l) { return py::make_tuple(l.file, l.brief, l.full); },
                       [](const py::tuple& t) {
                         if (t.size() != 3 || !py::isinstance<py::str>(t[0]))
-                          throw InvalidInput("GreyBoxLearnResult.__setstate__: not the state of a bomhe "
-                                             "GreyBoxLearnResult");
+                          throw InvalidInput(
+                              "GreyBoxLearnResult.__setstate__: not the state of a bomhe "
+                              "GreyBoxLearnResult");
                         return from_text(t[0].cast<std::string>(), t[1].cast<std::string>(),
                                          t[2].cast<std::string>());
                       }))

@@ -161,8 +161,9 @@ void set_arrival_and_solver(MheOptions& o, const std::string& arrival, const std
 void set_solver_options(MheOptions& o, const py::object& options) {
   if (options.is_none()) return;
   if (!py::isinstance<py::dict>(options))
-    throw InvalidInput("solver_options: expected a dict of window solver options by name, e.g. "
-                       "{\"sqp.max_iterations\": 200}");
+    throw InvalidInput(
+        "solver_options: expected a dict of window solver options by name, e.g. "
+        "{\"sqp.max_iterations\": 200}");
   for (const auto& item : options.cast<py::dict>()) {
     if (!py::isinstance<py::str>(item.first)) throw InvalidInput("solver_options: the names must be strings");
     const std::string name = item.first.cast<std::string>();
@@ -449,8 +450,9 @@ std::string learn_result_text(const Learned& l) {
 }
 
 py::object learn(const py::object& record_obj, const std::string& spec_text, const std::string& spec_path,
-                 const py::object& progress, const std::string& checkpoint, bool resume, const py::object& batch,
-                 const py::object& threads, const py::object& budget, const py::object& seed) {
+                 const py::object& progress, const std::string& checkpoint, bool resume,
+                 const py::object& batch, const py::object& threads, const py::object& budget,
+                 const py::object& seed) {
   const Record& record = record_argument(record_obj);
   // One run of the output rule: the record's files, the spec and its base are inputs; the
   // checkpoint may be none of them.
@@ -459,8 +461,8 @@ py::object learn(const py::object& record_obj, const std::string& spec_text, con
   const std::string text = spec_path.empty() ? spec_text : io::read_text_file(spec_path);
   // A spec naming a built-in "system" or a symbolic "model": the grey-box learner (grey_box.cpp).
   if (io::is_grey_box_spec(text))
-    return learn_grey_box(record_obj, text, source, progress, checkpoint, resume, batch, threads, budget, seed,
-                          run);
+    return learn_grey_box(record_obj, text, source, progress, checkpoint, resume, batch, threads, budget,
+                          seed, run);
   io::LearnSpec spec = io::parse_learn_spec(text, source);
   io::check_record_fits(record, "record", *spec.base, source + " (base)");
   if (!record.y.array().isFinite().any())
@@ -931,7 +933,8 @@ PYBIND11_MODULE(_bomhe, mod) {
   mod.def("estimate", &estimate, "record"_a, "model"_a, "method"_a = "mhe", "horizon"_a = py::none(),
           "Q"_a = py::none(), "R"_a = py::none(), "P0"_a = py::none(), "x0"_a = py::none(),
           "x_lo"_a = py::none(), "x_hi"_a = py::none(), "w_lo"_a = py::none(), "w_hi"_a = py::none(),
-          "arrival"_a = "filtering", "solver"_a = "automatic", "smooth"_a = false, "solver_options"_a = py::none());
+          "arrival"_a = "filtering", "solver"_a = "automatic", "smooth"_a = false,
+          "solver_options"_a = py::none());
 
   py::class_<Estimator, std::shared_ptr<Estimator>>(mod, "MovingHorizonEstimator")
       .def(py::init([](const py::object& model_obj, const py::object& horizon, const py::object& Q,
@@ -1111,9 +1114,10 @@ PYBIND11_MODULE(_bomhe, mod) {
   // ---- identification and validation
   bind_identify_validate(mod);
 
-  mod.def("learn", &learn, "record"_a, "spec"_a = "", "spec_path"_a = "", "progress"_a = py::none(),
-          "checkpoint"_a = "", "resume"_a = false, "batch"_a = py::none(), "threads"_a = py::none(),
-          "budget"_a = py::none(), "seed"_a = py::none(),
-          "BOMHE over the record; spec is the JSON text of a learn specification (a grey-box one: \"system\" or "
-          "\"model\")");
+  mod.def(
+      "learn", &learn, "record"_a, "spec"_a = "", "spec_path"_a = "", "progress"_a = py::none(),
+      "checkpoint"_a = "", "resume"_a = false, "batch"_a = py::none(), "threads"_a = py::none(),
+      "budget"_a = py::none(), "seed"_a = py::none(),
+      "BOMHE over the record; spec is the JSON text of a learn specification (a grey-box one: \"system\" or "
+      "\"model\")");
 }

@@ -28,12 +28,14 @@ TEST(AccuracyGreyBoxSymbolic, QuadrupleTankOutflowAreasWithinTenPercentOnTenSeed
     const Record rec = test::quadruple_tank_record(seed);
     const GreyBoxResult r = GreyBoxLearner(param, o).learn(rec);
     const double e1 = r.theta[0] / 0.071 - 1.0, e3 = r.theta[1] / 0.071 - 1.0;
-    std::printf("quadruple tank seed %d: a1 = %.5f ± %.2g (%+.2f %%), a3 = %.5f ± %.2g (%+.2f %%), %zu warnings\n",
-                static_cast<int>(seed), r.theta[0], r.std_dev[0], 100 * e1, r.theta[1], r.std_dev[1], 100 * e3,
-                r.warnings.size());
+    std::printf(
+        "quadruple tank seed %d: a1 = %.5f ± %.2g (%+.2f %%), a3 = %.5f ± %.2g (%+.2f %%), %zu warnings\n",
+        static_cast<int>(seed), r.theta[0], r.std_dev[0], 100 * e1, r.theta[1], r.std_dev[1], 100 * e3,
+        r.warnings.size());
     EXPECT_LT(std::abs(e1), 0.10) << "seed " << seed;
     EXPECT_LT(std::abs(e3), 0.10) << "seed " << seed;
-    EXPECT_TRUE(r.warnings.empty()) << "seed " << seed << ": " << (r.warnings.empty() ? "" : r.warnings[0].message);
+    EXPECT_TRUE(r.warnings.empty()) << "seed " << seed << ": "
+                                    << (r.warnings.empty() ? "" : r.warnings[0].message);
     within += std::abs(e1) < 0.10 && std::abs(e3) < 0.10;
   }
   std::printf("quadruple tank: both constants within 10 %% on %d of 10 seeds\n", within);

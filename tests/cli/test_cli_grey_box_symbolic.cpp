@@ -38,7 +38,7 @@ TEST_F(CliGreyBoxSymbolic, ReactorFileWarnsThatK2IsPoorlyDeterminedAndEstimateUs
   EXPECT_NE(r.out.find("correlations"), std::string::npos) << r.out;
   const auto j = nlohmann::json::parse(bomhe::test::slurp(work_dir() / "sym_result.json"));
   EXPECT_EQ(j["format"], "bomhe-grey-box-result");
-  EXPECT_EQ(j["system"], "reactor");  // the file's stem
+  EXPECT_EQ(j["system"], "reactor");                          // the file's stem
   EXPECT_EQ(j["theta_names"], nlohmann::json({"k1", "k2"}));  // the file's order
   EXPECT_TRUE(j["constants"]["k2"]["poorly_determined"].get<bool>());
   EXPECT_FALSE(j["constants"]["k1"]["poorly_determined"].get<bool>());
@@ -46,7 +46,8 @@ TEST_F(CliGreyBoxSymbolic, ReactorFileWarnsThatK2IsPoorlyDeterminedAndEstimateUs
   EXPECT_EQ(j["warnings"][0]["constant"], "k2");
   EXPECT_EQ(j["warnings"][0]["kind"], "large-std-dev");
   EXPECT_NE(j["warnings"][0]["advice"].get<std::string>().find("longer record"), std::string::npos);
-  const double sd2 = j["constants"]["k2"]["std_dev"].get<double>(), k2 = j["constants"]["k2"]["value"].get<double>();
+  const double sd2 = j["constants"]["k2"]["std_dev"].get<double>(),
+               k2 = j["constants"]["k2"]["value"].get<double>();
   EXPECT_GT(sd2, 0.25 * k2);
   // The correlation is the covariance scaled by the standard deviations.
   const auto& u = j["uncertainty"];
@@ -93,7 +94,8 @@ TEST_F(CliGreyBoxSymbolic, BadSpecsExit2NamingTheField) {
            {R"({"model": {"format": "bomhe-symbolic-model", "states": ["x"], "outputs": ["y"],
                 "step": ["0.5*x"], "output": ["x"]}, "Q": 1, "R": 1, "P0": 1, "free": {"a": [0, 1]}})",
             "no \"parameters\""},
-           {R"({"model": ")" + m + R"(", "free": {"k1": [0.1, 1]}, "initial_theta": [[2]]})", "initial_theta[0][0]"},
+           {R"({"model": ")" + m + R"(", "free": {"k1": [0.1, 1]}, "initial_theta": [[2]]})",
+            "initial_theta[0][0]"},
        }) {
     write("bad_spec.json", c.spec);
     auto r = bomhe("learn --record reactor120.csv --spec bad_spec.json -o bad_result.json --quiet");
@@ -111,8 +113,10 @@ TEST_F(CliGreyBoxSymbolic, AnInlineModelLearnsADiscreteTimeConstant) {
   std::string inputs = "t,u1\n";
   for (int k = 0; k <= 200; ++k) inputs += std::to_string(k) + "," + ((k / 10) % 2 ? "1" : "-1") + "\n";
   write("ar_inputs.csv", inputs);
-  ASSERT_EQ(bomhe("simulate --model ar_model.json --record ar_inputs.csv --noise --seed 4 -o ar.csv").status, 0);
-  write("ar_spec.json", R"({"model": "ar_model.json", "free": {"a": [0.1, 0.99]}, "budget": 10, "refine_starts": 1})");
+  ASSERT_EQ(bomhe("simulate --model ar_model.json --record ar_inputs.csv --noise --seed 4 -o ar.csv").status,
+            0);
+  write("ar_spec.json",
+        R"({"model": "ar_model.json", "free": {"a": [0.1, 0.99]}, "budget": 10, "refine_starts": 1})");
   auto r = bomhe("learn --record ar.csv --spec ar_spec.json -o ar_result.json --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = nlohmann::json::parse(bomhe::test::slurp(work_dir() / "ar_result.json"));

@@ -73,7 +73,8 @@ TEST(GreyBoxSymbolic, AConstantEndingOnABoundIsWarnedAbout) {
   o.budget = 10;
   o.refine_starts = 1;
   // k1 = 0.5 lies above the box: the learned k1 ends on its upper bound.
-  const GreyBoxResult r = GreyBoxLearner(GreyBoxParametrization(reactor_family(), {{"k1", 0.1, 0.3}}), o).learn(rec);
+  const GreyBoxResult r =
+      GreyBoxLearner(GreyBoxParametrization(reactor_family(), {{"k1", 0.1, 0.3}}), o).learn(rec);
   ASSERT_FALSE(r.warnings.empty());
   bool on_bound = false;
   for (const GreyBoxWarning& w : r.warnings) {
@@ -98,12 +99,13 @@ TEST(GreyBoxSymbolic, CorrelationIsTheScaledCovariance) {
   o.budget = 10;
   o.refine_starts = 1;
   const GreyBoxResult r =
-      GreyBoxLearner(GreyBoxParametrization(reactor_family(), {{"k1", 0.1, 2.0}, {"k2", 0.02, 1.0}}), o).learn(rec);
+      GreyBoxLearner(GreyBoxParametrization(reactor_family(), {{"k1", 0.1, 2.0}, {"k2", 0.02, 1.0}}), o)
+          .learn(rec);
   ASSERT_TRUE(r.hessian_spd);
   for (int i = 0; i < 2; ++i)
     for (int j = 0; j < 2; ++j)
-      EXPECT_NEAR(r.correlation(i, j), r.covariance(i, j) / std::sqrt(r.covariance(i, i) * r.covariance(j, j)),
-                  1e-12);
+      EXPECT_NEAR(r.correlation(i, j),
+                  r.covariance(i, j) / std::sqrt(r.covariance(i, i) * r.covariance(j, j)), 1e-12);
 }
 
 }  // namespace

@@ -149,7 +149,7 @@ TEST(ModelJson, MissingAndMisshapenFields) {
   EXPECT_EQ(
       model_error(R"({"A": [[1]], "C": [[1]], "Q": 1, "R": 1, "P0": 1, "P_0": 1})"),
       "m.json: field 'P_0': unknown field (known: A, B, C, c, Q, R, P0, x0, horizon, x_lo, x_hi, w_lo, w_hi, "
-      "name, description)");
+      "name, description, solver_options)");
 }
 
 TEST(ModelJson, CovariancesMustBeSpd) {

@@ -60,11 +60,18 @@ TEST(SolverOptions, BadNamesAndValuesAreNamed) {
     EXPECT_NE(w.find("sqp.maxiter"), std::string::npos) << w;
     for (const std::string& n : solver_option_names()) EXPECT_NE(w.find(n), std::string::npos) << n;
   }
-  for (const auto& [name, value] : std::vector<std::pair<std::string, std::string>>{
-           {"sqp.max_iterations", "0"}, {"sqp.max_iterations", "2.5"}, {"sqp.max_iterations", ""},
-           {"sqp.tol", "-1"}, {"sqp.tol", "nan"}, {"sqp.tol", "1e-3x"}, {"qp.step_fraction", "1"},
-           {"ipopt.mu_strategy", "fast"}, {"ipopt.warm_start", "1"}, {"ipopt.print_level", "13"},
-           {"sqp.exact_hessian_after", "-2"}}) {
+  for (const auto& [name, value] :
+       std::vector<std::pair<std::string, std::string>>{{"sqp.max_iterations", "0"},
+                                                        {"sqp.max_iterations", "2.5"},
+                                                        {"sqp.max_iterations", ""},
+                                                        {"sqp.tol", "-1"},
+                                                        {"sqp.tol", "nan"},
+                                                        {"sqp.tol", "1e-3x"},
+                                                        {"qp.step_fraction", "1"},
+                                                        {"ipopt.mu_strategy", "fast"},
+                                                        {"ipopt.warm_start", "1"},
+                                                        {"ipopt.print_level", "13"},
+                                                        {"sqp.exact_hessian_after", "-2"}}) {
     EXPECT_THROW(set_solver_option(o, name, value), InvalidInput) << name << "=" << value;
   }
   EXPECT_EQ(o.sqp.max_iterations, SqpOptions().max_iterations);  // a refused value changes nothing
@@ -88,7 +95,8 @@ TEST(SolverOptions, AModelFileCarriesThemAndWritesThemBack) {
   EXPECT_EQ(changed_solver_options(again.mhe), changed_solver_options(m.mhe));
   try {
     io::parse_model_json(R"({"A": [[0.9]], "C": [[1]], "Q": 1, "R": 1, "P0": 1,
-      "solver_options": {"sqp.iterations": 12}})", "m.json");
+      "solver_options": {"sqp.iterations": 12}})",
+                         "m.json");
     FAIL();
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("solver_options.sqp.iterations"), std::string::npos) << e.what();

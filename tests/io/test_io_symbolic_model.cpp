@@ -187,7 +187,7 @@ TEST(SymbolicModelJson, DeclarationAndSettingErrorsNameTheField) {
       plant_error("\"ode\":", "\"odes\":"),
       "plant.json: field 'odes': unknown field (known: format, name, description, states, inputs, outputs, "
       "parameters, definitions, ode, step, sample_time, integrator, output, Q, R, P0, x0, horizon, x_lo, "
-      "x_hi, w_lo, w_hi)");
+      "x_hi, w_lo, w_hi, solver_options)");
   EXPECT_EQ(plant_error("\"states\": [\"h1\", \"h2\"]", "\"states\": \"h1\""),
             "plant.json: field 'states': expected an array of strings");
   EXPECT_EQ(plant_error("\"Q\": [0.01, 0.02]", "\"Q\": [0.01]"),

@@ -32,7 +32,8 @@ inline Record quadruple_tank_record(std::uint64_t seed, int T = 300) {
       u.col(k) = u.col(k - 1);
     }
   }
-  return simulate(*file.model, u, file.mhe.x0, file.mhe.Q, file.mhe.R, seed + 1000, file.model->sample_time());
+  return simulate(*file.model, u, file.mhe.x0, file.mhe.Q, file.mhe.R, seed + 1000,
+                  file.model->sample_time());
 }
 
 }  // namespace bomhe::test
