@@ -14,6 +14,7 @@
 #include "cmd_estimate_nonlinear.hpp"
 #include "commands.hpp"
 #include "initial_condition.hpp"
+#include "io/arguments.hpp"
 #include "io/atomic_file.hpp"
 #include "io/model_json.hpp"
 #include "io/record_csv.hpp"
@@ -114,6 +115,12 @@ Command add_estimate(CLI::App& parent) {
   app->add_option("--bounds", a->bounds,
                   "State bounds for MHE: lo,hi for every state, or lo1,hi1,lo2,hi2,... (inf allowed)");
   app->add_option("--solver", a->solver, window_solver_help())->check(CLI::IsMember(window_solver_choices()));
+  app->add_option(
+         "--solver-option", a->solver_options,
+         "A window solver option by its C++ name, name=value, repeated (e.g. sqp.max_iterations=200, "
+         "sqp.exact_hessian_after=0, sqp.real_time_iterations=2, ipopt.tol=1e-8); see the user guide")
+      ->take_all()
+      ->allow_extra_args(false);
   app->add_option("--mae-states", a->mae_states,
                   "States (1-based, e.g. 3,5) of the reported MAE/RMSE (default all)");
   add_initial_options(app, a->initial);
@@ -150,6 +157,11 @@ Command add_estimate(CLI::App& parent) {
                 throw InvalidInput("--solver: the window solver applies to --method mhe only");
               check_window_solver_choice(a->solver, "--solver");
               m.mhe.solver = a->solver;
+            }
+            if (!a->solver_options.empty()) {
+              if (a->method != "mhe")
+                throw InvalidInput("--solver-option: the window solver applies to --method mhe only");
+              io::apply_solver_options(a->solver_options, m.mhe, "--solver-option");
             }
             std::vector<int> states;
             if (!a->mae_states.empty()) states = parse_states(a->mae_states, model.nx(), "--mae-states");

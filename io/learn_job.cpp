@@ -60,22 +60,9 @@ LearnJobResult run_grey_box_job(const LearnJob& job, const std::string& spec_tex
                                 const LearnJobHooks& hooks) {
   GreyBoxSpec spec = parse_grey_box_spec(spec_text, job.spec);
   const Record record = read_record(job.record, job.columns, spec.columns);
-  const std::shared_ptr<const Model> nominal = spec.family.model(spec.family.nominal);
-  check_record_fits(record, job.record, *nominal, job.spec + " (system " + spec.system + ")");
-  if (!record.y.array().isFinite().any())
-    throw InvalidInput(job.record + ": no observed output (every y is missing); learn needs measurements");
+  check_grey_box_learn(spec, record, job.record, job.spec);
   if (job.resume && job.checkpoint.empty()) throw InvalidInput("--resume needs --checkpoint");
   GreyBoxOptions options = spec.options;
-  check_horizon(options.mhe.horizon, record, job.spec);
-  for (std::size_t p = 0; p < options.initial_theta.size(); ++p)
-    for (std::size_t i = 0;
-         i < spec.free.size() && i < static_cast<std::size_t>(options.initial_theta[p].size()); ++i) {
-      const double v = options.initial_theta[p][static_cast<Eigen::Index>(i)];
-      if (!(v >= spec.free[i].lo && v <= spec.free[i].hi))
-        throw FileError(job.spec, 0, "initial_theta[" + std::to_string(p) + "][" + std::to_string(i) + "]",
-                        spec.free[i].name + " = " + format_number(v) + " lies outside its box [" +
-                            format_number(spec.free[i].lo) + ", " + format_number(spec.free[i].hi) + "]");
-    }
   apply_overrides(job, options);
   claim_outputs(job);
   emit_warnings(hooks, record, job.record);
@@ -97,7 +84,7 @@ LearnJobResult run_grey_box_job(const LearnJob& job, const std::string& spec_tex
   }
 
   std::optional<GreyBoxMetrics> metrics;
-  if (record.has_truth() && record.x.rows() == nominal->nx()) {
+  if (record.has_truth() && record.x.rows() == result.model->nx()) {
     GreyBoxMetrics m;
     m.mae_states = spec.mae_states;
     m.mae = mean_absolute_error(record.x, result.estimates.x_hat, spec.mae_states);
@@ -111,6 +98,8 @@ LearnJobResult run_grey_box_job(const LearnJob& job, const std::string& spec_tex
   out.file =
       format_grey_box_result(result, learner->parametrization(), options, record, metrics, job.version);
   out.report = result.full_report();
+  // A constant the record determines poorly: the warning and what would help, on stderr.
+  for (const GreyBoxWarning& w : result.warnings) emit(hooks, "warning: " + w.message + "\n  " + w.advice);
   if (metrics) out.report += format_mae_line("MAE %.6g  RMSE %.6g\n", metrics->mae, metrics->rmse, 0, 0);
   return out;
 }
