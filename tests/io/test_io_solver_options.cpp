@@ -114,12 +114,12 @@ TEST(SolverOptions, TheyChangeWhatTheEstimatorDoes) {
   set_solver_option(rti, "sqp.real_time_iterations", "1");
   const MheResult one = MovingHorizonEstimator(sys.model, rti).run(rec);
   // One SQP step per window: exactly one iteration per SQP window.
-  EXPECT_EQ(one.summary.sqp_iterations, one.summary.sqp_windows);
-  EXPECT_GT(full.summary.sqp_iterations, full.summary.sqp_windows);
+  EXPECT_EQ(one.summary.iterations_by("sqp"), one.summary.windows_by("sqp"));
+  EXPECT_GT(full.summary.iterations_by("sqp"), full.summary.windows_by("sqp"));
   MheOptions capped = o;
   set_solver_option(capped, "sqp.max_iterations", "1");
   const MheResult c = MovingHorizonEstimator(sys.model, capped).run(rec);
-  EXPECT_GT(c.summary.fallback_windows + c.summary.ipopt_windows, 0);  // the cap makes the SQP give up
+  EXPECT_GT(c.summary.fallback_windows + c.summary.windows_by("ipopt"), 0);  // the cap makes the SQP give up
 }
 
 }  // namespace
