@@ -374,7 +374,7 @@ Mat with_gaps(const Mat& y, int gaps, int length, std::uint64_t seed, bool one_o
 }
 
 TEST(SubspaceMissingOutputs, GapsGiveTheModelOfTheCompleteRecord) {
-  for (const auto& [name, make] : {std::pair{"siso3", siso3}, std::pair{"mimo3", mimo3}}) {
+  for (const auto& [name, make] : {std::pair{"siso3", &siso3}, std::pair{"mimo3", &mimo3}}) {
     const Innovation sys = make();
     const SubspaceData d = simulate(sys, 4000, 31);
     for (bool one_output : {false, true}) {
