@@ -22,6 +22,7 @@
 #include "io/result_json.hpp"
 #include "io/run_files.hpp"
 #include "io/symbolic_model_json.hpp"
+#include "learn_progress.hpp"
 #include "python_model.hpp"
 
 namespace bomhe::python {
@@ -71,10 +72,6 @@ Mat matrix_of(const json& a) {
   return m;
 }
 
-struct LearnInterrupted : std::runtime_error {
-  LearnInterrupted() : std::runtime_error("learning interrupted from Python") {}
-};
-
 }  // namespace
 
 py::object learn_grey_box(const py::object& record_obj, const std::string& spec_text,
@@ -98,21 +95,7 @@ py::object learn_grey_box(const py::object& record_obj, const std::string& spec_
 
   CallbackError error;
   GreyBoxLearner learner(spec.parametrization(), options);
-  const int total = options.budget;
-  learner.on_progress([&error, &progress, total](const LearnEvaluation& e, double best) {
-    if (error.set()) throw LearnInterrupted();
-    py::gil_scoped_acquire gil;
-    try {
-      if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-      if (!progress.is_none())
-        progress(py::dict("iteration"_a = e.iteration, "budget"_a = total, "theta"_a = vector_array(e.theta),
-                          "value"_a = e.value, "finite"_a = e.finite, "best"_a = best,
-                          "refinement"_a = e.refinement, "seconds"_a = e.evaluation_seconds));
-    } catch (py::error_already_set& err) {
-      error.store(std::move(err));
-      throw LearnInterrupted();
-    }
-  });
+  learner.on_progress(learn_progress(error, progress, options.budget));
   GreyBoxResult result;
   try {
     py::gil_scoped_release release;

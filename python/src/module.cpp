@@ -45,6 +45,7 @@
 #include "io/result_json.hpp"
 #include "io/run_files.hpp"
 #include "io/symbolic_model_json.hpp"
+#include "learn_progress.hpp"
 #include "python_model.hpp"
 #include "results.hpp"
 #include "state.hpp"
@@ -411,12 +412,6 @@ std::shared_ptr<Estimate> estimate(const py::object& record_obj, const py::objec
   return out;
 }
 
-// The progress callback's state: the first Python error (KeyboardInterrupt from the signal check or
-// anything the user's callback raised) stops the learner; later reports throw at once.
-struct LearnInterrupted : std::runtime_error {
-  LearnInterrupted() : std::runtime_error("learning interrupted from Python") {}
-};
-
 std::optional<io::LearnMetrics> learn_metrics(const Learned& l) {
   if (!l.record.has_truth() || l.record.x.rows() != l.result.model->nx()) return std::nullopt;
   io::LearnMetrics m;
@@ -485,21 +480,7 @@ py::object learn(const py::object& record_obj, const std::string& spec_text, con
 
   CallbackError error;
   BomheLearner learner(param, options);
-  const int total = options.budget;
-  learner.on_progress([&error, &progress, total](const LearnEvaluation& e, double best) {
-    if (error.set()) throw LearnInterrupted();
-    py::gil_scoped_acquire gil;
-    try {
-      if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-      if (!progress.is_none())
-        progress(py::dict("iteration"_a = e.iteration, "budget"_a = total, "theta"_a = vector_array(e.theta),
-                          "value"_a = e.value, "finite"_a = e.finite, "best"_a = best,
-                          "refinement"_a = e.refinement, "seconds"_a = e.evaluation_seconds));
-    } catch (py::error_already_set& err) {
-      error.store(std::move(err));
-      throw LearnInterrupted();
-    }
-  });
+  learner.on_progress(learn_progress(error, progress, options.budget));
   try {
     py::gil_scoped_release release;
     out->result = learner.learn(record);
